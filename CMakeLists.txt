@@ -1,0 +1,133 @@
+cmake_minimum_required(VERSION 3.16)
+project(active_mvs)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+add_compile_options(-Wall -Wextra)
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp
+  rospy
+  std_msgs
+  std_srvs
+  geometry_msgs
+  sensor_msgs
+  nav_msgs
+  trajectory_msgs
+  visualization_msgs
+  rosgraph_msgs
+  tf2
+  tf2_ros
+  tf2_geometry_msgs
+  image_transport
+  cv_bridge
+  pcl_conversions
+  rosbag
+  message_generation
+)
+find_package(Eigen3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_message_files(FILES
+  Keyframe.msg
+  KeyframePoses.msg
+  DepthMap.msg
+  ViewTarget.msg
+  ViewTargets.msg
+  Octomap.msg
+  MissionStatus.msg
+)
+add_service_files(FILES SaveModel.srv)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
+
+# The core libraries (one per module, no ROS) that exist so far; each module's
+# src/<module>/module.cmake appends its targets to AMVS_CORE_LIBRARIES.
+set(AMVS_MODULES common sim slam depth surfel volumetric planning eval)
+set(AMVS_CORE_LIBRARIES "")
+foreach(module IN LISTS AMVS_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
+    list(APPEND AMVS_CORE_LIBRARIES active_mvs_${module})
+  endif()
+endforeach()
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES ${AMVS_CORE_LIBRARIES} active_mvs_ros
+  CATKIN_DEPENDS message_runtime roscpp std_msgs geometry_msgs sensor_msgs
+  DEPENDS EIGEN3 OpenCV
+)
+
+# The module dependency rule (docs/architecture.md): no ROS in a core module, no
+# module using one that comes after it. Checked at configure time and on every build.
+execute_process(
+  COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.py
+          ${CMAKE_CURRENT_SOURCE_DIR}
+  RESULT_VARIABLE amvs_layering_result)
+if(NOT amvs_layering_result EQUAL 0)
+  message(FATAL_ERROR "The module dependency rule is broken (see the lines above).")
+endif()
+add_custom_target(active_mvs_check_layering ALL
+  COMMAND ${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layering.py
+          ${CMAKE_CURRENT_SOURCE_DIR}
+  COMMENT "Checking the module dependency rule")
+
+# Core modules, in dependency order.
+foreach(module IN LISTS AMVS_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
+    add_dependencies(active_mvs_${module} active_mvs_check_layering)
+  endif()
+endforeach()
+
+# The ROS layer: conversions and the node servers.
+add_library(active_mvs_ros
+  src/ros/conversions.cpp
+  src/ros/pipeline_monitor.cpp
+)
+target_include_directories(active_mvs_ros PUBLIC include)
+target_include_directories(active_mvs_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
+target_link_libraries(active_mvs_ros PUBLIC active_mvs_common ${catkin_LIBRARIES})
+add_dependencies(active_mvs_ros ${PROJECT_NAME}_generate_messages_cpp active_mvs_check_layering)
+
+add_executable(pipeline_monitor_node src/nodes/pipeline_monitor_node.cpp)
+target_link_libraries(pipeline_monitor_node active_mvs_ros)
+
+# Nodes and ROS-layer parts contributed by the modules (src/ros/<module>.cmake).
+foreach(module IN LISTS AMVS_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/${module}.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/src/ros/${module}.cmake)
+  endif()
+endforeach()
+
+# Benchmarks: figures, not pass/fail (scripts/bench NAME runs bench_NAME).
+add_executable(bench_camera_projection bench/camera_projection.cpp)
+target_link_libraries(bench_camera_projection active_mvs_common)
+
+install(TARGETS ${AMVS_CORE_LIBRARIES} active_mvs_ros pipeline_monitor_node
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
+  target_link_libraries(test_ros_conversions active_mvs_ros)
+
+  # Python unit test of the layering check itself (it must be able to fail).
+  catkin_run_tests_target("pyunit" "check_layering" "rosunit-check_layering.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_check_layering.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-check_layering.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+
+  # Integration: the message contract in C++ and in Python.
+  add_rostest_gtest(pipeline_monitor_test test/integration/pipeline_monitor.test
+                    test/integration/pipeline_monitor_test.cpp)
+  target_link_libraries(pipeline_monitor_test active_mvs_ros)
+  add_dependencies(pipeline_monitor_test pipeline_monitor_node)
+  add_rostest(test/integration/pipeline_monitor_py.test DEPENDENCIES pipeline_monitor_node)
+endif()

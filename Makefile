@@ -1,0 +1,37 @@
+# active_mvs: the two commands are `make run` and `make test` (see README.md).
+SHELL := /bin/bash
+export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
+
+SCENE ?= church
+PLANNER ?= ours
+
+.PHONY: all deps build test lint bench run clean format format-check
+
+all: build
+
+deps:
+	@scripts/setup_deps
+
+build: deps
+	@scripts/build
+
+test:
+	@scripts/test
+
+lint: build
+	@scripts/lint
+
+bench: build
+	@scripts/bench all
+
+run: deps
+	@scripts/run_mission --scene $(SCENE) --planner $(PLANNER)
+
+format:
+	@git ls-files '*.h' '*.cpp' | xargs clang-format -i
+
+format-check:
+	@git ls-files '*.h' '*.cpp' | xargs clang-format --dry-run --Werror
+
+clean:
+	rm -rf .ws .ws.build.log .ws.test.log

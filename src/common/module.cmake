@@ -1,0 +1,19 @@
+# Module `common`: camera model, SE3 helpers, image utilities (and later the MVS
+# stereo-pair heuristics shared by depth and planning). No ROS.
+add_library(active_mvs_common
+  src/common/pinhole_camera.cpp
+  src/common/se3.cpp
+  src/common/image.cpp
+)
+target_include_directories(active_mvs_common PUBLIC include)
+target_include_directories(active_mvs_common SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS})
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_common
+    test/unit/common/test_pinhole_camera.cpp
+    test/unit/common/test_se3.cpp
+    test/unit/common/test_image.cpp
+  )
+  target_link_libraries(test_common active_mvs_common)
+endif()
