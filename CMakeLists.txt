@@ -44,20 +44,17 @@ add_message_files(FILES
 add_service_files(FILES SaveModel.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
 
-# The core libraries (one per module, no ROS) that exist so far; each module's
-# src/<module>/module.cmake appends its targets to AMVS_CORE_LIBRARIES.
-set(AMVS_MODULES common sim slam depth surfel volumetric planning eval)
-set(AMVS_CORE_LIBRARIES "")
-foreach(module IN LISTS AMVS_MODULES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
-    list(APPEND AMVS_CORE_LIBRARIES active_mvs_${module})
-  endif()
-endforeach()
+# Include directories of the external libraries every module uses (system, so their
+# warnings stay out of ours).
+include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS})
 
+# Only the libraries of the foundation are exported; the module libraries are for the
+# nodes of this package (no other package links them).
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES ${AMVS_CORE_LIBRARIES} active_mvs_ros
-  CATKIN_DEPENDS message_runtime roscpp std_msgs geometry_msgs sensor_msgs
+  LIBRARIES active_mvs_common active_mvs_ros
+  CATKIN_DEPENDS message_runtime roscpp std_msgs std_srvs geometry_msgs sensor_msgs nav_msgs
+                 trajectory_msgs visualization_msgs rosgraph_msgs
   DEPENDS EIGEN3 OpenCV
 )
 
@@ -75,13 +72,17 @@ add_custom_target(active_mvs_check_layering ALL
           ${CMAKE_CURRENT_SOURCE_DIR}
   COMMENT "Checking the module dependency rule")
 
-# Core modules, in dependency order.
-foreach(module IN LISTS AMVS_MODULES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
-    include(${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/module.cmake)
-    add_dependencies(active_mvs_${module} active_mvs_check_layering)
-  endif()
-endforeach()
+# Core modules, in dependency order. Each src/<module>/module.cmake defines the library
+# active_mvs_<module>, its tests, benchmarks and tools, and installs its targets; a module
+# that has not been started yet has no fragment.
+include(src/common/module.cmake)
+include(src/sim/module.cmake OPTIONAL)
+include(src/slam/module.cmake OPTIONAL)
+include(src/depth/module.cmake OPTIONAL)
+include(src/surfel/module.cmake OPTIONAL)
+include(src/volumetric/module.cmake OPTIONAL)
+include(src/planning/module.cmake OPTIONAL)
+include(src/eval/module.cmake OPTIONAL)
 
 # The ROS layer: conversions and the node servers.
 add_library(active_mvs_ros
@@ -89,35 +90,41 @@ add_library(active_mvs_ros
   src/ros/pipeline_monitor.cpp
 )
 target_include_directories(active_mvs_ros PUBLIC include)
-target_include_directories(active_mvs_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(active_mvs_ros PUBLIC active_mvs_common ${catkin_LIBRARIES})
-add_dependencies(active_mvs_ros ${PROJECT_NAME}_generate_messages_cpp active_mvs_check_layering)
+add_dependencies(active_mvs_ros ${PROJECT_NAME}_generate_messages_cpp)
 
 add_executable(pipeline_monitor_node src/nodes/pipeline_monitor_node.cpp)
 target_link_libraries(pipeline_monitor_node active_mvs_ros)
 
 # Nodes and ROS-layer parts contributed by the modules (src/ros/<module>.cmake).
-foreach(module IN LISTS AMVS_MODULES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/${module}.cmake)
-    include(${CMAKE_CURRENT_SOURCE_DIR}/src/ros/${module}.cmake)
-  endif()
-endforeach()
+include(src/ros/sim.cmake OPTIONAL)
+include(src/ros/slam.cmake OPTIONAL)
+include(src/ros/depth.cmake OPTIONAL)
+include(src/ros/surfel.cmake OPTIONAL)
+include(src/ros/volumetric.cmake OPTIONAL)
+include(src/ros/planning.cmake OPTIONAL)
+include(src/ros/eval.cmake OPTIONAL)
 
 # Benchmarks: figures, not pass/fail (scripts/bench NAME runs bench_NAME).
 add_executable(bench_camera_projection bench/camera_projection.cpp)
 target_link_libraries(bench_camera_projection active_mvs_common)
 
-install(TARGETS ${AMVS_CORE_LIBRARIES} active_mvs_ros pipeline_monitor_node
+install(TARGETS active_mvs_ros pipeline_monitor_node bench_camera_projection
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
+                 scripts/run_mission
+        DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/check_layering.py
+                      DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
-  target_link_libraries(test_ros_conversions active_mvs_ros)
+  target_link_libraries(test_ros_conversions active_mvs_ros gtest_main)
 
   # Python unit test of the layering check itself (it must be able to fail).
   catkin_run_tests_target("pyunit" "check_layering" "rosunit-check_layering.xml"

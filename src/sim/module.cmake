@@ -12,8 +12,12 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/src/sim/vehicle.cmake OPTIONAL)
 if(AMVS_SIM_SOURCES)
   add_library(active_mvs_sim ${AMVS_SIM_SOURCES})
   target_include_directories(active_mvs_sim PUBLIC include)
-  target_include_directories(active_mvs_sim SYSTEM PUBLIC ${AMVS_SIM_SYSTEM_INCLUDES})
+  target_include_directories(active_mvs_sim SYSTEM PRIVATE ${AMVS_SIM_SYSTEM_INCLUDES})
   target_link_libraries(active_mvs_sim PUBLIC active_mvs_common ${AMVS_SIM_LINK})
+  install(TARGETS active_mvs_sim
+    ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+    RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 else()
   # No sources yet: an interface library keeps the module's name valid.
   add_library(active_mvs_sim INTERFACE)
