@@ -4,6 +4,7 @@ add_library(active_mvs_common
   src/common/pinhole_camera.cpp
   src/common/se3.cpp
   src/common/image.cpp
+  src/common/mvs_heuristics.cpp
 )
 target_include_directories(active_mvs_common PUBLIC include)
 target_include_directories(active_mvs_common SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
@@ -14,6 +15,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_pinhole_camera.cpp
     test/unit/common/test_se3.cpp
     test/unit/common/test_image.cpp
+    test/unit/common/test_mvs_heuristics.cpp
   )
   target_link_libraries(test_common active_mvs_common)
 endif()
