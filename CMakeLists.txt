@@ -123,6 +123,9 @@ catkin_install_python(PROGRAMS scripts/check_layering.py
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
+  # Every launch file parses and names existing packages and nodes.
+  roslaunch_add_file_check(launch)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
   target_link_libraries(test_ros_conversions active_mvs_ros gtest_main)
 

@@ -50,6 +50,7 @@
   <exec_depend>rviz</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>gtest</test_depend>
 </package>
