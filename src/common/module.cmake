@@ -7,8 +7,11 @@ add_library(active_mvs_common
   src/common/mvs_heuristics.cpp
 )
 target_include_directories(active_mvs_common PUBLIC include)
-target_include_directories(active_mvs_common SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS})
+install(TARGETS active_mvs_common
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_common
@@ -17,5 +20,5 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_image.cpp
     test/unit/common/test_mvs_heuristics.cpp
   )
-  target_link_libraries(test_common active_mvs_common)
+  target_link_libraries(test_common active_mvs_common gtest_main)
 endif()
