@@ -1,0 +1,556 @@
+#include "active_mvs/depth/depth_filter.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "active_mvs/common/image.h"
+
+namespace active_mvs {
+namespace depth {
+
+namespace {
+
+constexpr int kMaxSamples = 4096;
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+/// Runs body(row) for rows [0, rows) on n threads (rows interleaved for balance).
+template <typename Body>
+void parallelRows(int rows, int n_threads, const Body& body) {
+  if (n_threads <= 1 || rows < 2) {
+    for (int r = 0; r < rows; ++r) body(r, 0);
+    return;
+  }
+  std::vector<std::thread> threads;
+  threads.reserve(n_threads);
+  for (int t = 0; t < n_threads; ++t) {
+    threads.emplace_back([&, t]() {
+      for (int r = t; r < rows; r += n_threads) body(r, t);
+    });
+  }
+  for (auto& th : threads) th.join();
+}
+
+/// Intrinsics of one pyramid level (level 1 pixel i <-> level 0 pixel 2i, as cv::pyrDown).
+struct Intrinsics {
+  double fx, fy, cx, cy;
+  int width, height;
+};
+
+Intrinsics levelIntrinsics(const common::PinholeCamera& cam, const cv::Mat& img, int level) {
+  const double s = level == 0 ? 1.0 : 0.5;
+  return {cam.fx() * s, cam.fy() * s, cam.cx() * s, cam.cy() * s, img.cols, img.rows};
+}
+
+/// A reference patch in integers, ready for ZNCC against source patches.
+struct RefPatch {
+  int values[121];
+  int n = 0;
+  int sum = 0;
+  double var = 0.0;  // n * sum(r^2) - sum(r)^2
+};
+
+bool loadRefPatch(const cv::Mat& img, int x, int y, int half, RefPatch* p) {
+  int k = 0;
+  long sum = 0, sum2 = 0;
+  for (int dy = -half; dy <= half; ++dy) {
+    const uchar* row = img.ptr<uchar>(y + dy) + x;
+    for (int dx = -half; dx <= half; ++dx) {
+      const int v = row[dx];
+      p->values[k++] = v;
+      sum += v;
+      sum2 += v * v;
+    }
+  }
+  p->n = k;
+  p->sum = static_cast<int>(sum);
+  p->var = static_cast<double>(k) * sum2 - static_cast<double>(sum) * sum;
+  return p->var > 1e-6;
+}
+
+/// ZNCC of the reference patch against the source patch centred on integer (x, y).
+inline float znccInt(const cv::Mat& src, int x, int y, int half, const RefPatch& ref) {
+  int k = 0;
+  int s_sum = 0, s_sum2 = 0, rs = 0;
+  for (int dy = -half; dy <= half; ++dy) {
+    const uchar* row = src.ptr<uchar>(y + dy) + x;
+    for (int dx = -half; dx <= half; ++dx) {
+      const int s = row[dx];
+      s_sum += s;
+      s_sum2 += s * s;
+      rs += s * ref.values[k++];
+    }
+  }
+  const double var_s = static_cast<double>(ref.n) * s_sum2 - static_cast<double>(s_sum) * s_sum;
+  if (var_s < 1e-6) return -1.f;
+  const double num = static_cast<double>(ref.n) * rs - static_cast<double>(ref.sum) * s_sum;
+  return static_cast<float>(num / std::sqrt(ref.var * var_s));
+}
+
+/// ZNCC against the bilinearly sampled source patch centred on (x, y).
+float znccBilinear(const cv::Mat& src, float x, float y, int half, const RefPatch& ref) {
+  const int x0 = static_cast<int>(std::floor(x));
+  const int y0 = static_cast<int>(std::floor(y));
+  const float ax = x - x0, ay = y - y0;
+  const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+  int k = 0;
+  double s_sum = 0, s_sum2 = 0, rs = 0;
+  for (int dy = -half; dy <= half; ++dy) {
+    const uchar* r0 = src.ptr<uchar>(y0 + dy) + x0;
+    const uchar* r1 = src.ptr<uchar>(y0 + dy + 1) + x0;
+    for (int dx = -half; dx <= half; ++dx) {
+      const float s = w00 * r0[dx] + w01 * r0[dx + 1] + w10 * r1[dx] + w11 * r1[dx + 1];
+      s_sum += s;
+      s_sum2 += s * s;
+      rs += s * ref.values[k++];
+    }
+  }
+  const double var_s = ref.n * s_sum2 - s_sum * s_sum;
+  if (var_s < 1e-6) return -1.f;
+  const double num = ref.n * rs - ref.sum * s_sum;
+  return static_cast<float>(num / std::sqrt(ref.var * var_s));
+}
+
+/// The geometry of one update: the reference camera seen from the source.
+struct PairGeometry {
+  Eigen::Matrix3d R_SR;
+  Eigen::Vector3d t_SR;
+  Eigen::Matrix3d R_RS;
+  Eigen::Vector3d c_R;  // source centre in the reference frame
+  double min_source_depth;
+};
+
+/// Unit-z ray of reference pixel (u, v) (level 0 coordinates).
+inline Eigen::Vector3d refRay(const Intrinsics& k, double u, double v) {
+  return Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+}
+
+/// The epipolar segment of ray f for depths [z_lo, z_hi] in the source image of level
+/// intrinsics k, clipped to the image minus `border` pixels. p0 is the z_lo end.
+bool epipolarSegment(const PairGeometry& g, const Intrinsics& k, const Eigen::Vector3d& f,
+                     double z_lo, double z_hi, double border, Eigen::Vector2d* p0,
+                     Eigen::Vector2d* p1) {
+  const Eigen::Vector3d a = g.R_SR * f;
+  const Eigen::Vector3d& t = g.t_SR;
+  // Keep the part in front of the source: z * a.z + t.z >= min_source_depth.
+  const double m = g.min_source_depth;
+  if (std::abs(a.z()) < 1e-12) {
+    if (t.z() < m) return false;
+  } else if (a.z() > 0) {
+    z_lo = std::max(z_lo, (m - t.z()) / a.z());
+  } else {
+    z_hi = std::min(z_hi, (m - t.z()) / a.z());
+  }
+  if (!(z_lo < z_hi)) return false;
+  const Eigen::Vector3d q0 = z_lo * a + t;
+  const Eigen::Vector3d q1 = z_hi * a + t;
+  Eigen::Vector2d s0(k.fx * q0.x() / q0.z() + k.cx, k.fy * q0.y() / q0.z() + k.cy);
+  Eigen::Vector2d s1(k.fx * q1.x() / q1.z() + k.cx, k.fy * q1.y() / q1.z() + k.cy);
+  // Liang-Barsky clipping to [border, size - 1 - border].
+  const double xmin = border, xmax = k.width - 1 - border;
+  const double ymin = border, ymax = k.height - 1 - border;
+  const Eigen::Vector2d d = s1 - s0;
+  double t0 = 0.0, t1 = 1.0;
+  const double pp[4] = {-d.x(), d.x(), -d.y(), d.y()};
+  const double qq[4] = {s0.x() - xmin, xmax - s0.x(), s0.y() - ymin, ymax - s0.y()};
+  for (int i = 0; i < 4; ++i) {
+    if (std::abs(pp[i]) < 1e-12) {
+      if (qq[i] < 0) return false;
+    } else {
+      const double r = qq[i] / pp[i];
+      if (pp[i] < 0) {
+        t0 = std::max(t0, r);
+      } else {
+        t1 = std::min(t1, r);
+      }
+    }
+  }
+  if (t0 > t1) return false;
+  *p0 = s0 + t0 * d;
+  *p1 = s0 + t1 * d;
+  return true;
+}
+
+/// Depth along the reference ray f of the point seen at source pixel q (level k).
+inline double triangulate(const PairGeometry& g, const Intrinsics& k, const Eigen::Vector3d& f,
+                          const Eigen::Vector2d& q) {
+  const Eigen::Vector3d b =
+      g.R_RS * Eigen::Vector3d((q.x() - k.cx) / k.fx, (q.y() - k.cy) / k.fy, 1.0);
+  const double ff = f.dot(f), bb = b.dot(b), fb = f.dot(b);
+  const double fc = f.dot(g.c_R), bc = b.dot(g.c_R);
+  const double det = ff * bb - fb * fb;
+  if (det < 1e-12 * ff * bb) return kNaN;
+  return (fc * bb - fb * bc) / det;
+}
+
+/// Samples the segment p0 + i * d (i = 0..n-1) at rounded positions; scores into out.
+void scanSegment(const cv::Mat& src, int half, const RefPatch& ref, const Eigen::Vector2d& p0,
+                 const Eigen::Vector2d& d, int n, float* out) {
+  const float x0 = static_cast<float>(p0.x()), y0 = static_cast<float>(p0.y());
+  const float dx = static_cast<float>(d.x()), dy = static_cast<float>(d.y());
+  for (int i = 0; i < n; ++i) {
+    const int x = static_cast<int>(std::lround(x0 + i * dx));
+    const int y = static_cast<int>(std::lround(y0 + i * dy));
+    out[i] = znccInt(src, x, y, half, ref);
+  }
+}
+
+/// Best score index, rejecting weak and ambiguous peaks; -1 if rejected.
+int pickBest(const float* scores, int n, float min_score, float margin) {
+  int best = -1;
+  float best_score = -2.f;
+  for (int i = 0; i < n; ++i) {
+    if (scores[i] > best_score) {
+      best_score = scores[i];
+      best = i;
+    }
+  }
+  if (best < 0 || best_score < min_score) return -1;
+  float second = -2.f;
+  for (int i = 0; i < n; ++i) {
+    if (std::abs(i - best) > 2) second = std::max(second, scores[i]);
+  }
+  if (second > best_score - margin) return -1;
+  return best;
+}
+
+}  // namespace
+
+bool bayesianUpdate(double x, double tau2, double range_m, PixelEstimate* est) {
+  const double mu = est->mu, sigma2 = est->sigma2, a = est->a, b = est->b;
+  const double s2 = 1.0 / (1.0 / sigma2 + 1.0 / tau2);
+  const double m = s2 * (mu / sigma2 + x / tau2);
+  const double var = sigma2 + tau2;
+  double c1 =
+      a / (a + b) * std::exp(-0.5 * (x - mu) * (x - mu) / var) / std::sqrt(2.0 * M_PI * var);
+  double c2 = b / (a + b) / range_m;
+  const double norm = c1 + c2;
+  if (!(norm > 0.0)) return false;
+  c1 /= norm;
+  c2 /= norm;
+  const double f = c1 * (a + 1.0) / (a + b + 1.0) + c2 * a / (a + b + 1.0);
+  const double e = c1 * (a + 1.0) * (a + 2.0) / ((a + b + 1.0) * (a + b + 2.0)) +
+                   c2 * a * (a + 1.0) / ((a + b + 1.0) * (a + b + 2.0));
+  const double mu_new = c1 * m + c2 * mu;
+  const double sigma2_new = c1 * (s2 + m * m) + c2 * (sigma2 + mu * mu) - mu_new * mu_new;
+  const double a_new = (e - f) / (f - e / f);
+  const double b_new = a_new * (1.0 - f) / f;
+  if (!std::isfinite(mu_new) || !(sigma2_new > 0.0) || !(a_new > 0.0) || !(b_new > 0.0))
+    return false;
+  est->mu = mu_new;
+  est->sigma2 = sigma2_new;
+  est->a = a_new;
+  est->b = b_new;
+  return true;
+}
+
+bool DepthFilter::Config::isValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (patch_half_px < 1 || patch_half_px > 5) return fail("patch_half_px must be in [1, 5]");
+  if (!(k_sigma > 0.0)) return fail("k_sigma must be > 0");
+  if (!(min_zncc > -1.0 && min_zncc < 1.0)) return fail("min_zncc must be in (-1, 1)");
+  if (!(min_zncc_coarse > -1.0 && min_zncc_coarse < 1.0))
+    return fail("min_zncc_coarse must be in (-1, 1)");
+  if (!(ambiguity_margin >= 0.0)) return fail("ambiguity_margin must be >= 0");
+  if (!(min_patch_stddev >= 0.0)) return fail("min_patch_stddev must be >= 0");
+  if (coarse_threshold_px < 2) return fail("coarse_threshold_px must be >= 2");
+  if (fine_radius_px < 1) return fail("fine_radius_px must be >= 1");
+  if (!(a0 > 0.0) || !(b0 > 0.0)) return fail("a0 and b0 must be > 0");
+  if (!(theta_inlier > 0.0 && theta_inlier < 1.0)) return fail("theta_inlier must be in (0, 1)");
+  if (!(theta_outlier >= 0.0 && theta_outlier < theta_inlier))
+    return fail("theta_outlier must be in [0, theta_inlier)");
+  if (!(theta_var_m2 > 0.0)) return fail("theta_var_m2 must be > 0");
+  if (!(min_source_depth_m > 0.0)) return fail("min_source_depth_m must be > 0");
+  if (!(first_sigma_scale >= 1.0)) return fail("first_sigma_scale must be >= 1");
+  if (num_threads < 1 || num_threads > 64) return fail("num_threads must be in [1, 64]");
+  return true;
+}
+
+DepthFilter::DepthFilter(const Config& config, const common::PinholeCamera& camera,
+                         const cv::Mat& gray, double min_depth_m, double max_depth_m)
+    : config_(config), camera_(camera), min_depth_m_(min_depth_m), max_depth_m_(max_depth_m) {
+  init(gray, cv::Mat(), -1.0);
+}
+
+DepthFilter::DepthFilter(const Config& config, const common::PinholeCamera& camera,
+                         const cv::Mat& gray, double min_depth_m, double max_depth_m,
+                         const cv::Mat& prior_mu, double sigma0_m)
+    : config_(config), camera_(camera), min_depth_m_(min_depth_m), max_depth_m_(max_depth_m) {
+  init(gray, prior_mu, sigma0_m);
+}
+
+void DepthFilter::init(const cv::Mat& gray, const cv::Mat& prior_mu, double sigma0_m) {
+  CV_Assert(config_.isValid());
+  CV_Assert(camera_.isValid());
+  CV_Assert(gray.type() == CV_8UC1 && gray.cols == camera_.width() &&
+            gray.rows == camera_.height());
+  CV_Assert(min_depth_m_ > 0.0 && max_depth_m_ > min_depth_m_);
+  CV_Assert(prior_mu.empty() || (prior_mu.type() == CV_32F && prior_mu.size() == gray.size()));
+  gray_[0] = gray.clone();
+  cv::pyrDown(gray_[0], gray_[1]);
+  const cv::Size size = gray.size();
+  const double range = max_depth_m_ - min_depth_m_;
+  const double sigma0 = sigma0_m > 0.0 ? sigma0_m : range / 6.0;
+  const float mid = static_cast<float>(0.5 * (min_depth_m_ + max_depth_m_));
+  mu_.create(size, CV_32F);
+  mu_.setTo(mid);
+  if (!prior_mu.empty()) {
+    for (int y = 0; y < size.height; ++y) {
+      const float* p = prior_mu.ptr<float>(y);
+      float* m = mu_.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) {
+        if (std::isfinite(p[x]))
+          m[x] =
+              std::clamp(p[x], static_cast<float>(min_depth_m_), static_cast<float>(max_depth_m_));
+      }
+    }
+  }
+  sigma2_ = cv::Mat(size, CV_32F, cv::Scalar(sigma0 * sigma0));
+  a_ = cv::Mat(size, CV_32F, cv::Scalar(config_.a0));
+  b_ = cv::Mat(size, CV_32F, cv::Scalar(config_.b0));
+  count_ = cv::Mat(size, CV_8U, cv::Scalar(0));
+  // Texture: the patch standard deviation.
+  const int w = 2 * config_.patch_half_px + 1;
+  cv::Mat f, f2, mean, mean2;
+  gray.convertTo(f, CV_32F);
+  cv::boxFilter(f, mean, CV_32F, cv::Size(w, w));
+  cv::boxFilter(f.mul(f), mean2, CV_32F, cv::Size(w, w));
+  state_ = cv::Mat(size, CV_8U, cv::Scalar(kNoTexture));
+  const int border = config_.patch_half_px + 2;
+  const float min_var = static_cast<float>(config_.min_patch_stddev * config_.min_patch_stddev);
+  for (int y = border; y < size.height - border; ++y) {
+    const float* m = mean.ptr<float>(y);
+    const float* m2 = mean2.ptr<float>(y);
+    uchar* s = state_.ptr<uchar>(y);
+    for (int x = border; x < size.width - border; ++x) {
+      if (m2[x] - m[x] * m[x] >= min_var && min_var >= 0.f) s[x] = kActive;
+    }
+  }
+}
+
+int DepthFilter::countState(PixelState s) const {
+  int n = 0;
+  for (int y = 0; y < state_.rows; ++y) {
+    const uchar* p = state_.ptr<uchar>(y);
+    for (int x = 0; x < state_.cols; ++x) n += p[x] == s;
+  }
+  return n;
+}
+
+DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
+                                             const common::Transform& T_S_R) {
+  const auto t_start = std::chrono::steady_clock::now();
+  CV_Assert(source_gray.type() == CV_8UC1 && source_gray.size() == gray_[0].size());
+  UpdateStats stats;
+  const int half = config_.patch_half_px;
+  const int n_threads = config_.num_threads;
+
+  cv::Mat src[2];
+  src[0] = source_gray;
+  cv::pyrDown(src[0], src[1]);
+  PairGeometry g;
+  g.R_SR = T_S_R.linear();
+  g.t_SR = T_S_R.translation();
+  g.R_RS = g.R_SR.transpose();
+  g.c_R = -g.R_RS * g.t_SR;
+  g.min_source_depth = config_.min_source_depth_m;
+  const Intrinsics k0 = levelIntrinsics(camera_, src[0], 0);
+  const Intrinsics k1 = levelIntrinsics(camera_, src[1], 1);
+  const double border0 = half + 2, border1 = half + 1;
+  const double range = max_depth_m_ - min_depth_m_;
+
+  const int rows = gray_[0].rows, cols = gray_[0].cols;
+  cv::Mat z_lo(rows, cols, CV_32F), z_hi(rows, cols, CV_32F);
+  cv::Mat mode(rows, cols, CV_8U, cv::Scalar(0));  // 0 none, 1 narrow, 2 wide
+
+  // Pass A: each active pixel's search range and segment length.
+  parallelRows(rows, n_threads, [&](int y, int) {
+    const uchar* st = state_.ptr<uchar>(y);
+    const float* mu = mu_.ptr<float>(y);
+    const float* s2 = sigma2_.ptr<float>(y);
+    float* lo = z_lo.ptr<float>(y);
+    float* hi = z_hi.ptr<float>(y);
+    uchar* md = mode.ptr<uchar>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (st[x] != kActive) continue;
+      const double sigma = std::sqrt(static_cast<double>(s2[x]));
+      const double zl = std::max(mu[x] - config_.k_sigma * sigma, min_depth_m_);
+      const double zh = std::min(mu[x] + config_.k_sigma * sigma, max_depth_m_);
+      Eigen::Vector2d p0, p1;
+      if (!(zl < zh) || !epipolarSegment(g, k0, refRay(k0, x, y), zl, zh, border0, &p0, &p1))
+        continue;
+      lo[x] = static_cast<float>(zl);
+      hi[x] = static_cast<float>(zh);
+      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
+      md[x] = len > config_.coarse_threshold_px ? 2 : 1;
+    }
+  });
+
+  // Pass B: half-resolution search for each 2x2 block with a long segment.
+  const int rows1 = gray_[1].rows, cols1 = gray_[1].cols;
+  cv::Mat z_coarse(rows1, cols1, CV_32F, cv::Scalar(kNaN));
+  std::vector<int> coarse_counts(n_threads, 0);
+  parallelRows(rows1, n_threads, [&](int i, int thread) {
+    std::vector<float> scores(kMaxSamples);
+    float* zc = z_coarse.ptr<float>(i);
+    for (int j = 0; j < cols1; ++j) {
+      double zl = std::numeric_limits<double>::infinity(), zh = -zl;
+      for (int dy = 0; dy < 2; ++dy) {
+        const int y = 2 * i + dy;
+        if (y >= rows) continue;
+        for (int dx = 0; dx < 2; ++dx) {
+          const int x = 2 * j + dx;
+          if (x >= cols || mode.at<uchar>(y, x) != 2) continue;
+          zl = std::min(zl, static_cast<double>(z_lo.at<float>(y, x)));
+          zh = std::max(zh, static_cast<double>(z_hi.at<float>(y, x)));
+        }
+      }
+      if (!(zl < zh)) continue;
+      if (j < half + 1 || i < half + 1 || j >= cols1 - half - 1 || i >= rows1 - half - 1) continue;
+      RefPatch ref;
+      if (!loadRefPatch(gray_[1], j, i, half, &ref)) continue;
+      const Eigen::Vector3d f = refRay(k0, 2.0 * j, 2.0 * i);
+      Eigen::Vector2d p0, p1;
+      if (!epipolarSegment(g, k1, f, zl, zh, border1, &p0, &p1)) continue;
+      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
+      const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
+      const Eigen::Vector2d d =
+          len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
+      scanSegment(src[1], half, ref, p0, d, n, scores.data());
+      ++coarse_counts[thread];
+      const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc_coarse),
+                                static_cast<float>(config_.ambiguity_margin));
+      if (best < 0) continue;
+      zc[j] = static_cast<float>(triangulate(g, k1, f, p0 + best * d));
+    }
+  });
+
+  // Pass C: full-resolution search (own segment, or around the coarse match), sub-pixel
+  // refinement, triangulation and the Bayesian update.
+  struct Counts {
+    int searched = 0, matched = 0, converged = 0, diverged = 0;
+  };
+  std::vector<Counts> counts(n_threads);
+  const float theta_var = static_cast<float>(config_.theta_var_m2);
+  parallelRows(rows, n_threads, [&](int y, int thread) {
+    std::vector<float> scores(kMaxSamples);
+    Counts& c = counts[thread];
+    const uchar* md = mode.ptr<uchar>(y);
+    uchar* st = state_.ptr<uchar>(y);
+    float* mu = mu_.ptr<float>(y);
+    float* s2 = sigma2_.ptr<float>(y);
+    float* pa = a_.ptr<float>(y);
+    float* pb = b_.ptr<float>(y);
+    uchar* cnt = count_.ptr<uchar>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (md[x] == 0) continue;
+      const Eigen::Vector3d f = refRay(k0, x, y);
+      const double zl = z_lo.at<float>(y, x), zh = z_hi.at<float>(y, x);
+      Eigen::Vector2d p0, p1;
+      if (md[x] == 1) {
+        if (!epipolarSegment(g, k0, f, zl, zh, border0, &p0, &p1)) continue;
+      } else {
+        const double zc = z_coarse.at<float>(y / 2, x / 2);
+        if (!(zc >= zl && zc <= zh)) continue;
+        // The coarse match +- fine_radius_px along this pixel's epipolar line.
+        Eigen::Vector2d q0, q1;
+        if (!epipolarSegment(g, k0, f, zc, std::min(zc * 1.001, zh + 1e-6), 0.0, &q0, &q1))
+          continue;
+        Eigen::Vector2d dir = q1 - q0;
+        const double dl = dir.lpNorm<Eigen::Infinity>();
+        if (!(dl > 1e-12)) continue;
+        dir /= dl;
+        p0 = q0 - config_.fine_radius_px * dir;
+        p1 = q0 + config_.fine_radius_px * dir;
+        const Eigen::Vector2d lo(border0, border0), hi(cols - 1 - border0, rows - 1 - border0);
+        if ((p0.array() < lo.array()).any() || (p0.array() > hi.array()).any() ||
+            (p1.array() < lo.array()).any() || (p1.array() > hi.array()).any())
+          continue;
+      }
+      RefPatch ref;
+      if (!loadRefPatch(gray_[0], x, y, half, &ref)) continue;
+      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
+      const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
+      Eigen::Vector2d d = len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
+      if (len <= 1e-9) {
+        // A point-like segment: still search one pixel either way along the line.
+        Eigen::Vector2d q0, q1;
+        if (!epipolarSegment(g, k0, f, zl, zl * 1.001 + 1e-6, 0.0, &q0, &q1)) continue;
+        d = q1 - q0;
+        if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) continue;
+        d /= d.lpNorm<Eigen::Infinity>();
+      }
+      scanSegment(src[0], half, ref, p0, d, n, scores.data());
+      ++c.searched;
+      const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc),
+                                static_cast<float>(config_.ambiguity_margin));
+      if (best < 0) continue;
+      // Sub-pixel: parabola through bilinear scores one sample either side.
+      const Eigen::Vector2d qb = p0 + best * d;
+      const Eigen::Vector2d qm = qb - d, qp = qb + d;
+      const Eigen::Vector2d lo(half + 1, half + 1), hi(cols - half - 2, rows - half - 2);
+      double offset = 0.0;
+      if ((qm.array() >= lo.array()).all() && (qm.array() <= hi.array()).all() &&
+          (qp.array() >= lo.array()).all() && (qp.array() <= hi.array()).all()) {
+        const float sm = znccBilinear(src[0], qm.x(), qm.y(), half, ref);
+        const float s0 = znccBilinear(src[0], qb.x(), qb.y(), half, ref);
+        const float sp = znccBilinear(src[0], qp.x(), qp.y(), half, ref);
+        const float denom = sm - 2.f * s0 + sp;
+        if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -1.f, 1.f);
+      }
+      const Eigen::Vector2d q = qb + offset * d;
+      const double z = triangulate(g, k0, f, q);
+      if (!(z >= min_depth_m_ && z <= max_depth_m_)) continue;
+      // tau: the depth change for one pixel of disparity along the epipolar line.
+      const double z1 = triangulate(g, k0, f, q + d / d.norm());
+      const double tau = std::abs(z1 - z);
+      if (!(tau > 0.0) || !std::isfinite(tau)) continue;
+      PixelEstimate est{mu[x], s2[x], pa[x], pb[x]};
+      if (cnt[x] == 0) {
+        // The first measurement replaces the broad prior (a Gaussian approximation of the
+        // uniform prior would pull it towards the middle of the range); the Beta stays at
+        // the prior, one match says nothing about the inlier ratio.
+        est.mu = z;
+        est.sigma2 = config_.first_sigma_scale * config_.first_sigma_scale * tau * tau;
+      } else if (!bayesianUpdate(z, tau * tau, range, &est)) {
+        continue;
+      }
+      mu[x] = static_cast<float>(est.mu);
+      s2[x] = static_cast<float>(est.sigma2);
+      pa[x] = static_cast<float>(est.a);
+      pb[x] = static_cast<float>(est.b);
+      if (cnt[x] < 255) ++cnt[x];
+      ++c.matched;
+      const double rho = est.a / (est.a + est.b);
+      if (rho > config_.theta_inlier && s2[x] < theta_var) {
+        st[x] = kConverged;
+        ++c.converged;
+      } else if (rho < config_.theta_outlier) {
+        st[x] = kDiverged;
+        ++c.diverged;
+      }
+    }
+  });
+  for (int t = 0; t < n_threads; ++t) {
+    stats.searched += counts[t].searched;
+    stats.matched += counts[t].matched;
+    stats.newly_converged += counts[t].converged;
+    stats.newly_diverged += counts[t].diverged;
+    stats.coarse_searched += coarse_counts[t];
+  }
+  ++num_updates_;
+  stats.elapsed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
+  return stats;
+}
+
+}  // namespace depth
+}  // namespace active_mvs

@@ -1,0 +1,22 @@
+# Module `depth`: REMODE online multi-view stereo (depth filter, TV regularisation), the
+# paper's post-processing (section IV.B) and source selection (section V.E). No ROS.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc ximgproc)
+find_package(Threads REQUIRED)
+add_library(active_mvs_depth
+  src/depth/depth_filter.cpp
+  src/depth/synthetic_views.cpp
+  src/depth/tv_regularizer.cpp
+  src/depth/post_processing.cpp
+  src/depth/depth_estimator.cpp
+)
+target_include_directories(active_mvs_depth PUBLIC include)
+target_link_libraries(active_mvs_depth PUBLIC active_mvs_common ${OpenCV_LIBS} Threads::Threads)
+target_compile_options(active_mvs_depth PRIVATE -O3)
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_depth
+    test/unit/depth/test_depth_filter.cpp
+    test/unit/depth/test_tv_post.cpp
+  )
+  target_link_libraries(test_depth active_mvs_depth gtest_main)
+endif()

@@ -1,0 +1,134 @@
+#include "active_mvs/depth/tv_regularizer.h"
+
+#include <cmath>
+
+#include "active_mvs/common/image.h"
+
+namespace active_mvs {
+namespace depth {
+
+bool TvRegularizer::Config::isValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why != nullptr) *why = msg;
+    return false;
+  };
+  if (!(lambda > 0.0)) return fail("lambda must be > 0");
+  if (!(huber_eps >= 0.0)) return fail("huber_eps must be >= 0");
+  if (iterations < 0 || iterations > 10000) return fail("iterations must be in [0, 10000]");
+  if (!(edge_alpha >= 0.0)) return fail("edge_alpha must be >= 0");
+  if (!(edge_beta > 0.0)) return fail("edge_beta must be > 0");
+  return true;
+}
+
+cv::Mat TvRegularizer::edgeWeights(const cv::Mat& gray) const {
+  cv::Mat mag = common::gradientMagnitude(gray);
+  cv::Mat g(mag.size(), CV_32F);
+  const float alpha = static_cast<float>(config_.edge_alpha);
+  const float beta = static_cast<float>(config_.edge_beta);
+  for (int y = 0; y < mag.rows; ++y) {
+    const float* m = mag.ptr<float>(y);
+    float* o = g.ptr<float>(y);
+    for (int x = 0; x < mag.cols; ++x) o[x] = std::exp(-alpha * std::pow(m[x], beta));
+  }
+  return g;
+}
+
+cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g_in) const {
+  CV_Assert(f.type() == CV_32F && w.type() == CV_32F && w.size() == f.size());
+  const int rows = f.rows, cols = f.cols;
+  cv::Mat g = g_in.empty() ? cv::Mat(f.size(), CV_32F, cv::Scalar(1.f)) : g_in;
+  CV_Assert(g.type() == CV_32F && g.size() == f.size());
+  // Start from the data where there is data, from the mean of the data elsewhere.
+  double sum = 0.0;
+  int n = 0;
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      if (w.at<float>(y, x) > 0.f) {
+        sum += f.at<float>(y, x);
+        ++n;
+      }
+    }
+  }
+  const float fill = n > 0 ? static_cast<float>(sum / n) : 0.f;
+  cv::Mat u(f.size(), CV_32F), fd(f.size(), CV_32F), lw(f.size(), CV_32F);
+  const float lambda = static_cast<float>(config_.lambda);
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      const bool has = w.at<float>(y, x) > 0.f;
+      u.at<float>(y, x) = has ? f.at<float>(y, x) : fill;
+      fd.at<float>(y, x) = has ? f.at<float>(y, x) : 0.f;
+      lw.at<float>(y, x) = has ? lambda * w.at<float>(y, x) : 0.f;
+    }
+  }
+  cv::Mat u_bar = u.clone();
+  cv::Mat px(f.size(), CV_32F, cv::Scalar(0.f)), py(f.size(), CV_32F, cv::Scalar(0.f));
+  // Step sizes with tau * sigma * L^2 <= 1, L^2 = 8 for the forward-difference gradient.
+  const float sigma = 0.5f, tau = 0.25f;
+  const float eps = static_cast<float>(config_.huber_eps);
+  const float huber_div = 1.f + sigma * eps;
+  for (int it = 0; it < config_.iterations; ++it) {
+    // Dual ascent: p <- proj_{|p| <= g}((p + sigma grad u_bar) / (1 + sigma eps)).
+    for (int y = 0; y < rows; ++y) {
+      const float* ub = u_bar.ptr<float>(y);
+      const float* ub_down = u_bar.ptr<float>(y + 1 < rows ? y + 1 : y);
+      const float* gg = g.ptr<float>(y);
+      float* pxr = px.ptr<float>(y);
+      float* pyr = py.ptr<float>(y);
+      const bool last_row = y + 1 >= rows;
+      for (int x = 0; x < cols; ++x) {
+        const float gx = x + 1 < cols ? ub[x + 1] - ub[x] : 0.f;
+        const float gy = last_row ? 0.f : ub_down[x] - ub[x];
+        const float qx = (pxr[x] + sigma * gx) / huber_div;
+        const float qy = (pyr[x] + sigma * gy) / huber_div;
+        const float norm = std::sqrt(qx * qx + qy * qy);
+        const float scale = norm > gg[x] ? gg[x] / norm : 1.f;
+        pxr[x] = qx * scale;
+        pyr[x] = qy * scale;
+      }
+    }
+    // Primal descent: u <- (u + tau div p + tau lw f) / (1 + tau lw); over-relaxation.
+    for (int y = 0; y < rows; ++y) {
+      const float* pxr = px.ptr<float>(y);
+      const float* pyr = py.ptr<float>(y);
+      const float* pyr_up = py.ptr<float>(y > 0 ? y - 1 : y);
+      const float* fr = fd.ptr<float>(y);
+      const float* lr = lw.ptr<float>(y);
+      float* ur = u.ptr<float>(y);
+      float* ubr = u_bar.ptr<float>(y);
+      for (int x = 0; x < cols; ++x) {
+        // Divergence, the negative adjoint of the forward-difference gradient.
+        float div = (x + 1 < cols ? pxr[x] : 0.f) - (x > 0 ? pxr[x - 1] : 0.f);
+        div += (y + 1 < rows ? pyr[x] : 0.f) - (y > 0 ? pyr_up[x] : 0.f);
+        const float u_old = ur[x];
+        const float u_new = (u_old + tau * div + tau * lr[x] * fr[x]) / (1.f + tau * lr[x]);
+        ur[x] = u_new;
+        ubr[x] = 2.f * u_new - u_old;
+      }
+    }
+  }
+  return u;
+}
+
+double TvRegularizer::energy(const cv::Mat& u, const cv::Mat& f, const cv::Mat& w,
+                             const cv::Mat& g) const {
+  const double eps = config_.huber_eps;
+  double e = 0.0;
+  for (int y = 0; y < u.rows; ++y) {
+    for (int x = 0; x < u.cols; ++x) {
+      const double gx = x + 1 < u.cols ? u.at<float>(y, x + 1) - u.at<float>(y, x) : 0.0;
+      const double gy = y + 1 < u.rows ? u.at<float>(y + 1, x) - u.at<float>(y, x) : 0.0;
+      const double n = std::sqrt(gx * gx + gy * gy);
+      const double huber = n <= eps ? n * n / (2.0 * eps) : n - eps / 2.0;
+      e += (g.empty() ? 1.0 : g.at<float>(y, x)) * huber;
+      const float wv = w.at<float>(y, x);
+      if (wv > 0.f) {
+        const double d = u.at<float>(y, x) - f.at<float>(y, x);
+        e += 0.5 * config_.lambda * wv * d * d;
+      }
+    }
+  }
+  return e;
+}
+
+}  // namespace depth
+}  // namespace active_mvs
