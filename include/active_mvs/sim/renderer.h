@@ -38,8 +38,8 @@ class Renderer {
     bool rgb = false;           ///< CV_8UC3 RGB output; false: mono8 (luminance)
     double near_m = 0.05;       ///< near clipping distance (depth is exact beyond it; no far plane)
     bool mipmaps = true;        ///< trilinear mipmapping of textures (false: bilinear)
-    double ambient = 0.45;      ///< ambient light in [0, 1]
-    double diffuse = 0.65;      ///< sun (Lambert) light in [0, 1]
+    double ambient = 0.5;       ///< ambient light in [0, 1]
+    double diffuse = 0.6;       ///< sun (Lambert) light in [0, 1]
     double noise_stddev = 0.0;  ///< Gaussian image noise in grey levels (0 = off)
     std::uint32_t noise_seed = 1;  ///< seed of the noise generator (deterministic sequence)
     int motion_blur_samples = 1;   ///< > 1: renderMotion averages this many poses (off by default)

@@ -92,7 +92,7 @@ struct Scene {
   AlignedBox target_box_W;    ///< bounds of the target structure (meshes with kTarget)
   common::Transform T_W_B_start = common::Transform::Identity();  ///< vehicle start pose
   Eigen::Vector3f sky_rgb{0.72f, 0.80f, 0.90f};                   ///< background colour in [0, 1]
-  Eigen::Vector3d sun_direction_W{0.4, 0.3, 0.85};  ///< towards the sun (normalised on use)
+  Eigen::Vector3d sun_direction_W{0.35, -0.55, 0.75};  ///< towards the sun (normalised on use)
 
   /// Total number of triangles (all meshes) / of the target structure only.
   std::size_t triangleCount() const;

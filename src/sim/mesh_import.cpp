@@ -1,0 +1,213 @@
+// Mesh files through assimp: every aiMesh becomes one Mesh in world coordinates with its
+// material's diffuse colour and diffuse texture (read with OpenCV, or decoded from an
+// embedded texture).
+#include <cmath>
+#include <sstream>
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <assimp/Importer.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "active_mvs/sim/scene.h"
+
+namespace active_mvs {
+namespace sim {
+namespace {
+
+constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                  aiProcess_GenSmoothNormals | aiProcess_FlipUVs |
+                                  aiProcess_SortByPType | aiProcess_ValidateDataStructure |
+                                  aiProcess_FindInvalidData | aiProcess_PreTransformVertices;
+
+/// Caps the work a hostile file can cause.
+constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
+
+std::string dirOf(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+/// Loads the diffuse texture of a material into the scene; returns its index, -1 if the
+/// material has none, -2 on error (message in *why).
+int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::string& base_dir,
+                        const std::string& source, Scene* scene, std::string* why) {
+  if (mat->GetTextureCount(aiTextureType_DIFFUSE) == 0) return -1;
+  aiString tex_path;
+  if (mat->GetTexture(aiTextureType_DIFFUSE, 0, &tex_path) != AI_SUCCESS) return -1;
+  std::string name(tex_path.C_Str());
+  cv::Mat bgr;
+  if (!name.empty() && name[0] == '*') {
+    // Embedded texture "*N".
+    char* end = nullptr;
+    const long idx = std::strtol(name.c_str() + 1, &end, 10);
+    if (end == name.c_str() + 1 || idx < 0 || idx >= static_cast<long>(ai->mNumTextures)) {
+      *why = source + ": material texture '" + name + "': no such embedded texture";
+      return -2;
+    }
+    const aiTexture* t = ai->mTextures[idx];
+    if (t->mHeight == 0) {
+      cv::Mat raw(1, static_cast<int>(t->mWidth), CV_8UC1, reinterpret_cast<void*>(t->pcData));
+      bgr = cv::imdecode(raw, cv::IMREAD_COLOR);
+    } else {
+      cv::Mat bgra(static_cast<int>(t->mHeight), static_cast<int>(t->mWidth), CV_8UC4,
+                   reinterpret_cast<void*>(t->pcData));  // aiTexel is b, g, r, a
+      cv::cvtColor(bgra, bgr, cv::COLOR_BGRA2BGR);
+    }
+  } else {
+    for (char& c : name) {
+      if (c == '\\') c = '/';
+    }
+    if (base_dir.empty()) {
+      *why = source + ": material texture '" + name + "': no directory to look it up in";
+      return -2;
+    }
+    const std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
+    bgr = cv::imread(path, cv::IMREAD_COLOR);
+    if (bgr.empty()) {
+      *why = source + ": material texture: cannot read image '" + path + "'";
+      return -2;
+    }
+    name = path;
+  }
+  if (bgr.empty()) {
+    *why = source + ": material texture '" + name + "': cannot decode the image";
+    return -2;
+  }
+  for (std::size_t i = 0; i < scene->textures.size(); ++i) {
+    if (scene->textures[i].name == name) return static_cast<int>(i);
+  }
+  Texture tex;
+  tex.name = name;
+  cv::cvtColor(bgr, tex.rgb, cv::COLOR_BGR2RGB);
+  scene->textures.push_back(tex);
+  return static_cast<int>(scene->textures.size()) - 1;
+}
+
+bool convertScene(const aiScene* ai, const std::string& source, const std::string& base_dir,
+                  const MeshPlacement& placement, Scene* scene, std::string* why) {
+  if (ai == nullptr || ai->mNumMeshes == 0) {
+    *why = source + ": the model has no meshes";
+    return false;
+  }
+  if (!placement.scale.allFinite() || (placement.scale.array() == 0.0).any() ||
+      !common::isValidTransform(placement.T_W_M)) {
+    *why = source + ": placement: scale must be finite and non-zero, pose a rigid transform";
+    return false;
+  }
+  Eigen::Matrix3d R_zup = Eigen::Matrix3d::Identity();
+  if (placement.y_up) R_zup << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // y up -> z up (x stays)
+  const Eigen::Matrix3d A = placement.T_W_M.linear() * R_zup.transpose() *
+                            placement.scale.asDiagonal() * R_zup;  // scale in the model frame
+  const Eigen::Matrix3d A_normal = A.inverse().transpose();
+  const Eigen::Vector3d t = placement.T_W_M.translation();
+  const bool mirror = A.determinant() < 0.0;
+  std::size_t total_vertices = 0;
+  std::size_t added = 0;
+  for (unsigned mi = 0; mi < ai->mNumMeshes; ++mi) {
+    const aiMesh* am = ai->mMeshes[mi];
+    if (am == nullptr || !(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) || am->mNumFaces == 0) {
+      continue;  // points and lines are not surfaces
+    }
+    total_vertices += am->mNumVertices;
+    if (total_vertices > kMaxVertices) {
+      *why = source + ": more than 20 million vertices";
+      return false;
+    }
+    Mesh mesh;
+    mesh.name = source + (am->mName.length > 0 ? std::string("#") + am->mName.C_Str() : "");
+    mesh.role = placement.role;
+    if (am->mMaterialIndex < ai->mNumMaterials) {
+      const aiMaterial* mat = ai->mMaterials[am->mMaterialIndex];
+      aiColor4D diffuse;
+      if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_DIFFUSE, &diffuse) == AI_SUCCESS) {
+        mesh.color_rgb = Eigen::Vector3f(diffuse.r, diffuse.g, diffuse.b);
+        if (!mesh.color_rgb.allFinite()) mesh.color_rgb.setConstant(0.7f);
+        mesh.color_rgb = mesh.color_rgb.cwiseMax(0.f).cwiseMin(1.f);
+      }
+      const int tex = loadMaterialTexture(ai, mat, base_dir, source, scene, why);
+      if (tex == -2) return false;
+      if (tex >= 0 && am->HasTextureCoords(0)) {
+        mesh.texture = tex;
+        // A textured material is usually white-lit: keep the texture's own colours.
+        if (mesh.color_rgb.maxCoeff() < 0.05f) mesh.color_rgb.setOnes();
+      }
+    }
+    mesh.positions_W.reserve(am->mNumVertices);
+    for (unsigned v = 0; v < am->mNumVertices; ++v) {
+      const aiVector3D& p = am->mVertices[v];
+      const Eigen::Vector3d p_W = A * Eigen::Vector3d(p.x, p.y, p.z) + t;
+      mesh.positions_W.push_back(p_W.cast<float>());
+      Eigen::Vector3d n = Eigen::Vector3d::UnitZ();
+      if (am->HasNormals()) {
+        const aiVector3D& an = am->mNormals[v];
+        n = A_normal * Eigen::Vector3d(an.x, an.y, an.z);
+        n = (n.allFinite() && n.norm() > 1e-12) ? n.normalized() : Eigen::Vector3d::UnitZ();
+      }
+      mesh.normals_W.push_back(n.cast<float>());
+      if (mesh.texture >= 0) {
+        const aiVector3D& uv = am->mTextureCoords[0][v];
+        mesh.uvs.emplace_back(uv.x, uv.y);
+      }
+    }
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices != 3) continue;
+      bool ok = true;
+      for (unsigned k = 0; k < 3; ++k) ok = ok && face.mIndices[k] < am->mNumVertices;
+      if (!ok) continue;
+      mesh.indices.push_back(face.mIndices[0]);
+      mesh.indices.push_back(mirror ? face.mIndices[2] : face.mIndices[1]);
+      mesh.indices.push_back(mirror ? face.mIndices[1] : face.mIndices[2]);
+    }
+    std::string reason;
+    if (!mesh.isValid(&reason)) {
+      *why = source + ": " + reason;
+      return false;
+    }
+    if (mesh.indices.empty()) continue;
+    scene->meshes.push_back(std::move(mesh));
+    ++added;
+  }
+  if (added == 0) {
+    *why = source + ": the model has no triangles";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Scene* scene,
+                    std::string* why) {
+  std::string reason;
+  Assimp::Importer importer;
+  const aiScene* ai = importer.ReadFile(path, kImportFlags);
+  if (ai == nullptr) {
+    reason = path + ": cannot load the model: " + importer.GetErrorString();
+  } else if (convertScene(ai, path, dirOf(path), placement, scene, &reason)) {
+    return true;
+  }
+  if (why != nullptr) *why = reason;
+  return false;
+}
+
+bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext_hint,
+                      const std::string& base_dir, const MeshPlacement& placement, Scene* scene,
+                      std::string* why) {
+  std::string reason;
+  const std::string source = "<memory." + ext_hint + ">";
+  Assimp::Importer importer;
+  const aiScene* ai = importer.ReadFileFromMemory(data, size, kImportFlags, ext_hint.c_str());
+  if (ai == nullptr) {
+    reason = source + ": cannot load the model: " + importer.GetErrorString();
+  } else if (convertScene(ai, source, base_dir, placement, scene, &reason)) {
+    return true;
+  }
+  if (why != nullptr) *why = reason;
+  return false;
+}
+
+}  // namespace sim
+}  // namespace active_mvs
