@@ -8,6 +8,10 @@ export AMVS_WS="${AMVS_WS:-${AMVS_ROOT}/.ws}"
 export PYTHON_EXECUTABLE=/usr/bin/python3
 # Keep ROS logs and test homes inside the workspace, not in $HOME.
 export ROS_HOME="${ROS_HOME:-${AMVS_WS}/ros_home}"
+# Everything runs on this machine: advertise the loopback address so that ROS nodes reach
+# each other even where the host name does not resolve (containers, chroots).
+if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then export ROS_IP=127.0.0.1; fi
+export ROS_MASTER_URI="${ROS_MASTER_URI:-http://127.0.0.1:11311}"
 export AMVS_JOBS="${AMVS_JOBS:-$(nproc 2>/dev/null || echo 2)}"
 
 amvs_now() { date +%s.%N; }
