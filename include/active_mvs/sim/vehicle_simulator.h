@@ -1,0 +1,127 @@
+/// \file
+/// The vehicle half of the simulator without ROS: dynamics, controller and reference
+/// generator stepped at a fixed physics rate on an integer tick clock, trajectory
+/// validation and collision bookkeeping. The ROS node (ros/mav_simulator.h) and the
+/// dynamics benchmark drive it; rendering is separate.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "active_mvs/common/se3.h"
+#include "active_mvs/sim/geometric_controller.h"
+#include "active_mvs/sim/reference_generator.h"
+#include "active_mvs/sim/vehicle_dynamics.h"
+#include "active_mvs/sim/vehicle_model.h"
+
+namespace active_mvs {
+namespace sim {
+
+/// Fixed-step vehicle simulation. Sim time is ticks / physics_rate_hz exactly, so two runs
+/// with the same inputs at the same ticks give bit-identical states. Not thread safe.
+class VehicleSimulator {
+ public:
+  struct Config {
+    double physics_rate_hz = 200.0;  ///< >= 200.
+    VehicleDynamics::Config dynamics;
+    GeometricController::Config controller;
+    ReferenceGenerator::Config reference;
+    /// Time constant of the ReferenceSmoother between the generator and the controller
+    /// [s]; 0 = none.
+    double reference_smoothing_s = 0.2;
+    /// Waypoints must lie inside this box; an empty box (the default) accepts any finite point.
+    Eigen::AlignedBox3d command_bounds_W;
+    /// After the first collision the vehicle holds where it is (the mission has failed).
+    bool hold_after_collision = true;
+    bool isValid(std::string* why) const;
+  };
+
+  /// Starts hovering at T_W_B_start (rotors at hover speed). The model and config must be
+  /// valid (asserted by the caller with isValid()).
+  VehicleSimulator(const VehicleModel& model, const Config& config, const CollisionMesh& scene,
+                   const common::Transform& T_W_B_start);
+  ~VehicleSimulator();
+
+  /// Checks and starts a trajectory from the current reference. Rejects (false, reason
+  /// in *why, counted) an empty list, a non-finite value or a point outside
+  /// command_bounds_W; the vehicle then holds its current position.
+  bool setTrajectory(const std::vector<Waypoint>& waypoints, std::string* why);
+  /// Holds at the current position and yaw.
+  void holdPosition();
+
+  /// One physics tick: reference, controller, dynamics, collision check.
+  void step();
+
+  uint64_t ticks() const { return ticks_; }
+  double time_s() const { return static_cast<double>(ticks_) / config_.physics_rate_hz; }
+  double dt_s() const { return 1.0 / config_.physics_rate_hz; }
+  const VehicleState& state() const { return dynamics_->state(); }
+  common::Transform T_W_B() const { return dynamics_->state().T_W_B(); }
+  /// The reference the controller tracks at the current tick (generator, then smoother).
+  const FlatReference& reference() const { return reference_; }
+  /// The last waypoint of the current trajectory (or the hold point).
+  FlatReference goal() const { return generator_.goal(); }
+  bool trajectoryFinished() const { return generator_.finished(time_s()); }
+  const VehicleModel& model() const { return model_; }
+  const Config& config() const { return config_; }
+
+  /// True once the vehicle has touched the scene or the ground (mission failed).
+  bool collided() const { return collision_steps_ > 0; }
+  const CollisionEvent& firstCollision() const { return first_collision_; }
+  /// Physics ticks spent in contact.
+  uint64_t collisionSteps() const { return collision_steps_; }
+  double pathLength_m() const { return path_length_m_; }
+  uint32_t acceptedTrajectories() const { return accepted_; }
+  uint32_t rejectedTrajectories() const { return rejected_; }
+
+ private:
+  VehicleModel model_;
+  Config config_;
+  std::unique_ptr<VehicleDynamics> dynamics_;
+  GeometricController controller_;
+  ReferenceGenerator generator_;
+  ReferenceSmoother smoother_;
+  FlatReference reference_;
+  uint64_t ticks_ = 0;
+  uint64_t collision_steps_ = 0;
+  CollisionEvent first_collision_;
+  double path_length_m_ = 0.0;
+  uint32_t accepted_ = 0;
+  uint32_t rejected_ = 0;
+};
+
+/// Lockstep between the simulator and the reconstruction pipeline: sim time may advance
+/// only while at most max_keyframes_behind keyframes (seen on `slam/keyframe`) are not yet
+/// acknowledged (on `depth/ack`, std_msgs/UInt32: an ack of id N acknowledges every
+/// keyframe with id <= N). Plain bookkeeping, no clock; not thread safe.
+class LockstepGate {
+ public:
+  struct Config {
+    bool enabled = false;
+    uint32_t max_keyframes_behind = 2;
+    bool isValid(std::string* why) const;
+  };
+  explicit LockstepGate(const Config& config) : config_(config) {}
+
+  void keyframePublished(uint32_t id);
+  void keyframeAcknowledged(uint32_t id);
+  /// Keyframes seen and not acknowledged.
+  size_t pending() const { return pending_.size(); }
+  /// False while the pipeline is more than max_keyframes_behind keyframes behind.
+  bool mayAdvance() const {
+    return !config_.enabled || pending_.size() <= config_.max_keyframes_behind;
+  }
+  const Config& config() const { return config_; }
+
+ private:
+  Config config_;
+  std::vector<uint32_t> pending_;  // sorted ids
+  int64_t last_ack_ = -1;
+};
+
+}  // namespace sim
+}  // namespace active_mvs
