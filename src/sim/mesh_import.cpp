@@ -1,8 +1,12 @@
 // Mesh files through assimp: every aiMesh becomes one Mesh in world coordinates with its
 // material's diffuse colour and diffuse texture (read with OpenCV, or decoded from an
 // embedded texture).
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -23,6 +27,44 @@ constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdentica
 
 /// Caps the work a hostile file can cause.
 constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
+
+/// Assimp trusts the element counts of a PLY header and reserves memory for them before
+/// reading: a 60-byte file claiming 1e11 vertices stalls it for a minute. Rejects headers
+/// whose element counts cannot fit in the bytes that follow (at least one byte each).
+bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
+  if (size < 4 || std::string(data, 4) != "ply\n") return true;  // not a PLY (or \r\n: rare)
+  const std::size_t limit = std::min<std::size_t>(size, 1 << 16);
+  const std::string head(data, limit);
+  const std::size_t end = head.find("end_header");
+  if (end == std::string::npos) {
+    *why = "PLY header has no end_header in its first 64 KiB";
+    return false;
+  }
+  const std::size_t body = size - std::min(size, end + 11);
+  std::istringstream lines(head.substr(0, end));
+  std::string line;
+  double total = 0.0;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string keyword, name;
+    double count = 0.0;
+    if (!(words >> keyword) || keyword != "element") continue;
+    if (!(words >> name >> count) || !(count >= 0.0)) {
+      *why = "PLY header: bad element line '" + line + "'";
+      return false;
+    }
+    total += count;
+  }
+  if (total > static_cast<double>(body)) {
+    std::ostringstream s;
+    s << "PLY header declares " << total << " elements but only " << body << " bytes follow";
+    *why = s.str();
+    return false;
+  }
+  return true;
+}
+
+bool fileExists(const std::string& path) { return std::ifstream(path).good(); }
 
 std::string dirOf(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
@@ -64,7 +106,7 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
       return -2;
     }
     const std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
-    bgr = cv::imread(path, cv::IMREAD_COLOR);
+    if (fileExists(path)) bgr = cv::imread(path, cv::IMREAD_COLOR);
     if (bgr.empty()) {
       *why = source + ": material texture: cannot read image '" + path + "'";
       return -2;
@@ -182,6 +224,22 @@ bool convertScene(const aiScene* ai, const std::string& source, const std::strin
 bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Scene* scene,
                     std::string* why) {
   std::string reason;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    if (why != nullptr) *why = path + ": cannot open the model file";
+    return false;
+  }
+  std::vector<char> head(1 << 16);
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  in.clear();
+  in.seekg(0, std::ios::end);
+  const std::size_t file_size = static_cast<std::size_t>(std::max<std::streamoff>(0, in.tellg()));
+  // The header check reads at most min(file_size, 64 KiB) bytes, all inside head.
+  std::string header_why;
+  if (!plyHeaderPlausible(head.data(), file_size, &header_why)) {
+    if (why != nullptr) *why = path + ": " + header_why;
+    return false;
+  }
   Assimp::Importer importer;
   const aiScene* ai = importer.ReadFile(path, kImportFlags);
   if (ai == nullptr) {
@@ -198,6 +256,14 @@ bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext
                       std::string* why) {
   std::string reason;
   const std::string source = "<memory." + ext_hint + ">";
+  if (data == nullptr || size == 0) {
+    if (why != nullptr) *why = source + ": empty buffer";
+    return false;
+  }
+  if (!plyHeaderPlausible(static_cast<const char*>(data), size, &reason)) {
+    if (why != nullptr) *why = source + ": " + reason;
+    return false;
+  }
   Assimp::Importer importer;
   const aiScene* ai = importer.ReadFileFromMemory(data, size, kImportFlags, ext_hint.c_str());
   if (ai == nullptr) {

@@ -156,7 +156,8 @@ void parseGround(const YAML::Node& node, const std::string& base_dir, Scene* sce
                                                   static_cast<std::uint64_t>(seed))});
     } else {
       const std::string path = resolve(base_dir, tex);
-      cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+      cv::Mat bgr;
+      if (std::ifstream(path).good()) bgr = cv::imread(path, cv::IMREAD_COLOR);
       if (bgr.empty()) throw FieldError{f + ".texture", "cannot read image '" + path + "'"};
       Texture t;
       t.name = path;

@@ -1,1 +1,213 @@
+// Scene tests: the scene YAML files, assimp models (assimp-testmodels), errors that name
+// the file and the field, ground-truth export.
+#include <cstdio>
+#include <fstream>
+
 #include <gtest/gtest.h>
+
+#include "active_mvs/sim/scene.h"
+
+namespace active_mvs {
+namespace sim {
+namespace {
+
+const std::string kScenes = AMVS_SCENES_DIR;
+const std::string kData = AMVS_TEST_DATA_DIR;
+const std::string kModels = AMVS_ASSIMP_MODELS_DIR;
+
+/// Parses yaml text (base dir: the test data) and returns the error ("" on success).
+std::string parseError(const std::string& yaml, Scene* out = nullptr) {
+  Scene scene;
+  std::string why;
+  const bool ok = parseScene(yaml, kData, "test.yaml", &scene, &why);
+  if (out != nullptr) *out = scene;
+  return ok ? std::string() : why;
+}
+
+const std::string kMinimal =
+    "bounding_box: {min: [-5, -5, 0], max: [5, 5, 5]}\n"
+    "start_pose: {position: [0, -3, 1], yaw_deg: 90}\n";
+
+TEST(SceneYaml, SmallSceneLoads) {
+  Scene scene;
+  std::string why;
+  ASSERT_TRUE(loadScene(kScenes + "/small.yaml", &scene, &why)) << why;
+  EXPECT_EQ(scene.name, "small");
+  EXPECT_TRUE(scene.isValid(&why)) << why;
+  EXPECT_TRUE(scene.target_box_W.min_W.isApprox(Eigen::Vector3d(-3, -2, 0)));
+  EXPECT_TRUE(scene.target_box_W.max_W.isApprox(Eigen::Vector3d(3, 2, 5)));
+  EXPECT_NEAR(scene.T_W_B_start.translation().y(), -6.0, 1e-12);
+  int ground = 0;
+  for (const Mesh& m : scene.meshes) {
+    if (m.role == MeshRole::kGround) {
+      ++ground;
+      EXPECT_GE(m.texture, 0);
+    }
+  }
+  EXPECT_EQ(ground, 1);
+  EXPECT_GT(scene.targetTriangleCount(), 10u);
+  // The collision soup without the ground has only the target triangles.
+  const TriangleSoup soup = mergeMeshes(scene, {MeshRole::kTarget, MeshRole::kOther});
+  EXPECT_EQ(soup.indices.size() / 3, scene.targetTriangleCount());
+}
+
+TEST(SceneYaml, GeneratorsAreDeterministic) {
+  Scene a, b;
+  std::string why;
+  ASSERT_TRUE(makeProceduralScene("small", {{"seed", 3}}, &a, &why)) << why;
+  ASSERT_TRUE(makeProceduralScene("small", {{"seed", 3}}, &b, &why)) << why;
+  ASSERT_EQ(a.textures.size(), b.textures.size());
+  for (std::size_t i = 0; i < a.textures.size(); ++i) {
+    EXPECT_EQ(cv::norm(a.textures[i].rgb, b.textures[i].rgb, cv::NORM_INF), 0.0);
+  }
+  Scene c;
+  ASSERT_TRUE(makeProceduralScene("small", {{"seed", 4}}, &c, &why)) << why;
+  EXPECT_GT(cv::norm(a.textures[1].rgb, c.textures[1].rgb, cv::NORM_L1), 0.0);
+}
+
+TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
+  {
+    Scene scene;
+    std::string why;
+    MeshPlacement placement;
+    placement.scale = Eigen::Vector3d::Constant(2.0);
+    placement.T_W_M.translation() << 10, 0, 1;
+    ASSERT_TRUE(appendMeshFile(kModels + "/OBJ/box.obj", placement, &scene, &why)) << why;
+    ASSERT_EQ(scene.meshes.size(), 1u);
+    EXPECT_EQ(scene.meshes[0].triangleCount(), 12u);
+    scene.updateTargetBox();
+    // box.obj is the unit cube around the origin: scaled by 2, moved to (10, 0, 1).
+    EXPECT_TRUE(scene.target_box_W.min_W.isApprox(Eigen::Vector3d(9, -1, 0), 1e-6));
+    EXPECT_TRUE(scene.target_box_W.max_W.isApprox(Eigen::Vector3d(11, 1, 2), 1e-6));
+  }
+  {
+    Scene scene;
+    std::string why;
+    ASSERT_TRUE(appendMeshFile(kModels + "/PLY/cube.ply", MeshPlacement(), &scene, &why)) << why;
+    EXPECT_EQ(scene.triangleCount(), 12u);
+  }
+  {
+    // Textured OBJ (five JPEG textures, Windows paths in the .mtl).
+    Scene scene;
+    std::string why;
+    ASSERT_TRUE(appendMeshFile(kModels + "/OBJ/spider.obj", MeshPlacement(), &scene, &why)) << why;
+    EXPECT_GT(scene.triangleCount(), 100u);
+    EXPECT_GE(scene.textures.size(), 3u);
+    int textured = 0;
+    for (const Mesh& m : scene.meshes) textured += m.texture >= 0 ? 1 : 0;
+    EXPECT_GT(textured, 0);
+  }
+  {
+    // COLLADA with a JPEG texture.
+    Scene scene;
+    std::string why;
+    MeshPlacement placement;
+    placement.y_up = true;
+    ASSERT_TRUE(appendMeshFile(kModels + "/Collada/sphere.dae", placement, &scene, &why)) << why;
+    EXPECT_GT(scene.triangleCount(), 100u);
+    EXPECT_TRUE(scene.isValid(&why) || why.find("bounding_box") != std::string::npos) << why;
+  }
+}
+
+TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
+  Scene scene;
+  std::string why;
+  EXPECT_FALSE(appendMeshFile(kData + "/missing_texture.obj", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("no_such_texture.png"), std::string::npos) << why;
+  EXPECT_FALSE(appendMeshFile(kData + "/no_such_model.obj", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("no_such_model.obj"), std::string::npos) << why;
+  EXPECT_FALSE(appendMeshFile(kData + "/broken.obj", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("broken.obj"), std::string::npos) << why;
+  const std::string garbage = "ply\nformat ascii 1.0\nelement vertex 99999999999\nend_header\n1 2";
+  EXPECT_FALSE(
+      appendMeshMemory(garbage.data(), garbage.size(), "ply", "", MeshPlacement(), &scene, &why));
+}
+
+TEST(SceneYaml, ErrorsNameTheFileAndTheField) {
+  Scene scene;
+  std::string why;
+  EXPECT_FALSE(loadScene(kData + "/nope.yaml", &scene, &why));
+  EXPECT_NE(why.find("nope.yaml"), std::string::npos) << why;
+
+  struct Case {
+    std::string yaml;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {"meshes: [ {file: [1, 2}\n", "malformed YAML"},
+      {"- 1\n- 2\n", "must be a map"},
+      {kMinimal + "meshes:\n  - {file: missing.obj}\n", "meshes[0].file"},
+      {kMinimal + "meshes:\n  - {file: missing_texture.obj}\n", "no_such_texture.png"},
+      {kMinimal + "meshes:\n  - {scale: 2}\n", "meshes[0].file: missing"},
+      {kMinimal + "meshes:\n  - {file: " + kModels + "/OBJ/box.obj, scale: 0}\n",
+       "meshes[0].scale"},
+      {kMinimal + "meshes:\n  - {file: " + kModels + "/OBJ/box.obj, scale: abc}\n",
+       "meshes[0].scale"},
+      {kMinimal + "meshes:\n  - {file: " + kModels + "/OBJ/box.obj, role: ground}\n",
+       "meshes[0].role"},
+      {kMinimal + "meshes:\n  - {file: " + kModels + "/OBJ/box.obj, colour: 1}\n",
+       "meshes[0].colour"},
+      {kMinimal + "generator: {type: cathedral}\n", "generator.type"},
+      {kMinimal + "generator: {type: church, towers: 3}\n", "generator.towers"},
+      {kMinimal + "generator: {type: small, texel_m: -1}\n", "generator.texel_m"},
+      {"bounding_box: {min: [0, 0, 0], max: [-1, 1, 1]}\ngenerator: {type: small}\n",
+       "bounding_box"},
+      {"bounding_box: {min: [0, 0], max: [1, 1, 1]}\ngenerator: {type: small}\n",
+       "bounding_box.min"},
+      {"generator: {type: small}\nstart_pose: {position: [50, 0, 1]}\n", "start_pose.position"},
+      {"generator: {type: small}\nstart_pose: {position: [0, 0, 1], yaw: 3}\n", "start_pose.yaw"},
+      {"generator: {type: small}\nground: {texture: missing.png}\n", "ground.texture"},
+      {"generator: {type: small}\nground: {size_m: -3}\n", "ground.size_m"},
+      {"generator: {type: small}\nsky_color: [2, 0, 0]\n", "sky_color"},
+      {"generator: {type: small}\nwind: 3\n", "wind"},
+      {"bounding_box: {min: [-5, -5, 0], max: [5, 5, 5]}\n", "meshes"},
+  };
+  for (const Case& c : cases) {
+    const std::string err = parseError(c.yaml);
+    EXPECT_NE(err.find(c.expected), std::string::npos) << "yaml:\n" << c.yaml << "error: " << err;
+    EXPECT_EQ(err.rfind("test.yaml", 0), 0u) << err;
+  }
+  // And a good one with a model file, a pose and the 'other' role.
+  Scene ok;
+  const std::string err = parseError(kMinimal + "meshes:\n  - {file: " + kModels +
+                                         "/OBJ/box.obj, position: [1, 2, 0.5], yaw_deg: 30, "
+                                         "role: other}\n  - {file: " +
+                                         kModels + "/PLY/cube.ply, scale: [1, 2, 3]}\n",
+                                     &ok);
+  EXPECT_EQ(err, "");
+  EXPECT_EQ(ok.meshes.size(), 2u);  // no ground: not asked for
+  EXPECT_EQ(ok.meshes[0].role, MeshRole::kOther);
+}
+
+TEST(GroundTruth, ExportsTargetMeshAndDenseSampleWithoutTheGround) {
+  Scene scene;
+  std::string why;
+  ASSERT_TRUE(makeProceduralScene("small", {}, &scene, &why)) << why;
+  const SurfaceSample sample = sampleTargetSurface(scene, 0.05);
+  // Area of the house: walls 2 * (6 + 4) * 3 + two gables 4 * 2 / 2 * 2 + roof 2 * 6 * sqrt(8).
+  const double area = 60.0 + 8.0 + 12.0 * std::sqrt(8.0);
+  EXPECT_NEAR(sample.points_W.size(), area / (0.05 * 0.05), 0.02 * area / (0.05 * 0.05));
+  for (const Eigen::Vector3f& p : sample.points_W) {
+    ASSERT_GE(p.z(), -1e-4f);
+    ASSERT_TRUE(scene.target_box_W.contains(p.cast<double>() * (1.0 - 1e-6)));
+  }
+  const std::string dir = ::testing::TempDir() + "/amvs_gt_test";
+  ASSERT_TRUE(exportGroundTruth(scene, dir, 0.1, &why)) << why;
+  for (const char* name : {"/target_mesh.ply", "/target_points.ply"}) {
+    std::ifstream in(dir + name, std::ios::binary);
+    ASSERT_TRUE(in.good()) << name;
+    std::string line;
+    std::getline(in, line);
+    EXPECT_EQ(line, "ply");
+  }
+  std::ifstream mesh(dir + "/target_mesh.ply", std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(mesh)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("element face " + std::to_string(scene.targetTriangleCount())),
+            std::string::npos);
+  EXPECT_FALSE(exportGroundTruth(scene, "/proc/no_such_dir/x", 0.1, &why));
+  EXPECT_NE(why.find("/proc/no_such_dir/x"), std::string::npos) << why;
+}
+
+}  // namespace
+}  // namespace sim
+}  // namespace active_mvs
