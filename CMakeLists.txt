@@ -127,7 +127,7 @@ if(CATKIN_ENABLE_TESTING)
   # Every launch file parses and names existing packages and nodes.
   roslaunch_add_file_check(launch)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
-  target_link_libraries(test_ros_conversions active_mvs_ros gtest_main)
+  target_link_libraries(test_ros_conversions active_mvs_ros gtest_main gtest)
 
   # Python unit test of the layering check itself (it must be able to fail).
   catkin_run_tests_target("pyunit" "check_layering" "rosunit-check_layering.xml"

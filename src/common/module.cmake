@@ -20,5 +20,5 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_image.cpp
     test/unit/common/test_mvs_heuristics.cpp
   )
-  target_link_libraries(test_common active_mvs_common gtest_main)
+  target_link_libraries(test_common active_mvs_common gtest_main gtest)
 endif()

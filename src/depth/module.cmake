@@ -18,5 +18,5 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/depth/test_depth_filter.cpp
     test/unit/depth/test_tv_post.cpp
   )
-  target_link_libraries(test_depth active_mvs_depth gtest_main)
+  target_link_libraries(test_depth active_mvs_depth gtest_main gtest)
 endif()

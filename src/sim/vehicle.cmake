@@ -26,7 +26,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/sim/test_vehicle_dynamics.cpp
     test/unit/sim/test_vehicle_simulator.cpp
   )
-  target_link_libraries(test_sim_vehicle active_mvs_sim gtest_main)
+  target_link_libraries(test_sim_vehicle active_mvs_sim gtest_main gtest)
   target_compile_definitions(test_sim_vehicle PRIVATE
     AMVS_URDF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/urdf")
 endif()
