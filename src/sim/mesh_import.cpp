@@ -8,6 +8,8 @@
 #include <sstream>
 #include <vector>
 
+#include <sys/stat.h>
+
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <assimp/Importer.hpp>
@@ -64,7 +66,11 @@ bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
   return true;
 }
 
-bool fileExists(const std::string& path) { return std::ifstream(path).good(); }
+/// A readable regular file (not a directory, device or FIFO that could block a reader).
+bool fileExists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && std::ifstream(path).good();
+}
 
 std::string dirOf(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
@@ -225,7 +231,7 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
                     std::string* why) {
   std::string reason;
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  if (!fileExists(path) || !in) {
     if (why != nullptr) *why = path + ": cannot open the model file";
     return false;
   }

@@ -223,7 +223,7 @@ std::vector<Opening> windowRow(double length_m, double total_m, double sill_m, d
 bool generateChurch(const GeneratorParams& given, Scene* scene, std::string* why) {
   Params p("church", given);
   const auto seed = static_cast<std::uint64_t>(p.get("seed", 1, 0, 1e9));
-  const double texel = p.get("texel_m", 0.025, 0.005, 0.5);
+  const double texel = p.get("texel_m", 0.025, 0.01, 0.5);
   const double detail = p.get("detail", 1.0, 0.0, 4.0);
   if (!p.ok(why)) return false;
 
@@ -360,7 +360,7 @@ bool generateChurch(const GeneratorParams& given, Scene* scene, std::string* why
 bool generateCapitol(const GeneratorParams& given, Scene* scene, std::string* why) {
   Params p("capitol", given);
   const auto seed = static_cast<std::uint64_t>(p.get("seed", 1, 0, 1e9));
-  const double texel = p.get("texel_m", 0.03, 0.005, 0.5);
+  const double texel = p.get("texel_m", 0.03, 0.01, 0.5);
   const double contrast = p.get("contrast", 0.015, 0.0, 0.5);
   const double segments_d = p.get("segments", 48, 8, 512);
   if (!p.ok(why)) return false;

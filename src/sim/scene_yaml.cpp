@@ -1,8 +1,11 @@
 // Scene YAML (format in docs/simulator.md). Every error names the file and the field.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
+
+#include <sys/stat.h>
 
 #include <yaml-cpp/yaml.h>
 #include <opencv2/imgcodecs.hpp>
@@ -157,7 +160,9 @@ void parseGround(const YAML::Node& node, const std::string& base_dir, Scene* sce
     } else {
       const std::string path = resolve(base_dir, tex);
       cv::Mat bgr;
-      if (std::ifstream(path).good()) bgr = cv::imread(path, cv::IMREAD_COLOR);
+      struct stat st;
+      if (stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode))
+        bgr = cv::imread(path, cv::IMREAD_COLOR);
       if (bgr.empty()) throw FieldError{f + ".texture", "cannot read image '" + path + "'"};
       Texture t;
       t.name = path;
@@ -269,6 +274,32 @@ void parseRoot(const YAML::Node& root, const std::string& base_dir, Scene* scene
   if (!scene->isValid(&why)) throw FieldError{"", why};
 }
 
+/// yaml-cpp parses flow collections recursively: "[[[[..." thousands deep overflows the
+/// stack. Returns the deepest [ / { nesting outside quotes and comments.
+int flowDepth(const std::string& text) {
+  int depth = 0, max_depth = 0;
+  char quote = 0;
+  bool comment = false;
+  for (char c : text) {
+    if (comment) {
+      comment = c != '\n';
+    } else if (quote != 0) {
+      if (c == quote) quote = 0;
+    } else if (c == '"' || c == '\'') {
+      quote = c;
+    } else if (c == '#') {
+      comment = true;
+    } else if (c == '[' || c == '{') {
+      max_depth = std::max(max_depth, ++depth);
+    } else if (c == ']' || c == '}') {
+      depth = std::max(0, depth - 1);
+    }
+  }
+  return max_depth;
+}
+
+constexpr int kMaxFlowDepth = 64;
+
 }  // namespace
 
 bool parseScene(const std::string& yaml_text, const std::string& base_dir,
@@ -277,6 +308,9 @@ bool parseScene(const std::string& yaml_text, const std::string& base_dir,
   scene->source_path = source_name;
   std::string reason;
   try {
+    if (flowDepth(yaml_text) > kMaxFlowDepth) {
+      throw FieldError{"", "[ ] / { } nested deeper than 64 levels"};
+    }
     const YAML::Node root = YAML::Load(yaml_text);
     if (!root.IsMap()) throw FieldError{"", "the document must be a map"};
     parseRoot(root, base_dir, scene);
@@ -297,7 +331,8 @@ bool parseScene(const std::string& yaml_text, const std::string& base_dir,
 
 bool loadScene(const std::string& yaml_path, Scene* scene, std::string* why) {
   std::ifstream in(yaml_path);
-  if (!in) {
+  struct stat st;
+  if (stat(yaml_path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || !in) {
     if (why != nullptr) *why = yaml_path + ": cannot open the scene file";
     return false;
   }

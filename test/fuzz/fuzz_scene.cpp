@@ -1,0 +1,57 @@
+// libFuzzer target for the scene loading paths (scripts/fuzz_scene builds and runs it).
+// Input: one mode byte, then the payload.
+//   'o' 'p' 'd' 's' 'f': a mesh file (OBJ, PLY, COLLADA, STL, OFF) through appendMeshMemory
+//   anything else:       scene YAML through parseScene (relative paths resolve in the
+//                        assimp-testmodels directory, so seeds can name real models)
+// The loaders must return false with a message, never crash, hang or leak.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "active_mvs/sim/scene.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace active_mvs::sim;
+  if (size < 1) return 0;
+  const char mode = static_cast<char>(data[0]);
+  const std::uint8_t* payload = data + 1;
+  const std::size_t n = size - 1;
+  Scene scene;
+  std::string why;
+  const char* ext = nullptr;
+  switch (mode) {
+    case 'o':
+      ext = "obj";
+      break;
+    case 'p':
+      ext = "ply";
+      break;
+    case 'd':
+      ext = "dae";
+      break;
+    case 's':
+      ext = "stl";
+      break;
+    case 'f':
+      ext = "off";
+      break;
+    default:
+      break;
+  }
+  bool ok = false;
+  if (ext != nullptr) {
+    ok = appendMeshMemory(payload, n, ext, "", MeshPlacement(), &scene, &why);
+  } else {
+    ok = parseScene(std::string(reinterpret_cast<const char*>(payload), n),
+                    "/usr/share/assimp/models", "fuzz.yaml", &scene, &why);
+  }
+  // Whatever loads must be a valid scene (or, for a bare mesh, valid meshes).
+  if (ok) {
+    for (const Mesh& m : scene.meshes) {
+      if (!m.isValid(&why)) __builtin_trap();
+    }
+  } else if (why.empty()) {
+    __builtin_trap();  // a failure must say why
+  }
+  return 0;
+}
