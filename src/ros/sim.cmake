@@ -4,3 +4,23 @@
 add_executable(bench_dynamics bench/dynamics.cpp)
 target_link_libraries(bench_dynamics active_mvs_sim)
 target_compile_definitions(bench_dynamics PRIVATE AMVS_URDF_DIR="${CMAKE_CURRENT_SOURCE_DIR}/urdf")
+
+# The simulator node: its server library and the 15-line main.
+add_library(active_mvs_ros_sim src/ros/mav_simulator.cpp)
+target_link_libraries(active_mvs_ros_sim PUBLIC active_mvs_ros active_mvs_sim ${catkin_LIBRARIES})
+add_dependencies(active_mvs_ros_sim ${PROJECT_NAME}_generate_messages_cpp)
+add_executable(mav_simulator_node src/nodes/mav_simulator_node.cpp)
+target_link_libraries(mav_simulator_node active_mvs_ros_sim)
+install(TARGETS active_mvs_ros_sim mav_simulator_node
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  # Trajectory message conversion (no roscore).
+  catkin_add_gtest(test_ros_mav_simulator test/unit/ros/test_mav_simulator.cpp)
+  target_link_libraries(test_ros_mav_simulator active_mvs_ros_sim gtest_main gtest)
+  # The node's contract on the small scene: images, camera_info, odometry, arrival, bad input.
+  add_rostest(test/integration/simulator.test DEPENDENCIES mav_simulator_node)
+endif()

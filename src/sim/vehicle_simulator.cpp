@@ -106,8 +106,12 @@ void VehicleSimulator::step() {
 }
 
 bool LockstepGate::Config::isValid(std::string* why) const {
-  if (enabled && max_keyframes_behind > 1000) {
+  if (max_keyframes_behind > 1000) {
     if (why) *why = "lockstep max_keyframes_behind must be <= 1000";
+    return false;
+  }
+  if (max_images_ahead > 1000) {
+    if (why) *why = "lockstep max_images_ahead must be <= 1000";
     return false;
   }
   return true;
@@ -122,6 +126,12 @@ void LockstepGate::keyframePublished(uint32_t id) {
 void LockstepGate::keyframeAcknowledged(uint32_t id) {
   last_ack_ = std::max<int64_t>(last_ack_, id);
   pending_.erase(pending_.begin(), std::upper_bound(pending_.begin(), pending_.end(), id));
+}
+
+void LockstepGate::imagePublished(uint64_t stamp_ns) { images_.push_back(stamp_ns); }
+
+void LockstepGate::imageProcessed(uint64_t stamp_ns) {
+  images_.erase(images_.begin(), std::upper_bound(images_.begin(), images_.end(), stamp_ns));
 }
 
 }  // namespace sim

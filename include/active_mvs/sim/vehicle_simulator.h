@@ -94,26 +94,46 @@ class VehicleSimulator {
   uint32_t rejected_ = 0;
 };
 
-/// Lockstep between the simulator and the reconstruction pipeline: sim time may advance
-/// only while at most max_keyframes_behind keyframes (seen on `slam/keyframe`) are not yet
-/// acknowledged (on `depth/ack`, std_msgs/UInt32: an ack of id N acknowledges every
-/// keyframe with id <= N). Plain bookkeeping, no clock; not thread safe.
+/// Lockstep between the simulator and the reconstruction pipeline (docs/simulator.md):
+/// - keyframes: sim time may advance only while at most max_keyframes_behind keyframes
+///   (seen on `slam/keyframe`) are not yet acknowledged (on `depth/ack`, std_msgs/UInt32:
+///   an ack of id N acknowledges every keyframe with id <= N);
+/// - images (optional, max_images_ahead > 0): a new stereo frame may be rendered only while
+///   at most max_images_ahead published frames are newer than the last one SLAM has
+///   reported (the stamp of `slam/pose`).
+/// Plain bookkeeping on ids and integer nanosecond stamps, no clock; not thread safe.
 class LockstepGate {
  public:
   struct Config {
     bool enabled = false;
     uint32_t max_keyframes_behind = 2;
+    uint32_t max_images_ahead = 0;  ///< 0: do not wait for SLAM on every image.
     bool isValid(std::string* why) const;
   };
   explicit LockstepGate(const Config& config) : config_(config) {}
 
   void keyframePublished(uint32_t id);
   void keyframeAcknowledged(uint32_t id);
+  void imagePublished(uint64_t stamp_ns);
+  /// SLAM has processed every image up to stamp_ns.
+  void imageProcessed(uint64_t stamp_ns);
+  /// Forgets every pending keyframe and image (a timeout override; ids stay monotonic).
+  void releaseAll() {
+    pending_.clear();
+    images_.clear();
+  }
   /// Keyframes seen and not acknowledged.
   size_t pending() const { return pending_.size(); }
+  /// Images published and not yet processed by SLAM.
+  size_t imagesAhead() const { return images_.size(); }
   /// False while the pipeline is more than max_keyframes_behind keyframes behind.
   bool mayAdvance() const {
     return !config_.enabled || pending_.size() <= config_.max_keyframes_behind;
+  }
+  /// False while SLAM lags more than max_images_ahead images (always true when off).
+  bool mayRenderImage() const {
+    return !config_.enabled || config_.max_images_ahead == 0 ||
+           images_.size() < config_.max_images_ahead;
   }
   const Config& config() const { return config_; }
 
@@ -121,6 +141,7 @@ class LockstepGate {
   Config config_;
   std::vector<uint32_t> pending_;  // sorted ids
   int64_t last_ack_ = -1;
+  std::vector<uint64_t> images_;  // stamps in publishing order
 };
 
 }  // namespace sim

@@ -218,10 +218,28 @@ TEST(LockstepGate, PausesWhenTooFarBehind) {
   EXPECT_EQ(gate.pending(), 0u);
   gate.keyframePublished(4);  // late duplicate of an acknowledged one
   EXPECT_EQ(gate.pending(), 0u);
+  EXPECT_TRUE(gate.mayRenderImage());  // image gating is off by default
   config.enabled = false;
   LockstepGate off(config);
   for (uint32_t i = 0; i < 10; ++i) off.keyframePublished(i);
   EXPECT_TRUE(off.mayAdvance());
+}
+
+TEST(LockstepGate, WaitsForSlamOnImagesWhenAsked) {
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_images_ahead = 2;
+  LockstepGate gate(config);
+  EXPECT_TRUE(gate.mayRenderImage());
+  gate.imagePublished(100);
+  EXPECT_TRUE(gate.mayRenderImage());
+  gate.imagePublished(200);
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.imageProcessed(150);  // covers the first one only
+  EXPECT_TRUE(gate.mayRenderImage());
+  EXPECT_EQ(gate.imagesAhead(), 1u);
+  gate.imageProcessed(200);
+  EXPECT_EQ(gate.imagesAhead(), 0u);
 }
 
 }  // namespace

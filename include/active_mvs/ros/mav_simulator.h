@@ -1,0 +1,121 @@
+/// \file
+/// MavSimulatorServer: the simulated world as a ROS node. Owns the sim clock (publishes
+/// /clock), flies the hexacopter (sim::VehicleSimulator) along `command/trajectory`, renders
+/// the stereo pair (sim::StereoRenderer) at the camera rate and publishes images,
+/// camera_info, ground-truth odometry and depth, tf and `sim/status`. docs/simulator.md
+/// lists topics and parameters.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <geometry_msgs/PoseStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <std_msgs/UInt32.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <trajectory_msgs/MultiDOFJointTrajectory.h>
+
+#include "active_mvs/Keyframe.h"
+#include "active_mvs/common/pinhole_camera.h"
+#include "active_mvs/sim/reference_generator.h"
+#include "active_mvs/sim/vehicle_simulator.h"
+
+namespace active_mvs {
+
+namespace sim {
+class StereoRenderer;
+struct Scene;
+}  // namespace sim
+
+/// Converts a MultiDOFJointTrajectory (first transform of each point: position and yaw of
+/// the rotation; first velocity, if any, caps the speed there) to waypoints. False (reason
+/// in *why) for an empty trajectory, a point without transforms or a non-finite or zero
+/// quaternion. Bounds are checked later by VehicleSimulator::setTrajectory.
+bool waypointsFromTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg,
+                             std::vector<sim::Waypoint>* waypoints, std::string* why);
+
+/// The simulator node. Single-threaded: run() steps the physics and spins the callbacks.
+///
+/// Subscribes: `command/trajectory`, `slam/keyframe` and `depth/ack` (std_msgs/UInt32,
+///             lockstep), `slam/pose` (lockstep on images, optional).
+/// Publishes:  `/clock`, `stereo/{left,right}/image_raw`, `stereo/{left,right}/camera_info`,
+///             `ground_truth/odometry`, `ground_truth/depth` (optional), tf, `sim/status`.
+class MavSimulatorServer {
+ public:
+  struct Config {
+    std::string scene_path;           ///< scene YAML (required)
+    std::string urdf_path;            ///< vehicle URDF (required)
+    double camera_rate_hz = 10.0;     ///< must divide physics_rate_hz
+    double odometry_rate_hz = 100.0;  ///< odometry and world->base_link tf
+    double clock_rate_hz = 100.0;     ///< /clock (also published before every image)
+    double status_rate_hz = 2.0;      ///< sim/status (and at once on a collision)
+    double real_time_factor = 1.0;    ///< sim s per wall s; <= 0: as fast as possible
+    int image_width_px = 752;
+    int image_height_px = 480;
+    double hfov_deg = 90.0;
+    bool rgb = false;  ///< rgb8 images; false: mono8
+    bool publish_depth = true;
+    double image_noise_stddev = 0.0;  ///< grey levels, Gaussian, seeded
+    uint32_t seed = 1;                ///< image noise and dynamics disturbance
+    double lockstep_timeout_s = 0.0;  ///< wall s to wait before overriding; 0: forever
+    std::string world_frame = "world";
+    std::string body_frame = "base_link";
+    std::string left_frame = "camera_left_optical";
+    std::string right_frame = "camera_right_optical";
+    sim::VehicleSimulator::Config vehicle;
+    sim::LockstepGate::Config lockstep;
+    bool isValid(std::string* why) const;
+  };
+
+  /// Loads parameters, the URDF and the scene and creates the renderer; on any error logs
+  /// it (file and field) and throws std::invalid_argument (the node exits non-zero).
+  MavSimulatorServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private);
+  ~MavSimulatorServer();
+
+  /// Runs the simulation until ROS shuts down.
+  void run();
+
+ private:
+  void loadConfig();
+  void trajectoryCallback(const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg);
+  void keyframeCallback(const KeyframeConstPtr& msg);
+  void ackCallback(const std_msgs::UInt32ConstPtr& msg);
+  void slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg);
+  /// Blocks (spinning) while the lockstep gate holds sim time; false if ROS shut down.
+  bool waitForPipeline(bool need_image);
+  void publishClock(const ros::Time& stamp);
+  void publishOdometry(const ros::Time& stamp);
+  void publishImages(const ros::Time& stamp);
+  void publishStatus(const ros::Time& stamp);
+  ros::Time simTime() const;
+
+  ros::NodeHandle nh_;
+  ros::NodeHandle nh_private_;
+  Config config_;
+  sim::VehicleModel model_;
+  std::unique_ptr<sim::Scene> scene_;
+  std::unique_ptr<sim::VehicleSimulator> sim_;
+  std::unique_ptr<sim::StereoRenderer> renderer_;
+  sim::LockstepGate gate_{sim::LockstepGate::Config()};
+  common::PinholeCamera camera_;
+
+  ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_;
+  ros::Publisher clock_pub_, left_pub_, right_pub_, left_info_pub_, right_info_pub_;
+  ros::Publisher odometry_pub_, depth_pub_, status_pub_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  tf2_ros::StaticTransformBroadcaster static_tf_broadcaster_;
+
+  uint64_t camera_every_ = 1, odometry_every_ = 1, clock_every_ = 1, status_every_ = 1;
+  uint64_t images_published_ = 0;
+  uint32_t rejected_trajectories_ = 0;
+  uint32_t lockstep_overrides_ = 0;
+  uint64_t lockstep_waits_ = 0;
+  bool collision_reported_ = false;
+  std::string last_rejection_;
+};
+
+}  // namespace active_mvs

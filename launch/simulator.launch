@@ -1,0 +1,23 @@
+<launch>
+  <!-- The simulator alone: Bullet hexacopter, OSMesa stereo camera, sim clock.
+       roslaunch active_mvs simulator.launch scene:=church real_time_factor:=1.0 -->
+  <arg name="scene" default="church"/>
+  <arg name="scene_file" default="$(find active_mvs)/scenes/$(arg scene).yaml"/>
+  <arg name="urdf" default="$(find active_mvs)/urdf/hexacopter.urdf"/>
+  <arg name="config" default="$(find active_mvs)/config/simulator.yaml"/>
+  <arg name="real_time_factor" default="1.0"/>
+  <arg name="lockstep" default="false"/>
+  <arg name="namespace" default="/"/>
+  <param name="/use_sim_time" value="true"/>
+  <group ns="$(arg namespace)">
+    <param name="robot_description" textfile="$(arg urdf)"/>
+    <node pkg="active_mvs" type="mav_simulator_node" name="mav_simulator" output="screen"
+          required="true">
+      <rosparam command="load" file="$(arg config)"/>
+      <param name="scene" value="$(arg scene_file)"/>
+      <param name="urdf" value="$(arg urdf)"/>
+      <param name="real_time_factor" value="$(arg real_time_factor)"/>
+      <param name="lockstep/enabled" value="$(arg lockstep)"/>
+    </node>
+  </group>
+</launch>

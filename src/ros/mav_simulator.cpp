@@ -1,0 +1,509 @@
+#include "active_mvs/ros/mav_simulator.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <cv_bridge/cv_bridge.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <rosgraph_msgs/Clock.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include "active_mvs/MissionStatus.h"
+#include "active_mvs/ros/conversions.h"
+#include "active_mvs/sim/renderer.h"
+#include "active_mvs/sim/scene.h"
+
+namespace active_mvs {
+
+namespace {
+
+// Reads an optional parameter; throws on a value of the wrong type (never falls back).
+template <typename T>
+void readParam(const ros::NodeHandle& nh, const std::string& name, T* value) {
+  if (!nh.hasParam(name)) return;
+  if (!nh.getParam(name, *value)) {
+    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
+  }
+}
+
+void readUnsigned(const ros::NodeHandle& nh, const std::string& name, uint32_t* value) {
+  int v = static_cast<int>(*value);
+  readParam(nh, name, &v);
+  if (v < 0) throw std::invalid_argument("parameter ~" + name + " must be >= 0");
+  *value = static_cast<uint32_t>(v);
+}
+
+void readVector3(const ros::NodeHandle& nh, const std::string& name, Eigen::Vector3d* value) {
+  if (!nh.hasParam(name)) return;
+  std::vector<double> v;
+  if (!nh.getParam(name, v) || v.size() != 3) {
+    throw std::invalid_argument("parameter ~" + name + " must be a list of 3 numbers");
+  }
+  *value = Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+// Ticks between two events of rate_hz at the physics rate (at least 1).
+uint64_t ticksPer(double physics_rate_hz, double rate_hz) {
+  return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(physics_rate_hz / rate_hz)));
+}
+
+geometry_msgs::TransformStamped transformMsg(const common::Transform& T, const ros::Time& stamp,
+                                             const std::string& parent, const std::string& child) {
+  geometry_msgs::TransformStamped msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = parent;
+  msg.child_frame_id = child;
+  const geometry_msgs::Pose pose = ros_conv::poseFromTransform(T);
+  msg.transform.translation.x = pose.position.x;
+  msg.transform.translation.y = pose.position.y;
+  msg.transform.translation.z = pose.position.z;
+  msg.transform.rotation = pose.orientation;
+  return msg;
+}
+
+double yawOfQuaternion(const Eigen::Quaterniond& q) {
+  const Eigen::Vector3d x = q * Eigen::Vector3d::UnitX();
+  return std::atan2(x.y(), x.x());
+}
+
+}  // namespace
+
+bool waypointsFromTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg,
+                             std::vector<sim::Waypoint>* waypoints, std::string* why) {
+  waypoints->clear();
+  if (msg.points.empty()) {
+    *why = "empty trajectory (no points)";
+    return false;
+  }
+  for (size_t i = 0; i < msg.points.size(); ++i) {
+    const trajectory_msgs::MultiDOFJointTrajectoryPoint& point = msg.points[i];
+    if (point.transforms.empty()) {
+      *why = "point " + std::to_string(i) + " has no transform";
+      return false;
+    }
+    const geometry_msgs::Transform& tf = point.transforms[0];
+    sim::Waypoint w;
+    w.p_W = Eigen::Vector3d(tf.translation.x, tf.translation.y, tf.translation.z);
+    const Eigen::Quaterniond q(tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z);
+    if (!w.p_W.allFinite()) {
+      *why = "point " + std::to_string(i) + " has a non-finite position";
+      return false;
+    }
+    if (!q.coeffs().allFinite() || q.norm() < 1e-6) {
+      *why = "point " + std::to_string(i) + " has a non-finite or zero quaternion";
+      return false;
+    }
+    w.yaw_rad = yawOfQuaternion(q.normalized());
+    if (!point.velocities.empty()) {
+      const geometry_msgs::Vector3& v = point.velocities[0].linear;
+      w.has_velocity = true;
+      w.v_W = Eigen::Vector3d(v.x, v.y, v.z);
+      if (!w.v_W.allFinite()) {
+        *why = "point " + std::to_string(i) + " has a non-finite velocity";
+        return false;
+      }
+    }
+    waypoints->push_back(w);
+  }
+  return true;
+}
+
+bool MavSimulatorServer::Config::isValid(std::string* why) const {
+  std::ostringstream err;
+  const double physics = vehicle.physics_rate_hz;
+  std::string sub;
+  if (scene_path.empty())
+    err << "~scene (the scene YAML path) is required";
+  else if (urdf_path.empty())
+    err << "~urdf (the vehicle URDF path) is required";
+  else if (!vehicle.isValid(&sub))
+    err << sub;
+  else if (!lockstep.isValid(&sub))
+    err << sub;
+  else if (!(camera_rate_hz > 0.0 && camera_rate_hz <= physics))
+    err << "camera_rate_hz must be in (0, physics_rate_hz], got " << camera_rate_hz;
+  else if (std::abs(physics / camera_rate_hz - std::round(physics / camera_rate_hz)) > 1e-9)
+    err << "camera_rate_hz (" << camera_rate_hz << ") must divide physics_rate_hz (" << physics
+        << ")";
+  else if (!(odometry_rate_hz > 0.0 && odometry_rate_hz <= physics))
+    err << "odometry_rate_hz must be in (0, physics_rate_hz]";
+  else if (!(clock_rate_hz > 0.0 && clock_rate_hz <= physics))
+    err << "clock_rate_hz must be in (0, physics_rate_hz]";
+  else if (!(status_rate_hz > 0.0 && status_rate_hz <= physics))
+    err << "status_rate_hz must be in (0, physics_rate_hz]";
+  else if (!std::isfinite(real_time_factor))
+    err << "real_time_factor must be finite";
+  else if (image_width_px < 16 || image_height_px < 16 || image_width_px > 8192 ||
+           image_height_px > 8192)
+    err << "image_width_px and image_height_px must be in [16, 8192]";
+  else if (!(hfov_deg > 1.0 && hfov_deg < 179.0))
+    err << "hfov_deg must be in (1, 179)";
+  else if (!(image_noise_stddev >= 0.0 && image_noise_stddev < 100.0))
+    err << "image_noise_stddev must be in [0, 100)";
+  else if (!(lockstep_timeout_s >= 0.0))
+    err << "lockstep/timeout_s must be >= 0";
+  else if (world_frame.empty() || body_frame.empty() || left_frame.empty() || right_frame.empty())
+    err << "frame names must not be empty";
+  if (err.tellp() == 0) return true;
+  if (why) *why = err.str();
+  return false;
+}
+
+void MavSimulatorServer::loadConfig() {
+  const ros::NodeHandle& p = nh_private_;
+  Config& c = config_;
+  readParam(p, "scene", &c.scene_path);
+  readParam(p, "urdf", &c.urdf_path);
+  readParam(p, "camera_rate_hz", &c.camera_rate_hz);
+  readParam(p, "odometry_rate_hz", &c.odometry_rate_hz);
+  readParam(p, "clock_rate_hz", &c.clock_rate_hz);
+  readParam(p, "status_rate_hz", &c.status_rate_hz);
+  readParam(p, "real_time_factor", &c.real_time_factor);
+  readParam(p, "image_width_px", &c.image_width_px);
+  readParam(p, "image_height_px", &c.image_height_px);
+  readParam(p, "hfov_deg", &c.hfov_deg);
+  readParam(p, "rgb", &c.rgb);
+  readParam(p, "publish_depth", &c.publish_depth);
+  readParam(p, "image_noise_stddev", &c.image_noise_stddev);
+  readUnsigned(p, "seed", &c.seed);
+  readParam(p, "world_frame", &c.world_frame);
+  readParam(p, "body_frame", &c.body_frame);
+  readParam(p, "left_frame", &c.left_frame);
+  readParam(p, "right_frame", &c.right_frame);
+  sim::VehicleSimulator::Config& v = c.vehicle;
+  readParam(p, "physics_rate_hz", &v.physics_rate_hz);
+  readParam(p, "max_speed_m_s", &v.reference.max_speed_m_s);
+  readParam(p, "max_yaw_rate_rad_s", &v.reference.max_yaw_rate_rad_s);
+  readParam(p, "max_acceleration_m_s2", &v.reference.max_acceleration_m_s2);
+  readParam(p, "stop_angle_rad", &v.reference.stop_angle_rad);
+  readParam(p, "reference_smoothing_s", &v.reference_smoothing_s);
+  readParam(p, "disturbance_force_stddev_N", &v.dynamics.disturbance_force_stddev_N);
+  readParam(p, "contact_distance_m", &v.dynamics.contact_distance_m);
+  readParam(p, "hold_after_collision", &v.hold_after_collision);
+  readVector3(p, "controller/position_gain", &v.controller.position_gain);
+  readVector3(p, "controller/velocity_gain", &v.controller.velocity_gain);
+  readVector3(p, "controller/attitude_gain", &v.controller.attitude_gain);
+  readVector3(p, "controller/angular_rate_gain", &v.controller.angular_rate_gain);
+  readParam(p, "controller/max_tilt_rad", &v.controller.max_tilt_rad);
+  readParam(p, "lockstep/enabled", &c.lockstep.enabled);
+  readUnsigned(p, "lockstep/max_keyframes_behind", &c.lockstep.max_keyframes_behind);
+  readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
+  readParam(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
+  v.dynamics.seed = c.seed;
+}
+
+MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
+    : nh_(nh), nh_private_(nh_private) {
+  std::string why;
+  try {
+    loadConfig();
+  } catch (const std::invalid_argument& e) {
+    ROS_FATAL_STREAM("mav_simulator: " << e.what());
+    throw;
+  }
+  if (!config_.isValid(&why)) {
+    ROS_FATAL_STREAM("mav_simulator: invalid parameter: " << why);
+    throw std::invalid_argument(why);
+  }
+  if (!sim::loadVehicleModelFromUrdfFile(config_.urdf_path, &model_, &why)) {
+    ROS_FATAL_STREAM("mav_simulator: vehicle: " << why);
+    throw std::invalid_argument(why);
+  }
+  scene_.reset(new sim::Scene);
+  if (!sim::loadScene(config_.scene_path, scene_.get(), &why)) {
+    ROS_FATAL_STREAM("mav_simulator: scene: " << why);
+    throw std::invalid_argument(why);
+  }
+  // Collisions: every mesh but the ground, which is a Bullet plane.
+  const sim::TriangleSoup soup =
+      sim::mergeMeshes(*scene_, {sim::MeshRole::kTarget, sim::MeshRole::kOther});
+  sim::CollisionMesh collision;
+  collision.vertices_W = soup.positions_W;
+  for (size_t i = 0; i + 2 < soup.indices.size(); i += 3) {
+    collision.triangles.emplace_back(soup.indices[i], soup.indices[i + 1], soup.indices[i + 2]);
+  }
+  if (!collision.isValid(&why)) {
+    ROS_FATAL_STREAM("mav_simulator: scene " << config_.scene_path << ": " << why);
+    throw std::invalid_argument(why);
+  }
+  config_.vehicle.dynamics.ground_plane = scene_->ground.enabled;
+  config_.vehicle.dynamics.ground_height_m = scene_->ground.height_m;
+  config_.vehicle.command_bounds_W =
+      Eigen::AlignedBox3d(scene_->bounding_box_W.min_W, scene_->bounding_box_W.max_W);
+  sim_.reset(new sim::VehicleSimulator(model_, config_.vehicle, collision, scene_->T_W_B_start));
+
+  camera_ = common::PinholeCamera::fromHorizontalFov(
+      config_.image_width_px, config_.image_height_px, config_.hfov_deg * M_PI / 180.0);
+  sim::StereoRigConfig rig;
+  rig.camera = camera_;
+  rig.T_B_CL = model_.T_B_Cl;
+  rig.T_B_CR = model_.T_B_Cr;
+  sim::Renderer::Config render_config;
+  render_config.rgb = config_.rgb;
+  render_config.noise_stddev = config_.image_noise_stddev;
+  render_config.noise_seed = config_.seed;
+  renderer_ = sim::StereoRenderer::create(rig, *scene_, render_config, &why);
+  if (!renderer_) {
+    ROS_FATAL_STREAM("mav_simulator: renderer: " << why);
+    throw std::invalid_argument(why);
+  }
+  gate_ = sim::LockstepGate(config_.lockstep);
+
+  const double physics = config_.vehicle.physics_rate_hz;
+  camera_every_ = ticksPer(physics, config_.camera_rate_hz);
+  odometry_every_ = ticksPer(physics, config_.odometry_rate_hz);
+  clock_every_ = ticksPer(physics, config_.clock_rate_hz);
+  status_every_ = ticksPer(physics, config_.status_rate_hz);
+
+  ROS_INFO_STREAM("mav_simulator: scene "
+                  << scene_->name << " (" << config_.scene_path << ", " << scene_->triangleCount()
+                  << " triangles, " << collision.triangles.size() << " for collisions), vehicle "
+                  << model_.name << " (" << config_.urdf_path << ", " << model_.mass_kg << " kg, "
+                  << model_.rotors.size() << " rotors, baseline " << model_.baselineM() << " m)");
+  ROS_INFO_STREAM("mav_simulator: physics "
+                  << physics << " Hz, camera " << physics / camera_every_ << " Hz "
+                  << camera_.width() << "x" << camera_.height() << " hfov " << config_.hfov_deg
+                  << " deg, odometry " << physics / odometry_every_ << " Hz, clock "
+                  << physics / clock_every_ << " Hz, real_time_factor " << config_.real_time_factor
+                  << (config_.real_time_factor <= 0 ? " (as fast as possible)" : "") << ", limits "
+                  << config_.vehicle.reference.max_speed_m_s << " m/s "
+                  << config_.vehicle.reference.max_yaw_rate_rad_s << " rad/s, lockstep "
+                  << (config_.lockstep.enabled ? "on" : "off") << " (max_keyframes_behind "
+                  << config_.lockstep.max_keyframes_behind << ", max_images_ahead "
+                  << config_.lockstep.max_images_ahead << ", timeout_s "
+                  << config_.lockstep_timeout_s << "), seed " << config_.seed << ", GL "
+                  << renderer_->renderer().glInfo());
+
+  clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  left_pub_ = nh_.advertise<sensor_msgs::Image>("stereo/left/image_raw", 5);
+  right_pub_ = nh_.advertise<sensor_msgs::Image>("stereo/right/image_raw", 5);
+  left_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("stereo/left/camera_info", 5);
+  right_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("stereo/right/camera_info", 5);
+  odometry_pub_ = nh_.advertise<nav_msgs::Odometry>("ground_truth/odometry", 20);
+  if (config_.publish_depth)
+    depth_pub_ = nh_.advertise<sensor_msgs::Image>("ground_truth/depth", 5);
+  status_pub_ = nh_.advertise<MissionStatus>("sim/status", 5, true);
+  trajectory_sub_ =
+      nh_.subscribe("command/trajectory", 5, &MavSimulatorServer::trajectoryCallback, this);
+  if (config_.lockstep.enabled) {
+    keyframe_sub_ =
+        nh_.subscribe("slam/keyframe", 100, &MavSimulatorServer::keyframeCallback, this);
+    ack_sub_ = nh_.subscribe("depth/ack", 100, &MavSimulatorServer::ackCallback, this);
+    if (config_.lockstep.max_images_ahead > 0) {
+      slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
+    }
+  }
+
+  // Cameras on the body: static transforms.
+  std::vector<geometry_msgs::TransformStamped> statics;
+  statics.push_back(
+      transformMsg(model_.T_B_Cl, ros::Time(0), config_.body_frame, config_.left_frame));
+  statics.push_back(
+      transformMsg(model_.T_B_Cr, ros::Time(0), config_.body_frame, config_.right_frame));
+  static_tf_broadcaster_.sendTransform(statics);
+}
+
+MavSimulatorServer::~MavSimulatorServer() = default;
+
+ros::Time MavSimulatorServer::simTime() const {
+  ros::Time t;
+  t.fromNSec(static_cast<uint64_t>(
+      std::llround(static_cast<double>(sim_->ticks()) * 1e9 / config_.vehicle.physics_rate_hz)));
+  return t;
+}
+
+void MavSimulatorServer::trajectoryCallback(
+    const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
+  std::vector<sim::Waypoint> waypoints;
+  std::string why;
+  bool ok = waypointsFromTrajectory(*msg, &waypoints, &why);
+  if (ok) {
+    ok = sim_->setTrajectory(waypoints, &why);  // holds position itself when it rejects
+  } else {
+    sim_->holdPosition();
+  }
+  if (!ok) {
+    ++rejected_trajectories_;
+    last_rejection_ = why;
+    ROS_WARN_STREAM_THROTTLE(1.0, "mav_simulator: rejected command/trajectory: "
+                                      << why << "; holding position (" << rejected_trajectories_
+                                      << " rejected)");
+    return;
+  }
+  ROS_INFO_STREAM("mav_simulator: t=" << sim_->time_s() << " s: following a trajectory of "
+                                      << waypoints.size() << " points to ("
+                                      << waypoints.back().p_W.transpose() << ")");
+}
+
+void MavSimulatorServer::keyframeCallback(const KeyframeConstPtr& msg) {
+  gate_.keyframePublished(msg->id);
+}
+
+void MavSimulatorServer::ackCallback(const std_msgs::UInt32ConstPtr& msg) {
+  gate_.keyframeAcknowledged(msg->data);
+}
+
+void MavSimulatorServer::slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg) {
+  gate_.imageProcessed(msg->header.stamp.toNSec());
+}
+
+bool MavSimulatorServer::waitForPipeline(bool need_image) {
+  const ros::WallTime start = ros::WallTime::now();
+  ros::WallTime last_log = start;
+  ++lockstep_waits_;
+  publishStatus(simTime());
+  while (ros::ok()) {
+    ros::spinOnce();
+    if (gate_.mayAdvance() && (!need_image || gate_.mayRenderImage())) return true;
+    const ros::WallTime now = ros::WallTime::now();
+    if (config_.lockstep_timeout_s > 0.0 && (now - start).toSec() > config_.lockstep_timeout_s) {
+      ++lockstep_overrides_;
+      ROS_WARN_STREAM("mav_simulator: lockstep: no acknowledgement for "
+                      << config_.lockstep_timeout_s << " s (" << gate_.pending()
+                      << " keyframes pending, " << gate_.imagesAhead()
+                      << " images ahead); going on (" << lockstep_overrides_
+                      << " overrides; the run is no longer deterministic)");
+      gate_.releaseAll();
+      return true;
+    }
+    if ((now - last_log).toSec() > 5.0) {
+      last_log = now;
+      ROS_INFO_STREAM("mav_simulator: lockstep: sim time paused at "
+                      << simTime().toSec() << " s: " << gate_.pending()
+                      << " keyframes not acknowledged on depth/ack, " << gate_.imagesAhead()
+                      << " images ahead of slam/pose");
+    }
+    ros::WallDuration(0.0005).sleep();
+  }
+  return false;
+}
+
+void MavSimulatorServer::publishClock(const ros::Time& stamp) {
+  rosgraph_msgs::Clock clock;
+  clock.clock = stamp;
+  clock_pub_.publish(clock);
+}
+
+void MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
+  const sim::VehicleState& s = sim_->state();
+  const common::Transform T_W_B = s.T_W_B();
+  nav_msgs::Odometry odom;
+  odom.header.stamp = stamp;
+  odom.header.frame_id = config_.world_frame;
+  odom.child_frame_id = config_.body_frame;
+  odom.pose.pose = ros_conv::poseFromTransform(T_W_B);
+  // REP-105: the twist is expressed in the child (body) frame.
+  const Eigen::Vector3d v_B = T_W_B.linear().transpose() * s.v_W;
+  odom.twist.twist.linear.x = v_B.x();
+  odom.twist.twist.linear.y = v_B.y();
+  odom.twist.twist.linear.z = v_B.z();
+  odom.twist.twist.angular.x = s.omega_B.x();
+  odom.twist.twist.angular.y = s.omega_B.y();
+  odom.twist.twist.angular.z = s.omega_B.z();
+  odometry_pub_.publish(odom);
+  tf_broadcaster_.sendTransform(
+      transformMsg(T_W_B, stamp, config_.world_frame, config_.body_frame));
+}
+
+void MavSimulatorServer::publishImages(const ros::Time& stamp) {
+  const bool want_depth = config_.publish_depth && depth_pub_.getNumSubscribers() > 0;
+  const sim::StereoFrame frame = renderer_->render(sim_->T_W_B(), want_depth);
+  const std::string encoding =
+      config_.rgb ? sensor_msgs::image_encodings::RGB8 : sensor_msgs::image_encodings::MONO8;
+  std_msgs::Header left_header, right_header;
+  left_header.stamp = right_header.stamp = stamp;
+  left_header.frame_id = config_.left_frame;
+  right_header.frame_id = config_.right_frame;
+  left_header.seq = right_header.seq = static_cast<uint32_t>(images_published_);
+  left_pub_.publish(cv_bridge::CvImage(left_header, encoding, frame.left).toImageMsg());
+  right_pub_.publish(cv_bridge::CvImage(right_header, encoding, frame.right).toImageMsg());
+  left_info_pub_.publish(ros_conv::cameraInfoFromCamera(camera_, left_header));
+  // Rectified stereo convention (sensor_msgs/CameraInfo): the right P carries -fx * baseline.
+  sensor_msgs::CameraInfo right_info = ros_conv::cameraInfoFromCamera(camera_, right_header);
+  right_info.P[3] = -camera_.fx() * model_.baselineM();
+  right_info_pub_.publish(right_info);
+  if (want_depth && !frame.depth_left_m.empty()) {
+    depth_pub_.publish(cv_bridge::CvImage(left_header, sensor_msgs::image_encodings::TYPE_32FC1,
+                                          frame.depth_left_m)
+                           .toImageMsg());
+  }
+  ++images_published_;
+  gate_.imagePublished(stamp.toNSec());
+}
+
+void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
+  MissionStatus status;
+  status.header.stamp = stamp;
+  status.flight_time_s = static_cast<float>(sim_->time_s());
+  status.path_length_m = static_cast<float>(sim_->pathLength_m());
+  std::ostringstream msg;
+  if (sim_->collided()) {
+    const sim::CollisionEvent& c = sim_->firstCollision();
+    status.state = "failed";
+    msg << "collision with the " << (c.with_ground ? "ground" : "scene") << " at t=" << c.time_s
+        << " s, contact (" << c.p_W.transpose() << "); ";
+  } else if (!gate_.mayAdvance() || !gate_.mayRenderImage()) {
+    status.state = "paused";
+  } else {
+    status.state = sim_->trajectoryFinished() ? "hovering" : "flying";
+  }
+  const Eigen::Vector3d p = sim_->state().p_W;
+  msg << "position (" << p.x() << " " << p.y() << " " << p.z() << ") images=" << images_published_
+      << " trajectories_accepted=" << sim_->acceptedTrajectories()
+      << " trajectories_rejected=" << rejected_trajectories_
+      << " lockstep_pending=" << gate_.pending() << " lockstep_waits=" << lockstep_waits_
+      << " lockstep_overrides=" << lockstep_overrides_;
+  if (!last_rejection_.empty()) msg << " last_rejection=\"" << last_rejection_ << "\"";
+  status.message = msg.str();
+  status_pub_.publish(status);
+}
+
+void MavSimulatorServer::run() {
+  ros::WallTime pace_wall = ros::WallTime::now();
+  double pace_sim_s = sim_->time_s();
+  while (ros::ok()) {
+    ros::spinOnce();
+    const uint64_t next = sim_->ticks() + 1;
+    const bool image_tick = next % camera_every_ == 0;
+    if (!gate_.mayAdvance() || (image_tick && !gate_.mayRenderImage())) {
+      if (!waitForPipeline(image_tick)) break;
+      pace_wall = ros::WallTime::now();
+      pace_sim_s = sim_->time_s();
+    }
+    sim_->step();
+    const uint64_t tick = sim_->ticks();
+    const ros::Time stamp = simTime();
+    if (sim_->collided() && !collision_reported_) {
+      collision_reported_ = true;
+      const sim::CollisionEvent& c = sim_->firstCollision();
+      ROS_ERROR_STREAM("mav_simulator: COLLISION with the "
+                       << (c.with_ground ? "ground" : "scene") << " at t=" << c.time_s
+                       << " s, contact point (" << c.p_W.transpose() << "), vehicle at ("
+                       << sim_->state().p_W.transpose() << "); mission failed"
+                       << (config_.vehicle.hold_after_collision ? ", holding position" : ""));
+      publishStatus(stamp);
+    }
+    if (tick % clock_every_ == 0 || image_tick) publishClock(stamp);
+    if (tick % odometry_every_ == 0 || image_tick) publishOdometry(stamp);
+    if (image_tick) publishImages(stamp);
+    if (tick % status_every_ == 0) publishStatus(stamp);
+
+    if (config_.real_time_factor > 0.0) {
+      const ros::WallTime target =
+          pace_wall + ros::WallDuration((sim_->time_s() - pace_sim_s) / config_.real_time_factor);
+      const ros::WallTime now = ros::WallTime::now();
+      if (target > now) {
+        (target - now).sleep();
+      } else if ((now - target).toSec() > 1.0) {
+        // Far behind (rendering is slower than real time): do not try to catch up later.
+        pace_wall = now;
+        pace_sim_s = sim_->time_s();
+      }
+    }
+  }
+}
+
+}  // namespace active_mvs

@@ -1,0 +1,168 @@
+#!/usr/bin/python3
+"""rostest: the mav_simulator contract on the small scene. Checks the stereo images,
+camera_info (consistent with a 90 degree camera and the 0.11 m baseline), ground-truth
+depth, odometry and tf; that a trajectory outside the bounding box is rejected (the
+vehicle holds); that a short trajectory arrives at its goal within the speed limit; and
+that lockstep pauses sim time while keyframes are not acknowledged on depth/ack."""
+import math
+import struct
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+import tf2_ros
+from geometry_msgs.msg import Transform, Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import UInt32
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from active_mvs.msg import Keyframe, MissionStatus
+
+WIDTH, HEIGHT = 376, 240
+START = (0.0, -6.0, 1.5)  # scenes/small.yaml start_pose
+GOAL = (0.5, -5.0, 2.0)
+
+
+def wait_for(predicate, timeout_s, step_s=0.02):
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and not rospy.is_shutdown():
+        if predicate():
+            return True
+        time.sleep(step_s)
+    return predicate()
+
+
+def trajectory(points):
+    msg = MultiDOFJointTrajectory()
+    for x, y, z, yaw in points:
+        t = Transform()
+        t.translation.x, t.translation.y, t.translation.z = x, y, z
+        t.rotation.z, t.rotation.w = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+        msg.points.append(MultiDOFJointTrajectoryPoint(transforms=[t], velocities=[], accelerations=[]))
+    return msg
+
+
+class SimulatorTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.last = {}
+        cls.odometry = []
+        cls.clock = [None]
+        cls.statuses = []
+        for topic, kind in [("stereo/left/image_raw", Image), ("stereo/right/image_raw", Image),
+                            ("stereo/left/camera_info", CameraInfo),
+                            ("stereo/right/camera_info", CameraInfo),
+                            ("ground_truth/depth", Image)]:
+            rospy.Subscriber(topic, kind, cls.store(topic), queue_size=2)
+        rospy.Subscriber("ground_truth/odometry", Odometry, cls.odometry.append, queue_size=1000)
+        rospy.Subscriber("/clock", Clock, lambda m: cls.clock.__setitem__(0, m.clock), queue_size=10)
+        rospy.Subscriber("sim/status", MissionStatus, cls.statuses.append, queue_size=100)
+        cls.traj_pub = rospy.Publisher("command/trajectory", MultiDOFJointTrajectory, queue_size=2)
+        cls.keyframe_pub = rospy.Publisher("slam/keyframe", Keyframe, queue_size=10)
+        cls.ack_pub = rospy.Publisher("depth/ack", UInt32, queue_size=10)
+        cls.tf_buffer = tf2_ros.Buffer()
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf_buffer)
+
+    @classmethod
+    def store(cls, topic):
+        return lambda msg: cls.last.__setitem__(topic, msg)
+
+    def position(self):
+        p = self.odometry[-1].pose.pose.position
+        return (p.x, p.y, p.z)
+
+    def test_1_sensors(self):
+        topics = ["stereo/left/image_raw", "stereo/right/image_raw", "stereo/left/camera_info",
+                  "stereo/right/camera_info", "ground_truth/depth"]
+        self.assertTrue(wait_for(lambda: all(t in self.last for t in topics) and self.odometry, 40.0),
+                        "missing: %s" % [t for t in topics if t not in self.last])
+        left, right = self.last["stereo/left/image_raw"], self.last["stereo/right/image_raw"]
+        for img in (left, right):
+            self.assertEqual((img.width, img.height, img.encoding), (WIDTH, HEIGHT, "mono8"))
+            self.assertEqual(len(img.data), WIDTH * HEIGHT)
+            self.assertGreater(len(set(img.data[::97])), 10, "image has no texture")
+        self.assertEqual(left.header.frame_id, "camera_left_optical")
+        self.assertEqual(right.header.frame_id, "camera_right_optical")
+        info_l, info_r = self.last["stereo/left/camera_info"], self.last["stereo/right/camera_info"]
+        for info in (info_l, info_r):
+            self.assertEqual((info.width, info.height), (WIDTH, HEIGHT))
+            self.assertAlmostEqual(info.K[0], 0.5 * WIDTH, places=6)  # 90 degree hfov
+            self.assertAlmostEqual(info.K[4], info.K[0], places=6)    # square pixels
+            self.assertAlmostEqual(info.K[2], 0.5 * (WIDTH - 1), places=6)
+        self.assertAlmostEqual(info_r.P[3], -info_r.K[0] * 0.11, places=6)
+        depth = self.last["ground_truth/depth"]
+        self.assertEqual((depth.width, depth.height, depth.encoding), (WIDTH, HEIGHT, "32FC1"))
+        values = struct.unpack("<%df" % (WIDTH * HEIGHT), bytes(depth.data))
+        centre = values[(HEIGHT // 2) * WIDTH + WIDTH // 2]
+        # The house front (y = -2) seen from y = -6 along +y: about 4 m away.
+        self.assertTrue(2.0 < centre < 6.0, "centre depth %f" % centre)
+        # Hovering at the start pose.
+        p = self.position()
+        self.assertLess(math.dist(p, START), 0.05, "odometry %s" % (p,))
+        self.assertEqual(self.odometry[-1].header.frame_id, "world")
+        self.assertEqual(self.odometry[-1].child_frame_id, "base_link")
+        # tf: world -> camera_left_optical, the optical axis along +y and 5 degrees down.
+        tf = self.tf_buffer.lookup_transform("world", "camera_left_optical", rospy.Time(0),
+                                             rospy.Duration(10.0))
+        q = tf.transform.rotation
+        # Third column of the rotation matrix (the optical z axis in world).
+        zx = 2 * (q.x * q.z + q.w * q.y)
+        zy = 2 * (q.y * q.z - q.w * q.x)
+        zz = 1 - 2 * (q.x * q.x + q.y * q.y)
+        self.assertGreater(zy, 0.99)
+        self.assertAlmostEqual(math.asin(-zz), math.radians(5.0), places=2)
+        self.assertAlmostEqual(zx, 0.0, places=2)
+
+    def test_2_rejects_a_trajectory_outside_the_box(self):
+        self.assertTrue(wait_for(lambda: self.traj_pub.get_num_connections() > 0, 10.0))
+        self.traj_pub.publish(trajectory([(0.0, -5.0, 2.0, 1.57), (100.0, -5.0, 2.0, 1.57)]))
+        self.assertTrue(wait_for(lambda: self.statuses and
+                                 "trajectories_rejected=1" in self.statuses[-1].message, 20.0),
+                        self.statuses[-1].message if self.statuses else "no status")
+        self.assertIn("outside the bounding box", self.statuses[-1].message)
+        t0 = self.odometry[-1].header.stamp
+        self.assertTrue(wait_for(lambda: (self.odometry[-1].header.stamp - t0).to_sec() > 1.0, 20.0))
+        self.assertLess(math.dist(self.position(), START), 0.05)
+
+    def test_3_flies_to_the_goal(self):
+        n0 = len(self.odometry)
+        self.traj_pub.publish(trajectory([GOAL + (math.pi / 2,)]))
+
+        def arrived():
+            o = self.odometry[-1]
+            v = o.twist.twist.linear
+            return math.dist(self.position(), GOAL) < 0.05 and math.hypot(v.x, v.y, v.z) < 0.05
+        self.assertTrue(wait_for(arrived, 45.0), "at %s" % (self.position(),))
+        speeds = [math.hypot(o.twist.twist.linear.x, o.twist.twist.linear.y, o.twist.twist.linear.z)
+                  for o in self.odometry[n0:]]
+        self.assertGreater(max(speeds), 0.3)
+        self.assertLess(max(speeds), 0.5 * 1.05)
+        self.assertTrue(wait_for(lambda: self.statuses[-1].state == "hovering", 10.0),
+                        self.statuses[-1].state)
+        self.assertIn("trajectories_accepted=1", self.statuses[-1].message)
+
+    def test_4_lockstep_pauses_sim_time(self):
+        self.assertTrue(wait_for(lambda: self.keyframe_pub.get_num_connections() > 0 and
+                                 self.ack_pub.get_num_connections() > 0, 10.0))
+        for i in (0, 1):
+            kf = Keyframe(id=i)
+            kf.pose.orientation.w = 1.0
+            self.keyframe_pub.publish(kf)
+        self.assertTrue(wait_for(lambda: self.statuses[-1].state == "paused", 10.0),
+                        self.statuses[-1].state)
+        time.sleep(0.3)
+        paused_at = self.clock[0]
+        time.sleep(1.0)
+        self.assertEqual(self.clock[0], paused_at, "sim time went on while 2 keyframes were pending")
+        self.ack_pub.publish(UInt32(data=1))
+        self.assertTrue(wait_for(lambda: (self.clock[0] - paused_at).to_sec() > 0.5, 20.0),
+                        "sim time did not resume after depth/ack")
+
+
+if __name__ == "__main__":
+    rospy.init_node("simulator_test")
+    rostest.rosrun("active_mvs", "simulator_contract", SimulatorTest, sys.argv)
