@@ -218,6 +218,7 @@ class Search {
     for (int round = 0; round < 100; ++round) {
       bool improved = twoOpt(t);
       improved |= reinsertPass(t);
+      improved |= orOpt(t);
       if (!improved) {
         if (!clusterOptimize(t)) break;
       }
@@ -226,10 +227,20 @@ class Search {
   }
 
   /// One LNS perturbation: remove q clusters with heuristic h, re-insert them cheapest-first.
-  void destroyRepair(std::vector<int>* t, int q, int h) {
+  /// noise > 0: each edge's insertion cost gets a random offset in [0, noise) (GLNS's
+  /// randomised insertion), which diversifies the rebuilt tours.
+  void destroyRepair(std::vector<int>* t, int q, int h, double noise) {
     removeClusters(t, q, h);
     shuffle(&removed_);
-    for (int c : removed_) insertCheapest(t, c);
+    for (int c : removed_) {
+      if (noise > 0.0) {
+        noise_.resize(t->size());
+        for (double& e : noise_) e = noise * rng_.uniform();
+      }
+      noise_on_ = noise > 0.0;
+      insertCheapest(t, c);
+      noise_on_ = false;
+    }
   }
 
   /// Exact node choice for the cluster order of t (shortest path through the layers, every
@@ -346,7 +357,7 @@ class Search {
       const int x = t[i];
       const int y = t[i + 1 == k ? 0 : i + 1];
       if (x == skip || y == skip) continue;
-      const double base = -edge(x, y);
+      const double base = noise_on_ ? noise_[i] - edge(x, y) : -edge(x, y);
       if (static_cast<double>(min_out[static_cast<size_t>(x) * m_]) +
               min_in[static_cast<size_t>(y) * m_] + base >=
           best)
@@ -477,6 +488,47 @@ class Search {
     return improved;
   }
 
+  /// Or-opt: moves a segment of 2 or 3 consecutive clusters (nodes and direction kept, so it
+  /// suits asymmetric costs) between two other neighbours. First improvement.
+  bool orOpt(std::vector<int>* tp) {
+    std::vector<int>& t = *tp;
+    const int k = static_cast<int>(t.size());
+    bool improved = false;
+    for (int len = 2; len <= 3; ++len) {
+      if (k < len + 3) break;
+      for (int i = 0; i + len <= k; ++i) {
+        const int s0 = t[i], s1 = t[i + len - 1];
+        const int p = t[(i + k - 1) % k], nx = t[(i + len) % k];
+        const double gain = edge(p, s0) + edge(s1, nx) - edge(p, nx);
+        const Cost* row_s1 = D_ + static_cast<size_t>(s1) * n_;
+        const Cost* col_s0 = DT_ + static_cast<size_t>(s0) * n_;
+        int best_j = -1;
+        double best = gain - in_.eps;
+        // Target edges (t[j-1], t[j]) outside the segment and not (p, s0) / (s1, nx).
+        for (int j = 0; j < k; ++j) {
+          if (j >= i && j <= i + len) continue;
+          if (i == 0 && j == 0) continue;        // (t[k-1], t[0]) = (p, s0)
+          if (i + len == k && j == 0) continue;  // (t[k-1], t[0]) = (s1, nx)
+          const int x = t[(j + k - 1) % k], y = t[j];
+          const double add = static_cast<double>(col_s0[x]) + row_s1[y] - edge(x, y);
+          if (add < best) {
+            best = add;
+            best_j = j == 0 ? k : j;
+          }
+        }
+        if (best_j >= 0) {
+          if (best_j > i + len) {
+            std::rotate(t.begin() + i, t.begin() + i + len, t.begin() + best_j);
+          } else {
+            std::rotate(t.begin() + best_j, t.begin() + i, t.begin() + i + len);
+          }
+          improved = true;
+        }
+      }
+    }
+    return improved;
+  }
+
   /// 2-opt on the cluster order with the current nodes (segment reversal; asymmetric costs
   /// handled with prefix sums of the forward and backward edge costs). First improvement.
   bool twoOpt(std::vector<int>* tp) {
@@ -524,7 +576,8 @@ class Search {
   std::vector<int> removed_, order_;
   std::vector<char> flags_;
   std::vector<std::pair<double, int>> keys_;
-  std::vector<double> fw_, bw_, dp_prev_, dp_cur_;
+  std::vector<double> fw_, bw_, dp_prev_, dp_cur_, noise_;
+  bool noise_on_ = false;
   std::vector<int> dp_pred_, dp_tour_, dp_best_;
 };
 
@@ -619,9 +672,13 @@ bool GtspSolver::Config::isValid(std::string* why) const {
   if (!(final_temperature_ratio > 0.0 && final_temperature_ratio <= 1.0))
     return fail("final_temperature_ratio must be in (0, 1]");
   if (trial_iterations_per_cluster < 1) return fail("trial_iterations_per_cluster must be >= 1");
+  if (!(insertion_noise >= 0.0) || !std::isfinite(insertion_noise))
+    return fail("insertion_noise must be finite and >= 0");
   if (min_trial_iterations < 1) return fail("min_trial_iterations must be >= 1");
   if (cold_restart_period < 0) return fail("cold_restart_period must be >= 0 (0: never)");
   if (max_nodes < 1) return fail("max_nodes must be >= 1");
+  if (exact_max_clusters < 0 || exact_max_clusters > 9)
+    return fail("exact_max_clusters must be in [0, 9]");
   return true;
 }
 
@@ -683,8 +740,8 @@ GtspResult GtspSolver::solve(const GtspProblem& problem, Clock::time_point deadl
     search.clusterOptimize(&cyc);
     return finish(cyc, GtspStatus::kExact, Clock::now());
   }
-  if (m <= 5) {
-    // Enumerate every order of clusters 1..m-1 (at most 24) with exact node choice.
+  if (m <= config_.exact_max_clusters) {
+    // Enumerate every order of clusters 1..m-1 with the exact node choice for each.
     std::vector<int> perm(m - 1);
     std::iota(perm.begin(), perm.end(), 1);
     std::vector<int> best_cyc, cyc(m);
@@ -755,7 +812,8 @@ GtspResult GtspSolver::solve(const GtspProblem& problem, Clock::time_point deadl
       cand = cur;
       const int q = 1 + static_cast<int>(rng.below(q_max));
       const int h = static_cast<int>(rng.below(4));
-      search.destroyRepair(&cand, q, h);
+      const double noise = rng.below(2) ? config_.insertion_noise * mean_edge * rng.uniform() : 0.0;
+      search.destroyRepair(&cand, q, h, noise);
       const double cand_cost = search.localSearch(&cand);
       const double temp = t_start * std::exp(log_ratio * static_cast<double>(k) / trial_len);
       const double u = rng.uniform();

@@ -51,7 +51,7 @@ enum class GtspStatus {
   kTargetReached,   ///< best cost <= Config::target_cost
   kDeadline,        ///< the deadline passed; best tour found so far returned
   kIterationLimit,  ///< Config::max_iterations done
-  kExact,           ///< small enough to enumerate every cluster order: the optimum
+  kExact,           ///< <= Config::exact_max_clusters: every order enumerated, optimal
   kInfeasible,      ///< every tour found uses a forbidden (+inf) edge; tour returned anyway
   kInvalidProblem,  ///< GtspProblem::isValid failed, or a cost is NaN / -inf; message says why
   kInvalidConfig,   ///< Config::isValid failed, or no stopping rule; message says why
@@ -105,6 +105,9 @@ class GtspSolver {
     /// most max_removal clusters.
     double max_removal_fraction = 1.0;
     int max_removal = 30;
+    /// Half of the repairs add a random offset in [0, u * insertion_noise * mean edge cost)
+    /// (u uniform per repair) to each edge's insertion cost (0: always cheapest insertion).
+    double insertion_noise = 0.0;
     /// Simulated annealing: initial temperature as a fraction of the mean edge cost of the
     /// best tour; it decays geometrically to final_temperature_ratio times that over one
     /// trial of trial_iterations_per_cluster * clusters iterations.
@@ -115,6 +118,9 @@ class GtspSolver {
     /// Every cold_restart_period-th trial starts from a fresh random construction instead of
     /// the best tour so far (0: never).
     int cold_restart_period = 3;
+    /// Instances with at most this many clusters to order (the depot of an open path counts
+    /// as one) are solved exactly by enumerating the (k-1)! orders; 0 always runs the LNS.
+    int exact_max_clusters = 7;
     /// Largest number of internal nodes (cluster nodes + depot) for the dense cost matrix.
     int max_nodes = 10000;
 
