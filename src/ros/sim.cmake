@@ -11,16 +11,20 @@ target_link_libraries(active_mvs_ros_sim PUBLIC active_mvs_ros active_mvs_sim ${
 add_dependencies(active_mvs_ros_sim ${PROJECT_NAME}_generate_messages_cpp)
 add_executable(mav_simulator_node src/nodes/mav_simulator_node.cpp)
 target_link_libraries(mav_simulator_node active_mvs_ros_sim)
-install(TARGETS active_mvs_ros_sim mav_simulator_node
+install(TARGETS active_mvs_ros_sim mav_simulator_node bench_dynamics
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
   # Trajectory message conversion (no roscore).
   catkin_add_gtest(test_ros_mav_simulator test/unit/ros/test_mav_simulator.cpp)
   target_link_libraries(test_ros_mav_simulator active_mvs_ros_sim gtest_main gtest)
   # The node's contract on the small scene: images, camera_info, odometry, arrival, bad input.
-  add_rostest(test/integration/simulator.test DEPENDENCIES mav_simulator_node)
+  # Registered with catkin directly (what add_rostest does): the top level finds rostest
+  # only after the ROS fragments are included.
+  catkin_run_tests_target("rostest" "test_integration_simulator.test"
+    "rostest-test_integration_simulator.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator.test"
+    DEPENDENCIES mav_simulator_node)
 endif()
