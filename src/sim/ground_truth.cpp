@@ -1,9 +1,12 @@
 // Ground truth of the target structure: a dense surface sample and PLY export.
 #include <sys/stat.h>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
 
+#include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
 namespace active_mvs {
@@ -31,6 +34,79 @@ void put(std::ofstream& out, T v) {
 }
 
 }  // namespace
+
+bool filterVisibleSamples(const Scene& scene, SurfaceSample* sample, std::string* why) {
+  if (sample->points_W.empty()) return true;
+  const common::PinholeCamera camera =
+      common::PinholeCamera::fromHorizontalFov(320, 240, 90.0 * M_PI / 180.0);
+  std::string reason;
+  Renderer::Config config;
+  auto renderer = Renderer::create(camera, scene, config, &reason);
+  if (!renderer) {
+    if (why != nullptr) *why = "visibility: " + reason;
+    return false;
+  }
+  const AlignedBox& box = scene.target_box_W;
+  const Eigen::Vector3d c = box.center();
+  const double half_diag = 0.5 * box.size().head<2>().norm();
+  const double top = box.max_W.z();
+  std::vector<char> seen(sample->points_W.size(), 0);
+  const int azimuths = 32;
+  for (double radius : {half_diag + 6.0, 1.6 * half_diag + 10.0}) {
+    for (double h : {box.min_W.z() + 1.5, box.min_W.z() + 0.5 * (top - box.min_W.z()), top + 6.0}) {
+      for (double look_frac : {0.25, 0.75}) {
+        for (int k = 0; k < azimuths; ++k) {
+          const double a = 2.0 * M_PI * (k + 0.5 * look_frac) / azimuths;
+          const Eigen::Vector3d eye(c.x() + radius * std::cos(a), c.y() + radius * std::sin(a), h);
+          const Eigen::Vector3d target(c.x(), c.y(),
+                                       box.min_W.z() + look_frac * (top - box.min_W.z()));
+          // Optical frame looking at the target: z forward, x right, y down.
+          const Eigen::Vector3d z = (target - eye).normalized();
+          const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+          const Eigen::Vector3d y = z.cross(x);
+          common::Transform T_W_C = common::Transform::Identity();
+          T_W_C.linear().col(0) = x;
+          T_W_C.linear().col(1) = y;
+          T_W_C.linear().col(2) = z;
+          T_W_C.translation() = eye;
+          const RenderedView view = renderer->render(T_W_C, true);
+          const common::Transform T_C_W = T_W_C.inverse();
+          for (std::size_t i = 0; i < sample->points_W.size(); ++i) {
+            if (seen[i]) continue;
+            const Eigen::Vector3d p_W = sample->points_W[i].cast<double>();
+            if (sample->normals_W[i].cast<double>().dot(eye - p_W) <= 0.0) continue;
+            const Eigen::Vector3d p_C = T_C_W * p_W;
+            Eigen::Vector2d uv;
+            if (!camera.projectToImage(p_C, &uv, 0.0, 0.1)) continue;
+            const int u = static_cast<int>(std::lround(uv.x()));
+            const int v = static_cast<int>(std::lround(uv.y()));
+            if (u < 0 || v < 0 || u >= camera.width() || v >= camera.height()) continue;
+            // Nearest depth within the pixel's 3x3 neighbourhood (grazing views, edges).
+            float best = std::numeric_limits<float>::infinity();
+            for (int dv = -1; dv <= 1; ++dv) {
+              for (int du = -1; du <= 1; ++du) {
+                const int uu = std::clamp(u + du, 0, camera.width() - 1);
+                const int vv = std::clamp(v + dv, 0, camera.height() - 1);
+                const float d = view.depth_m.at<float>(vv, uu);
+                if (std::isfinite(d))
+                  best = std::min(best, std::fabs(d - static_cast<float>(p_C.z())));
+              }
+            }
+            if (best < 0.05 + 0.01 * p_C.z()) seen[i] = 1;
+          }
+        }
+      }
+    }
+  }
+  SurfaceSample kept;
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    if (!seen[i]) continue;
+    kept.points_W.push_back(sample->points_W[i]);
+    kept.normals_W.push_back(sample->normals_W[i]);
+  }
+  *sample = std::move(kept);
+  return true;
+}
 
 SurfaceSample sampleTargetSurface(const Scene& scene, double spacing_m, std::uint32_t seed) {
   SurfaceSample sample;
@@ -93,12 +169,16 @@ bool exportGroundTruth(const Scene& scene, const std::string& out_dir, double sp
     if (!out) return fail("export: error writing '" + path + "'");
   }
   {
-    const SurfaceSample sample = sampleTargetSurface(scene, spacing_m);
+    SurfaceSample sample = sampleTargetSurface(scene, spacing_m);
+    const std::size_t all = sample.points_W.size();
+    std::string reason;
+    if (!filterVisibleSamples(scene, &sample, &reason)) return fail("export: " + reason);
     const std::string path = out_dir + "/target_points.ply";
     std::ofstream out(path, std::ios::binary);
     if (!out) return fail("export: cannot write '" + path + "'");
     out << "ply\nformat binary_little_endian 1.0\ncomment active_mvs ground truth: " << scene.name
-        << " target surface sample, spacing " << spacing_m << " m\nelement vertex "
+        << " target surface sample, spacing " << spacing_m << " m, " << sample.points_W.size()
+        << " of " << all << " samples visible from outside\nelement vertex "
         << sample.points_W.size()
         << "\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty "
            "float ny\nproperty float nz\nend_header\n";

@@ -123,5 +123,13 @@ class StereoRenderer {
   std::unique_ptr<Renderer> renderer_;
 };
 
+/// Keeps the surface samples that can be seen from outside the structure: a sample stays if
+/// its depth matches the depth buffer (and it faces the camera) in at least one of a few
+/// hundred views from rings around the target box (three heights, two radii, looking at the
+/// structure). Drops faces hidden inside the structure (walls where two volumes meet, the
+/// parts of roofs below other roofs) so that completeness can reach 100 %. Returns false
+/// (with *why) if the renderer cannot be created.
+bool filterVisibleSamples(const Scene& scene, SurfaceSample* sample, std::string* why = nullptr);
+
 }  // namespace sim
 }  // namespace active_mvs

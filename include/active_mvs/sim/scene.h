@@ -179,7 +179,8 @@ SurfaceSample sampleTargetSurface(const Scene& scene, double spacing_m, std::uin
 
 /// Writes the ground truth of the target structure into out_dir (created if missing):
 /// `target_mesh.ply` (binary little-endian PLY, the kTarget triangles in world) and
-/// `target_points.ply` (points with normals, sampleTargetSurface at spacing_m).
+/// `target_points.ply` (points with normals, sampleTargetSurface at spacing_m, keeping only
+/// the points visible from outside the structure: filterVisibleSamples in renderer.h).
 bool exportGroundTruth(const Scene& scene, const std::string& out_dir, double spacing_m,
                        std::string* why);
 

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
 namespace active_mvs {
@@ -206,6 +207,31 @@ TEST(GroundTruth, ExportsTargetMeshAndDenseSampleWithoutTheGround) {
             std::string::npos);
   EXPECT_FALSE(exportGroundTruth(scene, "/proc/no_such_dir/x", 0.1, &why));
   EXPECT_NE(why.find("/proc/no_such_dir/x"), std::string::npos) << why;
+}
+
+TEST(GroundTruth, VisibilityFilterDropsSurfacesHiddenInsideTheStructure) {
+  Scene scene;
+  std::string why;
+  ASSERT_TRUE(makeProceduralScene("small", {}, &scene, &why)) << why;
+  // A floor inside the closed house: part of the target mesh, but nobody can see it.
+  Mesh floor;
+  floor.name = "hidden_floor";
+  floor.positions_W = {{-2, -1.5f, 1}, {2, -1.5f, 1}, {2, 1.5f, 1}, {-2, 1.5f, 1}};
+  floor.normals_W.assign(4, Eigen::Vector3f::UnitZ());
+  floor.indices = {0, 1, 2, 0, 2, 3};
+  scene.meshes.push_back(floor);
+  scene.updateTargetBox();
+  SurfaceSample sample = sampleTargetSurface(scene, 0.1);
+  std::size_t hidden_before = 0;
+  for (const auto& p : sample.points_W) hidden_before += std::fabs(p.z() - 1.f) < 1e-4f ? 1 : 0;
+  const std::size_t before = sample.points_W.size();
+  ASSERT_GT(hidden_before, 1000u);
+  ASSERT_TRUE(filterVisibleSamples(scene, &sample, &why)) << why;
+  std::size_t hidden_after = 0;
+  for (const auto& p : sample.points_W) hidden_after += std::fabs(p.z() - 1.f) < 1e-4f ? 1 : 0;
+  EXPECT_EQ(hidden_after, 0u);
+  // Every sample on the outside of the house stays.
+  EXPECT_GE(sample.points_W.size(), (before - hidden_before) * 99 / 100);
 }
 
 }  // namespace
