@@ -30,6 +30,6 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_gtsp_io.cpp
     test/unit/planning/test_cmaes.cpp
   )
-  target_link_libraries(test_planning active_mvs_planning)
+  target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
