@@ -6,6 +6,9 @@
 //   (default 10) per seed; since the search trajectory depends only on the seed, the best
 //   cost at 1 s of that run is exactly what a 1 s run returns. --quick: 2 s runs, fewer
 //   planner instances (for a smoke test).
+// Runs on 39rat195 stop early once the optimum (854) is reached: a longer run cannot do
+// better, so its gap is then 0. Planner instances: 4 instances (free / fixed end), a 10 s
+// reference run each, then per seed the time to get within 1 % of the reference.
 // Last line: `gtsp: gap_1s_pct=... gap_10s_pct=... ...` (medians over the seeds).
 #include <algorithm>
 #include <cmath>
@@ -118,7 +121,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const GtspSolver solver;
-  std::vector<double> gap1, gap10, t_opt, iters_per_s;
+  std::vector<double> gap1, gap10, t_opt, iters_per_s;  // iters_per_s: planner instances
   for (int s = 1; s <= seeds; ++s) {
     GtspSolver::Config cfg;
     cfg.target_cost = optimum;  // stop early once optimal: the later gaps are then 0
@@ -146,6 +149,7 @@ int main(int argc, char** argv) {
   for (int k = 0; k < instances; ++k) {
     const GtspProblem p = plannerInstance(30, 20, k % 2 == 1, 1000 + k);
     const GtspResult ref = solver.solveFor(p, ref_s, 99);
+    iters_per_s.push_back(ref.iterations / std::max(ref.time_s, 1e-9));
     double best = ref.cost;
     int hits = 0;
     for (int s = 1; s <= seeds; ++s) {
