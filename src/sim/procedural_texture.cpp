@@ -138,9 +138,9 @@ cv::Mat paintMasonry(double w_m, double h_m, double texel_m, const FacadeStyle& 
       const int mortar_cols = std::max(1, static_cast<int>(std::lround(style.mortar_m / tx)));
       const float b = static_cast<float>(
           std::clamp(1.0 + style.block_contrast * rng.gaussian(1.0), 0.55, 1.45));
-      const cv::Vec3f tint(static_cast<float>(1.0 + 0.04 * rng.gaussian(1.0)),
-                           static_cast<float>(1.0 + 0.03 * rng.gaussian(1.0)),
-                           static_cast<float>(1.0 + 0.05 * rng.gaussian(1.0)));
+      const cv::Vec3f tint(static_cast<float>(1.0 + 0.025 * rng.gaussian(1.0)),
+                           static_cast<float>(1.0 + 0.02 * rng.gaussian(1.0)),
+                           static_cast<float>(1.0 + 0.03 * rng.gaussian(1.0)));
       // Each block gets a slight brightness ramp (a tooled face catching the light).
       const float ramp = static_cast<float>(0.08 * rng.gaussian(1.0));
       for (int y = ya; y < yb; ++y) {

@@ -4,9 +4,12 @@
 //   scene_tool render SCENE.yaml x y z yaw_deg OUT.png [pitch_down_deg=5] [rgb|mono]
 // `render` puts the 752x480, 90 degree camera at (x, y, z) looking along yaw (0 = east,
 // 90 = north), pitched down, and writes OUT.png and OUT_depth.png (colourised depth).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -97,9 +100,19 @@ int main(int argc, char** argv) {
     const sim::RenderedView view = renderer->render(T_W_B * T_B_C);
     cv::Mat bgr = view.image;
     if (bgr.channels() == 3) cv::cvtColor(view.image, bgr, cv::COLOR_RGB2BGR);
+    // Colour range: nearest depth to the 90th percentile (the far ground would wash out
+    // the structure otherwise).
+    std::vector<float> finite_depths;
+    for (int i = 0; i < static_cast<int>(view.depth_m.total()); ++i) {
+      const float d = view.depth_m.at<float>(i);
+      if (std::isfinite(d)) finite_depths.push_back(d);
+    }
     double lo = 0.0, hi = 1.0;
-    cv::Mat finite = view.depth_m == view.depth_m;  // NaN != NaN
-    cv::minMaxLoc(view.depth_m, &lo, &hi, nullptr, nullptr, finite);
+    if (!finite_depths.empty()) {
+      std::sort(finite_depths.begin(), finite_depths.end());
+      lo = finite_depths.front();
+      hi = std::max(lo + 0.1, static_cast<double>(finite_depths[finite_depths.size() * 9 / 10]));
+    }
     const std::string stem = out.size() > 4 ? out.substr(0, out.size() - 4) : out;
     if (!cv::imwrite(out, bgr) ||
         !cv::imwrite(stem + "_depth.png", common::colorize(view.depth_m, static_cast<float>(lo),
@@ -107,8 +120,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "scene_tool: cannot write %s\n", out.c_str());
       return 1;
     }
-    std::printf("wrote %s and %s_depth.png (depth %.2f..%.2f m, %zu triangles)\n", out.c_str(),
-                stem.c_str(), lo, hi, renderer->triangleCount());
+    std::printf("wrote %s and %s_depth.png (depth colours %.2f..%.2f m, %zu triangles)\n",
+                out.c_str(), stem.c_str(), lo, hi, renderer->triangleCount());
     return 0;
   }
   return usage();
