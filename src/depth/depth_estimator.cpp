@@ -29,6 +29,8 @@ bool DepthEstimator::Config::isValid(std::string* why) const {
   if (!tv.isValid(&sub)) return fail("tv." + sub);
   if (!post.isValid(&sub)) return fail("post." + sub);
   if (!heuristics.isValid(&sub)) return fail("heuristics." + sub);
+  if (post.theta_var_m2 != filter.theta_var_m2)
+    return fail("post.theta_var_m2 must equal filter.theta_var_m2");
   if (!(tv_unconverged_weight >= 0.0)) return fail("tv_unconverged_weight must be >= 0");
   if (num_sources < 1 || num_sources > 100) return fail("num_sources must be in [1, 100]");
   if (wait_keyframes < 0) return fail("wait_keyframes must be >= 0");
@@ -224,6 +226,7 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
     res.source_ids.push_back(sid);
   }
   res.filter_converged = filter.countState(kConverged);
+  res.filter_state = filter.state().clone();
 
   // REMODE's TV regularisation, weighted by convergence; then keep the converged pixels.
   const auto t_tv = std::chrono::steady_clock::now();

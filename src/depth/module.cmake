@@ -20,3 +20,14 @@ if(CATKIN_ENABLE_TESTING)
   )
   target_link_libraries(test_depth active_mvs_depth gtest_main gtest)
 endif()
+
+# Benchmark (scripts/bench depth): on the simulator's church / capitol renders when the
+# sim module has its renderer, else on analytic synthetic renders.
+add_executable(bench_depth bench/depth.cpp)
+string(FIND "${AMVS_SIM_SOURCES}" "renderer.cpp" amvs_depth_sim_renderer)
+if(amvs_depth_sim_renderer GREATER -1)
+  target_link_libraries(bench_depth active_mvs_depth active_mvs_sim)
+  target_compile_definitions(bench_depth PRIVATE AMVS_HAVE_SIM_RENDERER)
+else()
+  target_link_libraries(bench_depth active_mvs_depth)
+endif()

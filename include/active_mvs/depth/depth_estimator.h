@@ -57,6 +57,7 @@ struct DepthResult {
   std::vector<std::uint32_t> source_ids;
   bool used_view_target = false;
   int filter_converged = 0;  ///< converged pixels before post-processing
+  cv::Mat filter_state;      ///< CV_8U PixelState of the filter at the end
   std::vector<double> update_ms;
   double tv_ms = 0.0;
   double post_ms = 0.0;

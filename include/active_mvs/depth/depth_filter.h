@@ -61,7 +61,7 @@ class DepthFilter {
     double a0 = 5.0;
     double b0 = 5.0;
     double theta_inlier = 0.6;        ///< converged when rho > theta_inlier ...
-    double theta_var_m2 = 0.01;       ///< ... and sigma^2 < theta_var (m^2)
+    double theta_var_m2 = 0.04;       ///< ... and sigma^2 < theta_var (m^2): sigma < 0.2 m
     double theta_outlier = 0.3;       ///< diverged when rho < theta_outlier
     double min_source_depth_m = 0.1;  ///< a point must lie this far in front of the source
     /// A pixel's first measurement x replaces the prior: mu = x, sigma = scale * tau.

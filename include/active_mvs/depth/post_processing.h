@@ -60,13 +60,13 @@ class PostProcessor {
     bool planar_check = true;         ///< false: keep the whole WLS interpolation
     int grid_cell_px = 24;            ///< support point grid
     double min_cell_fraction = 0.15;  ///< a cell needs this fraction of valid pixels
-    double max_edge_m = 3.0;          ///< drop triangles with a longer 3D edge
+    double max_edge_m = 6.0;          ///< drop triangles with a longer 3D edge
     double plane_thr_m = 0.05;        ///< d_thr of Eq. 1 = plane_thr_m + plane_thr_rel * d
-    double plane_thr_rel = 0.01;
+    double plane_thr_rel = 0.02;
     double min_planarity = 0.95;  ///< f_pl threshold (paper: 0.95)
     // Weights (section IV.C).
     double sigma_max_m = 1.0;
-    double theta_var_m2 = 0.01;  ///< variance given to interpolated pixels
+    double theta_var_m2 = 0.04;  ///< variance of interpolated pixels (= the filter's theta_var)
     bool isValid(std::string* why = nullptr) const;
   };
 
