@@ -215,12 +215,16 @@ class Search {
 
   /// Local search to a local optimum of re-insertion, 2-opt and node re-selection.
   double localSearch(std::vector<int>* t) {
+    bool nodes_optimal = false;  // nodes already re-selected for the current order
     for (int round = 0; round < 100; ++round) {
       bool improved = twoOpt(t);
       improved |= reinsertPass(t);
       improved |= orOpt(t);
-      if (!improved) {
-        if (!clusterOptimize(t)) break;
+      if (improved) {
+        nodes_optimal = false;
+      } else {
+        if (nodes_optimal || !clusterOptimize(t)) break;
+        nodes_optimal = true;
       }
     }
     return cycleCost(*t);

@@ -1,28 +1,30 @@
 # Module `planning`: the planner's solvers (GTSP large-neighbourhood search, CMA-ES), the
 # GTSPLIB reader and the planners built on them. No ROS. See docs/solvers.md.
-find_package(Threads REQUIRED)
-
+# (Eigen comes from the top-level include_directories; std::thread needs no extra library
+# with glibc >= 2.34.)
 add_library(active_mvs_planning
   src/planning/gtsp.cpp
   src/planning/gtsp_io.cpp
   src/planning/cmaes.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
-target_include_directories(active_mvs_planning SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIRS})
-target_link_libraries(active_mvs_planning PUBLIC Threads::Threads)
 
 # Command-line tool: gtsp_solve FILE --time S --seed N
 add_executable(gtsp_solve src/planning/gtsp_solve_main.cpp)
 target_link_libraries(gtsp_solve active_mvs_planning)
-install(TARGETS gtsp_solve RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-# Benchmarks (scripts/bench gtsp, scripts/bench cmaes; the latter runs bench/cmaes.py,
+# Benchmarks (scripts/bench gtsp runs bench_gtsp; scripts/bench cmaes runs bench/cmaes.py,
 # which drives bench_cmaes and python3-cmaes side by side).
 add_executable(bench_gtsp bench/gtsp.cpp)
 target_link_libraries(bench_gtsp active_mvs_planning)
 target_compile_definitions(bench_gtsp PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_executable(bench_cmaes bench/cmaes.cpp)
 target_link_libraries(bench_cmaes active_mvs_planning)
+
+install(TARGETS active_mvs_planning gtsp_solve bench_gtsp bench_cmaes
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_planning
