@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
   };
   for (int i = 0; i < 3; ++i) stereo->render(pose(i));  // warm-up (shader variants, caches)
 
-  std::vector<double> pair_ms, left_ms, right_ms, depth_ms;
+  std::vector<double> pair_ms, left_ms, right_ms, depth_ms, draw_ms, read_ms, lin_ms;
   double valid_depth = 0.0;
   for (int i = 0; i < frames; ++i) {
     const common::Transform T_W_B = pose(i);
@@ -80,11 +80,19 @@ int main(int argc, char** argv) {
     const double d1 = nowS();
     stereo->renderer().render(f.T_W_CL, true);
     const double d2 = nowS();
+    const sim::Renderer::Timing& t = stereo->renderer().lastTiming();
+    draw_ms.push_back(t.draw_ms);
+    read_ms.push_back(t.image_readback_ms);
+    lin_ms.push_back(t.depth_readback_ms);
     right_ms.push_back(1e3 * (d1 - d0));
     left_ms.push_back(1e3 * (d2 - d1));
-    depth_ms.push_back(1e3 * ((d2 - d1) - (d1 - d0)));
+    depth_ms.push_back(stereo->renderer().lastTiming().depth_readback_ms);
   }
   const double pair = median(pair_ms);
+  std::printf(
+      "profile of a view with depth (median): draw %.2f ms, image read-back %.2f ms, depth "
+      "read-back + linearise %.2f ms\n",
+      median(draw_ms), median(read_ms), median(lin_ms));
   std::printf(
       "median: pair %.1f ms, view (image only) %.1f ms, view + depth %.1f ms, depth part %.1f ms; "
       "valid depth %.0f %%\n",

@@ -2,9 +2,11 @@
 // material's diffuse colour and diffuse texture (read with OpenCV, or decoded from an
 // embedded texture).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <vector>
 
@@ -72,6 +74,74 @@ bool fileExists(const std::string& path) {
   return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && std::ifstream(path).good();
 }
 
+/// Decodes an uncompressed or RLE-compressed true-colour / grey TGA (image types 2, 3, 10,
+/// 11; 8, 24 or 32 bits per pixel), which OpenCV cannot read but COLLADA models often use.
+/// Returns an empty Mat for anything else or a truncated file.
+cv::Mat decodeTga(const std::vector<unsigned char>& b) {
+  if (b.size() < 18) return cv::Mat();
+  const int id_len = b[0];
+  const int cmap_type = b[1];
+  const int type = b[2];
+  const int cmap_len = b[5] | (b[6] << 8);
+  const int cmap_bits = b[7];
+  const int w = b[12] | (b[13] << 8);
+  const int h = b[14] | (b[15] << 8);
+  const int bpp = b[16];
+  const bool top_down = (b[17] & 0x20) != 0;
+  const bool rle = type == 10 || type == 11;
+  const bool grey = type == 3 || type == 11;
+  if (!(type == 2 || type == 3 || type == 10 || type == 11) || w <= 0 || h <= 0 || w > 16384 ||
+      h > 16384 || !(grey ? bpp == 8 : (bpp == 24 || bpp == 32))) {
+    return cv::Mat();
+  }
+  const std::size_t px = bpp / 8;
+  std::size_t pos = 18 + id_len + (cmap_type != 0 ? cmap_len * ((cmap_bits + 7) / 8) : 0);
+  const std::size_t total = static_cast<std::size_t>(w) * h;
+  std::vector<unsigned char> raw(total * px);
+  std::size_t filled = 0;
+  while (filled < total) {
+    std::size_t count = total - filled;
+    bool repeat = false;
+    if (rle) {
+      if (pos >= b.size()) return cv::Mat();
+      const unsigned char header = b[pos++];
+      count = std::min<std::size_t>((header & 0x7f) + 1, total - filled);
+      repeat = (header & 0x80) != 0;
+    }
+    const std::size_t need = repeat ? px : count * px;
+    if (pos + need > b.size()) return cv::Mat();
+    for (std::size_t i = 0; i < count; ++i) {
+      const unsigned char* src = &b[pos + (repeat ? 0 : i * px)];
+      std::copy(src, src + px, &raw[(filled + i) * px]);
+    }
+    pos += need;
+    filled += count;
+  }
+  cv::Mat img(h, w, grey ? CV_8UC1 : (bpp == 32 ? CV_8UC4 : CV_8UC3), raw.data());
+  cv::Mat bgr;
+  if (grey) {
+    cv::cvtColor(img, bgr, cv::COLOR_GRAY2BGR);
+  } else if (bpp == 32) {
+    cv::cvtColor(img, bgr, cv::COLOR_BGRA2BGR);  // TGA stores B, G, R(, A)
+  } else {
+    bgr = img.clone();
+  }
+  if (!top_down) cv::flip(bgr, bgr, 0);
+  return bgr;
+}
+
+/// Reads an image file with OpenCV, or with decodeTga for .tga files.
+cv::Mat readImage(const std::string& path) {
+  std::string ext = path.size() > 4 ? path.substr(path.size() - 4) : "";
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext != ".tga") return cv::imread(path, cv::IMREAD_COLOR);
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  return decodeTga(bytes);
+}
+
 std::string dirOf(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
@@ -112,7 +182,7 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
       return -2;
     }
     const std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
-    if (fileExists(path)) bgr = cv::imread(path, cv::IMREAD_COLOR);
+    if (fileExists(path)) bgr = readImage(path);
     if (bgr.empty()) {
       *why = source + ": material texture: cannot read image '" + path + "'";
       return -2;

@@ -21,6 +21,7 @@
 #include <GL/glext.h>
 #include <GL/osmesa.h>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -133,6 +134,7 @@ struct Renderer::Impl {
   Eigen::Vector3f sun_W = Eigen::Vector3f::UnitZ();
   cv::RNG rng;
   std::string gl_info;
+  Timing timing;
 
   ~Impl() {
     if (context == nullptr) return;
@@ -431,12 +433,24 @@ std::unique_ptr<Renderer> Renderer::create(const common::PinholeCamera& camera, 
 }
 
 RenderedView Renderer::render(const common::Transform& T_W_C, bool want_depth) {
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
   RenderedView view;
+  const Clock::time_point t0 = Clock::now();
   impl_->makeCurrent();
   impl_->draw(T_W_C);
+  glFinish();  // llvmpipe rasterises lazily: finish here so the timing split is honest
+  const Clock::time_point t1 = Clock::now();
   view.image = impl_->readImage();
+  const Clock::time_point t2 = Clock::now();
   if (want_depth) view.depth_m = impl_->readDepth();
+  const Clock::time_point t3 = Clock::now();
   impl_->addNoise(&view.image);
+  impl_->timing.draw_ms = ms(t0, t1);
+  impl_->timing.image_readback_ms = ms(t1, t2);
+  impl_->timing.depth_readback_ms = ms(t2, t3);
   return view;
 }
 
@@ -465,6 +479,7 @@ RenderedView Renderer::renderMotion(const common::Transform& T_W_C_open,
   return view;
 }
 
+const Renderer::Timing& Renderer::lastTiming() const { return impl_->timing; }
 const common::PinholeCamera& Renderer::camera() const { return impl_->camera; }
 const Renderer::Config& Renderer::config() const { return impl_->config; }
 std::size_t Renderer::triangleCount() const { return impl_->triangle_count; }

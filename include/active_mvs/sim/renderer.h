@@ -63,6 +63,15 @@ class Renderer {
   RenderedView renderMotion(const common::Transform& T_W_C_open,
                             const common::Transform& T_W_C_close, bool want_depth = true);
 
+  /// Where the time of the last render() went, milliseconds (wall clock): drawing
+  /// (rasterisation up to glFinish), reading the image back, reading and linearising depth.
+  struct Timing {
+    double draw_ms = 0.0;
+    double image_readback_ms = 0.0;
+    double depth_readback_ms = 0.0;
+  };
+  const Timing& lastTiming() const;
+
   const common::PinholeCamera& camera() const;
   const Config& config() const;
   /// Triangles drawn per view (the whole scene; no culling on the CPU side).

@@ -255,14 +255,15 @@ TEST(StereoRenderer, RightCameraSitsOneBaselineAlongLeftXAndSeesTheDisparity) {
   EXPECT_NEAR(best_d, expected_disparity, 1.0);
 }
 
-TEST(ProceduralScenes, ChurchIsRichlyAndCapitolWeaklyTextured) {
+TEST(ProceduralScenes, ChurchYamlIsRichlyAndCapitolYamlWeaklyTextured) {
   // Median gradient of the facade pixels seen from 12 m: the church must have much more
   // fine texture than the capitol (the paper's two scenarios).
   const PinholeCamera camera = PinholeCamera::fromHorizontalFov(188, 120, M_PI / 2);
   auto facadeGradient = [&](const std::string& type, const Eigen::Vector3d& p_W) {
     Scene scene;
     std::string why;
-    EXPECT_TRUE(makeProceduralScene(type, {}, &scene, &why)) << why;
+    EXPECT_TRUE(loadScene(std::string(AMVS_SCENES_DIR) + "/" + type + ".yaml", &scene, &why))
+        << why;
     auto renderer = Renderer::create(camera, scene, Renderer::Config(), &why);
     EXPECT_TRUE(renderer) << why;
     if (!renderer) return 0.0;

@@ -108,6 +108,20 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     EXPECT_GT(scene.triangleCount(), 100u);
     EXPECT_TRUE(scene.isValid(&why) || why.find("bounding_box") != std::string::npos) << why;
   }
+  {
+    // COLLADA with a TGA texture (OpenCV cannot read TGA; the importer decodes it).
+    Scene scene;
+    std::string why;
+    ASSERT_TRUE(appendMeshFile(kModels + "/Collada/duck.dae", MeshPlacement(), &scene, &why))
+        << why;
+    ASSERT_EQ(scene.textures.size(), 1u);
+    EXPECT_EQ(scene.textures[0].rgb.type(), CV_8UC3);
+    EXPECT_GT(scene.textures[0].rgb.cols, 64);
+    EXPECT_GT(cv::norm(scene.textures[0].rgb, cv::NORM_L1), 0.0);
+    bool textured = false;
+    for (const Mesh& m : scene.meshes) textured = textured || (m.texture == 0 && !m.uvs.empty());
+    EXPECT_TRUE(textured);
+  }
 }
 
 TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
