@@ -219,7 +219,7 @@ class Search {
     for (int round = 0; round < 100; ++round) {
       bool improved = twoOpt(t);
       improved |= reinsertPass(t);
-      improved |= orOpt(t);
+      if (!improved) improved = orOpt(t);  // the dearest move last
       if (improved) {
         nodes_optimal = false;
       } else {
@@ -275,19 +275,18 @@ class Search {
         const int cp = dp_tour_[i - 1];
         const int cc = dp_tour_[i];
         const int p0 = in_.cstart[cp], p1 = in_.cstart[cp + 1];
-        for (int v = in_.cstart[cc]; v < in_.cstart[cc + 1]; ++v) {
-          const Cost* col = DT_ + static_cast<size_t>(v) * n_;
-          double best = kInf;
-          int arg = p0;
-          for (int u = p0; u < p1; ++u) {
-            const double val = dp_cur_[u] + col[u];
-            if (val < best) {
-              best = val;
-              arg = u;
-            }
+        const int v0 = in_.cstart[cc], v1 = in_.cstart[cc + 1];
+        for (int v = v0; v < v1; ++v) dp_prev_[v] = kInf;
+        // u outer, v inner: contiguous rows of D, a branch-free inner loop.
+        for (int u = p0; u < p1; ++u) {
+          const double cu = dp_cur_[u];
+          const Cost* row = D_ + static_cast<size_t>(u) * n_;
+          for (int v = v0; v < v1; ++v) {
+            const double val = cu + row[v];
+            const bool better = val < dp_prev_[v];
+            dp_prev_[v] = better ? val : dp_prev_[v];
+            dp_pred_[v] = better ? u : dp_pred_[v];
           }
-          dp_prev_[v] = best;
-          dp_pred_[v] = arg;
         }
         // dp_prev_ now holds layer i; copy into dp_cur_ for the next layer.
         for (int v = in_.cstart[cc]; v < in_.cstart[cc + 1]; ++v) dp_cur_[v] = dp_prev_[v];
