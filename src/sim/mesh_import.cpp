@@ -216,8 +216,9 @@ bool convertScene(const aiScene* ai, const std::string& source, const std::strin
   }
   Eigen::Matrix3d R_zup = Eigen::Matrix3d::Identity();
   if (placement.y_up) R_zup << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // y up -> z up (x stays)
-  const Eigen::Matrix3d A = placement.T_W_M.linear() * R_zup.transpose() *
-                            placement.scale.asDiagonal() * R_zup;  // scale in the model frame
+  // Scale in the model frame, then y-up -> z-up, then the placement's rotation.
+  const Eigen::Matrix3d A =
+      placement.T_W_M.linear() * R_zup * placement.scale.asDiagonal();  // scale in the model frame
   const Eigen::Matrix3d A_normal = A.inverse().transpose();
   const Eigen::Vector3d t = placement.T_W_M.translation();
   const bool mirror = A.determinant() < 0.0;

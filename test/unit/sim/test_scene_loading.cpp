@@ -82,6 +82,18 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     EXPECT_TRUE(scene.target_box_W.max_W.isApprox(Eigen::Vector3d(11, 1, 2), 1e-6));
   }
   {
+    // y_up: the model's y axis (scaled by 2) becomes world z; its z becomes world -y.
+    Scene scene;
+    std::string why;
+    MeshPlacement placement;
+    placement.scale << 1.0, 2.0, 3.0;
+    placement.y_up = true;
+    ASSERT_TRUE(appendMeshFile(kModels + "/OBJ/box.obj", placement, &scene, &why)) << why;
+    scene.updateTargetBox();
+    EXPECT_TRUE(scene.target_box_W.size().isApprox(Eigen::Vector3d(1, 3, 2), 1e-6))
+        << scene.target_box_W.size().transpose();
+  }
+  {
     Scene scene;
     std::string why;
     ASSERT_TRUE(appendMeshFile(kModels + "/PLY/cube.ply", MeshPlacement(), &scene, &why)) << why;
@@ -122,6 +134,17 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     for (const Mesh& m : scene.meshes) textured = textured || (m.texture == 0 && !m.uvs.empty());
     EXPECT_TRUE(textured);
   }
+}
+
+TEST(SceneYaml, ModelSceneLoadsWithTexturedDuckAndSpider) {
+  Scene scene;
+  std::string why;
+  ASSERT_TRUE(loadScene(kData + "/models.yaml", &scene, &why)) << why;
+  EXPECT_GT(scene.targetTriangleCount(), 5000u);
+  // Both models stand on the ground (y-up converted): nothing far below z = 0.
+  EXPECT_GT(scene.target_box_W.min_W.z(), -0.2);
+  EXPECT_GT(scene.target_box_W.max_W.z(), 1.0);
+  EXPECT_GE(scene.textures.size(), 5u);
 }
 
 TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
