@@ -4,6 +4,7 @@
 //
 // usage: bench_cmaes --function sphere|ellipsoid|rosenbrock --dim N --x0 V --sigma S
 //                    [--seeds K] [--target T] [--budget E] [--threads P]
+//                    [--eigen-interval G]
 // Prints one line per seed and a last line
 // `cmaes_cpp: function=... dim=... median_evals=... us_per_generation=... failures=...`
 // (a seed that does not reach the target within the budget counts as a failure, inf evals).
@@ -48,7 +49,7 @@ double median(std::vector<double> v) {
 int main(int argc, char** argv) {
   using namespace active_mvs::planning;
   std::string function = "sphere";
-  int dim = 10, seeds = 10, threads = 1;
+  int dim = 10, seeds = 10, threads = 1, eigen_interval = 0;
   double x0 = 3.0, sigma = 2.0, target = 1e-8, budget = 1e5;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
@@ -69,6 +70,8 @@ int main(int argc, char** argv) {
       budget = std::atof(v);
     else if (a == "--threads")
       threads = std::atoi(v);
+    else if (a == "--eigen-interval")
+      eigen_interval = std::atoi(v);
     else {
       std::fprintf(stderr, "bench_cmaes: unknown argument %s\n", a.c_str());
       return 2;
@@ -91,6 +94,7 @@ int main(int argc, char** argv) {
   config.target_value = target;
   config.max_evaluations = static_cast<int64_t>(budget);
   config.num_threads = threads;
+  config.eigen_interval = eigen_interval;
   const Cmaes cmaes(config);
   std::vector<double> evals, us_per_gen;
   int failures = 0;

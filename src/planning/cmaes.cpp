@@ -281,8 +281,8 @@ CmaesResult Cmaes::solve(const CmaesProblem& problem, Clock::time_point deadline
     int hist_pos = 0;
     int eig_interval = config_.eigen_interval;
     if (eig_interval == 0) {
-      eig_interval =
-          n <= 50 ? 1 : std::max(1, static_cast<int>(lam / ((st.c1 + st.c_mu) * n * 10.0)));
+      // The tutorial's lazy update (B.2): O(n^2) per sample instead of O(n^3) per generation.
+      eig_interval = std::max(1, static_cast<int>(lam / ((st.c1 + st.c_mu) * n * 10.0)));
     }
     int64_t g = 0;
     int64_t last_eigen = 0;

@@ -103,8 +103,8 @@ class Cmaes {
     /// Bound handling penalty: f(repair(x)) + weight * IQR(f) * |x - repair(x)|^2 / (sigma^2
     /// mean(diag C)). See docs/solvers.md.
     double bound_penalty_weight = 1.0;
-    /// Eigendecomposition of C every this many generations (0: automatic, every generation
-    /// for n <= 50, else the tutorial's lambda / ((c1 + c_mu) n 10)).
+    /// Eigendecomposition of C every this many generations (0: automatic, the tutorial's
+    /// lazy interval max(1, lambda / ((c1 + c_mu) n 10)), e.g. 2 for n = 10, 3 for n = 30).
     int eigen_interval = 0;
     /// Threads evaluating the objective (1: in the calling thread only).
     int num_threads = 1;
