@@ -95,7 +95,11 @@ void VehicleSimulator::step() {
   const bool touching = dynamics_->step(dt_s());
   ++ticks_;
   path_length_m_ += (dynamics_->state().p_W - p_before).norm();
-  if (touching) {
+  // Resting on the ground before the first lift-off (a start pose on the ground) is not a
+  // collision; any contact once airborne is.
+  const bool on_ground_at_start = touching && !airborne_ && dynamics_->lastContact().with_ground;
+  if (!touching) airborne_ = true;
+  if (touching && !on_ground_at_start) {
     if (collision_steps_ == 0) {
       first_collision_ = dynamics_->lastContact();
       first_collision_.time_s = time_s();

@@ -69,7 +69,8 @@ class VehicleSimulator {
   const VehicleModel& model() const { return model_; }
   const Config& config() const { return config_; }
 
-  /// True once the vehicle has touched the scene or the ground (mission failed).
+  /// True once the vehicle has touched the scene or the ground (mission failed). Resting on
+  /// the ground before the first lift-off does not count.
   bool collided() const { return collision_steps_ > 0; }
   const CollisionEvent& firstCollision() const { return first_collision_; }
   /// Physics ticks spent in contact.
@@ -88,6 +89,7 @@ class VehicleSimulator {
   FlatReference reference_;
   uint64_t ticks_ = 0;
   uint64_t collision_steps_ = 0;
+  bool airborne_ = false;
   CollisionEvent first_collision_;
   double path_length_m_ = 0.0;
   uint32_t accepted_ = 0;

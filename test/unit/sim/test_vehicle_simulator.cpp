@@ -146,6 +146,23 @@ TEST(VehicleSimulator, CollisionIsReportedAndTheVehicleStaysOutside) {
   EXPECT_FALSE(sim.setTrajectory({wp(0, 0, 2)}, &why));  // mission failed: holds
 }
 
+TEST(VehicleSimulator, TakesOffFromTheGroundWithoutACollision) {
+  // Resting on the ground plane (cylinder half length 0.08 m), then told to climb.
+  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+                       startAt({0, 0, 0.08}));
+  run(&sim, 1.0);
+  std::string why;
+  ASSERT_TRUE(sim.setTrajectory({wp(0, 0, 1.5)}, &why)) << why;
+  run(&sim, 6.0);
+  EXPECT_FALSE(sim.collided());
+  EXPECT_LT((sim.state().p_W - Eigen::Vector3d(0, 0, 1.5)).norm(), 0.03);
+  // Touching the ground again once airborne is a collision.
+  ASSERT_TRUE(sim.setTrajectory({wp(0, 0, 0.0)}, &why)) << why;
+  run(&sim, 6.0);
+  EXPECT_TRUE(sim.collided());
+  EXPECT_TRUE(sim.firstCollision().with_ground);
+}
+
 // Same trajectory and seed (with a random disturbance): bit-identical poses; another seed differs.
 TEST(VehicleSimulator, DeterministicForTheSameSeed) {
   auto fly = [](uint64_t seed) {
