@@ -22,57 +22,7 @@
 
 namespace active_mvs {
 namespace sim {
-namespace {
-
-constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                  aiProcess_GenSmoothNormals | aiProcess_FlipUVs |
-                                  aiProcess_SortByPType | aiProcess_ValidateDataStructure |
-                                  aiProcess_FindInvalidData | aiProcess_PreTransformVertices;
-
-/// Caps the work a hostile file can cause.
-constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
-
-/// Assimp trusts the element counts of a PLY header and reserves memory for them before
-/// reading: a 60-byte file claiming 1e11 vertices stalls it for a minute. Rejects headers
-/// whose element counts cannot fit in the bytes that follow (at least one byte each).
-bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
-  if (size < 4 || std::string(data, 4) != "ply\n") return true;  // not a PLY (or \r\n: rare)
-  const std::size_t limit = std::min<std::size_t>(size, 1 << 16);
-  const std::string head(data, limit);
-  const std::size_t end = head.find("end_header");
-  if (end == std::string::npos) {
-    *why = "PLY header has no end_header in its first 64 KiB";
-    return false;
-  }
-  const std::size_t body = size - std::min(size, end + 11);
-  std::istringstream lines(head.substr(0, end));
-  std::string line;
-  double total = 0.0;
-  while (std::getline(lines, line)) {
-    std::istringstream words(line);
-    std::string keyword, name;
-    double count = 0.0;
-    if (!(words >> keyword) || keyword != "element") continue;
-    if (!(words >> name >> count) || !(count >= 0.0)) {
-      *why = "PLY header: bad element line '" + line + "'";
-      return false;
-    }
-    total += count;
-  }
-  if (total > static_cast<double>(body)) {
-    std::ostringstream s;
-    s << "PLY header declares " << total << " elements but only " << body << " bytes follow";
-    *why = s.str();
-    return false;
-  }
-  return true;
-}
-
-/// A readable regular file (not a directory, device or FIFO that could block a reader).
-bool fileExists(const std::string& path) {
-  struct stat st;
-  return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && std::ifstream(path).good();
-}
+namespace internal {
 
 /// Decodes an uncompressed or RLE-compressed true-colour / grey TGA (image types 2, 3, 10,
 /// 11; 8, 24 or 32 bits per pixel), which OpenCV cannot read but COLLADA models often use.
@@ -130,6 +80,60 @@ cv::Mat decodeTga(const std::vector<unsigned char>& b) {
   return bgr;
 }
 
+}  // namespace internal
+
+namespace {
+
+constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                  aiProcess_GenSmoothNormals | aiProcess_FlipUVs |
+                                  aiProcess_SortByPType | aiProcess_ValidateDataStructure |
+                                  aiProcess_FindInvalidData | aiProcess_PreTransformVertices;
+
+/// Caps the work a hostile file can cause.
+constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
+
+/// Assimp trusts the element counts of a PLY header and reserves memory for them before
+/// reading: a 60-byte file claiming 1e11 vertices stalls it for a minute. Rejects headers
+/// whose element counts cannot fit in the bytes that follow (at least one byte each).
+bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
+  if (size < 4 || std::string(data, 4) != "ply\n") return true;  // not a PLY (or \r\n: rare)
+  const std::size_t limit = std::min<std::size_t>(size, 1 << 16);
+  const std::string head(data, limit);
+  const std::size_t end = head.find("end_header");
+  if (end == std::string::npos) {
+    *why = "PLY header has no end_header in its first 64 KiB";
+    return false;
+  }
+  const std::size_t body = size - std::min(size, end + 11);
+  std::istringstream lines(head.substr(0, end));
+  std::string line;
+  double total = 0.0;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string keyword, name;
+    double count = 0.0;
+    if (!(words >> keyword) || keyword != "element") continue;
+    if (!(words >> name >> count) || !(count >= 0.0)) {
+      *why = "PLY header: bad element line '" + line + "'";
+      return false;
+    }
+    total += count;
+  }
+  if (total > static_cast<double>(body)) {
+    std::ostringstream s;
+    s << "PLY header declares " << total << " elements but only " << body << " bytes follow";
+    *why = s.str();
+    return false;
+  }
+  return true;
+}
+
+/// A readable regular file (not a directory, device or FIFO that could block a reader).
+bool fileExists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && std::ifstream(path).good();
+}
+
 /// Reads an image file with OpenCV, or with decodeTga for .tga files.
 cv::Mat readImage(const std::string& path) {
   std::string ext = path.size() > 4 ? path.substr(path.size() - 4) : "";
@@ -139,7 +143,7 @@ cv::Mat readImage(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
                                    std::istreambuf_iterator<char>());
-  return decodeTga(bytes);
+  return internal::decodeTga(bytes);
 }
 
 std::string dirOf(const std::string& path) {

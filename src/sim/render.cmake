@@ -40,6 +40,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/sim/test_scene_loading.cpp
   )
   target_link_libraries(test_sim_render active_mvs_sim gtest_main gtest)
+  target_include_directories(test_sim_render PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/sim)
   target_compile_definitions(test_sim_render PRIVATE
     AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes"
     AMVS_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/unit/sim/data"

@@ -73,6 +73,10 @@ cv::Mat paintStucco(double w_m, double h_m, double texel_m, const Eigen::Vector3
 /// Grass and gravel ground tile of side tile_m (tiles seamlessly).
 cv::Mat paintGround(double tile_m, double texel_m, double contrast, std::uint64_t seed);
 
+/// Decodes a TGA image (types 2, 3, 10, 11; 8, 24 or 32 bits per pixel) to BGR (CV_8UC3);
+/// an empty Mat for other types or a truncated buffer. OpenCV cannot read TGA.
+cv::Mat decodeTga(const std::vector<unsigned char>& bytes);
+
 /// Texture side lengths are clamped to this many texels (GL limits, memory).
 constexpr int kMaxTextureSide = 4096;
 

@@ -1,14 +1,17 @@
 // libFuzzer target for the scene loading paths (scripts/fuzz_scene builds and runs it).
 // Input: one mode byte, then the payload.
 //   'o' 'p' 'd' 's' 'f': a mesh file (OBJ, PLY, COLLADA, STL, OFF) through appendMeshMemory
+//   't':                 a TGA texture through internal::decodeTga
 //   anything else:       scene YAML through parseScene (relative paths resolve in the
 //                        assimp-testmodels directory, so seeds can name real models)
 // The loaders must return false with a message, never crash, hang or leak.
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "active_mvs/sim/scene.h"
+#include "scene_internal.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace active_mvs::sim;
@@ -37,6 +40,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       break;
     default:
       break;
+  }
+  if (mode == 't') {
+    const cv::Mat bgr = internal::decodeTga(std::vector<unsigned char>(payload, payload + n));
+    if (!bgr.empty() && bgr.type() != CV_8UC3) __builtin_trap();
+    return 0;
   }
   bool ok = false;
   if (ext != nullptr) {

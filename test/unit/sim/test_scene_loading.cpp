@@ -7,6 +7,7 @@
 
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
+#include "scene_internal.h"
 
 namespace active_mvs {
 namespace sim {
@@ -134,6 +135,23 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     for (const Mesh& m : scene.meshes) textured = textured || (m.texture == 0 && !m.uvs.empty());
     EXPECT_TRUE(textured);
   }
+}
+
+TEST(SceneMeshes, DecodesRleTgaAndRejectsTruncatedOnes) {
+  // 4x2, RLE true colour, top-down: a run of 4 red pixels, then 4 raw pixels (B, G, R).
+  std::vector<unsigned char> tga = {0, 0, 10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 4, 0, 2, 0, 24, 0x20};
+  for (unsigned char c : {0x83, 0, 0, 255, 0x03, 255, 0, 0, 0, 255, 0, 10, 20, 30, 40, 50, 60}) {
+    tga.push_back(c);
+  }
+  const cv::Mat bgr = internal::decodeTga(tga);
+  ASSERT_EQ(bgr.type(), CV_8UC3);
+  ASSERT_EQ(bgr.size(), cv::Size(4, 2));
+  EXPECT_EQ(bgr.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(bgr.at<cv::Vec3b>(0, 3), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(bgr.at<cv::Vec3b>(1, 0), cv::Vec3b(255, 0, 0));
+  EXPECT_EQ(bgr.at<cv::Vec3b>(1, 3), cv::Vec3b(40, 50, 60));
+  tga.pop_back();
+  EXPECT_TRUE(internal::decodeTga(tga).empty());
 }
 
 TEST(SceneYaml, ModelSceneLoadsWithTexturedDuckAndSpider) {
