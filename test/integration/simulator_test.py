@@ -3,7 +3,8 @@
 camera_info (consistent with a 90 degree camera and the 0.11 m baseline), ground-truth
 depth, odometry and tf; that a trajectory outside the bounding box is rejected (the
 vehicle holds); that a short trajectory arrives at its goal within the speed limit; and
-that lockstep pauses sim time while keyframes are not acknowledged on depth/ack."""
+that lockstep pauses sim time while keyframes are not acknowledged on depth/ack; and that
+flying into the house is reported as a collision (mission failed) without passing the wall."""
 import math
 import struct
 import sys
@@ -161,6 +162,17 @@ class SimulatorTest(unittest.TestCase):
         self.ack_pub.publish(UInt32(data=1))
         self.assertTrue(wait_for(lambda: (self.clock[0] - paused_at).to_sec() > 0.5, 20.0),
                         "sim time did not resume after depth/ack")
+
+    def test_5_collision_fails_the_mission(self):
+        # Through the house front (y = -2): the vehicle stops at the wall, the mission fails.
+        self.traj_pub.publish(trajectory([(0.5, 1.0, 2.0, math.pi / 2)]))
+        self.assertTrue(wait_for(lambda: self.statuses[-1].state == "failed", 45.0),
+                        "%s at %s" % (self.statuses[-1].state, self.position()))
+        self.assertIn("collision with the scene", self.statuses[-1].message)
+        t0 = self.odometry[-1].header.stamp
+        self.assertTrue(wait_for(lambda: (self.odometry[-1].header.stamp - t0).to_sec() > 2.0, 20.0))
+        max_y = max(o.pose.pose.position.y for o in self.odometry)
+        self.assertLess(max_y, -2.0 - 0.25, "the vehicle went into the wall")
 
 
 if __name__ == "__main__":
