@@ -40,17 +40,21 @@ layout(location = 2) in vec2 uv;
 uniform mat4 M_clip_W;
 out vec3 v_normal_W;
 out vec2 v_uv;
+out vec2 v_xy_W;
 void main() {
   gl_Position = M_clip_W * vec4(pos_W, 1.0);
   v_normal_W = normal_W;
   v_uv = uv;
+  v_xy_W = pos_W.xy;
 }
 )";
 
 const char* kFragmentShader = R"(#version 330 core
 in vec3 v_normal_W;
 in vec2 v_uv;
+in vec2 v_xy_W;
 uniform sampler2D tex;
+uniform int macro;
 uniform vec3 color_rgb;
 uniform vec3 sun_W;
 uniform float ambient;
@@ -62,6 +66,14 @@ void main() {
   if (!gl_FrontFacing) n = -n;
   float shade = ambient + diffuse * max(dot(n, sun_W), 0.0);
   vec3 c = texture(tex, v_uv).rgb * color_rgb * shade;
+  if (macro != 0) {
+    // Large-scale brightness variation with frequencies incommensurate with the texture
+    // tile, so that a repeated ground tile does not repeat in the image.
+    vec2 p = v_xy_W;
+    float m = sin(0.131 * p.x + 1.7) * sin(0.113 * p.y + 0.3) +
+              0.5 * sin(0.371 * p.x - 0.237 * p.y + 2.1) * sin(0.291 * p.y + 0.413 * p.x);
+    c *= 1.0 + 0.12 * m;
+  }
   if (mono != 0) {
     float y = dot(c, vec3(0.299, 0.587, 0.114));
     out_color = vec4(y, y, y, 1.0);
@@ -80,6 +92,7 @@ struct GpuMesh {
   GLsizei index_count = 0;
   GLuint texture = 0;
   Eigen::Vector3f color_rgb = Eigen::Vector3f::Ones();
+  bool macro = false;  // the ground: large-scale variation against visible tiling
 };
 
 bool compileShader(GLenum type, const char* source, GLuint* shader, std::string* why) {
@@ -126,7 +139,7 @@ struct Renderer::Impl {
   GLuint depth_rb = 0;
   GLuint program = 0;
   GLint loc_M = -1, loc_color = -1, loc_sun = -1, loc_ambient = -1, loc_diffuse = -1, loc_mono = -1,
-        loc_tex = -1;
+        loc_tex = -1, loc_macro = -1;
   std::vector<GLuint> textures;  // one per scene texture, plus a white one at the end
   std::vector<GpuMesh> meshes;
   std::size_t triangle_count = 0;
@@ -236,6 +249,7 @@ struct Renderer::Impl {
     loc_diffuse = glGetUniformLocation(program, "diffuse");
     loc_mono = glGetUniformLocation(program, "mono");
     loc_tex = glGetUniformLocation(program, "tex");
+    loc_macro = glGetUniformLocation(program, "macro");
     glUniform1i(loc_tex, 0);
     glUniform1i(loc_mono, config.rgb ? 0 : 1);
     glUniform1f(loc_ambient, static_cast<float>(config.ambient));
@@ -318,6 +332,7 @@ struct Renderer::Impl {
                             mesh.texture < static_cast<int>(scene.textures.size());
       gm.texture = textured ? textures[mesh.texture] : textures.back();
       gm.color_rgb = mesh.color_rgb;
+      gm.macro = mesh.role == MeshRole::kGround;
       meshes.push_back(gm);
       triangle_count += mesh.triangleCount();
     }
@@ -365,6 +380,7 @@ struct Renderer::Impl {
     for (const GpuMesh& m : meshes) {
       glBindTexture(GL_TEXTURE_2D, m.texture);
       glUniform3f(loc_color, m.color_rgb.x(), m.color_rgb.y(), m.color_rgb.z());
+      glUniform1i(loc_macro, m.macro ? 1 : 0);
       glBindVertexArray(m.vao);
       glDrawElements(GL_TRIANGLES, m.index_count, GL_UNSIGNED_INT, nullptr);
     }
