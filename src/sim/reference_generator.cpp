@@ -39,21 +39,25 @@ void ReferenceGenerator::hold(const Eigen::Vector3d& p_W, double yaw_rad) {
 }
 
 void ReferenceGenerator::follow(double t0_s, const FlatReference& start,
-                                const std::vector<Waypoint>& waypoints) {
+                                const std::vector<Waypoint>& waypoints, double extra_skip_m) {
   const double k = config_.max_speed_m_s / config_.max_yaw_rate_rad_s;  // metres per radian
   const double V = config_.max_speed_m_s;
   const double a = config_.max_acceleration_m_s2;
 
-  // Polyline vertices (unwrapped yaw), dropping repeated points.
+  // Polyline vertices (unwrapped yaw), dropping repeated points, and leading points next to
+  // the start (a replanned trajectory that begins at the vehicle's position, which lags the
+  // reference a little, must not turn into a tiny backward segment and a stop).
   std::vector<Eigen::Vector3d> points{start.p_W};
   std::vector<double> yaws{start.yaw_rad};
   std::vector<double> caps{0.0};
-  for (const Waypoint& w : waypoints) {
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    const Waypoint& w = waypoints[i];
     const double yaw = yaws.back() + wrapAngle(w.yaw_rad - yaws.back());
     const double length =
         std::sqrt((w.p_W - points.back()).squaredNorm() + std::pow(k * (yaw - yaws.back()), 2));
     const double cap = w.has_velocity ? std::min(V, w.v_W.norm()) : V;
-    if (length < 1e-6) {
+    const bool leading = points.size() == 1 && i + 1 < waypoints.size();
+    if (length < 1e-6 || (leading && length < config_.skip_leading_within_m + extra_skip_m)) {
       caps.back() = std::min(caps.back(), cap);
       continue;
     }

@@ -79,7 +79,12 @@ bool VehicleSimulator::setTrajectory(const std::vector<Waypoint>& waypoints, std
     return false;
   }
   ++accepted_;
-  generator_.follow(time_s(), reference_, waypoints);
+  // Continue from the generator's own reference, so the smoother's input does not jump back
+  // (the smoothed reference lags it by about 2 tau v). Waypoints between the vehicle and that
+  // point (a planner starting its trajectory at the vehicle's position) are skipped.
+  const FlatReference raw = generator_.sample(time_s());
+  const double lag_m = (raw.p_W - state().p_W).norm();
+  generator_.follow(time_s(), raw, waypoints, lag_m);
   return true;
 }
 

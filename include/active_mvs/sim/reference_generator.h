@@ -34,6 +34,9 @@ class ReferenceGenerator {
     double max_acceleration_m_s2 = 0.6;  ///< Along the path (yaw: scaled by 1/k).
     /// Corners sharper than this stop; gentler ones are passed at a proportionally lower speed.
     double stop_angle_rad = 0.5;
+    /// Leading waypoints (not the last) closer than this to the start (in the scaled metric)
+    /// are skipped: replanned trajectories often begin at the vehicle's current position.
+    double skip_leading_within_m = 0.1;
     bool isValid(std::string* why) const;
   };
 
@@ -42,8 +45,11 @@ class ReferenceGenerator {
   /// Holds still at (p_W, yaw_rad) from now on.
   void hold(const Eigen::Vector3d& p_W, double yaw_rad);
   /// Starts following `waypoints` at time t0_s from `start` (its velocity gives the initial
-  /// speed where it points along the first segment). The caller has validated the waypoints.
-  void follow(double t0_s, const FlatReference& start, const std::vector<Waypoint>& waypoints);
+  /// speed where it points along the first segment). Leading waypoints within
+  /// skip_leading_within_m + extra_skip_m of the start are skipped. The caller has validated
+  /// the waypoints.
+  void follow(double t0_s, const FlatReference& start, const std::vector<Waypoint>& waypoints,
+              double extra_skip_m = 0.0);
   /// The reference at time t_s (>= t0_s; earlier times give the start).
   FlatReference sample(double t_s) const;
   /// True once the reference has reached the last waypoint (always true while holding).

@@ -217,6 +217,23 @@ TEST(ReferenceGenerator, LawnMowerStaysWithinTheLimits) {
   EXPECT_GT(gen.sample(t_run_start + 4.0).v_W.norm(), 0.49);
 }
 
+TEST(VehicleSimulator, ReplanningFromTheCurrentPositionKeepsTheSpeed) {
+  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+                       startAt({0, 0, 2}));
+  std::string why;
+  ASSERT_TRUE(sim.setTrajectory({wp(6, 0, 2)}, &why)) << why;
+  run(&sim, 5.0);
+  ASSERT_GT(sim.state().v_W.x(), 0.45);
+  // A planner's new trajectory starts where the vehicle is (slightly behind the reference).
+  ASSERT_TRUE(sim.setTrajectory({wp(sim.state().p_W.x(), 0, 2), wp(6, 1, 2)}, &why)) << why;
+  double min_speed = 1.0;
+  for (int i = 0; i < 200; ++i) {
+    sim.step();
+    min_speed = std::min(min_speed, sim.state().v_W.norm());
+  }
+  EXPECT_GT(min_speed, 0.4);
+}
+
 TEST(LockstepGate, PausesWhenTooFarBehind) {
   LockstepGate::Config config;
   config.enabled = true;
