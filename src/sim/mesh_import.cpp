@@ -159,13 +159,17 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
   aiString tex_path;
   if (mat->GetTexture(aiTextureType_DIFFUSE, 0, &tex_path) != AI_SUCCESS) return -1;
   std::string name(tex_path.C_Str());
+  aiString mat_name;
+  const std::string material =
+      "material '" +
+      std::string(mat->Get(AI_MATKEY_NAME, mat_name) == AI_SUCCESS ? mat_name.C_Str() : "") + "'";
   cv::Mat bgr;
   if (!name.empty() && name[0] == '*') {
     // Embedded texture "*N".
     char* end = nullptr;
     const long idx = std::strtol(name.c_str() + 1, &end, 10);
     if (end == name.c_str() + 1 || idx < 0 || idx >= static_cast<long>(ai->mNumTextures)) {
-      *why = source + ": material texture '" + name + "': no such embedded texture";
+      *why = source + ": " + material + " texture '" + name + "': no such embedded texture";
       return -2;
     }
     const aiTexture* t = ai->mTextures[idx];
@@ -182,19 +186,20 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
       if (c == '\\') c = '/';
     }
     if (base_dir.empty()) {
-      *why = source + ": material texture '" + name + "': no directory to look it up in";
+      *why = source + ": " + material + " texture '" + name + "': no directory to look it up in";
       return -2;
     }
     const std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
     if (fileExists(path)) bgr = readImage(path);
     if (bgr.empty()) {
-      *why = source + ": material texture: cannot read image '" + path + "'";
+      *why = source + ": " + material + " texture (map_Kd / diffuse): cannot read image '" + path +
+             "'";
       return -2;
     }
     name = path;
   }
   if (bgr.empty()) {
-    *why = source + ": material texture '" + name + "': cannot decode the image";
+    *why = source + ": " + material + " texture '" + name + "': cannot decode the image";
     return -2;
   }
   for (std::size_t i = 0; i < scene->textures.size(); ++i) {
