@@ -23,6 +23,7 @@ max_speed_m_s: 0.5
 max_yaw_rate_rad_s: 0.25
 max_acceleration_m_s2: 0.6
 stop_angle_rad: 0.5           # corners sharper than this are flown with a stop
+skip_leading_within_m: 0.1    # replans: skip leading points this close to the reference
 reference_smoothing_s: 0.2    # critically damped smoothing of the reference
 
 # Dynamics.

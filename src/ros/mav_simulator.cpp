@@ -179,6 +179,7 @@ void MavSimulatorServer::loadConfig() {
   readParam(p, "max_yaw_rate_rad_s", &v.reference.max_yaw_rate_rad_s);
   readParam(p, "max_acceleration_m_s2", &v.reference.max_acceleration_m_s2);
   readParam(p, "stop_angle_rad", &v.reference.stop_angle_rad);
+  readParam(p, "skip_leading_within_m", &v.reference.skip_leading_within_m);
   readParam(p, "reference_smoothing_s", &v.reference_smoothing_s);
   readParam(p, "disturbance_force_stddev_N", &v.dynamics.disturbance_force_stddev_N);
   readParam(p, "contact_distance_m", &v.dynamics.contact_distance_m);
