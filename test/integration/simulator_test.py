@@ -4,12 +4,18 @@ camera_info (consistent with a 90 degree camera and the 0.11 m baseline), ground
 depth, odometry and tf; that a trajectory outside the bounding box is rejected (the
 vehicle holds); that a short trajectory arrives at its goal within the speed limit; and
 that lockstep pauses sim time while keyframes are not acknowledged on depth/ack; and that
-flying into the house is reported as a collision (mission failed) without passing the wall."""
+flying into the house is reported as a collision (mission failed) without passing the wall;
+and that a missing or malformed scene or URDF stops the node with exit code 1."""
 import math
+import os
 import struct
+import subprocess
 import sys
+import tempfile
 import time
 import unittest
+
+import roslib.packages
 
 import rospy
 import rostest
@@ -173,6 +179,27 @@ class SimulatorTest(unittest.TestCase):
         self.assertTrue(wait_for(lambda: (self.odometry[-1].header.stamp - t0).to_sec() > 2.0, 20.0))
         max_y = max(o.pose.pose.position.y for o in self.odometry)
         self.assertLess(max_y, -2.0 - 0.25, "the vehicle went into the wall")
+
+    def test_6_bad_scene_or_vehicle_exits_non_zero(self):
+        node = roslib.packages.find_node("active_mvs", "mav_simulator_node")[0]
+        urdf = rospy.get_param("/mav_simulator/urdf")
+        with tempfile.TemporaryDirectory() as tmp:
+            bad_scene = os.path.join(tmp, "bad.yaml")
+            with open(bad_scene, "w") as f:
+                f.write("name: bad\nbounding_box: {min: [0, 0], max: [1, 1, 1]}\n")
+            bad_urdf = os.path.join(tmp, "bad.urdf")
+            with open(bad_urdf, "w") as f:
+                f.write(open(urdf).read().replace('motor_time_constant="0.025"', ""))
+            cases = [(os.path.join(tmp, "missing.yaml"), urdf, "missing.yaml"),
+                     (bad_scene, urdf, "bounding_box.min"),
+                     (bad_scene.replace("bad.yaml", "missing.yaml"), bad_urdf, "motor_time_constant")]
+            for i, (scene, vehicle, expected) in enumerate(cases):
+                # A node name of its own: the simulator under test keeps running.
+                out = subprocess.run([node, "__name:=bad_simulator_%d" % i, "_scene:=" + scene,
+                                      "_urdf:=" + vehicle], capture_output=True, text=True,
+                                     timeout=60)
+                self.assertEqual(out.returncode, 1, out.stdout + out.stderr)
+                self.assertIn(expected, out.stdout + out.stderr)
 
 
 if __name__ == "__main__":
