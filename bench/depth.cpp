@@ -145,7 +145,7 @@ World makeSyntheticWorld(const c::PinholeCamera& cam) {
 
 struct SceneFigures {
   std::string name;
-  std::vector<double> update_ms, tv_post_ms, tv_ms, post_ms;
+  std::vector<double> update_ms, tv_post_ms, tv_ms, post_ms, update_cpu_ms, tv_post_cpu_ms;
   Quality planar, none, full;  // paper's planar interpolation, converged only, full WLS
 };
 
@@ -215,6 +215,9 @@ SceneFigures runScene(const std::string& name, const World& world, const c::Pinh
     d::DepthResult res = est.processReference(0, sources);
     fig.update_ms.insert(fig.update_ms.end(), res.update_ms.begin(), res.update_ms.end());
     fig.tv_post_ms.push_back(res.tv_ms + res.post_ms);
+    fig.update_cpu_ms.insert(fig.update_cpu_ms.end(), res.update_cpu_ms.begin(),
+                             res.update_cpu_ms.end());
+    fig.tv_post_cpu_ms.push_back(res.tv_post_cpu_ms);
     fig.tv_ms.push_back(res.tv_ms);
     fig.post_ms.push_back(res.post_ms);
 
@@ -350,6 +353,8 @@ int main(int argc, char** argv) {
                 name.c_str(), median(f.update_ms), f.update_ms.size(),
                 *std::max_element(f.update_ms.begin(), f.update_ms.end()), median(f.tv_ms),
                 median(f.post_ms));
+    std::printf("%s: CPU time (all threads): update %.1f ms, tv+post %.1f ms\n", name.c_str(),
+                median(f.update_cpu_ms), median(f.tv_post_cpu_ms));
     auto line = [&](const char* what, const Quality& q) {
       std::printf("%s %-26s filled %.1f %%  within 2%% %.1f %%  median rel err %.3f %%\n",
                   name.c_str(), what, q.pct(q.filled), q.withinPct(), q.medianErrPct());
@@ -362,10 +367,17 @@ int main(int argc, char** argv) {
     line("full WLS interpolation:", f.full);
   }
   const SceneFigures& f = figs.front();
+  double load = 0.0;
+  if (FILE* fl = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(fl, "%lf", &load) != 1) load = 0.0;
+    std::fclose(fl);
+  }
   std::printf(
-      "depth: update_ms=%.1f tv_post_ms=%.1f converged_pct=%.1f filled_pct=%.1f "
-      "within_2pct_pct=%.1f median_rel_err_pct=%.3f\n",
-      median(f.update_ms), median(f.tv_post_ms), f.planar.pct(f.planar.converged),
-      f.planar.pct(f.planar.filled), f.planar.withinPct(), f.planar.medianErrPct());
+      "depth: update_ms=%.1f update_cpu_ms=%.1f tv_post_ms=%.1f tv_post_cpu_ms=%.1f "
+      "load_avg=%.1f converged_pct=%.1f filled_pct=%.1f within_2pct_pct=%.1f "
+      "median_rel_err_pct=%.3f\n",
+      median(f.update_ms), median(f.update_cpu_ms), median(f.tv_post_ms), median(f.tv_post_cpu_ms),
+      load, f.planar.pct(f.planar.converged), f.planar.pct(f.planar.filled), f.planar.withinPct(),
+      f.planar.medianErrPct());
   return 0;
 }

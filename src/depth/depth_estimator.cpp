@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <set>
 
@@ -13,6 +14,12 @@ namespace depth {
 
 namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+double processCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 double msSince(const std::chrono::steady_clock::time_point& t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -223,6 +230,7 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
     const auto stats =
         filter.update(it->second.gray, it->second.T_W_C.inverse(Eigen::Isometry) * ref.T_W_C);
     res.update_ms.push_back(stats.elapsed_ms);
+    res.update_cpu_ms.push_back(stats.cpu_ms);
     res.source_ids.push_back(sid);
   }
   res.filter_converged = filter.countState(kConverged);
@@ -230,6 +238,7 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
 
   // REMODE's TV regularisation, weighted by convergence; then keep the converged pixels.
   const auto t_tv = std::chrono::steady_clock::now();
+  const double cpu_tv = processCpuMs();
   const cv::Mat& state = filter.state();
   cv::Mat depth(ref.gray.size(), CV_32F, cv::Scalar(kNaN));
   cv::Mat smoothed = filter.mu();
@@ -261,6 +270,7 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
   const auto t_post = std::chrono::steady_clock::now();
   res.depth = PostProcessor(config_.post).process(depth, variance, ref.gray, ref.camera);
   res.post_ms = msSince(t_post);
+  res.tv_post_cpu_ms = processCpuMs() - cpu_tv;
   ++counters_.processed_references;
   return res;
 }

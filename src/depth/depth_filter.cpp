@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <thread>
 #include <vector>
@@ -10,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/image.h"
+#include "parallel_rows.h"
 
 namespace active_mvs {
 namespace depth {
@@ -17,24 +19,16 @@ namespace depth {
 namespace {
 
 constexpr int kMaxSamples = 4096;
+
+/// CPU time of the whole process (all threads), milliseconds.
+double processCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-/// Runs body(row) for rows [0, rows) on n threads (rows interleaved for balance).
-template <typename Body>
-void parallelRows(int rows, int n_threads, const Body& body) {
-  if (n_threads <= 1 || rows < 2) {
-    for (int r = 0; r < rows; ++r) body(r, 0);
-    return;
-  }
-  std::vector<std::thread> threads;
-  threads.reserve(n_threads);
-  for (int t = 0; t < n_threads; ++t) {
-    threads.emplace_back([&, t]() {
-      for (int r = t; r < rows; r += n_threads) body(r, t);
-    });
-  }
-  for (auto& th : threads) th.join();
-}
+using internal::parallelRows;
 
 /// Intrinsics of one pyramid level (level 1 pixel i <-> level 0 pixel 2i, as cv::pyrDown).
 struct Intrinsics {
@@ -73,23 +67,52 @@ bool loadRefPatch(const cv::Mat& img, int x, int y, int half, RefPatch* p) {
   return p->var > 1e-6;
 }
 
+/// A source image with its patch sums (sum and sum of squares over the patch centred on
+/// each pixel), so that a ZNCC costs one dot product.
+struct SourceLevel {
+  cv::Mat img;
+  cv::Mat box;     // CV_32F sum of s over the patch
+  cv::Mat box_sq;  // CV_32F sum of s^2 over the patch
+};
+
+SourceLevel makeSourceLevel(const cv::Mat& img, int half) {
+  SourceLevel l;
+  l.img = img;
+  const cv::Size k(2 * half + 1, 2 * half + 1);
+  cv::boxFilter(img, l.box, CV_32F, k, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  cv::sqrBoxFilter(img, l.box_sq, CV_32F, k, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  return l;
+}
+
 /// ZNCC of the reference patch against the source patch centred on integer (x, y).
-inline float znccInt(const cv::Mat& src, int x, int y, int half, const RefPatch& ref) {
-  int k = 0;
-  int s_sum = 0, s_sum2 = 0, rs = 0;
-  for (int dy = -half; dy <= half; ++dy) {
-    const uchar* row = src.ptr<uchar>(y + dy) + x;
-    for (int dx = -half; dx <= half; ++dx) {
-      const int s = row[dx];
-      s_sum += s;
-      s_sum2 += s * s;
-      rs += s * ref.values[k++];
-    }
+template <int kHalf>
+inline float znccIntFixed(const SourceLevel& src, int x, int y, const RefPatch& ref) {
+  int rs = 0, k = 0;
+  for (int dy = -kHalf; dy <= kHalf; ++dy) {
+    const uchar* row = src.img.ptr<uchar>(y + dy) + x;
+    for (int dx = -kHalf; dx <= kHalf; ++dx) rs += row[dx] * ref.values[k++];
   }
-  const double var_s = static_cast<double>(ref.n) * s_sum2 - static_cast<double>(s_sum) * s_sum;
-  if (var_s < 1e-6) return -1.f;
-  const double num = static_cast<double>(ref.n) * rs - static_cast<double>(ref.sum) * s_sum;
-  return static_cast<float>(num / std::sqrt(ref.var * var_s));
+  const float s_sum = src.box.ptr<float>(y)[x];
+  const float s_sum2 = src.box_sq.ptr<float>(y)[x];
+  const float var_s = static_cast<float>(ref.n) * s_sum2 - s_sum * s_sum;
+  if (var_s < 1e-3f) return -1.f;
+  const float num = static_cast<float>(ref.n) * rs - static_cast<float>(ref.sum) * s_sum;
+  return num / std::sqrt(static_cast<float>(ref.var) * var_s);
+}
+
+inline float znccInt(const SourceLevel& src, int x, int y, int half, const RefPatch& ref) {
+  switch (half) {
+    case 1:
+      return znccIntFixed<1>(src, x, y, ref);
+    case 2:
+      return znccIntFixed<2>(src, x, y, ref);
+    case 3:
+      return znccIntFixed<3>(src, x, y, ref);
+    case 4:
+      return znccIntFixed<4>(src, x, y, ref);
+    default:
+      return znccIntFixed<5>(src, x, y, ref);
+  }
 }
 
 /// ZNCC against the bilinearly sampled source patch centred on (x, y).
@@ -188,16 +211,30 @@ inline double triangulate(const PairGeometry& g, const Intrinsics& k, const Eige
   return (fc * bb - fb * bc) / det;
 }
 
-/// Samples the segment p0 + i * d (i = 0..n-1) at rounded positions; scores into out.
-void scanSegment(const cv::Mat& src, int half, const RefPatch& ref, const Eigen::Vector2d& p0,
-                 const Eigen::Vector2d& d, int n, float* out) {
-  const float x0 = static_cast<float>(p0.x()), y0 = static_cast<float>(p0.y());
-  const float dx = static_cast<float>(d.x()), dy = static_cast<float>(d.y());
+/// Samples the segment p0 + i * d (i = 0..n-1, |d|_inf = 1) at rounded positions; scores
+/// into out. p0 is first moved along d (by at most half a step) so that its coordinate on
+/// the major axis is an integer: every sample then lies exactly on the line along that axis
+/// and within half a pixel across it. Returns the shift (in steps) applied to p0.
+double scanSegment(const SourceLevel& src, int half, const RefPatch& ref, const Eigen::Vector2d& p0,
+                   const Eigen::Vector2d& d, int n, float* out) {
+  double shift = 0.0;
+  if (std::abs(d.x()) >= std::abs(d.y()) && std::abs(d.x()) > 0.5) {
+    shift = (std::round(p0.x()) - p0.x()) / d.x();
+  } else if (std::abs(d.y()) > 0.5) {
+    shift = (std::round(p0.y()) - p0.y()) / d.y();
+  }
+  const double x0 = p0.x() + shift * d.x(), y0 = p0.y() + shift * d.y();
+  const int w = src.img.cols, h = src.img.rows;
   for (int i = 0; i < n; ++i) {
-    const int x = static_cast<int>(std::lround(x0 + i * dx));
-    const int y = static_cast<int>(std::lround(y0 + i * dy));
+    // Coordinates are positive here: truncation of x + 0.5 rounds.
+    int x = static_cast<int>(x0 + i * d.x() + 0.5);
+    int y = static_cast<int>(y0 + i * d.y() + 0.5);
+    // The shift may move the first or last sample half a pixel past the clipped segment.
+    x = std::clamp(x, half, w - 1 - half);
+    y = std::clamp(y, half, h - 1 - half);
     out[i] = znccInt(src, x, y, half, ref);
   }
+  return shift;
 }
 
 /// Best score index, rejecting weak and ambiguous peaks; -1 if rejected.
@@ -348,22 +385,23 @@ int DepthFilter::countState(PixelState s) const {
 DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
                                              const common::Transform& T_S_R) {
   const auto t_start = std::chrono::steady_clock::now();
+  const double cpu_start = processCpuMs();
   CV_Assert(source_gray.type() == CV_8UC1 && source_gray.size() == gray_[0].size());
   UpdateStats stats;
   const int half = config_.patch_half_px;
   const int n_threads = config_.num_threads;
 
-  cv::Mat src[2];
-  src[0] = source_gray;
-  cv::pyrDown(src[0], src[1]);
+  cv::Mat src_half;
+  cv::pyrDown(source_gray, src_half);
+  SourceLevel src[2] = {makeSourceLevel(source_gray, half), makeSourceLevel(src_half, half)};
   PairGeometry g;
   g.R_SR = T_S_R.linear();
   g.t_SR = T_S_R.translation();
   g.R_RS = g.R_SR.transpose();
   g.c_R = -g.R_RS * g.t_SR;
   g.min_source_depth = config_.min_source_depth_m;
-  const Intrinsics k0 = levelIntrinsics(camera_, src[0], 0);
-  const Intrinsics k1 = levelIntrinsics(camera_, src[1], 1);
+  const Intrinsics k0 = levelIntrinsics(camera_, src[0].img, 0);
+  const Intrinsics k1 = levelIntrinsics(camera_, src[1].img, 1);
   const double border0 = half + 2, border1 = half + 1;
   const double range = max_depth_m_ - min_depth_m_;
 
@@ -424,12 +462,12 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
       const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
       const Eigen::Vector2d d =
           len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
-      scanSegment(src[1], half, ref, p0, d, n, scores.data());
+      const double shift = scanSegment(src[1], half, ref, p0, d, n, scores.data());
       ++coarse_counts[thread];
       const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc_coarse),
                                 static_cast<float>(config_.ambiguity_margin));
       if (best < 0) continue;
-      zc[j] = static_cast<float>(triangulate(g, k1, f, p0 + best * d));
+      zc[j] = static_cast<float>(triangulate(g, k1, f, p0 + (best + shift) * d));
     }
   });
 
@@ -488,23 +526,31 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
         if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) continue;
         d /= d.lpNorm<Eigen::Infinity>();
       }
-      scanSegment(src[0], half, ref, p0, d, n, scores.data());
+      const double shift = scanSegment(src[0], half, ref, p0, d, n, scores.data());
       ++c.searched;
       const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc),
                                 static_cast<float>(config_.ambiguity_margin));
       if (best < 0) continue;
-      // Sub-pixel: parabola through bilinear scores one sample either side.
-      const Eigen::Vector2d qb = p0 + best * d;
-      const Eigen::Vector2d qm = qb - d, qp = qb + d;
-      const Eigen::Vector2d lo(half + 1, half + 1), hi(cols - half - 2, rows - half - 2);
+      // Sub-pixel: a parabola through the scores one sample either side, or bilinear
+      // ZNCC at the exact line positions (slower, config.bilinear_refinement).
       double offset = 0.0;
-      if ((qm.array() >= lo.array()).all() && (qm.array() <= hi.array()).all() &&
-          (qp.array() >= lo.array()).all() && (qp.array() <= hi.array()).all()) {
-        const float sm = znccBilinear(src[0], qm.x(), qm.y(), half, ref);
-        const float s0 = znccBilinear(src[0], qb.x(), qb.y(), half, ref);
-        const float sp = znccBilinear(src[0], qp.x(), qp.y(), half, ref);
+      Eigen::Vector2d qb = p0 + (best + shift) * d;
+      if (config_.bilinear_refinement) {
+        qb = p0 + best * d;
+        const Eigen::Vector2d qm = qb - d, qp = qb + d;
+        const Eigen::Vector2d lo(half + 1, half + 1), hi(cols - half - 2, rows - half - 2);
+        if ((qm.array() >= lo.array()).all() && (qm.array() <= hi.array()).all() &&
+            (qp.array() >= lo.array()).all() && (qp.array() <= hi.array()).all()) {
+          const float sm = znccBilinear(src[0].img, qm.x(), qm.y(), half, ref);
+          const float s0 = znccBilinear(src[0].img, qb.x(), qb.y(), half, ref);
+          const float sp = znccBilinear(src[0].img, qp.x(), qp.y(), half, ref);
+          const float denom = sm - 2.f * s0 + sp;
+          if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -1.f, 1.f);
+        }
+      } else if (best > 0 && best + 1 < n) {
+        const float sm = scores[best - 1], s0 = scores[best], sp = scores[best + 1];
         const float denom = sm - 2.f * s0 + sp;
-        if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -1.f, 1.f);
+        if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -0.5f, 0.5f);
       }
       const Eigen::Vector2d q = qb + offset * d;
       const double z = triangulate(g, k0, f, q);
@@ -549,6 +595,7 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   ++num_updates_;
   stats.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
+  stats.cpu_ms = processCpuMs() - cpu_start;
   return stats;
 }
 

@@ -11,7 +11,7 @@ add_library(active_mvs_depth
 )
 target_include_directories(active_mvs_depth PUBLIC include)
 target_link_libraries(active_mvs_depth PUBLIC active_mvs_common ${OpenCV_LIBS} Threads::Threads)
-target_compile_options(active_mvs_depth PRIVATE -O3)
+target_compile_options(active_mvs_depth PRIVATE -O3 -fno-math-errno)
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_depth

@@ -97,6 +97,9 @@ int PostProcessor::removeOutliers(cv::Mat* depth_m) const {
 }
 
 cv::Mat PostProcessor::interpolateWls(const cv::Mat& depth_m, const cv::Mat& gray) const {
+  // Normalised WLS: smooth (depth * mask, mask) together, divide. Optionally at half size
+  // (the interpolation only fills unconverged pixels; its detail is the guide's edges).
+  const bool half = config_.wls_half_resolution && depth_m.cols >= 16 && depth_m.rows >= 16;
   cv::Mat both(depth_m.size(), CV_32FC2);
   for (int y = 0; y < depth_m.rows; ++y) {
     const float* d = depth_m.ptr<float>(y);
@@ -106,9 +109,16 @@ cv::Mat PostProcessor::interpolateWls(const cv::Mat& depth_m, const cv::Mat& gra
       o[x] = cv::Vec2f(ok ? d[x] : 0.f, ok ? 1.f : 0.f);
     }
   }
+  cv::Mat guide = gray, src = both;
+  if (half) {
+    cv::resize(gray, guide, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+    cv::resize(both, src, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  }
   cv::Mat smooth;
-  cv::ximgproc::fastGlobalSmootherFilter(gray, both, smooth, config_.wls_lambda,
+  cv::ximgproc::fastGlobalSmootherFilter(guide, src, smooth,
+                                         half ? config_.wls_lambda * 0.25 : config_.wls_lambda,
                                          config_.wls_sigma_color);
+  if (half) cv::resize(smooth, smooth, depth_m.size(), 0, 0, cv::INTER_LINEAR);
   cv::Mat out(depth_m.size(), CV_32F);
   for (int y = 0; y < depth_m.rows; ++y) {
     const cv::Vec2f* s = smooth.ptr<cv::Vec2f>(y);

@@ -1,6 +1,7 @@
 #include "active_mvs/depth/tv_regularizer.h"
 
 #include <cmath>
+#include <vector>
 
 #include "active_mvs/common/image.h"
 
@@ -22,14 +23,10 @@ bool TvRegularizer::Config::isValid(std::string* why) const {
 
 cv::Mat TvRegularizer::edgeWeights(const cv::Mat& gray) const {
   cv::Mat mag = common::gradientMagnitude(gray);
-  cv::Mat g(mag.size(), CV_32F);
-  const float alpha = static_cast<float>(config_.edge_alpha);
-  const float beta = static_cast<float>(config_.edge_beta);
-  for (int y = 0; y < mag.rows; ++y) {
-    const float* m = mag.ptr<float>(y);
-    float* o = g.ptr<float>(y);
-    for (int x = 0; x < mag.cols; ++x) o[x] = std::exp(-alpha * std::pow(m[x], beta));
-  }
+  if (config_.edge_beta != 1.0) cv::pow(mag, config_.edge_beta, mag);
+  mag *= -config_.edge_alpha;
+  cv::Mat g;
+  cv::exp(mag, g);
   return g;
 }
 
@@ -66,41 +63,64 @@ cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::
   const float sigma = 0.5f, tau = 0.25f;
   const float eps = static_cast<float>(config_.huber_eps);
   const float huber_div = 1.f + sigma * eps;
+  const float inv_huber = 1.f / huber_div;
+  // One fused pass per iteration: the dual step of row y needs u_bar of rows y and y+1
+  // before this iteration's primal step touches them, the primal step of row y needs p of
+  // rows y-1 and y after this iteration's dual step: so dual(y) then primal(y), row by row,
+  // is exactly the usual two-pass iteration, with the rows still in cache.
+  // Constant per pixel over the iterations: tau * lw * f and 1 / (1 + tau * lw).
+  cv::Mat tlf(f.size(), CV_32F), inv_den(f.size(), CV_32F);
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      const float l = lw.at<float>(y, x);
+      tlf.at<float>(y, x) = tau * l * fd.at<float>(y, x);
+      inv_den.at<float>(y, x) = 1.f / (1.f + tau * l);
+    }
+  }
+  std::vector<float> gx(cols), gy(cols), div(cols);
   for (int it = 0; it < config_.iterations; ++it) {
-    // Dual ascent: p <- proj_{|p| <= g}((p + sigma grad u_bar) / (1 + sigma eps)).
     for (int y = 0; y < rows; ++y) {
       const float* ub = u_bar.ptr<float>(y);
-      const float* ub_down = u_bar.ptr<float>(y + 1 < rows ? y + 1 : y);
       const float* gg = g.ptr<float>(y);
       float* pxr = px.ptr<float>(y);
       float* pyr = py.ptr<float>(y);
-      const bool last_row = y + 1 >= rows;
+      // Dual ascent: p <- proj_{|p| <= g}((p + sigma grad u_bar) / (1 + sigma eps)).
+      for (int x = 0; x + 1 < cols; ++x) gx[x] = ub[x + 1] - ub[x];
+      gx[cols - 1] = 0.f;
+      if (y + 1 < rows) {
+        const float* ub_down = u_bar.ptr<float>(y + 1);
+        for (int x = 0; x < cols; ++x) gy[x] = ub_down[x] - ub[x];
+      } else {
+        for (int x = 0; x < cols; ++x) gy[x] = 0.f;
+      }
       for (int x = 0; x < cols; ++x) {
-        const float gx = x + 1 < cols ? ub[x + 1] - ub[x] : 0.f;
-        const float gy = last_row ? 0.f : ub_down[x] - ub[x];
-        const float qx = (pxr[x] + sigma * gx) / huber_div;
-        const float qy = (pyr[x] + sigma * gy) / huber_div;
-        const float norm = std::sqrt(qx * qx + qy * qy);
-        const float scale = norm > gg[x] ? gg[x] / norm : 1.f;
+        const float qx = (pxr[x] + sigma * gx[x]) * inv_huber;
+        const float qy = (pyr[x] + sigma * gy[x]) * inv_huber;
+        const float n2 = qx * qx + qy * qy;
+        const float scale = n2 > gg[x] * gg[x] ? gg[x] / std::sqrt(n2) : 1.f;
         pxr[x] = qx * scale;
         pyr[x] = qy * scale;
       }
-    }
-    // Primal descent: u <- (u + tau div p + tau lw f) / (1 + tau lw); over-relaxation.
-    for (int y = 0; y < rows; ++y) {
-      const float* pxr = px.ptr<float>(y);
-      const float* pyr = py.ptr<float>(y);
-      const float* pyr_up = py.ptr<float>(y > 0 ? y - 1 : y);
-      const float* fr = fd.ptr<float>(y);
-      const float* lr = lw.ptr<float>(y);
+      // Primal descent: u <- (u + tau div p + tau lw f) / (1 + tau lw); over-relaxation.
+      // div p = p_x(x) - p_x(x-1) + p_y(y) - p_y(y-1), with p(-1) = 0 and p(last) = 0 (the
+      // negative adjoint of the forward-difference gradient).
+      const float* pyr_up = y > 0 ? py.ptr<float>(y - 1) : nullptr;
+      const float* tr = tlf.ptr<float>(y);
+      const float* ir = inv_den.ptr<float>(y);
       float* ur = u.ptr<float>(y);
       float* ubr = u_bar.ptr<float>(y);
+      div[0] = pxr[0];
+      for (int x = 1; x + 1 < cols; ++x) div[x] = pxr[x] - pxr[x - 1];
+      div[cols - 1] = -pxr[cols - 2];
+      if (y + 1 < rows) {
+        for (int x = 0; x < cols; ++x) div[x] += pyr[x];
+      }
+      if (pyr_up != nullptr) {
+        for (int x = 0; x < cols; ++x) div[x] -= pyr_up[x];
+      }
       for (int x = 0; x < cols; ++x) {
-        // Divergence, the negative adjoint of the forward-difference gradient.
-        float div = (x + 1 < cols ? pxr[x] : 0.f) - (x > 0 ? pxr[x - 1] : 0.f);
-        div += (y + 1 < rows ? pyr[x] : 0.f) - (y > 0 ? pyr_up[x] : 0.f);
         const float u_old = ur[x];
-        const float u_new = (u_old + tau * div + tau * lr[x] * fr[x]) / (1.f + tau * lr[x]);
+        const float u_new = (u_old + tau * div[x] + tr[x]) * ir[x];
         ur[x] = u_new;
         ubr[x] = 2.f * u_new - u_old;
       }

@@ -56,11 +56,13 @@ struct DepthResult {
   ProcessedDepth depth;
   std::vector<std::uint32_t> source_ids;
   bool used_view_target = false;
-  int filter_converged = 0;  ///< converged pixels before post-processing
-  cv::Mat filter_state;      ///< CV_8U PixelState of the filter at the end
-  std::vector<double> update_ms;
+  int filter_converged = 0;           ///< converged pixels before post-processing
+  cv::Mat filter_state;               ///< CV_8U PixelState of the filter at the end
+  std::vector<double> update_ms;      ///< wall-clock per filter update
+  std::vector<double> update_cpu_ms;  ///< process CPU time per filter update (all threads)
   double tv_ms = 0.0;
   double post_ms = 0.0;
+  double tv_post_cpu_ms = 0.0;
 };
 
 /// Counters of rejected input (each one a reason the caller warns about).

@@ -66,6 +66,9 @@ class DepthFilter {
     double min_source_depth_m = 0.1;  ///< a point must lie this far in front of the source
     /// A pixel's first measurement x replaces the prior: mu = x, sigma = scale * tau.
     double first_sigma_scale = 2.0;
+    /// Sub-pixel refinement by bilinear ZNCC at the exact line positions (slower) instead of
+    /// a parabola through the integer-position scores.
+    bool bilinear_refinement = false;
     int num_threads = 2;
     bool isValid(std::string* why = nullptr) const;
   };
@@ -77,7 +80,8 @@ class DepthFilter {
     int matched = 0;          ///< pixels that got a measurement
     int newly_converged = 0;
     int newly_diverged = 0;
-    double elapsed_ms = 0.0;
+    double elapsed_ms = 0.0;  ///< wall-clock time
+    double cpu_ms = 0.0;      ///< CPU time of the process over the call (all threads)
   };
 
   /// A filter for reference image `gray` (CV_8UC1, camera size) seen by `camera`, with the

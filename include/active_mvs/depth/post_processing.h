@@ -55,7 +55,8 @@ class PostProcessor {
     // WLS interpolation (fastGlobalSmootherFilter).
     double wls_lambda = 64.0;
     double wls_sigma_color = 8.0;
-    bool interpolate = true;  ///< false: converged depths only
+    bool interpolate = true;          ///< false: converged depths only
+    bool wls_half_resolution = true;  ///< run the WLS at half size (4x faster)
     // Piecewise-planar check.
     bool planar_check = true;         ///< false: keep the whole WLS interpolation
     int grid_cell_px = 24;            ///< support point grid

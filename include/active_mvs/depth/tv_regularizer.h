@@ -21,7 +21,7 @@ class TvRegularizer {
   struct Config {
     double lambda = 1.0;      ///< data term weight (1/m^2 units of the depth)
     double huber_eps = 0.05;  ///< Huber threshold on the depth gradient, metres / pixel
-    int iterations = 60;      ///< primal-dual iterations
+    int iterations = 25;      ///< primal-dual iterations
     double edge_alpha = 0.1;  ///< g = exp(-alpha |grad I|^beta), grey levels / pixel
     double edge_beta = 1.0;
     bool isValid(std::string* why = nullptr) const;

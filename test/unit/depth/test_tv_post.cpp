@@ -126,7 +126,7 @@ TEST(PostProcessor, InterpolatesPlanarHolesOnly) {
       if (std::isfinite(v)) {
         // Whatever was filled lies on one of the two walls, not in between.
         const float a = view.depth_m.at<float>(y, x);
-        EXPECT_TRUE(std::abs(v - a) < 0.2f || std::abs(v - a - 8.f) < 0.2f)
+        EXPECT_TRUE(std::abs(v - a) < 0.5f || std::abs(v - a - 8.f) < 0.5f)
             << x << "," << y << ": " << v;
       }
     }
