@@ -462,7 +462,29 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
   status_pub_.publish(status);
 }
 
+bool MavSimulatorServer::waitForSubscribers() {
+  if (!config_.lockstep.enabled) return true;
+  const bool need_pose = config_.lockstep.max_images_ahead > 0;
+  ros::WallTime last_log = ros::WallTime::now();
+  while (ros::ok()) {
+    ros::spinOnce();
+    if (left_pub_.getNumSubscribers() > 0 && (!need_pose || slam_pose_sub_.getNumPublishers() > 0))
+      return true;
+    const ros::WallTime now = ros::WallTime::now();
+    if ((now - last_log).toSec() > 5.0) {
+      last_log = now;
+      ROS_INFO_STREAM(
+          "mav_simulator: lockstep: sim time starts when stereo/left/image_raw has a "
+          "subscriber"
+          << (need_pose ? " and slam/pose a publisher" : ""));
+    }
+    ros::WallDuration(0.005).sleep();
+  }
+  return false;
+}
+
 void MavSimulatorServer::run() {
+  if (!waitForSubscribers()) return;
   ros::WallTime pace_wall = ros::WallTime::now();
   double pace_sim_s = sim_->time_s();
   while (ros::ok()) {

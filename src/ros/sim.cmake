@@ -27,4 +27,9 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_simulator.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator.test"
     DEPENDENCIES mav_simulator_node)
+  # Two lockstep runs with the same command and seed: bit-identical odometry.
+  catkin_run_tests_target("rostest" "test_integration_simulator_determinism.test"
+    "rostest-test_integration_simulator_determinism.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator_determinism.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator_determinism.test"
+    DEPENDENCIES mav_simulator_node)
 endif()

@@ -85,6 +85,9 @@ class MavSimulatorServer {
   void keyframeCallback(const KeyframeConstPtr& msg);
   void ackCallback(const std_msgs::UInt32ConstPtr& msg);
   void slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg);
+  /// In lockstep mode, blocks (spinning) until the pipeline is connected: a subscriber on
+  /// stereo/left/image_raw (and a publisher on slam/pose with max_images_ahead > 0).
+  bool waitForSubscribers();
   /// Blocks (spinning) while the lockstep gate holds sim time; false if ROS shut down.
   bool waitForPipeline(bool need_image);
   void publishClock(const ros::Time& stamp);

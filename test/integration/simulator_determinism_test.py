@@ -1,0 +1,110 @@
+#!/usr/bin/python3
+"""rostest: the same trajectory command and seed give bit-identical ground-truth poses in
+two runs of mav_simulator in lockstep mode. The test plays the SLAM node: it answers every
+image with slam/pose (lockstep/max_images_ahead = 1, so the simulator never renders ahead
+of it) and sends the trajectory while the simulator waits for the answer to the image at
+0.5 s, so the command takes effect at the same tick in both runs; a seeded random force
+disturbance is on, so the seed matters."""
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+import unittest
+
+import rospkg
+import roslib.packages
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped, Transform
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Image
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+END_S = 6.0
+COMMAND_AT_S = 0.5
+
+
+class Recorder:
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.reset()
+        rospy.Subscriber("ground_truth/odometry", Odometry, self.on_odometry, queue_size=2000)
+        rospy.Subscriber("stereo/left/image_raw", Image, self.on_image, queue_size=10)
+        self.pose_pub = rospy.Publisher("slam/pose", PoseStamped, queue_size=10)
+        self.traj_pub = rospy.Publisher("command/trajectory", MultiDOFJointTrajectory,
+                                        queue_size=2)
+
+    def reset(self):
+        with self.lock:
+            self.poses = []
+            self.images = 0
+            self.commanded = False
+
+    def on_odometry(self, msg):
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        with self.lock:
+            self.poses.append((msg.header.stamp.to_nsec(), p.x, p.y, p.z, q.w, q.x, q.y, q.z))
+
+    def on_image(self, msg):
+        if msg.header.stamp.to_sec() >= COMMAND_AT_S - 1e-9 and not self.commanded:
+            self.commanded = True
+            t = Transform()
+            t.translation.x, t.translation.y, t.translation.z = 0.8, -5.0, 2.2
+            t.rotation.z, t.rotation.w = math.sin(0.5 * 1.2), math.cos(0.5 * 1.2)
+            traj = MultiDOFJointTrajectory()
+            traj.points.append(MultiDOFJointTrajectoryPoint(transforms=[t]))
+            self.traj_pub.publish(traj)
+            time.sleep(0.5)  # the simulator is waiting for our slam/pose: let the command land
+        with self.lock:
+            self.images += 1
+        self.pose_pub.publish(PoseStamped(header=msg.header))
+
+
+class DeterminismTest(unittest.TestCase):
+    def fly(self, recorder, run):
+        pkg = rospkg.RosPack().get_path("active_mvs")
+        node = roslib.packages.find_node("active_mvs", "mav_simulator_node")[0]
+        recorder.reset()
+        args = [node, "__name:=determinism_sim_%d" % run,
+                "_scene:=" + os.path.join(pkg, "scenes", "small.yaml"),
+                "_urdf:=" + os.path.join(pkg, "urdf", "hexacopter.urdf"),
+                "_real_time_factor:=0.0", "_image_width_px:=188", "_image_height_px:=120",
+                "_publish_depth:=false", "_seed:=5", "_disturbance_force_stddev_N:=0.2",
+                "_lockstep/enabled:=true", "_lockstep/max_images_ahead:=1"]
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.time() + 45.0
+            while time.time() < deadline:
+                with recorder.lock:
+                    if recorder.poses and recorder.poses[-1][0] >= END_S * 1e9:
+                        break
+                self.assertIsNone(proc.poll(), "the simulator exited")
+                time.sleep(0.05)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=20)
+        time.sleep(0.5)
+        with recorder.lock:
+            poses = [p for p in recorder.poses if p[0] <= END_S * 1e9]
+            self.assertTrue(recorder.commanded)
+        self.assertGreater(len(poses), 0.9 * END_S * 100)  # 100 Hz odometry
+        return poses
+
+    def test_two_runs_are_bit_identical(self):
+        recorder = Recorder()
+        time.sleep(1.0)
+        a = self.fly(recorder, 1)
+        b = self.fly(recorder, 2)
+        # It moved (the command was applied) ...
+        self.assertGreater(math.dist(a[-1][1:4], a[0][1:4]), 0.3)
+        # ... and both runs agree exactly, stamp by stamp.
+        self.assertEqual(len(a), len(b))
+        for pa, pb in zip(a, b):
+            self.assertEqual(pa, pb)
+
+
+if __name__ == "__main__":
+    rospy.init_node("simulator_determinism_test")
+    rostest.rosrun("active_mvs", "simulator_determinism", DeterminismTest, sys.argv)
