@@ -87,9 +87,12 @@ class DeterminismTest(unittest.TestCase):
             proc.wait(timeout=20)
         time.sleep(0.5)
         with recorder.lock:
-            poses = [p for p in recorder.poses if p[0] <= END_S * 1e9]
+            # From the command on (the odometry subscription may connect after the first
+            # few messages; the simulator waits on every image from 0.1 s).
+            poses = [p for p in recorder.poses if COMMAND_AT_S * 1e9 <= p[0] <= END_S * 1e9]
             self.assertTrue(recorder.commanded)
-        self.assertGreater(len(poses), 0.9 * END_S * 100)  # 100 Hz odometry
+        expected = round((END_S - COMMAND_AT_S) * 100) + 1  # 100 Hz odometry
+        self.assertEqual(len(poses), expected, "odometry messages lost")
         return poses
 
     def test_two_runs_are_bit_identical(self):
