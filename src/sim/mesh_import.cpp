@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
+#include <set>
 #include <sstream>
 #include <vector>
 
@@ -105,19 +106,64 @@ bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
     return false;
   }
   const std::size_t body = size - std::min(size, end + 11);
+  // Assimp 5.2's PLY header parser can loop forever on a malformed header line (found by
+  // fuzzing): accept only the header grammar of the PLY specification.
+  static const std::set<std::string> kTypes = {
+      "char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
+      "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
   std::istringstream lines(head.substr(0, end));
   std::string line;
   double total = 0.0;
+  int line_no = 0;
   while (std::getline(lines, line)) {
-    std::istringstream words(line);
-    std::string keyword, name;
-    double count = 0.0;
-    if (!(words >> keyword) || keyword != "element") continue;
-    if (!(words >> name >> count) || !(count >= 0.0)) {
-      *why = "PLY header: bad element line '" + line + "'";
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    auto bad = [&](const std::string& what) {
+      *why = "PLY header line " + std::to_string(line_no) + ": " + what;
       return false;
+    };
+    for (char c : line) {
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) {
+        if (c != '\t') return bad("non-printable character");
+      }
     }
-    total += count;
+    std::istringstream words(line);
+    std::string keyword;
+    if (!(words >> keyword)) continue;
+    if (line_no == 1) {
+      if (keyword != "ply") return bad("expected 'ply'");
+      continue;
+    }
+    if (keyword == "comment" || keyword == "obj_info") continue;
+    if (keyword == "format") {
+      std::string fmt, version;
+      if (!(words >> fmt >> version) ||
+          (fmt != "ascii" && fmt != "binary_little_endian" && fmt != "binary_big_endian")) {
+        return bad("bad format line");
+      }
+    } else if (keyword == "element") {
+      std::string name, count_text;
+      if (!(words >> name >> count_text) ||
+          count_text.find_first_not_of("0123456789") != std::string::npos ||
+          count_text.size() > 12) {
+        return bad("bad element line");
+      }
+      total += std::stod(count_text);
+    } else if (keyword == "property") {
+      std::string type, name;
+      if (!(words >> type)) return bad("bad property line");
+      if (type == "list") {
+        std::string count_type, item_type;
+        if (!(words >> count_type >> item_type >> name) || kTypes.count(count_type) == 0 ||
+            kTypes.count(item_type) == 0) {
+          return bad("bad property list line");
+        }
+      } else if (kTypes.count(type) == 0 || !(words >> name)) {
+        return bad("bad property line");
+      }
+    }
+    // Other printable lines: old exporters (Blender 2.4) wrote comments without "comment";
+    // assimp skips them, and so do we.
   }
   if (total > static_cast<double>(body)) {
     std::ostringstream s;

@@ -177,6 +177,16 @@ TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
   const std::string garbage = "ply\nformat ascii 1.0\nelement vertex 99999999999\nend_header\n1 2";
   EXPECT_FALSE(
       appendMeshMemory(garbage.data(), garbage.size(), "ply", "", MeshPlacement(), &scene, &why));
+  // A malformed property line once made assimp loop forever (found by the fuzz target).
+  const std::string hang =
+      "ply\nformat ascii 1.0\nelement vertex 8\nproperty float32 x\nprope\xff\xff"
+      "rty floa\xfe\nend_header\n0 0 0\n";
+  EXPECT_FALSE(
+      appendMeshMemory(hang.data(), hang.size(), "ply", "", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("PLY header line 5"), std::string::npos) << why;
+  // ... while an old Blender header with a bare comment line still loads.
+  Scene wuson;
+  EXPECT_TRUE(appendMeshFile(kModels + "/PLY/Wuson.ply", MeshPlacement(), &wuson, &why)) << why;
 }
 
 TEST(SceneYaml, ErrorsNameTheFileAndTheField) {
