@@ -130,15 +130,12 @@ int main(int argc, char** argv) {
     gap1.push_back(100.0 * (c1 - optimum) / optimum);
     gap10.push_back(100.0 * (c10 - optimum) / optimum);
     t_opt.push_back(timeTo(r, optimum));
-    iters_per_s.push_back(r.iterations / std::max(r.time_s, 1e-9));
     std::printf(
-        "39rat195 seed %2d: cost@1s=%g cost@%gs=%g time_to_opt_s=%.3f iterations=%lld "
-        "(%.0f/s) status=%s\n",
-        s, c1, run_s, c10, t_opt.back(), static_cast<long long>(r.iterations), iters_per_s.back(),
-        toString(r.status));
+        "39rat195 seed %2d: cost@1s=%g cost@%gs=%g time_to_opt_s=%.4f iterations=%lld "
+        "status=%s\n",
+        s, c1, run_s, c10, t_opt.back(), static_cast<long long>(r.iterations), toString(r.status));
     std::fflush(stdout);
   }
-  (void)solver;
 
   // Planner-sized open paths: reference = best cost of a long run; then the time each seed
   // needs to get within 1 % of it, and the gap reached at 50 ms.
@@ -166,10 +163,14 @@ int main(int argc, char** argv) {
         hits, seeds);
     std::fflush(stdout);
   }
+  int within = 0;
+  for (double t : t_1pct_ms) within += t <= 50.0 ? 1 : 0;
   std::printf(
-      "gtsp: gap_1s_pct=%.3f gap_10s_pct=%.3f time_to_opt_s=%.3f iterations_per_s=%.0f "
-      "planner_ms_to_1pct=%.1f planner_gap_50ms_pct=%.3f seeds=%d run_s=%g\n",
-      median(gap1), median(gap10), median(t_opt), median(iters_per_s), median(t_1pct_ms),
-      median(gap50ms), seeds, run_s);
+      "gtsp: gap_1s_pct=%.3f gap_10s_pct=%.3f time_to_opt_s=%.4f planner_ms_to_1pct=%.1f "
+      "planner_within_1pct_at_50ms=%.2f planner_gap_50ms_pct=%.3f "
+      "planner_iterations_per_s=%.0f seeds=%d run_s=%g\n",
+      median(gap1), median(gap10), median(t_opt), median(t_1pct_ms),
+      static_cast<double>(within) / t_1pct_ms.size(), median(gap50ms), median(iters_per_s), seeds,
+      run_s);
   return 0;
 }

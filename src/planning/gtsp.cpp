@@ -172,6 +172,10 @@ bool buildInternal(const GtspProblem& p, int max_nodes, Internal* in, std::strin
   return true;
 }
 
+/// Destroy operators: 0 random, 1 segment, 2 worst, 3 related removal, 4 double-bridge kick.
+constexpr int kDoubleBridge = 4;
+constexpr int kNumDestroyOperators = 5;
+
 /// The search itself: one object per solve() call, all buffers allocated up front.
 class Search {
  public:
@@ -234,6 +238,10 @@ class Search {
   /// noise > 0: each edge's insertion cost gets a random offset in [0, noise) (GLNS's
   /// randomised insertion), which diversifies the rebuilt tours.
   void destroyRepair(std::vector<int>* t, int q, int h, double noise) {
+    if (h == kDoubleBridge) {
+      doubleBridge(t);
+      return;
+    }
     removeClusters(t, q, h);
     shuffle(&removed_);
     for (int c : removed_) {
@@ -244,6 +252,25 @@ class Search {
       noise_on_ = noise > 0.0;
       insertCheapest(t, c);
       noise_on_ = false;
+    }
+  }
+
+  /// Double-bridge kick (Martin, Otto & Felten): cuts the cycle into A B C D and reconnects
+  /// A C B D, a segment exchange no sequence of 2-opt / insertion moves reaches easily.
+  /// With probability 1/2 one of the moved segments is also reversed.
+  void doubleBridge(std::vector<int>* tp) {
+    std::vector<int>& t = *tp;
+    const int k = static_cast<int>(t.size());
+    if (k < 8) return;
+    int cut[3];
+    for (int& c : cut) c = 1 + static_cast<int>(rng_.below(k - 1));
+    std::sort(cut, cut + 3);
+    if (cut[0] == cut[1] || cut[1] == cut[2]) return;
+    // A = [0, c0), B = [c0, c1), C = [c1, c2), D = [c2, k): A C B D.
+    std::rotate(t.begin() + cut[0], t.begin() + cut[1], t.begin() + cut[2]);
+    if (rng_.below(2)) {
+      const int len_c = cut[2] - cut[1];
+      std::reverse(t.begin() + cut[0], t.begin() + cut[0] + len_c);
     }
   }
 
@@ -814,7 +841,7 @@ GtspResult GtspSolver::solve(const GtspProblem& problem, Clock::time_point deadl
       ++it;
       cand = cur;
       const int q = 1 + static_cast<int>(rng.below(q_max));
-      const int h = static_cast<int>(rng.below(4));
+      const int h = static_cast<int>(rng.below(kNumDestroyOperators));
       const double noise = rng.below(2) ? config_.insertion_noise * mean_edge * rng.uniform() : 0.0;
       search.destroyRepair(&cand, q, h, noise);
       const double cand_cost = search.localSearch(&cand);

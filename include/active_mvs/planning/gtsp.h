@@ -111,7 +111,7 @@ class GtspSolver {
     /// Simulated annealing: initial temperature as a fraction of the mean edge cost of the
     /// best tour; it decays geometrically to final_temperature_ratio times that over one
     /// trial of trial_iterations_per_cluster * clusters iterations.
-    double initial_temperature_fraction = 0.2;
+    double initial_temperature_fraction = 1.0;
     double final_temperature_ratio = 1e-3;
     int trial_iterations_per_cluster = 60;
     int min_trial_iterations = 200;
