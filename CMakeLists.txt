@@ -44,6 +44,12 @@ add_message_files(FILES
 add_service_files(FILES SaveModel.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
 
+if(CATKIN_ENABLE_TESTING)
+  # Before the fragments, so that they can use add_rostest and friends.
+  find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
+endif()
+
 # Include directories of the external libraries every module uses (system, so their
 # warnings stay out of ours).
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS})
@@ -122,8 +128,6 @@ catkin_install_python(PROGRAMS scripts/check_layering.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
-  find_package(roslaunch REQUIRED)
   # Every launch file parses and names existing packages and nodes.
   roslaunch_add_file_check(launch)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
