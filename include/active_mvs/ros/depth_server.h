@@ -1,0 +1,61 @@
+/// \file
+/// DepthServer: depth_node, the online MVS of PAPER.md section IV (REMODE + post-processing)
+/// as a ROS node around depth::DepthEstimator.
+///
+/// Subscribes: `slam/keyframe` (Keyframe), `slam/keyframe_poses` (KeyframePoses),
+///             `planner/view_targets` (ViewTargets).
+/// Publishes:  `depth/depth_map` (DepthMap), `depth/cloud` (PointCloud2, world frame, for
+///             viewing), `depth/ack` (std_msgs/UInt32: the id of each keyframe once its
+///             arrival has been fully processed, for the simulator's lockstep mode).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <ros/ros.h>
+
+#include "active_mvs/Keyframe.h"
+#include "active_mvs/KeyframePoses.h"
+#include "active_mvs/ViewTargets.h"
+#include "active_mvs/depth/depth_estimator.h"
+
+namespace active_mvs {
+
+/// The depth node. Single-threaded (all work happens in the keyframe callback).
+class DepthServer {
+ public:
+  struct Config {
+    depth::DepthEstimator::Config estimator;
+    std::string world_frame = "world";
+    int cloud_stride_px = 4;     ///< depth/cloud keeps every n-th pixel in x and y
+    double warn_period_s = 5.0;  ///< throttle of the bad-input warnings
+    bool isValid(std::string* why) const;
+  };
+
+  /// Loads and checks the parameters (logs the effective values); on an invalid value logs
+  /// the field and throws std::invalid_argument.
+  DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private);
+  /// Processes the references still pending (and publishes them).
+  void flush();
+
+  const Config& config() const { return config_; }
+
+ private:
+  void keyframeCallback(const KeyframeConstPtr& msg);
+  void posesCallback(const KeyframePosesConstPtr& msg);
+  void viewTargetsCallback(const ViewTargetsConstPtr& msg);
+  void publish(const depth::DepthResult& result);
+
+  ros::NodeHandle nh_, nh_private_;
+  Config config_;
+  std::unique_ptr<depth::DepthEstimator> estimator_;
+  ros::Subscriber keyframe_sub_, poses_sub_, targets_sub_;
+  ros::Publisher depth_pub_, cloud_pub_, ack_pub_;
+  std::uint64_t bad_keyframes_ = 0;
+  std::uint64_t bad_pose_updates_ = 0;
+  std::uint64_t bad_targets_ = 0;
+  std::uint64_t published_ = 0;
+};
+
+}  // namespace active_mvs

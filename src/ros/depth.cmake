@@ -1,0 +1,19 @@
+# ROS part of module `depth`: depth_node (ros/depth_server.h) and its rostest.
+add_library(active_mvs_ros_depth src/ros/depth_server.cpp)
+target_link_libraries(active_mvs_ros_depth PUBLIC active_mvs_ros active_mvs_depth ${catkin_LIBRARIES})
+add_dependencies(active_mvs_ros_depth ${PROJECT_NAME}_generate_messages_cpp)
+add_executable(depth_node src/nodes/depth_node.cpp)
+target_link_libraries(depth_node active_mvs_ros_depth)
+install(TARGETS active_mvs_ros_depth depth_node
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # Keyframes of a synthetic textured block in, depth maps checked against the true depth.
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(depth_node_test test/integration/depth_node.test
+                    test/integration/depth_node_test.cpp)
+  target_link_libraries(depth_node_test active_mvs_ros active_mvs_depth ${catkin_LIBRARIES} gtest)
+  add_dependencies(depth_node_test depth_node ${PROJECT_NAME}_generate_messages_cpp)
+endif()

@@ -1,0 +1,289 @@
+#include "active_mvs/ros/depth_server.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <std_msgs/UInt32.h>
+
+#include "active_mvs/DepthMap.h"
+#include "active_mvs/common/image.h"
+#include "active_mvs/ros/conversions.h"
+
+namespace active_mvs {
+
+namespace {
+
+// Reads an optional parameter; throws on a value of the wrong type (never falls back).
+template <typename T>
+void readParam(const ros::NodeHandle& nh, const std::string& name, T* value) {
+  if (!nh.hasParam(name)) return;
+  if (!nh.getParam(name, *value)) {
+    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
+  }
+}
+
+void readAngleDeg(const ros::NodeHandle& nh, const std::string& name, double* value_rad) {
+  double deg = *value_rad * 180.0 / M_PI;
+  readParam(nh, name, &deg);
+  *value_rad = deg * M_PI / 180.0;
+}
+
+// Mono8 image of a Keyframe (mono8 / rgb8 / bgr8 / ...), or an empty Mat and the reason.
+cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
+  cv_bridge::CvImageConstPtr cv;
+  try {
+    cv = cv_bridge::toCvCopy(image, sensor_msgs::image_encodings::MONO8);
+  } catch (const std::exception& e) {
+    *why = std::string("image conversion failed: ") + e.what();
+    return cv::Mat();
+  }
+  return cv->image;
+}
+
+}  // namespace
+
+bool DepthServer::Config::isValid(std::string* why) const {
+  if (!estimator.isValid(why)) return false;
+  if (world_frame.empty()) {
+    *why = "world_frame must not be empty";
+    return false;
+  }
+  if (cloud_stride_px < 1) {
+    *why = "cloud_stride_px must be >= 1";
+    return false;
+  }
+  if (!(warn_period_s >= 0.0)) {
+    *why = "warn_period_s must be >= 0";
+    return false;
+  }
+  return true;
+}
+
+DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
+    : nh_(nh), nh_private_(nh_private) {
+  Config& c = config_;
+  auto& e = c.estimator;
+  const ros::NodeHandle& p = nh_private_;
+  try {
+    readParam(p, "world_frame", &c.world_frame);
+    readParam(p, "cloud_stride_px", &c.cloud_stride_px);
+    readParam(p, "warn_period_s", &c.warn_period_s);
+    readParam(p, "num_sources", &e.num_sources);
+    readParam(p, "wait_keyframes", &e.wait_keyframes);
+    readParam(p, "max_pending", &e.max_pending);
+    readParam(p, "max_keyframes", &e.max_keyframes);
+    readParam(p, "min_depth_m", &e.min_depth_m);
+    readParam(p, "max_depth_m", &e.max_depth_m);
+    readParam(p, "min_baseline_m", &e.min_baseline_m);
+    readParam(p, "min_overlap", &e.min_overlap);
+    readParam(p, "target_match_dist_m", &e.target_match_dist_m);
+    readAngleDeg(p, "target_match_angle_deg", &e.target_match_angle_rad);
+    readParam(p, "tv/enabled", &e.tv_enabled);
+    readParam(p, "tv/unconverged_weight", &e.tv_unconverged_weight);
+    readParam(p, "tv/lambda", &e.tv.lambda);
+    readParam(p, "tv/huber_eps", &e.tv.huber_eps);
+    readParam(p, "tv/iterations", &e.tv.iterations);
+    readParam(p, "tv/edge_alpha", &e.tv.edge_alpha);
+    readParam(p, "tv/edge_beta", &e.tv.edge_beta);
+    readParam(p, "filter/patch_half_px", &e.filter.patch_half_px);
+    readParam(p, "filter/k_sigma", &e.filter.k_sigma);
+    readParam(p, "filter/min_zncc", &e.filter.min_zncc);
+    readParam(p, "filter/min_zncc_coarse", &e.filter.min_zncc_coarse);
+    readParam(p, "filter/ambiguity_margin", &e.filter.ambiguity_margin);
+    readParam(p, "filter/min_patch_stddev", &e.filter.min_patch_stddev);
+    readParam(p, "filter/coarse_threshold_px", &e.filter.coarse_threshold_px);
+    readParam(p, "filter/a0", &e.filter.a0);
+    readParam(p, "filter/b0", &e.filter.b0);
+    readParam(p, "filter/theta_inlier", &e.filter.theta_inlier);
+    readParam(p, "filter/theta_outlier", &e.filter.theta_outlier);
+    readParam(p, "filter/theta_var_m2", &e.filter.theta_var_m2);
+    readParam(p, "filter/num_threads", &e.filter.num_threads);
+    e.post.theta_var_m2 = e.filter.theta_var_m2;  // one theta_var (section IV.A / IV.C)
+    readParam(p, "post/support_radius_px", &e.post.support_radius_px);
+    readParam(p, "post/min_support", &e.post.min_support);
+    readParam(p, "post/support_rel_depth", &e.post.support_rel_depth);
+    readParam(p, "post/interpolate", &e.post.interpolate);
+    readParam(p, "post/planar_check", &e.post.planar_check);
+    readParam(p, "post/wls_lambda", &e.post.wls_lambda);
+    readParam(p, "post/wls_sigma_color", &e.post.wls_sigma_color);
+    readParam(p, "post/grid_cell_px", &e.post.grid_cell_px);
+    readParam(p, "post/max_edge_m", &e.post.max_edge_m);
+    readParam(p, "post/plane_thr_m", &e.post.plane_thr_m);
+    readParam(p, "post/plane_thr_rel", &e.post.plane_thr_rel);
+    readParam(p, "post/min_planarity", &e.post.min_planarity);
+    readParam(p, "post/sigma_max_m", &e.post.sigma_max_m);
+    readAngleDeg(p, "heuristics/alpha0_deg", &e.heuristics.alpha0_rad);
+    readAngleDeg(p, "heuristics/sigma_prx_deg", &e.heuristics.sigma_prx_rad);
+    readAngleDeg(p, "heuristics/sigma_foc_deg", &e.heuristics.sigma_foc_rad);
+  } catch (const std::invalid_argument& ex) {
+    ROS_FATAL_STREAM("depth_node: " << ex.what());
+    throw;
+  }
+  std::string why;
+  if (!c.isValid(&why)) {
+    ROS_FATAL_STREAM("depth_node: invalid parameter: " << why);
+    throw std::invalid_argument(why);
+  }
+  ROS_INFO_STREAM("depth_node: num_sources="
+                  << e.num_sources << " wait_keyframes=" << e.wait_keyframes << " max_pending="
+                  << e.max_pending << " depth range [" << e.min_depth_m << ", " << e.max_depth_m
+                  << "] m, filter: patch " << 2 * e.filter.patch_half_px + 1 << " px, min_zncc "
+                  << e.filter.min_zncc << ", theta_inlier " << e.filter.theta_inlier
+                  << ", theta_var " << e.filter.theta_var_m2 << " m^2, a0/b0 " << e.filter.a0 << "/"
+                  << e.filter.b0 << ", threads " << e.filter.num_threads << "; tv "
+                  << (e.tv_enabled ? "on" : "off") << " (" << e.tv.iterations
+                  << " it); post: interpolate " << (e.post.interpolate ? "on" : "off")
+                  << ", planar check " << (e.post.planar_check ? "on" : "off") << ", cell "
+                  << e.post.grid_cell_px << " px, max edge " << e.post.max_edge_m
+                  << " m, f_pl >= " << e.post.min_planarity);
+  estimator_ = std::make_unique<depth::DepthEstimator>(e);
+  depth_pub_ = nh_.advertise<DepthMap>("depth/depth_map", 10);
+  cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("depth/cloud", 2);
+  ack_pub_ = nh_.advertise<std_msgs::UInt32>("depth/ack", 100);
+  keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
+  poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);
+  targets_sub_ = nh_.subscribe("planner/view_targets", 10, &DepthServer::viewTargetsCallback, this);
+}
+
+void DepthServer::keyframeCallback(const KeyframeConstPtr& msg) {
+  depth::KeyframeData kf;
+  kf.id = msg->id;
+  kf.stamp_s = msg->header.stamp.toSec();
+  kf.covisible_ids = msg->covisible_ids;
+  kf.covisible_weights = msg->covisible_weights;
+  std::string why;
+  bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &kf.camera, &why) &&
+            ros_conv::transformFromPose(msg->pose, &kf.T_W_C, &why);
+  if (ok) {
+    kf.gray = grayFromImage(msg->image, &why);
+    ok = !kf.gray.empty();
+  }
+  if (ok) ok = estimator_->addKeyframe(kf, &why);
+  if (!ok) {
+    ++bad_keyframes_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
+                                                        << msg->id << ": " << why << " ("
+                                                        << bad_keyframes_ << " skipped so far)");
+  } else {
+    for (const depth::DepthResult& r : estimator_->processReady()) publish(r);
+  }
+  std_msgs::UInt32 ack;
+  ack.data = msg->id;
+  ack_pub_.publish(ack);
+}
+
+void DepthServer::posesCallback(const KeyframePosesConstPtr& msg) {
+  std::vector<std::uint32_t> ids;
+  std::vector<common::Transform> poses;
+  const std::size_t n = std::min(msg->ids.size(), msg->poses.size());
+  if (msg->ids.size() != msg->poses.size()) ++bad_pose_updates_;
+  for (std::size_t i = 0; i < n; ++i) {
+    common::Transform T;
+    std::string why;
+    if (!ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
+      ++bad_pose_updates_;
+      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: bad pose of keyframe "
+                                                          << msg->ids[i] << ": " << why << " ("
+                                                          << bad_pose_updates_ << " so far)");
+      continue;
+    }
+    ids.push_back(msg->ids[i]);
+    poses.push_back(T);
+  }
+  estimator_->updatePoses(ids, poses);
+}
+
+void DepthServer::viewTargetsCallback(const ViewTargetsConstPtr& msg) {
+  std::vector<depth::ViewTargetData> targets;
+  for (const auto& t : msg->targets) {
+    depth::ViewTargetData d;
+    std::string why;
+    const Eigen::Vector3d p(t.target.x, t.target.y, t.target.z);
+    const Eigen::Vector3d n(t.normal.x, t.normal.y, t.normal.z);
+    if (!ros_conv::transformFromPose(t.reference_view, &d.T_W_ref, &why) || !p.allFinite() ||
+        !n.allFinite()) {
+      ++bad_targets_;
+      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                               "depth_node: skipped a view target: "
+                                   << (why.empty() ? "non-finite target or normal" : why) << " ("
+                                   << bad_targets_ << " so far)");
+      continue;
+    }
+    d.segment = t.segment;
+    d.target_W = p;
+    d.normal_W = n;
+    targets.push_back(d);
+  }
+  estimator_->setViewTargets(targets);
+}
+
+void DepthServer::flush() {
+  for (const depth::DepthResult& r : estimator_->flush()) publish(r);
+}
+
+void DepthServer::publish(const depth::DepthResult& r) {
+  std_msgs::Header header;
+  header.stamp.fromSec(r.stamp_s);
+  header.frame_id = config_.world_frame;
+  DepthMap msg;
+  msg.header = header;
+  msg.keyframe_id = r.keyframe_id;
+  msg.pose = ros_conv::poseFromTransform(r.T_W_C);
+  msg.camera_info = ros_conv::cameraInfoFromCamera(r.camera, header);
+  namespace enc = sensor_msgs::image_encodings;
+  msg.depth = *cv_bridge::CvImage(header, enc::TYPE_32FC1, r.depth.depth_m).toImageMsg();
+  msg.variance = *cv_bridge::CvImage(header, enc::TYPE_32FC1, r.depth.variance_m2).toImageMsg();
+  msg.image = *cv_bridge::CvImage(header, enc::MONO8, r.image).toImageMsg();
+  msg.flags = *cv_bridge::CvImage(header, enc::MONO8, r.depth.flags).toImageMsg();
+  msg.source_ids = r.source_ids;
+  depth_pub_.publish(msg);
+  ++published_;
+  double med_ms = 0.0;
+  if (!r.update_ms.empty()) {
+    std::vector<double> v = r.update_ms;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    med_ms = v[v.size() / 2];
+  }
+  ROS_INFO_STREAM("depth_node: keyframe "
+                  << r.keyframe_id << ": " << r.source_ids.size() << " sources"
+                  << (r.used_view_target ? " (view target)" : "") << ", converged "
+                  << r.depth.converged << ", interpolated " << r.depth.interpolated << ", outliers "
+                  << r.depth.removed_outliers << "; update " << med_ms << " ms (median), tv "
+                  << r.tv_ms << " ms, post " << r.post_ms << " ms");
+
+  if (cloud_pub_.getNumSubscribers() == 0) return;
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header = header;
+  sensor_msgs::PointCloud2Modifier mod(cloud);
+  mod.setPointCloud2Fields(
+      4, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
+      sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32);
+  std::vector<Eigen::Vector3f> pts;
+  std::vector<float> intensity;
+  const int s = config_.cloud_stride_px;
+  for (int y = 0; y < r.depth.depth_m.rows; y += s) {
+    for (int x = 0; x < r.depth.depth_m.cols; x += s) {
+      const float d = r.depth.depth_m.at<float>(y, x);
+      if (!std::isfinite(d)) continue;
+      pts.push_back((r.T_W_C * r.camera.unproject(Eigen::Vector2d(x, y), d)).cast<float>());
+      intensity.push_back(r.image.at<uchar>(y, x));
+    }
+  }
+  mod.resize(pts.size());
+  sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z"),
+      ii(cloud, "intensity");
+  for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz, ++ii) {
+    *ix = pts[i].x();
+    *iy = pts[i].y();
+    *iz = pts[i].z();
+    *ii = intensity[i];
+  }
+  cloud_pub_.publish(cloud);
+}
+
+}  // namespace active_mvs

@@ -1,0 +1,160 @@
+// rostest of depth_node: publishes keyframes of a synthetic textured block along an arc
+// (ground-truth poses, analytic renders with exact depth) plus malformed keyframes, waits
+// for each acknowledgement (lockstep), and checks the depth maps against the true depth.
+#include <cmath>
+#include <map>
+
+#include <cv_bridge/cv_bridge.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/image_encodings.h>
+#include <std_msgs/UInt32.h>
+
+#include "active_mvs/DepthMap.h"
+#include "active_mvs/Keyframe.h"
+#include "active_mvs/depth/synthetic_views.h"
+#include "active_mvs/ros/conversions.h"
+
+namespace c = active_mvs::common;
+namespace d = active_mvs::depth;
+
+namespace {
+
+std::vector<d::TexturedRect> block() {
+  std::vector<d::TexturedRect> rects;
+  auto rect = [&](Eigen::Vector3d o, Eigen::Vector3d u, Eigen::Vector3d v, std::uint32_t seed) {
+    d::TexturedRect r;
+    r.origin_W = o;
+    r.axis_u_W = u;
+    r.axis_v_W = v;
+    r.texel_m = 0.06;
+    r.seed = seed;
+    rects.push_back(r);
+  };
+  rect({-6, -4, 0}, {12, 0, 0}, {0, 0, 8}, 1);     // front wall (y = -4)
+  rect({6, -4, 0}, {0, 8, 0}, {0, 0, 8}, 2);       // right wall (x = 6)
+  rect({-40, -40, 0}, {80, 0, 0}, {0, 80, 0}, 3);  // ground
+  return rects;
+}
+
+active_mvs::Keyframe toMsg(std::uint32_t id, const c::PinholeCamera& cam, const c::Transform& T,
+                           const cv::Mat& gray) {
+  active_mvs::Keyframe kf;
+  kf.header.stamp = ros::Time(1.0 + id);
+  kf.header.frame_id = "camera_left_optical";
+  kf.id = id;
+  kf.pose = active_mvs::ros_conv::poseFromTransform(T);
+  kf.camera_info = active_mvs::ros_conv::cameraInfoFromCamera(cam, kf.header);
+  kf.image = *cv_bridge::CvImage(kf.header, sensor_msgs::image_encodings::MONO8, gray).toImageMsg();
+  for (std::uint32_t k = 1; k <= 6 && k <= id; ++k) {
+    kf.covisible_ids.push_back(id - k);
+    kf.covisible_weights.push_back(100 - k);
+  }
+  return kf;
+}
+
+}  // namespace
+
+TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
+  ros::NodeHandle nh;
+  std::map<std::uint32_t, active_mvs::DepthMapConstPtr> maps;
+  std::uint32_t last_ack = 0;
+  int acks = 0;
+  ros::Subscriber depth_sub = nh.subscribe<active_mvs::DepthMap>(
+      "depth/depth_map", 20,
+      [&maps](const active_mvs::DepthMapConstPtr& m) { maps[m->keyframe_id] = m; });
+  ros::Subscriber ack_sub =
+      nh.subscribe<std_msgs::UInt32>("depth/ack", 100, [&](const std_msgs::UInt32ConstPtr& m) {
+        last_ack = m->data;
+        ++acks;
+      });
+  ros::Publisher pub = nh.advertise<active_mvs::Keyframe>("slam/keyframe", 10);
+  const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
+  while (ros::ok() &&
+         (pub.getNumSubscribers() == 0 || ack_sub.getNumPublishers() == 0 ||
+          depth_sub.getNumPublishers() == 0) &&
+         ros::WallTime::now() < connect_deadline) {
+    ros::WallDuration(0.05).sleep();
+  }
+  ASSERT_GT(pub.getNumSubscribers(), 0u);
+
+  auto sendAndWait = [&](const active_mvs::Keyframe& kf) {
+    const int before = acks;
+    pub.publish(kf);
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
+    while (ros::ok() && acks == before && ros::WallTime::now() < deadline) {
+      ros::spinOnce();
+      ros::WallDuration(0.01).sleep();
+    }
+    EXPECT_GT(acks, before) << "no ack for keyframe " << kf.id;
+    EXPECT_EQ(last_ack, kf.id);
+  };
+
+  const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(400, 250, M_PI / 2);
+  const auto rects = block();
+  const Eigen::Vector3d center(1, -4, 3);
+  std::map<std::uint32_t, cv::Mat> truth;
+  const int n = 10;
+  for (int i = 0; i < n; ++i) {
+    const double th = -M_PI / 2 - 0.5 + 0.1 * i;
+    const Eigen::Vector3d c_W = center + Eigen::Vector3d(14 * std::cos(th), 14 * std::sin(th), 0);
+    const c::Transform T = d::lookAt(c_W, center);
+    const d::SyntheticView v = d::renderRects(cam, T, rects);
+    truth[i] = v.depth_m;
+    if (i == 2) {
+      // Malformed keyframes in between: camera_info size differs from the image, an
+      // all-black image, a non-finite pose. Each is acknowledged and skipped.
+      active_mvs::Keyframe bad = toMsg(100, cam, T, v.image);
+      bad.camera_info.width = 640;
+      sendAndWait(bad);
+      sendAndWait(toMsg(101, cam, T, cv::Mat(cam.height(), cam.width(), CV_8U, cv::Scalar(0))));
+      active_mvs::Keyframe nan_pose = toMsg(102, cam, T, v.image);
+      nan_pose.pose.position.x = std::nan("");
+      sendAndWait(nan_pose);
+    }
+    sendAndWait(toMsg(i, cam, T, v.image));
+  }
+  // With wait_keyframes = 5, keyframes 0 .. n-6 are processed.
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
+  while (ros::ok() && maps.size() < static_cast<std::size_t>(n - 5) &&
+         ros::WallTime::now() < deadline) {
+    ros::spinOnce();
+    ros::WallDuration(0.02).sleep();
+  }
+  EXPECT_EQ(maps.size(), static_cast<std::size_t>(n - 5));
+  EXPECT_EQ(maps.count(100) + maps.count(101) + maps.count(102), 0u);
+  for (const auto& [id, m] : maps) {
+    ASSERT_EQ(truth.count(id), 1u);
+    const cv::Mat depth = cv_bridge::toCvCopy(m->depth)->image;
+    const cv::Mat flags = cv_bridge::toCvCopy(m->flags)->image;
+    ASSERT_EQ(depth.cols, cam.width());
+    ASSERT_EQ(depth.rows, cam.height());
+    EXPECT_FALSE(m->source_ids.empty());
+    const cv::Mat& t = truth[id];
+    int walls = 0, filled = 0, close = 0, flag_mismatch = 0;
+    for (int y = 0; y < depth.rows; ++y) {
+      for (int x = 0; x < depth.cols; ++x) {
+        const float dd = depth.at<float>(y, x);
+        flag_mismatch += std::isfinite(dd) != (flags.at<uchar>(y, x) != 0);
+        const float tt = t.at<float>(y, x);
+        // Wall pixels: closer than 20 m (the ground seen here is farther or steep).
+        if (!std::isfinite(tt) || tt > 20.f || y > depth.rows * 0.8) continue;
+        ++walls;
+        if (!std::isfinite(dd)) continue;
+        ++filled;
+        close += std::abs(dd - tt) < 0.02f * tt;
+      }
+    }
+    EXPECT_EQ(flag_mismatch, 0) << "keyframe " << id;
+    ASSERT_GT(walls, 0);
+    EXPECT_GT(filled, 0.5 * walls) << "keyframe " << id;
+    EXPECT_GT(close, 0.9 * filled) << "keyframe " << id;
+  }
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "depth_node_test");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}
