@@ -87,13 +87,15 @@ struct GtspResult {
   }
 };
 
-/// Large-neighbourhood search for the GTSP (GLNS-style): removal (random, segment, worst,
-/// related) + cheapest insertion, local search (cluster re-insertion, 2-opt, exact node
-/// re-selection for the fixed cluster order by shortest path), simulated-annealing
-/// acceptance, warm restarts. Deterministic for a given seed: the search trajectory depends
-/// only on the problem, the Config and the seed; the deadline only decides where it stops
-/// (so a run with max_iterations set and a far deadline is exactly reproducible).
-/// Thread safety: solve() is const and re-entrant; one solver may serve several threads.
+/// Large-neighbourhood search for the GTSP (GLNS-style, docs/solvers.md): removal (random,
+/// segment, worst, related) + cheapest insertion or a double-bridge kick, then local search
+/// (2-opt, cluster re-insertion, or-opt, exact node re-selection for the fixed cluster order
+/// by shortest path), simulated-annealing acceptance, warm and cold restarts; instances with
+/// at most Config::exact_max_clusters clusters are enumerated exactly. Deterministic for a
+/// given seed: the search trajectory depends only on the problem, the Config and the seed;
+/// the deadline only decides where it stops (so a run with max_iterations set and a far
+/// deadline is exactly reproducible). Thread safety: solve() is const and may run in several
+/// threads at once (its buffers are thread-local); the cost function must not call solve().
 class GtspSolver {
  public:
   struct Config {
