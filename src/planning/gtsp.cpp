@@ -892,6 +892,9 @@ bool isValidTour(const GtspProblem& p, const std::vector<int>& tour, std::string
     if (fixed_end && (tour.size() < 2 || tour.back() != p.end_node))
       return fail("tour does not end at end_node");
   }
+  // A cluster is covered either by the start / end node (both may lie in the same one) or
+  // by exactly one other tour node.
+  std::vector<char> by_endpoint(p.clusters.size(), 0);
   for (size_t i = 0; i < tour.size(); ++i) {
     const int v = tour[i];
     if (v < 0 || v >= p.num_nodes) return fail("node index out of range");
@@ -900,12 +903,17 @@ bool isValidTour(const GtspProblem& p, const std::vector<int>& tour, std::string
       if (!endpoint) return fail("node " + std::to_string(v) + " is in no cluster");
       continue;
     }
-    ++visits[owner[v]];
+    if (endpoint) {
+      by_endpoint[owner[v]] = 1;
+    } else {
+      ++visits[owner[v]];
+    }
   }
-  for (size_t c = 0; c < visits.size(); ++c)
-    if (visits[c] != 1)
-      return fail("cluster " + std::to_string(c) + " visited " + std::to_string(visits[c]) +
-                  " times");
+  for (size_t c = 0; c < visits.size(); ++c) {
+    const int total = visits[c] + (by_endpoint[c] ? 1 : 0);
+    if (total != 1)
+      return fail("cluster " + std::to_string(c) + " visited " + std::to_string(total) + " times");
+  }
   return true;
 }
 

@@ -131,6 +131,25 @@ TEST(Gtsp, StartAndEndInsideClustersCoverThem) {
   EXPECT_DOUBLE_EQ(r.cost, bruteForce(p));
 }
 
+TEST(Gtsp, StartAndEndInTheSameCluster) {
+  GtspProblem p = randomProblem(5, 3, 0, false, 1, 50, 17);
+  p.clusters[1] = {p.clusters[1][0], p.num_nodes};  // two nodes of cluster 1: start and end
+  p.num_nodes += 1;
+  const int n = p.num_nodes;
+  std::vector<double> m(static_cast<size_t>(n) * n, 7.0);
+  for (int i = 0; i + 1 < n; ++i)
+    for (int j = 0; j + 1 < n; ++j) m[i * n + j] = p.cost_matrix[i * (n - 1) + j];
+  p.cost_matrix = m;
+  p.start_node = p.clusters[1][0];
+  p.end_node = p.clusters[1][1];
+  const GtspResult r = GtspSolver(iterations(100)).solve(p, kFar, 1);
+  ASSERT_TRUE(r.ok()) << r.message;
+  std::string why;
+  EXPECT_TRUE(isValidTour(p, r.tour, &why)) << why;
+  EXPECT_EQ(r.tour.size(), 6u);  // start + 4 clusters + end
+  EXPECT_DOUBLE_EQ(r.cost, bruteForce(p));
+}
+
 TEST(Gtsp, ClosedTourThroughStartNode) {
   GtspProblem p = randomProblem(6, 2, 1, false, 1, 50, 8);
   p.start_node = p.end_node = p.num_nodes - 1;
