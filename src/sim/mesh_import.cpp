@@ -97,12 +97,24 @@ constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
 /// reading: a 60-byte file claiming 1e11 vertices stalls it for a minute. Rejects headers
 /// whose element counts cannot fit in the bytes that follow (at least one byte each).
 bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
-  if (size < 4 || std::string(data, 4) != "ply\n") return true;  // not a PLY (or \r\n: rare)
+  if (size < 4 || std::string(data, 3) != "ply" || (data[3] != '\n' && data[3] != '\r')) {
+    return true;  // not a PLY
+  }
   const std::size_t limit = std::min<std::size_t>(size, 1 << 16);
   const std::string head(data, limit);
-  const std::size_t end = head.find("end_header");
+  // "end_header" must be a line of its own followed by a line break: assimp loops forever
+  // on a header whose end_header is inside a line at the end of the buffer (fuzzing).
+  std::size_t end = std::string::npos;
+  for (std::size_t pos = head.find("\nend_header"); pos != std::string::npos;
+       pos = head.find("\nend_header", pos + 1)) {
+    const std::size_t after = pos + 11;
+    if (after < head.size() && (head[after] == '\n' || head[after] == '\r')) {
+      end = pos + 1;
+      break;
+    }
+  }
   if (end == std::string::npos) {
-    *why = "PLY header has no end_header in its first 64 KiB";
+    *why = "PLY header has no 'end_header' line in its first 64 KiB";
     return false;
   }
   const std::size_t body = size - std::min(size, end + 11);
@@ -164,6 +176,10 @@ bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
     }
     // Other printable lines: old exporters (Blender 2.4) wrote comments without "comment";
     // assimp skips them, and so do we.
+  }
+  if (!(total > 0.0)) {
+    *why = "PLY header declares no elements";
+    return false;
   }
   if (total > static_cast<double>(body)) {
     std::ostringstream s;

@@ -184,6 +184,10 @@ TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
   EXPECT_FALSE(
       appendMeshMemory(hang.data(), hang.size(), "ply", "", MeshPlacement(), &scene, &why));
   EXPECT_NE(why.find("PLY header line 5"), std::string::npos) << why;
+  const std::string unterminated = "ply\nformat ascii 1.0\n  texel_m: end_header";
+  EXPECT_FALSE(appendMeshMemory(unterminated.data(), unterminated.size(), "ply", "",
+                                MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("end_header"), std::string::npos) << why;
   // ... while an old Blender header with a bare comment line still loads.
   Scene wuson;
   EXPECT_TRUE(appendMeshFile(kModels + "/PLY/Wuson.ply", MeshPlacement(), &wuson, &why)) << why;
