@@ -1,0 +1,19 @@
+# ROS part of module `slam`: slam_node (ros/slam_server.h), ground-truth mode so far.
+add_library(active_mvs_ros_slam src/ros/slam_server.cpp)
+target_link_libraries(active_mvs_ros_slam PUBLIC active_mvs_ros active_mvs_slam ${catkin_LIBRARIES})
+add_dependencies(active_mvs_ros_slam ${PROJECT_NAME}_generate_messages_cpp)
+add_executable(slam_node src/nodes/slam_node.cpp)
+target_link_libraries(slam_node active_mvs_ros_slam)
+install(TARGETS active_mvs_ros_slam slam_node
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # Images, camera_info, odometry and the camera mount tf in; keyframes at the interval out.
+  find_package(rostest REQUIRED)
+  add_rostest_gtest(slam_node_test test/integration/slam_node.test
+                    test/integration/slam_node_test.cpp)
+  target_link_libraries(slam_node_test active_mvs_ros ${catkin_LIBRARIES} gtest)
+  add_dependencies(slam_node_test slam_node ${PROJECT_NAME}_generate_messages_cpp)
+endif()
