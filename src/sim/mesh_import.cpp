@@ -90,6 +90,39 @@ constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdentica
                                   aiProcess_SortByPType | aiProcess_ValidateDataStructure |
                                   aiProcess_FindInvalidData | aiProcess_PreTransformVertices;
 
+/// Import in two stages: read and validate only, check what assimp's post-processing steps
+/// assume but its validation does not (faces with no indices abort the process in
+/// TriangulateProcess: found by fuzzing), then run the other steps.
+constexpr unsigned kReadFlags = aiProcess_ValidateDataStructure;
+
+const aiScene* postProcess(Assimp::Importer* importer, const aiScene* ai, std::string* why) {
+  if (ai == nullptr) {
+    *why = importer->GetErrorString();
+    return nullptr;
+  }
+  for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
+    const aiMesh* am = ai->mMeshes[m];
+    if (am == nullptr) continue;
+    for (unsigned f = 0; f < am->mNumFaces; ++f) {
+      const aiFace& face = am->mFaces[f];
+      if (face.mNumIndices == 0 || face.mIndices == nullptr) {
+        *why = "mesh " + std::to_string(m) + " face " + std::to_string(f) + " has no vertices";
+        return nullptr;
+      }
+      for (unsigned k = 0; k < face.mNumIndices; ++k) {
+        if (face.mIndices[k] >= am->mNumVertices) {
+          *why = "mesh " + std::to_string(m) + " face " + std::to_string(f) +
+                 " refers to a vertex out of range";
+          return nullptr;
+        }
+      }
+    }
+  }
+  const aiScene* done = importer->ApplyPostProcessing(kImportFlags & ~kReadFlags);
+  if (done == nullptr) *why = importer->GetErrorString();
+  return done;
+}
+
 /// Caps the work a hostile file can cause.
 constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
 
@@ -389,9 +422,9 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
     return false;
   }
   Assimp::Importer importer;
-  const aiScene* ai = importer.ReadFile(path, kImportFlags);
+  const aiScene* ai = postProcess(&importer, importer.ReadFile(path, kReadFlags), &reason);
   if (ai == nullptr) {
-    reason = path + ": cannot load the model: " + importer.GetErrorString();
+    reason = path + ": cannot load the model: " + reason;
   } else if (convertScene(ai, path, dirOf(path), placement, scene, &reason)) {
     return true;
   }
@@ -413,9 +446,10 @@ bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext
     return false;
   }
   Assimp::Importer importer;
-  const aiScene* ai = importer.ReadFileFromMemory(data, size, kImportFlags, ext_hint.c_str());
+  const aiScene* ai = postProcess(
+      &importer, importer.ReadFileFromMemory(data, size, kReadFlags, ext_hint.c_str()), &reason);
   if (ai == nullptr) {
-    reason = source + ": cannot load the model: " + importer.GetErrorString();
+    reason = source + ": cannot load the model: " + reason;
   } else if (convertScene(ai, source, base_dir, placement, scene, &reason)) {
     return true;
   }

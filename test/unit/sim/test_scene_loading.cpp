@@ -188,6 +188,10 @@ TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
   EXPECT_FALSE(appendMeshMemory(unterminated.data(), unterminated.size(), "ply", "",
                                 MeshPlacement(), &scene, &why));
   EXPECT_NE(why.find("end_header"), std::string::npos) << why;
+  // Faces without indices pass assimp's validation but abort the process in its
+  // triangulation step (found by the fuzz target): rejected before that step.
+  EXPECT_FALSE(appendMeshFile(kData + "/zero_index_faces.ply", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("has no vertices"), std::string::npos) << why;
   // ... while an old Blender header with a bare comment line still loads.
   Scene wuson;
   EXPECT_TRUE(appendMeshFile(kModels + "/PLY/Wuson.ply", MeshPlacement(), &wuson, &why)) << why;
