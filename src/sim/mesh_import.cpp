@@ -130,11 +130,16 @@ constexpr std::size_t kMaxVertices = 20u * 1000u * 1000u;
 /// reading: a 60-byte file claiming 1e11 vertices stalls it for a minute. Rejects headers
 /// whose element counts cannot fit in the bytes that follow (at least one byte each).
 bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
-  if (size < 4 || std::string(data, 3) != "ply" || (data[3] != '\n' && data[3] != '\r')) {
-    return true;  // not a PLY
+  // Assimp recognises a PLY by the token "ply" (after any white space), whatever follows it.
+  std::size_t start = 0;
+  while (start < size && std::isspace(static_cast<unsigned char>(data[start]))) ++start;
+  if (size - start < 3 || std::string(data + start, 3) != "ply") return true;  // not a PLY
+  if (size - start < 4 || (data[start + 3] != '\n' && data[start + 3] != '\r')) {
+    *why = "PLY: the first line must be 'ply'";
+    return false;
   }
-  const std::size_t limit = std::min<std::size_t>(size, 1 << 16);
-  const std::string head(data, limit);
+  const std::size_t limit = std::min<std::size_t>(size - start, 1 << 16);
+  const std::string head(data + start, limit);
   // "end_header" must be a line of its own followed by a line break: assimp loops forever
   // on a header whose end_header is inside a line at the end of the buffer (fuzzing).
   std::size_t end = std::string::npos;
@@ -150,7 +155,7 @@ bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
     *why = "PLY header has no 'end_header' line in its first 64 KiB";
     return false;
   }
-  const std::size_t body = size - std::min(size, end + 11);
+  const std::size_t body = size - start - std::min(size - start, end + 11);
   // Assimp 5.2's PLY header parser can loop forever on a malformed header line (found by
   // fuzzing): accept only the header grammar of the PLY specification.
   static const std::set<std::string> kTypes = {

@@ -188,6 +188,10 @@ TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
   EXPECT_FALSE(appendMeshMemory(unterminated.data(), unterminated.size(), "ply", "",
                                 MeshPlacement(), &scene, &why));
   EXPECT_NE(why.find("end_header"), std::string::npos) << why;
+  const std::string magic = std::string("ply\a\0\0\0\nformat ascii 1.0\n", 25) + "end_header\n";
+  EXPECT_FALSE(
+      appendMeshMemory(magic.data(), magic.size(), "ply", "", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("first line must be 'ply'"), std::string::npos) << why;
   // Faces without indices pass assimp's validation but abort the process in its
   // triangulation step (found by the fuzz target): rejected before that step.
   EXPECT_FALSE(appendMeshFile(kData + "/zero_index_faces.ply", MeshPlacement(), &scene, &why));
