@@ -149,11 +149,13 @@ struct SceneFigures {
   Quality planar, none, full;  // paper's planar interpolation, converged only, full WLS
 };
 
+d::DepthEstimator::Config g_config;
+
 SceneFigures runScene(const std::string& name, const World& world, const c::PinholeCamera& cam,
                       int n_refs, const std::string& image_dir) {
   SceneFigures fig;
   fig.name = name;
-  d::DepthEstimator::Config ecfg;
+  d::DepthEstimator::Config ecfg = g_config;
   ecfg.min_depth_m = world.min_depth_m;
   ecfg.max_depth_m = world.max_depth_m;
   ecfg.wait_keyframes = 0;
@@ -323,6 +325,17 @@ int main(int argc, char** argv) {
       n_refs = std::atoi(argv[++i]);
     else if (a == "--image-dir" && i + 1 < argc)
       image_dir = argv[++i];
+    // Post-processing and TV settings, for exploring the planar check.
+    else if (a == "--cell" && i + 1 < argc)
+      g_config.post.grid_cell_px = std::atoi(argv[++i]);
+    else if (a == "--plane-thr-rel" && i + 1 < argc)
+      g_config.post.plane_thr_rel = std::atof(argv[++i]);
+    else if (a == "--max-edge" && i + 1 < argc)
+      g_config.post.max_edge_m = std::atof(argv[++i]);
+    else if (a == "--min-planarity" && i + 1 < argc)
+      g_config.post.min_planarity = std::atof(argv[++i]);
+    else if (a == "--tv-iterations" && i + 1 < argc)
+      g_config.tv.iterations = std::atoi(argv[++i]);
   }
 #ifdef AMVS_HAVE_SIM_RENDERER
   if (scenes.empty()) scenes = {"church", "capitol"};

@@ -59,11 +59,11 @@ class PostProcessor {
     bool wls_half_resolution = true;  ///< run the WLS at half size (4x faster)
     // Piecewise-planar check.
     bool planar_check = true;         ///< false: keep the whole WLS interpolation
-    int grid_cell_px = 24;            ///< support point grid
+    int grid_cell_px = 8;             ///< support point grid
     double min_cell_fraction = 0.15;  ///< a cell needs this fraction of valid pixels
     double max_edge_m = 6.0;          ///< drop triangles with a longer 3D edge
     double plane_thr_m = 0.05;        ///< d_thr of Eq. 1 = plane_thr_m + plane_thr_rel * d
-    double plane_thr_rel = 0.02;
+    double plane_thr_rel = 0.03;
     double min_planarity = 0.95;  ///< f_pl threshold (paper: 0.95)
     // Weights (section IV.C).
     double sigma_max_m = 1.0;
