@@ -29,7 +29,7 @@ add_executable(scene_tool src/sim/tools/scene_tool.cpp)
 target_link_libraries(scene_tool active_mvs_sim)
 install(TARGETS scene_tool RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-# Benchmark: stereo pair + depth of the church (driver: bench/render.py).
+# Benchmark: stereo pair + depth of the church (scripts/bench render).
 add_executable(bench_render bench/render.cpp)
 target_link_libraries(bench_render active_mvs_sim)
 target_compile_definitions(bench_render PRIVATE AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
