@@ -13,37 +13,13 @@
 
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/ros_params.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
 namespace active_mvs {
 
 namespace {
-
-// Reads an optional parameter; throws on a value of the wrong type (never falls back).
-template <typename T>
-void readParam(const ros::NodeHandle& nh, const std::string& name, T* value) {
-  if (!nh.hasParam(name)) return;
-  if (!nh.getParam(name, *value)) {
-    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
-  }
-}
-
-void readUnsigned(const ros::NodeHandle& nh, const std::string& name, uint32_t* value) {
-  int v = static_cast<int>(*value);
-  readParam(nh, name, &v);
-  if (v < 0) throw std::invalid_argument("parameter ~" + name + " must be >= 0");
-  *value = static_cast<uint32_t>(v);
-}
-
-void readVector3(const ros::NodeHandle& nh, const std::string& name, Eigen::Vector3d* value) {
-  if (!nh.hasParam(name)) return;
-  std::vector<double> v;
-  if (!nh.getParam(name, v) || v.size() != 3) {
-    throw std::invalid_argument("parameter ~" + name + " must be a list of 3 numbers");
-  }
-  *value = Eigen::Vector3d(v[0], v[1], v[2]);
-}
 
 // Ticks between two events of rate_hz at the physics rate (at least 1).
 uint64_t ticksPer(double physics_rate_hz, double rate_hz) {
@@ -155,44 +131,44 @@ bool MavSimulatorServer::Config::isValid(std::string* why) const {
 void MavSimulatorServer::loadConfig() {
   const ros::NodeHandle& p = nh_private_;
   Config& c = config_;
-  readParam(p, "scene", &c.scene_path);
-  readParam(p, "urdf", &c.urdf_path);
-  readParam(p, "camera_rate_hz", &c.camera_rate_hz);
-  readParam(p, "odometry_rate_hz", &c.odometry_rate_hz);
-  readParam(p, "clock_rate_hz", &c.clock_rate_hz);
-  readParam(p, "status_rate_hz", &c.status_rate_hz);
-  readParam(p, "real_time_factor", &c.real_time_factor);
-  readParam(p, "image_width_px", &c.image_width_px);
-  readParam(p, "image_height_px", &c.image_height_px);
-  readParam(p, "hfov_deg", &c.hfov_deg);
-  readParam(p, "rgb", &c.rgb);
-  readParam(p, "publish_depth", &c.publish_depth);
-  readParam(p, "image_noise_stddev", &c.image_noise_stddev);
-  readUnsigned(p, "seed", &c.seed);
-  readParam(p, "world_frame", &c.world_frame);
-  readParam(p, "body_frame", &c.body_frame);
-  readParam(p, "left_frame", &c.left_frame);
-  readParam(p, "right_frame", &c.right_frame);
+  ros_params::read(p, "scene", &c.scene_path);
+  ros_params::read(p, "urdf", &c.urdf_path);
+  ros_params::read(p, "camera_rate_hz", &c.camera_rate_hz);
+  ros_params::read(p, "odometry_rate_hz", &c.odometry_rate_hz);
+  ros_params::read(p, "clock_rate_hz", &c.clock_rate_hz);
+  ros_params::read(p, "status_rate_hz", &c.status_rate_hz);
+  ros_params::read(p, "real_time_factor", &c.real_time_factor);
+  ros_params::read(p, "image_width_px", &c.image_width_px);
+  ros_params::read(p, "image_height_px", &c.image_height_px);
+  ros_params::read(p, "hfov_deg", &c.hfov_deg);
+  ros_params::read(p, "rgb", &c.rgb);
+  ros_params::read(p, "publish_depth", &c.publish_depth);
+  ros_params::read(p, "image_noise_stddev", &c.image_noise_stddev);
+  ros_params::readUnsigned(p, "seed", &c.seed);
+  ros_params::read(p, "world_frame", &c.world_frame);
+  ros_params::read(p, "body_frame", &c.body_frame);
+  ros_params::read(p, "left_frame", &c.left_frame);
+  ros_params::read(p, "right_frame", &c.right_frame);
   sim::VehicleSimulator::Config& v = c.vehicle;
-  readParam(p, "physics_rate_hz", &v.physics_rate_hz);
-  readParam(p, "max_speed_m_s", &v.reference.max_speed_m_s);
-  readParam(p, "max_yaw_rate_rad_s", &v.reference.max_yaw_rate_rad_s);
-  readParam(p, "max_acceleration_m_s2", &v.reference.max_acceleration_m_s2);
-  readParam(p, "stop_angle_rad", &v.reference.stop_angle_rad);
-  readParam(p, "skip_leading_within_m", &v.reference.skip_leading_within_m);
-  readParam(p, "reference_smoothing_s", &v.reference_smoothing_s);
-  readParam(p, "disturbance_force_stddev_N", &v.dynamics.disturbance_force_stddev_N);
-  readParam(p, "contact_distance_m", &v.dynamics.contact_distance_m);
-  readParam(p, "hold_after_collision", &v.hold_after_collision);
-  readVector3(p, "controller/position_gain", &v.controller.position_gain);
-  readVector3(p, "controller/velocity_gain", &v.controller.velocity_gain);
-  readVector3(p, "controller/attitude_gain", &v.controller.attitude_gain);
-  readVector3(p, "controller/angular_rate_gain", &v.controller.angular_rate_gain);
-  readParam(p, "controller/max_tilt_rad", &v.controller.max_tilt_rad);
-  readParam(p, "lockstep/enabled", &c.lockstep.enabled);
-  readUnsigned(p, "lockstep/max_keyframes_behind", &c.lockstep.max_keyframes_behind);
-  readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
-  readParam(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
+  ros_params::read(p, "physics_rate_hz", &v.physics_rate_hz);
+  ros_params::read(p, "max_speed_m_s", &v.reference.max_speed_m_s);
+  ros_params::read(p, "max_yaw_rate_rad_s", &v.reference.max_yaw_rate_rad_s);
+  ros_params::read(p, "max_acceleration_m_s2", &v.reference.max_acceleration_m_s2);
+  ros_params::read(p, "stop_angle_rad", &v.reference.stop_angle_rad);
+  ros_params::read(p, "skip_leading_within_m", &v.reference.skip_leading_within_m);
+  ros_params::read(p, "reference_smoothing_s", &v.reference_smoothing_s);
+  ros_params::read(p, "disturbance_force_stddev_N", &v.dynamics.disturbance_force_stddev_N);
+  ros_params::read(p, "contact_distance_m", &v.dynamics.contact_distance_m);
+  ros_params::read(p, "hold_after_collision", &v.hold_after_collision);
+  ros_params::readVector3(p, "controller/position_gain", &v.controller.position_gain);
+  ros_params::readVector3(p, "controller/velocity_gain", &v.controller.velocity_gain);
+  ros_params::readVector3(p, "controller/attitude_gain", &v.controller.attitude_gain);
+  ros_params::readVector3(p, "controller/angular_rate_gain", &v.controller.angular_rate_gain);
+  ros_params::read(p, "controller/max_tilt_rad", &v.controller.max_tilt_rad);
+  ros_params::read(p, "lockstep/enabled", &c.lockstep.enabled);
+  ros_params::readUnsigned(p, "lockstep/max_keyframes_behind", &c.lockstep.max_keyframes_behind);
+  ros_params::readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
+  ros_params::read(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
   v.dynamics.seed = c.seed;
 }
 

@@ -1,0 +1,56 @@
+/// \file
+/// Reading ROS parameters into Config structs (STYLE habit 3): a parameter that is absent
+/// keeps the Config's default; a parameter that is present with the wrong type or an
+/// impossible value throws std::invalid_argument naming it, so the node exits non-zero at
+/// start-up instead of falling back silently. Header-only; for the ROS layer only.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <ros/node_handle.h>
+#include <Eigen/Core>
+
+namespace active_mvs {
+namespace ros_params {
+
+/// Reads ~name into *value if it is set; throws if it has the wrong type.
+template <typename T>
+void read(const ros::NodeHandle& nh, const std::string& name, T* value) {
+  if (!nh.hasParam(name)) return;
+  if (!nh.getParam(name, *value)) {
+    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
+  }
+}
+
+/// Reads a non-negative integer parameter.
+inline void readUnsigned(const ros::NodeHandle& nh, const std::string& name, uint32_t* value) {
+  int v = static_cast<int>(*value);
+  read(nh, name, &v);
+  if (v < 0) throw std::invalid_argument("parameter ~" + name + " must be >= 0");
+  *value = static_cast<uint32_t>(v);
+}
+
+/// Reads an angle given in degrees into radians.
+inline void readAngleDeg(const ros::NodeHandle& nh, const std::string& name, double* value_rad) {
+  double deg = *value_rad * 180.0 / M_PI;
+  read(nh, name, &deg);
+  *value_rad = deg * M_PI / 180.0;
+}
+
+/// Reads a list of three numbers.
+inline void readVector3(const ros::NodeHandle& nh, const std::string& name,
+                        Eigen::Vector3d* value) {
+  if (!nh.hasParam(name)) return;
+  std::vector<double> v;
+  if (!nh.getParam(name, v) || v.size() != 3) {
+    throw std::invalid_argument("parameter ~" + name + " must be a list of 3 numbers");
+  }
+  *value = Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+}  // namespace ros_params
+}  // namespace active_mvs
