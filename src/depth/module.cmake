@@ -1,6 +1,12 @@
 # Module `depth`: REMODE online multi-view stereo (depth filter, TV regularisation), the
 # paper's post-processing (section IV.B) and source selection (section V.E). No ROS.
-find_package(OpenCV REQUIRED COMPONENTS core imgproc ximgproc)
+# OpenCV contrib's ximgproc (libopencv-contrib-dev) for fastGlobalSmootherFilter. The top level
+# already found OpenCV (core imgproc imgcodecs); its config defines every installed module's
+# imported target, so link opencv_ximgproc directly (a second find_package(OpenCV) with other
+# components would shadow the first).
+if(NOT TARGET opencv_ximgproc)
+  message(FATAL_ERROR "module depth needs OpenCV ximgproc (Debian: libopencv-contrib-dev)")
+endif()
 find_package(Threads REQUIRED)
 add_library(active_mvs_depth
   src/depth/depth_filter.cpp
@@ -10,7 +16,12 @@ add_library(active_mvs_depth
   src/depth/depth_estimator.cpp
 )
 target_include_directories(active_mvs_depth PUBLIC include)
-target_link_libraries(active_mvs_depth PUBLIC active_mvs_common ${OpenCV_LIBS} Threads::Threads)
+target_link_libraries(active_mvs_depth PUBLIC active_mvs_common ${OpenCV_LIBS} Threads::Threads
+  PRIVATE opencv_ximgproc)
+install(TARGETS active_mvs_depth
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 target_compile_options(active_mvs_depth PRIVATE -O3 -fno-math-errno)
 
 if(CATKIN_ENABLE_TESTING)
@@ -31,3 +42,4 @@ if(amvs_depth_sim_renderer GREATER -1)
 else()
   target_link_libraries(bench_depth active_mvs_depth)
 endif()
+install(TARGETS bench_depth RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

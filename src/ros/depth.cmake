@@ -11,9 +11,13 @@ install(TARGETS active_mvs_ros_depth depth_node
 
 if(CATKIN_ENABLE_TESTING)
   # Keyframes of a synthetic textured block in, depth maps checked against the true depth.
-  find_package(rostest REQUIRED)
-  add_rostest_gtest(depth_node_test test/integration/depth_node.test
-                    test/integration/depth_node_test.cpp)
-  target_link_libraries(depth_node_test active_mvs_ros active_mvs_depth ${catkin_LIBRARIES} gtest)
+  # Registered with catkin directly (what add_rostest_gtest does): the top level finds
+  # rostest only after the ROS fragments are included.
+  catkin_add_executable_with_gtest(depth_node_test test/integration/depth_node_test.cpp)
+  target_link_libraries(depth_node_test active_mvs_ros active_mvs_depth ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
   add_dependencies(depth_node_test depth_node ${PROJECT_NAME}_generate_messages_cpp)
+  catkin_run_tests_target("rostest" "test_integration_depth_node.test"
+    "rostest-test_integration_depth_node.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_depth_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/depth_node.test"
+    DEPENDENCIES depth_node depth_node_test)
 endif()

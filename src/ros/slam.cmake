@@ -11,9 +11,13 @@ install(TARGETS active_mvs_ros_slam slam_node
 
 if(CATKIN_ENABLE_TESTING)
   # Images, camera_info, odometry and the camera mount tf in; keyframes at the interval out.
-  find_package(rostest REQUIRED)
-  add_rostest_gtest(slam_node_test test/integration/slam_node.test
-                    test/integration/slam_node_test.cpp)
-  target_link_libraries(slam_node_test active_mvs_ros ${catkin_LIBRARIES} gtest)
+  # Registered with catkin directly (what add_rostest_gtest does): the top level finds
+  # rostest only after the ROS fragments are included.
+  catkin_add_executable_with_gtest(slam_node_test test/integration/slam_node_test.cpp)
+  target_link_libraries(slam_node_test active_mvs_ros ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
   add_dependencies(slam_node_test slam_node ${PROJECT_NAME}_generate_messages_cpp)
+  catkin_run_tests_target("rostest" "test_integration_slam_node.test"
+    "rostest-test_integration_slam_node.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_slam_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/slam_node.test"
+    DEPENDENCIES slam_node slam_node_test)
 endif()

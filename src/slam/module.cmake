@@ -5,6 +5,10 @@ add_library(active_mvs_slam
 )
 target_include_directories(active_mvs_slam PUBLIC include)
 target_link_libraries(active_mvs_slam PUBLIC active_mvs_common)
+install(TARGETS active_mvs_slam
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_slam test/unit/slam/test_ground_truth_keyframer.cpp)
