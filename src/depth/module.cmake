@@ -28,6 +28,7 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_depth
     test/unit/depth/test_depth_filter.cpp
     test/unit/depth/test_tv_post.cpp
+    test/unit/depth/test_depth_estimator.cpp
   )
   target_link_libraries(test_depth active_mvs_depth gtest_main gtest)
 endif()

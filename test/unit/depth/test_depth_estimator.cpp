@@ -1,0 +1,133 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "active_mvs/depth/depth_estimator.h"
+#include "active_mvs/depth/synthetic_views.h"
+
+namespace c = active_mvs::common;
+namespace d = active_mvs::depth;
+
+namespace {
+
+const c::PinholeCamera kCam = c::PinholeCamera::fromHorizontalFov(96, 60, M_PI / 2);
+
+cv::Mat noise(int seed) {
+  cv::Mat m(kCam.height(), kCam.width(), CV_8U);
+  cv::RNG rng(seed);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 255);
+  return m;
+}
+
+// Keyframe i on a line along x, looking at +y.
+d::KeyframeData keyframe(std::uint32_t id, double x) {
+  d::KeyframeData k;
+  k.id = id;
+  k.camera = kCam;
+  k.T_W_C = d::lookAt(Eigen::Vector3d(x, 0, 0), Eigen::Vector3d(x, 10, 0));
+  k.gray = noise(static_cast<int>(id) + 1);
+  if (id > 0) {
+    k.covisible_ids = {id - 1};
+    k.covisible_weights = {50};
+  }
+  return k;
+}
+
+d::DepthEstimator::Config smallConfig() {
+  d::DepthEstimator::Config cfg;
+  cfg.num_sources = 3;
+  cfg.wait_keyframes = 2;
+  cfg.max_pending = 3;
+  cfg.min_depth_m = 2.0;
+  cfg.max_depth_m = 30.0;
+  return cfg;
+}
+
+}  // namespace
+
+TEST(DepthEstimator, RejectsBadKeyframes) {
+  d::DepthEstimator est(smallConfig());
+  std::string why;
+  d::KeyframeData k = keyframe(0, 0.0);
+  k.gray = cv::Mat(10, 10, CV_8U, cv::Scalar(3));
+  EXPECT_FALSE(est.addKeyframe(k, &why));
+  EXPECT_NE(why.find("differs from camera_info"), std::string::npos) << why;
+  k = keyframe(0, 0.0);
+  k.gray.setTo(0);
+  EXPECT_FALSE(est.addKeyframe(k, &why));
+  EXPECT_NE(why.find("blank"), std::string::npos) << why;
+  k = keyframe(0, 0.0);
+  k.T_W_C.translation().x() = std::nan("");
+  EXPECT_FALSE(est.addKeyframe(k, &why));
+  EXPECT_TRUE(est.addKeyframe(keyframe(0, 0.0), &why)) << why;
+  EXPECT_FALSE(est.addKeyframe(keyframe(0, 0.0), &why));  // duplicate
+  EXPECT_EQ(est.counters().bad_keyframes, 4u);
+  EXPECT_EQ(est.keyframeCount(), 1u);
+}
+
+TEST(DepthEstimator, WaitsThenProcessesAndBoundsPending) {
+  d::DepthEstimator est(smallConfig());
+  std::string why;
+  ASSERT_TRUE(est.addKeyframe(keyframe(0, 0.0), &why));
+  EXPECT_TRUE(est.processReady().empty());
+  ASSERT_TRUE(est.addKeyframe(keyframe(1, 1.0), &why));
+  EXPECT_TRUE(est.processReady().empty());
+  ASSERT_TRUE(est.addKeyframe(keyframe(2, 2.0), &why));
+  const auto out = est.processReady();  // keyframe 0 has 2 followers now
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].keyframe_id, 0u);
+  EXPECT_EQ(out[0].source_ids, std::vector<std::uint32_t>({1}));  // covisible neighbour
+  EXPECT_EQ(out[0].depth.depth_m.size(), cv::Size(kCam.width(), kCam.height()));
+  EXPECT_EQ(est.pendingCount(), 2u);
+  EXPECT_EQ(est.flush().size(), 2u);
+  EXPECT_EQ(est.pendingCount(), 0u);
+}
+
+TEST(DepthEstimator, ZeroBaselineSourcesAreRejected) {
+  d::DepthEstimator est(smallConfig());
+  std::string why;
+  ASSERT_TRUE(est.addKeyframe(keyframe(0, 0.0), &why));
+  ASSERT_TRUE(est.addKeyframe(keyframe(1, 0.0), &why));  // same place
+  bool used_target = true;
+  EXPECT_TRUE(est.selectSources(0, &used_target).empty());
+  EXPECT_FALSE(used_target);
+  EXPECT_EQ(est.counters().rejected_sources, 1u);
+}
+
+TEST(DepthEstimator, ViewTargetRanksSourcesByFsrc) {
+  d::DepthEstimator est(smallConfig());
+  std::string why;
+  // Reference at x = 0; candidates along x. For a target 10 m ahead the 15 degree parallax
+  // is at x = 10 tan(15 deg) = 2.68 m.
+  ASSERT_TRUE(est.addKeyframe(keyframe(0, 0.0), &why));
+  const double xs[] = {0.5, 1.0, 2.0, 2.7, 3.5, 6.0};
+  for (int i = 0; i < 6; ++i) {
+    d::KeyframeData k = keyframe(10 + i, xs[i]);
+    k.T_W_C = d::lookAt(Eigen::Vector3d(xs[i], 0, 0), Eigen::Vector3d(0, 10, 0));
+    k.covisible_ids.clear();
+    k.covisible_weights.clear();
+    ASSERT_TRUE(est.addKeyframe(k, &why));
+  }
+  d::ViewTargetData t;
+  t.T_W_ref = keyframe(0, 0.0).T_W_C;
+  t.target_W = Eigen::Vector3d(0, 10, 0);
+  est.setViewTargets({t});
+  bool used_target = false;
+  const auto src = est.selectSources(0, &used_target);
+  EXPECT_TRUE(used_target);
+  ASSERT_EQ(src.size(), 3u);
+  EXPECT_EQ(src[0], 13u);  // x = 2.7: parallax closest to 15 degrees
+}
+
+TEST(DepthEstimator, PoseUpdatesReanchorPendingReferences) {
+  d::DepthEstimator est(smallConfig());
+  std::string why;
+  ASSERT_TRUE(est.addKeyframe(keyframe(0, 0.0), &why));
+  ASSERT_TRUE(est.addKeyframe(keyframe(1, 1.0), &why));
+  const c::Transform moved = keyframe(0, 0.5).T_W_C;
+  EXPECT_EQ(est.updatePoses({0, 99}, {moved, moved}), 1);
+  EXPECT_EQ(est.counters().unknown_pose_updates, 1u);
+  const auto out = est.flush();
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_LT((out[0].T_W_C.translation() - moved.translation()).norm(), 1e-12);
+}
