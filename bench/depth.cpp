@@ -334,6 +334,10 @@ int main(int argc, char** argv) {
       g_config.post.max_edge_m = std::atof(argv[++i]);
     else if (a == "--min-planarity" && i + 1 < argc)
       g_config.post.min_planarity = std::atof(argv[++i]);
+    else if (a == "--min-zncc" && i + 1 < argc)
+      g_config.filter.min_zncc = std::atof(argv[++i]);
+    else if (a == "--theta-inlier" && i + 1 < argc)
+      g_config.filter.theta_inlier = std::atof(argv[++i]);
     else if (a == "--tv-iterations" && i + 1 < argc)
       g_config.tv.iterations = std::atoi(argv[++i]);
   }

@@ -50,7 +50,7 @@ class DepthFilter {
   struct Config {
     int patch_half_px = 2;           ///< ZNCC patch (2 * half + 1)^2, 5x5 by default
     double k_sigma = 2.5;            ///< search mu +- k_sigma * sigma
-    double min_zncc = 0.85;          ///< reject the best match below this score
+    double min_zncc = 0.8;           ///< reject the best match below this score
     double min_zncc_coarse = 0.65;   ///< same, on the half-resolution level
     double ambiguity_margin = 0.02;  ///< reject if a second peak scores > best - margin
     double min_patch_stddev = 4.0;   ///< grey levels; flatter reference patches are not searched

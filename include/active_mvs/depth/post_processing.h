@@ -60,7 +60,7 @@ class PostProcessor {
     // Piecewise-planar check.
     bool planar_check = true;         ///< false: keep the whole WLS interpolation
     int grid_cell_px = 8;             ///< support point grid
-    double min_cell_fraction = 0.15;  ///< a cell needs this fraction of valid pixels
+    double min_cell_fraction = 0.05;  ///< a cell needs this fraction of valid pixels
     double max_edge_m = 6.0;          ///< drop triangles with a longer 3D edge
     double plane_thr_m = 0.05;        ///< d_thr of Eq. 1 = plane_thr_m + plane_thr_rel * d
     double plane_thr_rel = 0.03;
