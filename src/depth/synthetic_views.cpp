@@ -110,7 +110,7 @@ SyntheticView renderRects(const common::PinholeCamera& camera, const common::Tra
           const double u = x - 0.25 + 0.5 * sx, v = y - 0.25 + 0.5 * sy;
           const Eigen::Vector3d ray((u - camera.cx()) / camera.fx(),
                                     (v - camera.cy()) / camera.fy(), 1.0);
-          double z, value;
+          double z = 0.0, value = 0.0;
           if (trace(ray, &z, &value)) {
             sum += value;
             ++hits;
@@ -120,7 +120,7 @@ SyntheticView renderRects(const common::PinholeCamera& camera, const common::Tra
         }
       }
       out.image.at<uchar>(y, x) = cv::saturate_cast<uchar>(sum / 4.0);
-      double z, value;
+      double z = 0.0, value = 0.0;
       const Eigen::Vector3d ray((x - camera.cx()) / camera.fx(), (y - camera.cy()) / camera.fy(),
                                 1.0);
       if (hits > 0 && trace(ray, &z, &value)) out.depth_m.at<float>(y, x) = static_cast<float>(z);

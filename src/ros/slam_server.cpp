@@ -115,29 +115,42 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
         "slam_node: skipped an image: " << why << " (" << rejected_ << " skipped so far)");
     return 1;
   };
-  // The body pose at the image time.
+  // The body pose at the image time: the odometry at that stamp, else interpolated
+  // between the two around it (at most 0.05 s apart).
   const ros::Time stamp = msg->header.stamp;
-  nav_msgs::OdometryConstPtr odom;
+  nav_msgs::OdometryConstPtr odom, before, after;
   double best = config_.max_odometry_dt_s;
-  bool newer = false;
   for (const auto& o : odometry_) {
     const double dt = std::abs((o->header.stamp - stamp).toSec());
-    if (o->header.stamp >= stamp) newer = true;
+    if (o->header.stamp <= stamp && (!before || o->header.stamp > before->header.stamp)) before = o;
+    if (o->header.stamp >= stamp && (!after || o->header.stamp < after->header.stamp)) after = o;
     if (dt <= best) {
       best = dt;
       odom = o;
     }
   }
-  if (!odom) return newer ? reject("no ground-truth odometry at the image time") : 0;
+  std::string why;
+  common::Transform T_W_B;
+  if (odom) {
+    if (!ros_conv::transformFromPose(odom->pose.pose, &T_W_B, &why)) return reject(why);
+  } else if (before && after && (after->header.stamp - before->header.stamp).toSec() < 0.05) {
+    common::Transform T0, T1;
+    if (!ros_conv::transformFromPose(before->pose.pose, &T0, &why) ||
+        !ros_conv::transformFromPose(after->pose.pose, &T1, &why))
+      return reject(why);
+    const double span = (after->header.stamp - before->header.stamp).toSec();
+    T_W_B = common::interpolate(T0, T1,
+                                span > 0.0 ? (stamp - before->header.stamp).toSec() / span : 0.0);
+    odom = before;
+  } else {
+    return after ? reject("no ground-truth odometry at the image time") : 0;
+  }
   if (!camera_info_) return reject("no camera_info yet");
   common::PinholeCamera camera;
-  std::string why;
   if (!ros_conv::cameraFromCameraInfo(*camera_info_, &camera, &why)) return reject(why);
   if (static_cast<int>(msg->width) != camera.width() ||
       static_cast<int>(msg->height) != camera.height())
     return reject("image size differs from camera_info");
-  common::Transform T_W_B;
-  if (!ros_conv::transformFromPose(odom->pose.pose, &T_W_B, &why)) return reject(why);
   common::Transform T_B_C;
   try {
     const geometry_msgs::TransformStamped tf =
