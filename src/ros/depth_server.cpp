@@ -13,25 +13,11 @@
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/common/image.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
 
 namespace {
-
-// Reads an optional parameter; throws on a value of the wrong type (never falls back).
-template <typename T>
-void readParam(const ros::NodeHandle& nh, const std::string& name, T* value) {
-  if (!nh.hasParam(name)) return;
-  if (!nh.getParam(name, *value)) {
-    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
-  }
-}
-
-void readAngleDeg(const ros::NodeHandle& nh, const std::string& name, double* value_rad) {
-  double deg = *value_rad * 180.0 / M_PI;
-  readParam(nh, name, &deg);
-  *value_rad = deg * M_PI / 180.0;
-}
 
 // Mono8 image of a Keyframe (mono8 / rgb8 / bgr8 / ...), or an empty Mat and the reason.
 cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
@@ -70,56 +56,56 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   auto& e = c.estimator;
   const ros::NodeHandle& p = nh_private_;
   try {
-    readParam(p, "world_frame", &c.world_frame);
-    readParam(p, "cloud_stride_px", &c.cloud_stride_px);
-    readParam(p, "warn_period_s", &c.warn_period_s);
-    readParam(p, "num_sources", &e.num_sources);
-    readParam(p, "wait_keyframes", &e.wait_keyframes);
-    readParam(p, "max_pending", &e.max_pending);
-    readParam(p, "max_keyframes", &e.max_keyframes);
-    readParam(p, "min_depth_m", &e.min_depth_m);
-    readParam(p, "max_depth_m", &e.max_depth_m);
-    readParam(p, "min_baseline_m", &e.min_baseline_m);
-    readParam(p, "min_overlap", &e.min_overlap);
-    readParam(p, "target_match_dist_m", &e.target_match_dist_m);
-    readAngleDeg(p, "target_match_angle_deg", &e.target_match_angle_rad);
-    readParam(p, "tv/enabled", &e.tv_enabled);
-    readParam(p, "tv/unconverged_weight", &e.tv_unconverged_weight);
-    readParam(p, "tv/lambda", &e.tv.lambda);
-    readParam(p, "tv/huber_eps", &e.tv.huber_eps);
-    readParam(p, "tv/iterations", &e.tv.iterations);
-    readParam(p, "tv/edge_alpha", &e.tv.edge_alpha);
-    readParam(p, "tv/edge_beta", &e.tv.edge_beta);
-    readParam(p, "filter/patch_half_px", &e.filter.patch_half_px);
-    readParam(p, "filter/k_sigma", &e.filter.k_sigma);
-    readParam(p, "filter/min_zncc", &e.filter.min_zncc);
-    readParam(p, "filter/min_zncc_coarse", &e.filter.min_zncc_coarse);
-    readParam(p, "filter/ambiguity_margin", &e.filter.ambiguity_margin);
-    readParam(p, "filter/min_patch_stddev", &e.filter.min_patch_stddev);
-    readParam(p, "filter/coarse_threshold_px", &e.filter.coarse_threshold_px);
-    readParam(p, "filter/a0", &e.filter.a0);
-    readParam(p, "filter/b0", &e.filter.b0);
-    readParam(p, "filter/theta_inlier", &e.filter.theta_inlier);
-    readParam(p, "filter/theta_outlier", &e.filter.theta_outlier);
-    readParam(p, "filter/theta_var_m2", &e.filter.theta_var_m2);
-    readParam(p, "filter/num_threads", &e.filter.num_threads);
+    ros_params::read(p, "world_frame", &c.world_frame);
+    ros_params::read(p, "cloud_stride_px", &c.cloud_stride_px);
+    ros_params::read(p, "warn_period_s", &c.warn_period_s);
+    ros_params::read(p, "num_sources", &e.num_sources);
+    ros_params::read(p, "wait_keyframes", &e.wait_keyframes);
+    ros_params::read(p, "max_pending", &e.max_pending);
+    ros_params::read(p, "max_keyframes", &e.max_keyframes);
+    ros_params::read(p, "min_depth_m", &e.min_depth_m);
+    ros_params::read(p, "max_depth_m", &e.max_depth_m);
+    ros_params::read(p, "min_baseline_m", &e.min_baseline_m);
+    ros_params::read(p, "min_overlap", &e.min_overlap);
+    ros_params::read(p, "target_match_dist_m", &e.target_match_dist_m);
+    ros_params::readAngleDeg(p, "target_match_angle_deg", &e.target_match_angle_rad);
+    ros_params::read(p, "tv/enabled", &e.tv_enabled);
+    ros_params::read(p, "tv/unconverged_weight", &e.tv_unconverged_weight);
+    ros_params::read(p, "tv/lambda", &e.tv.lambda);
+    ros_params::read(p, "tv/huber_eps", &e.tv.huber_eps);
+    ros_params::read(p, "tv/iterations", &e.tv.iterations);
+    ros_params::read(p, "tv/edge_alpha", &e.tv.edge_alpha);
+    ros_params::read(p, "tv/edge_beta", &e.tv.edge_beta);
+    ros_params::read(p, "filter/patch_half_px", &e.filter.patch_half_px);
+    ros_params::read(p, "filter/k_sigma", &e.filter.k_sigma);
+    ros_params::read(p, "filter/min_zncc", &e.filter.min_zncc);
+    ros_params::read(p, "filter/min_zncc_coarse", &e.filter.min_zncc_coarse);
+    ros_params::read(p, "filter/ambiguity_margin", &e.filter.ambiguity_margin);
+    ros_params::read(p, "filter/min_patch_stddev", &e.filter.min_patch_stddev);
+    ros_params::read(p, "filter/coarse_threshold_px", &e.filter.coarse_threshold_px);
+    ros_params::read(p, "filter/a0", &e.filter.a0);
+    ros_params::read(p, "filter/b0", &e.filter.b0);
+    ros_params::read(p, "filter/theta_inlier", &e.filter.theta_inlier);
+    ros_params::read(p, "filter/theta_outlier", &e.filter.theta_outlier);
+    ros_params::read(p, "filter/theta_var_m2", &e.filter.theta_var_m2);
+    ros_params::read(p, "filter/num_threads", &e.filter.num_threads);
     e.post.theta_var_m2 = e.filter.theta_var_m2;  // one theta_var (section IV.A / IV.C)
-    readParam(p, "post/support_radius_px", &e.post.support_radius_px);
-    readParam(p, "post/min_support", &e.post.min_support);
-    readParam(p, "post/support_rel_depth", &e.post.support_rel_depth);
-    readParam(p, "post/interpolate", &e.post.interpolate);
-    readParam(p, "post/planar_check", &e.post.planar_check);
-    readParam(p, "post/wls_lambda", &e.post.wls_lambda);
-    readParam(p, "post/wls_sigma_color", &e.post.wls_sigma_color);
-    readParam(p, "post/grid_cell_px", &e.post.grid_cell_px);
-    readParam(p, "post/max_edge_m", &e.post.max_edge_m);
-    readParam(p, "post/plane_thr_m", &e.post.plane_thr_m);
-    readParam(p, "post/plane_thr_rel", &e.post.plane_thr_rel);
-    readParam(p, "post/min_planarity", &e.post.min_planarity);
-    readParam(p, "post/sigma_max_m", &e.post.sigma_max_m);
-    readAngleDeg(p, "heuristics/alpha0_deg", &e.heuristics.alpha0_rad);
-    readAngleDeg(p, "heuristics/sigma_prx_deg", &e.heuristics.sigma_prx_rad);
-    readAngleDeg(p, "heuristics/sigma_foc_deg", &e.heuristics.sigma_foc_rad);
+    ros_params::read(p, "post/support_radius_px", &e.post.support_radius_px);
+    ros_params::read(p, "post/min_support", &e.post.min_support);
+    ros_params::read(p, "post/support_rel_depth", &e.post.support_rel_depth);
+    ros_params::read(p, "post/interpolate", &e.post.interpolate);
+    ros_params::read(p, "post/planar_check", &e.post.planar_check);
+    ros_params::read(p, "post/wls_lambda", &e.post.wls_lambda);
+    ros_params::read(p, "post/wls_sigma_color", &e.post.wls_sigma_color);
+    ros_params::read(p, "post/grid_cell_px", &e.post.grid_cell_px);
+    ros_params::read(p, "post/max_edge_m", &e.post.max_edge_m);
+    ros_params::read(p, "post/plane_thr_m", &e.post.plane_thr_m);
+    ros_params::read(p, "post/plane_thr_rel", &e.post.plane_thr_rel);
+    ros_params::read(p, "post/min_planarity", &e.post.min_planarity);
+    ros_params::read(p, "post/sigma_max_m", &e.post.sigma_max_m);
+    ros_params::readAngleDeg(p, "heuristics/alpha0_deg", &e.heuristics.alpha0_rad);
+    ros_params::readAngleDeg(p, "heuristics/sigma_prx_deg", &e.heuristics.sigma_prx_rad);
+    ros_params::readAngleDeg(p, "heuristics/sigma_foc_deg", &e.heuristics.sigma_foc_rad);
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("depth_node: " << ex.what());
     throw;

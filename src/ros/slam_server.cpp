@@ -7,20 +7,9 @@
 
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
-
-namespace {
-
-template <typename T>
-void readParam(const ros::NodeHandle& nh, const std::string& name, T* value) {
-  if (!nh.hasParam(name)) return;
-  if (!nh.getParam(name, *value)) {
-    throw std::invalid_argument("parameter ~" + name + " has the wrong type");
-  }
-}
-
-}  // namespace
 
 bool SlamServer::Config::isValid(std::string* why) const {
   if (mode != "ground_truth") {
@@ -51,14 +40,14 @@ SlamServer::SlamServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_priv
     : nh_(nh), nh_private_(nh_private), tf_listener_(tf_buffer_) {
   Config& c = config_;
   try {
-    readParam(nh_private_, "mode", &c.mode);
-    readParam(nh_private_, "keyframe_interval", &c.keyframer.frame_interval);
-    readParam(nh_private_, "overlap_depth_m", &c.keyframer.overlap_depth_m);
-    readParam(nh_private_, "min_overlap", &c.keyframer.min_overlap);
-    readParam(nh_private_, "max_covisible", &c.keyframer.max_covisible);
-    readParam(nh_private_, "world_frame", &c.world_frame);
-    readParam(nh_private_, "max_odometry_dt_s", &c.max_odometry_dt_s);
-    readParam(nh_private_, "warn_period_s", &c.warn_period_s);
+    ros_params::read(nh_private_, "mode", &c.mode);
+    ros_params::read(nh_private_, "keyframe_interval", &c.keyframer.frame_interval);
+    ros_params::read(nh_private_, "overlap_depth_m", &c.keyframer.overlap_depth_m);
+    ros_params::read(nh_private_, "min_overlap", &c.keyframer.min_overlap);
+    ros_params::read(nh_private_, "max_covisible", &c.keyframer.max_covisible);
+    ros_params::read(nh_private_, "world_frame", &c.world_frame);
+    ros_params::read(nh_private_, "max_odometry_dt_s", &c.max_odometry_dt_s);
+    ros_params::read(nh_private_, "warn_period_s", &c.warn_period_s);
   } catch (const std::invalid_argument& e) {
     ROS_FATAL_STREAM("slam_node: " << e.what());
     throw;
