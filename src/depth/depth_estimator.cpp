@@ -285,14 +285,18 @@ std::vector<DepthResult> DepthEstimator::processReady() {
     if (too_many && static_cast<int>(after) < config_.wait_keyframes)
       ++counters_.dropped_references;
     pending_.pop_front();
-    bool used_target = false;
-    const auto sources = selectSources(id, &used_target);
-    DepthResult r = processReference(id, sources);
-    r.used_view_target = used_target;
-    out.push_back(std::move(r));
+    out.push_back(processPending(id));
   }
   trimKeyframes();
   return out;
+}
+
+DepthResult DepthEstimator::processPending(std::uint32_t id) {
+  bool used_target = false;
+  const auto sources = selectSources(id, &used_target);
+  DepthResult r = processReference(id, sources);
+  r.used_view_target = used_target;
+  return r;
 }
 
 std::vector<DepthResult> DepthEstimator::flush() {
@@ -300,11 +304,7 @@ std::vector<DepthResult> DepthEstimator::flush() {
   while (!pending_.empty()) {
     const std::uint32_t id = pending_.front();
     pending_.pop_front();
-    bool used_target = false;
-    const auto sources = selectSources(id, &used_target);
-    DepthResult r = processReference(id, sources);
-    r.used_view_target = used_target;
-    out.push_back(std::move(r));
+    out.push_back(processPending(id));
   }
   trimKeyframes();
   return out;

@@ -138,6 +138,8 @@ class DepthEstimator {
   double viewOverlap(const KeyframeData& ref, const KeyframeData& src) const;
   bool sourceUsable(const KeyframeData& ref, const KeyframeData& src) const;
   const ViewTargetData* matchTarget(const KeyframeData& ref) const;
+  /// Selects the sources of a reference taken off the pending queue and processes it.
+  DepthResult processPending(std::uint32_t reference_id);
   void trimKeyframes();
 
   Config config_;
