@@ -5,6 +5,7 @@
 #include <cstring>
 #include <string>
 
+#include "active_mvs/common/parse.h"
 #include "active_mvs/planning/gtsp.h"
 #include "active_mvs/planning/gtsp_io.h"
 
@@ -19,12 +20,6 @@ int usage() {
   return 2;
 }
 
-bool parseNumber(const char* s, double* v) {
-  char* end = nullptr;
-  *v = std::strtod(s, &end);
-  return end != s && *end == '\0';
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -36,7 +31,7 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if ((a == "--time" || a == "--seed" || a == "--target") && i + 1 < argc) {
       double v;
-      if (!parseNumber(argv[++i], &v)) {
+      if (!active_mvs::common::parseDouble(argv[++i], &v)) {
         std::fprintf(stderr, "gtsp_solve: %s needs a number, got '%s'\n", a.c_str(), argv[i]);
         return 2;
       }

@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/parse.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
@@ -29,12 +30,6 @@ int usage() {
                "       scene_tool render SCENE.yaml x y z yaw_deg OUT.png [pitch_down_deg=5] "
                "[rgb|mono]\n");
   return 2;
-}
-
-bool parseNumber(const char* s, double* v) {
-  char* end = nullptr;
-  *v = std::strtod(s, &end);
-  return end != s && *end == '\0';
 }
 
 }  // namespace
@@ -66,7 +61,8 @@ int main(int argc, char** argv) {
   if (cmd == "export-gt") {
     if (argc < 4 || argc > 5) return usage();
     double spacing = 0.05;
-    if (argc == 5 && (!parseNumber(argv[4], &spacing) || !(spacing > 0.0))) return usage();
+    if (argc == 5 && (!active_mvs::common::parseDouble(argv[4], &spacing) || !(spacing > 0.0)))
+      return usage();
     if (!sim::exportGroundTruth(scene, argv[3], spacing, &why)) {
       std::fprintf(stderr, "scene_tool: %s\n", why.c_str());
       return 1;
@@ -78,11 +74,11 @@ int main(int argc, char** argv) {
     if (argc < 8 || argc > 10) return usage();
     double v[4];
     for (int i = 0; i < 4; ++i) {
-      if (!parseNumber(argv[3 + i], &v[i])) return usage();
+      if (!active_mvs::common::parseDouble(argv[3 + i], &v[i])) return usage();
     }
     const std::string out = argv[7];
     double pitch_deg = 5.0;
-    if (argc >= 9 && !parseNumber(argv[8], &pitch_deg)) return usage();
+    if (argc >= 9 && !active_mvs::common::parseDouble(argv[8], &pitch_deg)) return usage();
     sim::Renderer::Config config;
     config.rgb = argc >= 10 ? std::string(argv[9]) == "rgb" : true;
     const auto camera = common::PinholeCamera::fromHorizontalFov(752, 480, 90.0 * kDegToRad);

@@ -8,18 +8,11 @@
 #include "active_mvs/sim/vehicle_dynamics.h"
 #include "active_mvs/sim/vehicle_model.h"
 
+#include "vehicle_test_util.h"
+
 namespace active_mvs {
 namespace sim {
 namespace {
-
-VehicleModel loadModel() {
-  VehicleModel m;
-  std::string why;
-  EXPECT_TRUE(
-      loadVehicleModelFromUrdfFile(std::string(AMVS_URDF_DIR) + "/hexacopter.urdf", &m, &why))
-      << why;
-  return m;
-}
 
 VehicleState hoverAt(const Eigen::Vector3d& p_W) {
   VehicleState s;
@@ -37,7 +30,7 @@ CollisionMesh wallAt(double x0) {
 }
 
 TEST(VehicleDynamics, HoverThrustBalancesGravity) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   VehicleDynamics::Config config;
   VehicleDynamics dyn(model, config, CollisionMesh(), hoverAt({0, 0, 2}));
   const double w_hover = model.hoverRotorSpeed(config.gravity_m_s2);
@@ -51,7 +44,7 @@ TEST(VehicleDynamics, HoverThrustBalancesGravity) {
 }
 
 TEST(VehicleDynamics, FallsWithoutThrustAndLagsTheMotors) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   VehicleDynamics dyn(model, VehicleDynamics::Config(), CollisionMesh(), hoverAt({0, 0, 10}));
   const double w0 = model.hoverRotorSpeed();
   dyn.setRotorSpeedCommands(std::vector<double>(6, 0.0));
@@ -66,7 +59,7 @@ TEST(VehicleDynamics, FallsWithoutThrustAndLagsTheMotors) {
 }
 
 TEST(VehicleDynamics, StepInThrustAcceleratesUpwards) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   VehicleDynamics dyn(model, VehicleDynamics::Config(), CollisionMesh(), hoverAt({0, 0, 2}));
   const double w = 1.1 * model.hoverRotorSpeed();
   dyn.setRotorSpeedCommands(std::vector<double>(6, w));
@@ -79,7 +72,7 @@ TEST(VehicleDynamics, StepInThrustAcceleratesUpwards) {
 }
 
 TEST(VehicleDynamics, DifferentialThrustRollsAndYaws) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   const double w = model.hoverRotorSpeed();
   {  // Faster left rotors (+y) roll the body about +x... right side down: omega_x < 0? no:
     // thrust on +y side gives torque y F > 0 about +x.
@@ -104,7 +97,7 @@ TEST(VehicleDynamics, DifferentialThrustRollsAndYaws) {
 }
 
 TEST(VehicleDynamics, WallStopsTheVehicleAndReportsTheContact) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   VehicleState start = hoverAt({0, 0, 2});
   start.v_W = Eigen::Vector3d(2.0, 0, 0);
   VehicleDynamics dyn(model, VehicleDynamics::Config(), wallAt(1.0), start);
@@ -135,7 +128,7 @@ TEST(VehicleDynamics, WallStopsTheVehicleAndReportsTheContact) {
 }
 
 TEST(VehicleDynamics, GroundContactIsFlagged) {
-  const VehicleModel model = loadModel();
+  const VehicleModel model = loadTestVehicleModel();
   VehicleDynamics dyn(model, VehicleDynamics::Config(), CollisionMesh(), hoverAt({0, 0, 0.5}));
   dyn.setRotorSpeedCommands(std::vector<double>(6, 0.0));
   bool touched = false;

@@ -9,18 +9,11 @@
 #include "active_mvs/sim/reference_generator.h"
 #include "active_mvs/sim/vehicle_simulator.h"
 
+#include "vehicle_test_util.h"
+
 namespace active_mvs {
 namespace sim {
 namespace {
-
-VehicleModel loadModel() {
-  VehicleModel m;
-  std::string why;
-  EXPECT_TRUE(
-      loadVehicleModelFromUrdfFile(std::string(AMVS_URDF_DIR) + "/hexacopter.urdf", &m, &why))
-      << why;
-  return m;
-}
 
 common::Transform startAt(const Eigen::Vector3d& p_W, double yaw_rad = 0.0) {
   common::Transform T = common::Transform::Identity();
@@ -47,7 +40,7 @@ void run(VehicleSimulator* sim, double seconds) {
 }
 
 TEST(VehicleSimulator, HoversInPlace) {
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(),
                        startAt({1, 2, 3}, 0.5));
   run(&sim, 3.0);
   EXPECT_LT((sim.state().p_W - Eigen::Vector3d(1, 2, 3)).norm(), 0.005);
@@ -57,7 +50,7 @@ TEST(VehicleSimulator, HoversInPlace) {
 }
 
 TEST(VehicleSimulator, StepResponseRespectsTheSpeedLimitAndArrives) {
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(),
                        startAt({0, 0, 2}));
   std::string why;
   ASSERT_TRUE(sim.setTrajectory({wp(2, 0, 2)}, &why)) << why;
@@ -78,7 +71,7 @@ TEST(VehicleSimulator, ControllerConvergesFromADisturbedState) {
   // Start 25 degrees rolled and pitched and moving; hold at the start point.
   common::Transform T = startAt({0, 0, 3});
   T.linear() = (Eigen::AngleAxisd(0.45, Eigen::Vector3d(1, 1, 0).normalized())).toRotationMatrix();
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(), T);
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(), T);
   std::string why;
   ASSERT_TRUE(sim.setTrajectory({wp(0, 0, 3, 0.0)}, &why)) << why;
   run(&sim, 4.0);
@@ -89,7 +82,7 @@ TEST(VehicleSimulator, ControllerConvergesFromADisturbedState) {
 }
 
 TEST(VehicleSimulator, YawRateIsLimited) {
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(),
                        startAt({0, 0, 2}));
   std::string why;
   ASSERT_TRUE(sim.setTrajectory({wp(0, 0, 2, 1.2)}, &why)) << why;
@@ -106,7 +99,7 @@ TEST(VehicleSimulator, RejectsBadTrajectoriesAndHolds) {
   VehicleSimulator::Config config;
   config.command_bounds_W =
       Eigen::AlignedBox3d(Eigen::Vector3d(-5, -5, 0), Eigen::Vector3d(5, 5, 5));
-  VehicleSimulator sim(loadModel(), config, CollisionMesh(), startAt({0, 0, 2}));
+  VehicleSimulator sim(loadTestVehicleModel(), config, CollisionMesh(), startAt({0, 0, 2}));
   std::string why;
   // Fly towards (3, 0, 2), then send bad trajectories mid-flight: each one stops it.
   ASSERT_TRUE(sim.setTrajectory({wp(3, 0, 2)}, &why)) << why;
@@ -133,7 +126,8 @@ TEST(VehicleSimulator, CollisionIsReportedAndTheVehicleStaysOutside) {
   CollisionMesh wall;
   wall.vertices_W = {{2.f, -5.f, 0.f}, {2.f, 5.f, 0.f}, {2.f, 5.f, 5.f}, {2.f, -5.f, 5.f}};
   wall.triangles = {{0, 1, 2}, {0, 2, 3}};
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), wall, startAt({0, 0, 2}));
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), wall,
+                       startAt({0, 0, 2}));
   std::string why;
   ASSERT_TRUE(sim.setTrajectory({wp(4, 0, 2)}, &why)) << why;
   for (int i = 0; i < 200 * 12; ++i) {
@@ -148,7 +142,7 @@ TEST(VehicleSimulator, CollisionIsReportedAndTheVehicleStaysOutside) {
 
 TEST(VehicleSimulator, TakesOffFromTheGroundWithoutACollision) {
   // Resting on the ground plane (cylinder half length 0.08 m), then told to climb.
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(),
                        startAt({0, 0, 0.08}));
   run(&sim, 1.0);
   std::string why;
@@ -169,7 +163,7 @@ TEST(VehicleSimulator, DeterministicForTheSameSeed) {
     VehicleSimulator::Config config;
     config.dynamics.disturbance_force_stddev_N = 0.3;
     config.dynamics.seed = seed;
-    VehicleSimulator sim(loadModel(), config, CollisionMesh(), startAt({0, 0, 2}));
+    VehicleSimulator sim(loadTestVehicleModel(), config, CollisionMesh(), startAt({0, 0, 2}));
     std::string why;
     EXPECT_TRUE(sim.setTrajectory({wp(1, 0, 2), wp(1, 1, 2.5, 1.0), wp(0, 1, 2)}, &why));
     std::vector<double> poses;
@@ -218,7 +212,7 @@ TEST(ReferenceGenerator, LawnMowerStaysWithinTheLimits) {
 }
 
 TEST(VehicleSimulator, ReplanningFromTheCurrentPositionKeepsTheSpeed) {
-  VehicleSimulator sim(loadModel(), VehicleSimulator::Config(), CollisionMesh(),
+  VehicleSimulator sim(loadTestVehicleModel(), VehicleSimulator::Config(), CollisionMesh(),
                        startAt({0, 0, 2}));
   std::string why;
   ASSERT_TRUE(sim.setTrajectory({wp(6, 0, 2)}, &why)) << why;
