@@ -263,8 +263,19 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
   if (config_.publish_depth)
     depth_pub_ = nh_.advertise<sensor_msgs::Image>("ground_truth/depth", 5);
   status_pub_ = nh_.advertise<MissionStatus>("sim/status", 5, true);
-  trajectory_sub_ =
-      nh_.subscribe("command/trajectory", 5, &MavSimulatorServer::trajectoryCallback, this);
+  if (config_.lockstep.enabled) {
+    ros::SubscribeOptions options =
+        ros::SubscribeOptions::create<trajectory_msgs::MultiDOFJointTrajectory>(
+            "command/trajectory", 5,
+            [this](const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
+              trajectoryCallback(msg);
+            },
+            ros::VoidPtr(), &trajectory_queue_);
+    trajectory_sub_ = nh_.subscribe(options);
+  } else {
+    trajectory_sub_ =
+        nh_.subscribe("command/trajectory", 5, &MavSimulatorServer::trajectoryCallback, this);
+  }
   if (config_.lockstep.enabled) {
     keyframe_sub_ =
         nh_.subscribe("slam/keyframe", 100, &MavSimulatorServer::keyframeCallback, this);
@@ -472,6 +483,7 @@ void MavSimulatorServer::run() {
       pace_wall = ros::WallTime::now();
       pace_sim_s = sim_->time_s();
     }
+    if (image_tick && config_.lockstep.enabled) trajectory_queue_.callAvailable();
     sim_->step();
     const uint64_t tick = sim_->ticks();
     const ros::Time stamp = simTime();

@@ -2,8 +2,9 @@
 """rostest: the same trajectory command and seed give bit-identical ground-truth poses in
 two runs of mav_simulator in lockstep mode. The test plays the SLAM node: it answers every
 image with slam/pose (lockstep/max_images_ahead = 1, so the simulator never renders ahead
-of it) and sends the trajectory while the simulator waits for the answer to the image at
-0.5 s, so the command takes effect at the same tick in both runs; a seeded random force
+of it) and sends the trajectory before it answers the image at 0.5 s; in lockstep the simulator
+serves commands only right before an image tick the gate has let it step onto, so the
+command takes effect at the 0.6 s tick in both runs however the processes are scheduled; a seeded random force
 disturbance is on, so the seed matters."""
 import math
 import os
@@ -30,7 +31,8 @@ class Recorder:
     def __init__(self):
         self.lock = threading.Lock()
         self.reset()
-        rospy.Subscriber("ground_truth/odometry", Odometry, self.on_odometry, queue_size=2000)
+        self.odometry_sub = rospy.Subscriber("ground_truth/odometry", Odometry, self.on_odometry,
+                                             queue_size=2000)
         rospy.Subscriber("stereo/left/image_raw", Image, self.on_image, queue_size=10)
         self.pose_pub = rospy.Publisher("slam/pose", PoseStamped, queue_size=10)
         self.traj_pub = rospy.Publisher("command/trajectory", MultiDOFJointTrajectory,
@@ -41,6 +43,21 @@ class Recorder:
             self.poses = []
             self.images = 0
             self.commanded = False
+            self.connected = False
+
+    def wait_for_connections(self):
+        """The simulator starts its clock once our image subscription and slam/pose
+        publication are connected, but a ROS connection is made per topic: under load the
+        odometry subscription or the simulator's command/trajectory subscription may still
+        be connecting when the first image arrives. The simulator waits for our answer to
+        that image, so holding the answer until both are connected loses nothing."""
+        deadline = time.time() + 20.0
+        while time.time() < deadline:
+            if (self.odometry_sub.get_num_connections() > 0
+                    and self.traj_pub.get_num_connections() > 0):
+                self.connected = True
+                return
+            time.sleep(0.01)
 
     def on_odometry(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
@@ -48,6 +65,8 @@ class Recorder:
             self.poses.append((msg.header.stamp.to_nsec(), p.x, p.y, p.z, q.w, q.x, q.y, q.z))
 
     def on_image(self, msg):
+        if not self.connected:
+            self.wait_for_connections()
         if msg.header.stamp.to_sec() >= COMMAND_AT_S - 1e-9 and not self.commanded:
             self.commanded = True
             t = Transform()
@@ -85,11 +104,16 @@ class DeterminismTest(unittest.TestCase):
         finally:
             proc.terminate()
             proc.wait(timeout=20)
+        # Let the closed connections go, so that the next run waits for its own.
+        deadline = time.time() + 10.0
+        while time.time() < deadline and recorder.odometry_sub.get_num_connections() > 0:
+            time.sleep(0.05)
         time.sleep(0.5)
         with recorder.lock:
             # From the command on (the odometry subscription may connect after the first
             # few messages; the simulator waits on every image from 0.1 s).
             poses = [p for p in recorder.poses if COMMAND_AT_S * 1e9 <= p[0] <= END_S * 1e9]
+            self.assertTrue(recorder.connected, "odometry or command/trajectory never connected")
             self.assertTrue(recorder.commanded)
         expected = round((END_S - COMMAND_AT_S) * 100) + 1  # 100 Hz odometry
         self.assertEqual(len(poses), expected, "odometry messages lost")

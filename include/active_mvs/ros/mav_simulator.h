@@ -13,6 +13,7 @@
 
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/Odometry.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <std_msgs/UInt32.h>
 #include <tf2_ros/static_transform_broadcaster.h>
@@ -106,6 +107,11 @@ class MavSimulatorServer {
   sim::LockstepGate gate_{sim::LockstepGate::Config()};
   common::PinholeCamera camera_;
 
+  /// In lockstep mode command/trajectory has its own queue, served only right before an
+  /// image tick is stepped (after the gate has let the simulator go on): a command sent
+  /// before the answer that opens the gate then takes effect at the same tick in every run,
+  /// however the processes are scheduled.
+  ros::CallbackQueue trajectory_queue_;
   ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_;
   ros::Publisher clock_pub_, left_pub_, right_pub_, left_info_pub_, right_info_pub_;
   ros::Publisher odometry_pub_, depth_pub_, status_pub_;
