@@ -16,6 +16,9 @@ hfov_deg: 90.0
 rgb: false                    # false: mono8, true: rgb8
 publish_depth: true           # ground_truth/depth (32FC1, left camera), when subscribed
 image_noise_stddev: 0.0       # Gaussian grey levels (0 = off)
+motion_blur:
+  exposure_s: 0.0             # exposure centred on the image stamp, sim s (0 = off)
+  samples: 8                  # poses averaged over the exposure, [2, 64]
 seed: 1                       # image noise and dynamics disturbance
 
 # Motion limits and reference (the paper: 0.5 m/s, 0.25 rad/s).

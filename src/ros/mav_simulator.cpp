@@ -119,6 +119,10 @@ bool MavSimulatorServer::Config::isValid(std::string* why) const {
     err << "hfov_deg must be in (1, 179)";
   else if (!(image_noise_stddev >= 0.0 && image_noise_stddev < 100.0))
     err << "image_noise_stddev must be in [0, 100)";
+  else if (!(motion_blur_exposure_s >= 0.0 && motion_blur_exposure_s <= 0.1))
+    err << "motion_blur/exposure_s must be in [0, 0.1] s, got " << motion_blur_exposure_s;
+  else if (motion_blur_samples < 2 || motion_blur_samples > 64)
+    err << "motion_blur/samples must be in [2, 64], got " << motion_blur_samples;
   else if (!(lockstep_timeout_s >= 0.0))
     err << "lockstep/timeout_s must be >= 0";
   else if (world_frame.empty() || body_frame.empty() || left_frame.empty() || right_frame.empty())
@@ -144,6 +148,8 @@ void MavSimulatorServer::loadConfig() {
   ros_params::read(p, "rgb", &c.rgb);
   ros_params::read(p, "publish_depth", &c.publish_depth);
   ros_params::read(p, "image_noise_stddev", &c.image_noise_stddev);
+  ros_params::read(p, "motion_blur/exposure_s", &c.motion_blur_exposure_s);
+  ros_params::read(p, "motion_blur/samples", &c.motion_blur_samples);
   ros_params::readUnsigned(p, "seed", &c.seed);
   ros_params::read(p, "world_frame", &c.world_frame);
   ros_params::read(p, "body_frame", &c.body_frame);
@@ -222,6 +228,8 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
   render_config.rgb = config_.rgb;
   render_config.noise_stddev = config_.image_noise_stddev;
   render_config.noise_seed = config_.seed;
+  render_config.motion_blur_samples =
+      config_.motion_blur_exposure_s > 0.0 ? config_.motion_blur_samples : 1;
   renderer_ = sim::StereoRenderer::create(rig, *scene_, render_config, &why);
   if (!renderer_) {
     ROS_FATAL_STREAM("mav_simulator: renderer: " << why);
@@ -396,9 +404,26 @@ void MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
       transformMsg(T_W_B, stamp, config_.world_frame, config_.body_frame));
 }
 
+common::Transform MavSimulatorServer::extrapolatedBodyPose(double dt_s) const {
+  const sim::VehicleState& s = sim_->state();
+  common::Transform T_W_B = s.T_W_B();
+  T_W_B.translation() += dt_s * s.v_W;
+  const double angle = s.omega_B.norm() * dt_s;
+  if (std::abs(angle) > 0.0) {
+    T_W_B.linear() =
+        T_W_B.linear() * Eigen::AngleAxisd(angle, s.omega_B.normalized()).toRotationMatrix();
+  }
+  return T_W_B;
+}
+
 void MavSimulatorServer::publishImages(const ros::Time& stamp) {
   const bool want_depth = config_.publish_depth && depth_pub_.getNumSubscribers() > 0;
-  const sim::StereoFrame frame = renderer_->render(sim_->T_W_B(), want_depth);
+  const sim::StereoFrame frame =
+      config_.motion_blur_exposure_s > 0.0
+          ? renderer_->renderMotion(extrapolatedBodyPose(-0.5 * config_.motion_blur_exposure_s),
+                                    extrapolatedBodyPose(0.5 * config_.motion_blur_exposure_s),
+                                    want_depth)
+          : renderer_->render(sim_->T_W_B(), want_depth);
   const std::string encoding =
       config_.rgb ? sensor_msgs::image_encodings::RGB8 : sensor_msgs::image_encodings::MONO8;
   std_msgs::Header left_header, right_header;

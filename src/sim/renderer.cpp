@@ -21,6 +21,7 @@
 #include <GL/glext.h>
 #include <GL/osmesa.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -473,12 +474,22 @@ RenderedView Renderer::render(const common::Transform& T_W_C, bool want_depth) {
 RenderedView Renderer::renderMotion(const common::Transform& T_W_C_open,
                                     const common::Transform& T_W_C_close, bool want_depth) {
   const int n = impl_->config.motion_blur_samples;
-  if (n <= 1) return render(common::interpolate(T_W_C_open, T_W_C_close, 0.5), want_depth);
+  const common::Transform T_W_C_mid = common::interpolate(T_W_C_open, T_W_C_close, 0.5);
+  if (n <= 1) return render(T_W_C_mid, want_depth);
+  std::vector<common::Transform> samples;
+  for (int i = 0; i < n; ++i)
+    samples.push_back(common::interpolate(T_W_C_open, T_W_C_close, (i + 0.5) / n));
+  return renderAveraged(samples, T_W_C_mid, want_depth);
+}
+
+RenderedView Renderer::renderAveraged(const std::vector<common::Transform>& T_W_C_samples,
+                                      const common::Transform& T_W_C_depth, bool want_depth) {
+  if (T_W_C_samples.size() <= 1)
+    return render(T_W_C_samples.empty() ? T_W_C_depth : T_W_C_samples.front(), want_depth);
   impl_->makeCurrent();
   cv::Mat sum;
-  for (int i = 0; i < n; ++i) {
-    const double s = (i + 0.5) / n;
-    impl_->draw(common::interpolate(T_W_C_open, T_W_C_close, s));
+  for (const common::Transform& T_W_C : T_W_C_samples) {
+    impl_->draw(T_W_C);
     cv::Mat img = impl_->readImage();
     if (sum.empty()) sum = cv::Mat::zeros(img.size(), CV_MAKETYPE(CV_32F, img.channels()));
     cv::Mat img_f;
@@ -486,9 +497,10 @@ RenderedView Renderer::renderMotion(const common::Transform& T_W_C_open,
     sum += img_f;
   }
   RenderedView view;
-  sum.convertTo(view.image, CV_MAKETYPE(CV_8U, sum.channels()), 1.0 / n);
+  sum.convertTo(view.image, CV_MAKETYPE(CV_8U, sum.channels()),
+                1.0 / static_cast<double>(T_W_C_samples.size()));
   if (want_depth) {
-    impl_->draw(common::interpolate(T_W_C_open, T_W_C_close, 0.5));
+    impl_->draw(T_W_C_depth);
     view.depth_m = impl_->readDepth();
   }
   impl_->addNoise(&view.image);
@@ -551,6 +563,29 @@ StereoFrame StereoRenderer::render(const common::Transform& T_W_B, bool want_dep
   frame.left = left.image;
   frame.depth_left_m = left.depth_m;
   frame.right = right.image;
+  return frame;
+}
+
+StereoFrame StereoRenderer::renderMotion(const common::Transform& T_W_B_open,
+                                         const common::Transform& T_W_B_close, bool want_depth) {
+  const int n = std::max(1, renderer_->config().motion_blur_samples);
+  const common::Transform T_W_B_mid = common::interpolate(T_W_B_open, T_W_B_close, 0.5);
+  if (n == 1) return render(T_W_B_mid, want_depth);
+  // The body moves; the cameras are rigid on it: interpolate the body, then mount.
+  std::vector<common::Transform> left, right;
+  for (int i = 0; i < n; ++i) {
+    const common::Transform T_W_B = common::interpolate(T_W_B_open, T_W_B_close, (i + 0.5) / n);
+    left.push_back(T_W_B * rig_.T_B_CL);
+    right.push_back(T_W_B * rig_.T_B_CR);
+  }
+  StereoFrame frame;
+  frame.T_W_CL = T_W_B_mid * rig_.T_B_CL;
+  frame.T_W_CR = T_W_B_mid * rig_.T_B_CR;
+  RenderedView l = renderer_->renderAveraged(left, frame.T_W_CL, want_depth);
+  RenderedView r = renderer_->renderAveraged(right, frame.T_W_CR, false);
+  frame.left = l.image;
+  frame.depth_left_m = l.depth_m;
+  frame.right = r.image;
   return frame;
 }
 

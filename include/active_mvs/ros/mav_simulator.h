@@ -61,6 +61,11 @@ class MavSimulatorServer {
     bool rgb = false;  ///< rgb8 images; false: mono8
     bool publish_depth = true;
     double image_noise_stddev = 0.0;  ///< grey levels, Gaussian, seeded
+    /// Motion blur (off by default): the exposure, centred on the image stamp, in sim s
+    /// (0: off), and the number of poses averaged over it (constant-velocity extrapolation
+    /// of the body from the tick's state).
+    double motion_blur_exposure_s = 0.0;
+    int motion_blur_samples = 8;
     uint32_t seed = 1;                ///< image noise and dynamics disturbance
     double lockstep_timeout_s = 0.0;  ///< wall s to wait before overriding; 0: forever
     std::string world_frame = "world";
@@ -94,6 +99,8 @@ class MavSimulatorServer {
   void publishClock(const ros::Time& stamp);
   void publishOdometry(const ros::Time& stamp);
   void publishImages(const ros::Time& stamp);
+  /// The body pose dt_s from now at the tick's linear and angular velocity (motion blur).
+  common::Transform extrapolatedBodyPose(double dt_s) const;
   void publishStatus(const ros::Time& stamp);
   ros::Time simTime() const;
 

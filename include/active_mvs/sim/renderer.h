@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -62,6 +63,10 @@ class Renderer {
   /// interpolated between T_W_C_open and T_W_C_close; depth is that of the middle pose.
   RenderedView renderMotion(const common::Transform& T_W_C_open,
                             const common::Transform& T_W_C_close, bool want_depth = true);
+  /// The average of the images at the poses T_W_C_samples (non-empty), with the depth of
+  /// T_W_C_depth: the exposure along any path (renderMotion is the straight one).
+  RenderedView renderAveraged(const std::vector<common::Transform>& T_W_C_samples,
+                              const common::Transform& T_W_C_depth, bool want_depth = true);
 
   /// Where the time of the last render() went, milliseconds (wall clock): drawing
   /// (rasterisation up to glFinish), reading the image back, reading and linearising depth.
@@ -122,6 +127,11 @@ class StereoRenderer {
                                                 const Renderer::Config& config, std::string* why);
   /// Left, right and (if want_depth) the left depth for the body pose T_W_B.
   StereoFrame render(const common::Transform& T_W_B, bool want_depth = true);
+  /// Motion-blurred pair (Renderer::renderMotion, config.motion_blur_samples poses) for a
+  /// body moving from T_W_B_open to T_W_B_close over the exposure; the frame's camera poses
+  /// and depth are those of the middle of the exposure.
+  StereoFrame renderMotion(const common::Transform& T_W_B_open,
+                           const common::Transform& T_W_B_close, bool want_depth = true);
   const StereoRigConfig& rig() const { return rig_; }
   Renderer& renderer() { return *renderer_; }
 

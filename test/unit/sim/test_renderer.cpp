@@ -205,6 +205,80 @@ TEST(Renderer, NoiseIsSeededAndOffByDefault) {
   EXPECT_GT(cv::norm(a, c0, cv::NORM_L1), 0.0);
 }
 
+TEST(Renderer, MotionBlurSmearsAnEdgeOverTheMotionAndIsOffByDefault) {
+  // A white quad on black sky 5 m ahead; the camera moves 1 m sideways during the exposure,
+  // so each vertical edge sweeps fx * 1 / 5 = 8 px.
+  const PinholeCamera camera = PinholeCamera::fromHorizontalFov(80, 50, M_PI / 2);
+  const Scene scene = quadScene({{-1, -1, 5}, {1, -1, 5}, {1, 1, 5}, {-1, 1, 5}}, cv::Mat());
+  Transform open = Transform::Identity(), close = Transform::Identity();
+  open.translation().x() = -0.5;
+  close.translation().x() = 0.5;
+  const double sweep_px = camera.fx() * 1.0 / 5.0;
+  Renderer::Config config = flatConfig(false);
+  std::string why;
+  auto sharp = Renderer::create(camera, scene, config, &why);
+  ASSERT_TRUE(sharp) << why;
+  EXPECT_EQ(config.motion_blur_samples, 1);
+  config.motion_blur_samples = 16;
+  auto blurred = Renderer::create(camera, scene, config, &why);
+  ASSERT_TRUE(blurred) << why;
+
+  // Off by default: renderMotion is the sharp view at the middle of the exposure.
+  const cv::Mat mid = sharp->render(Transform::Identity()).image;
+  EXPECT_EQ(cv::norm(sharp->renderMotion(open, close).image, mid, cv::NORM_INF), 0.0);
+  // No motion: blur changes nothing.
+  EXPECT_EQ(cv::norm(blurred->renderMotion(Transform::Identity(), Transform::Identity()).image,
+                     mid, cv::NORM_INF),
+            0.0);
+
+  const RenderedView view = blurred->renderMotion(open, close);
+  const int row = 25;
+  auto grey = [&](const cv::Mat& img) {
+    int n = 0;
+    for (int u = 0; u < img.cols; ++u) {
+      const int value = img.at<uchar>(row, u);
+      n += value > 8 && value < 247;
+    }
+    return n;
+  };
+  EXPECT_EQ(grey(mid), 0);
+  // Two edges, each smeared over about the sweep.
+  EXPECT_NEAR(grey(view.image), 2.0 * sweep_px, 4.0);
+  // The edges' centres stay where the middle pose sees them: half grey there.
+  const double u_left = camera.project(Eigen::Vector3d(-1, 0, 5)).x();
+  const double u_right = camera.project(Eigen::Vector3d(1, 0, 5)).x();
+  EXPECT_NEAR(view.image.at<uchar>(row, static_cast<int>(u_left)), 128, 24);
+  EXPECT_NEAR(view.image.at<uchar>(row, static_cast<int>(u_right)), 128, 24);
+  // Light is conserved: the quad's total brightness is the same, blurred or not.
+  EXPECT_NEAR(cv::sum(view.image.row(row))[0], cv::sum(mid.row(row))[0], 255.0 * 1.5);
+  // The depth is that of the middle pose.
+  ASSERT_FALSE(view.depth_m.empty());
+  EXPECT_NEAR(view.depth_m.at<float>(row, 40), 5.0, 1e-3);
+}
+
+TEST(StereoRenderer, MotionBlurMovesTheCamerasRigidlyWithTheBody) {
+  const PinholeCamera camera = PinholeCamera::fromHorizontalFov(80, 50, M_PI / 2);
+  const auto rig = StereoRigConfig::forwardStereo(camera, 0.11, 5.0 * M_PI / 180.0);
+  const Scene scene = quadScene({{5, 1, -1}, {5, -1, -1}, {5, -1, 1}, {5, 1, 1}}, cv::Mat());
+  Renderer::Config config = flatConfig(false);
+  config.motion_blur_samples = 8;
+  std::string why;
+  auto stereo = StereoRenderer::create(rig, scene, config, &why);
+  ASSERT_TRUE(stereo) << why;
+  Transform open = Transform::Identity(), close = Transform::Identity();
+  open.linear() = Eigen::AngleAxisd(-0.05, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  close.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const StereoFrame blurred = stereo->renderMotion(open, close);
+  const StereoFrame still = stereo->render(Transform::Identity());
+  // The frame's poses are those of the middle of the exposure ...
+  EXPECT_TRUE(blurred.T_W_CL.isApprox(still.T_W_CL, 1e-12));
+  EXPECT_TRUE(blurred.T_W_CR.isApprox(still.T_W_CR, 1e-12));
+  EXPECT_LT(cv::norm(blurred.depth_left_m, still.depth_left_m, cv::NORM_INF), 1e-4);
+  // ... and a yaw sweep blurs both images.
+  EXPECT_GT(cv::norm(blurred.left, still.left, cv::NORM_L1), 255.0 * 4);
+  EXPECT_GT(cv::norm(blurred.right, still.right, cv::NORM_L1), 255.0 * 4);
+}
+
 TEST(Renderer, RejectsBadConfigAndCamera) {
   const Scene scene = quadScene({{-1, -1, 5}, {1, -1, 5}, {1, 1, 5}, {-1, 1, 5}}, cv::Mat());
   std::string why;
