@@ -20,4 +20,15 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_depth_node.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_depth_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/depth_node.test"
     DEPENDENCIES depth_node depth_node_test)
+
+  # Recorded keyframes (a bag of the simulator's small scene) in, depth maps checked against
+  # the scene's true depth rendered by the sim module.
+  catkin_add_executable_with_gtest(depth_replay_test test/integration/depth_replay_test.cpp)
+  target_link_libraries(depth_replay_test active_mvs_ros active_mvs_sim ${catkin_LIBRARIES}
+    ${GTEST_LIBRARIES})
+  add_dependencies(depth_replay_test depth_node ${PROJECT_NAME}_generate_messages_cpp)
+  catkin_run_tests_target("rostest" "test_integration_depth_replay.test"
+    "rostest-test_integration_depth_replay.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_depth_replay.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/depth_replay.test"
+    DEPENDENCIES depth_node depth_replay_test)
 endif()
