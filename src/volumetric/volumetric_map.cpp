@@ -1,0 +1,940 @@
+#include "active_mvs/volumetric/volumetric_map.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+#include <unordered_set>
+
+#include <octomap/OcTree.h>
+
+namespace active_mvs {
+namespace volumetric {
+
+namespace {
+
+// OctoMap's leaf key of a coordinate: floor(x / res) + 2^15 (OcTreeBaseImpl::coordToKey).
+constexpr int kKeyBase = 32768;
+constexpr int kMaxKey = 65535;
+
+// Grid cell byte: bits 0-1 the state, bit 2 frontier, bit 3 a scratch mark.
+constexpr std::uint8_t kStateMask = 0x3;
+constexpr std::uint8_t kFrontierBit = 0x4;
+constexpr std::uint8_t kMarkBit = 0x8;
+
+// Local ray buffer flags.
+constexpr std::uint8_t kRayFree = 0x1;
+constexpr std::uint8_t kRayHit = 0x2;
+constexpr std::uint8_t kRayEnd = 0x4;
+
+// Coarse (2x2x2) cell flags of the re-initialisation.
+constexpr std::uint8_t kCoarseOccupied = 0x1;
+constexpr std::uint8_t kCoarseFree = 0x2;
+
+// Upper bounds that keep the buffers reasonable.
+constexpr double kMaxGridCells = 512.0 * 1024.0 * 1024.0;
+constexpr double kMaxRayBufferCells = 256.0 * 1024.0 * 1024.0;
+
+using Key = Eigen::Vector3i;
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Cell index of coordinate x in a grid of cells of size_m whose index base is at 0.
+inline int cellIndex(double x, double inv_size, int base) {
+  return static_cast<int>(std::floor(x * inv_size)) + base;
+}
+
+inline Key keyOf(const Eigen::Vector3d& p, double inv_size, int base) {
+  return Key(cellIndex(p.x(), inv_size, base), cellIndex(p.y(), inv_size, base),
+             cellIndex(p.z(), inv_size, base));
+}
+
+inline bool keyInTree(const Key& k) {
+  return (k.array() >= 0).all() && (k.array() <= kMaxKey).all();
+}
+
+// Voxel traversal (Amanatides & Woo 1987) of the segment a -> b through cells of size_m
+// (cell c spans [(c - base) size, (c - base + 1) size)): calls visit(cell) for every cell
+// from a's up to, not including, b's; stops early (returning false) when visit returns
+// false.
+template <typename Visit>
+bool traverse(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double size_m, int base,
+              Visit&& visit) {
+  const double inv = 1.0 / size_m;
+  Key cur = keyOf(a, inv, base);
+  const Key end = keyOf(b, inv, base);
+  if (cur == end) return true;
+  Eigen::Vector3d dir = b - a;
+  const double length = dir.norm();
+  dir /= length;
+  int step[3];
+  double t_max[3], t_delta[3];
+  for (int i = 0; i < 3; ++i) {
+    if (dir[i] > 0.0) {
+      step[i] = 1;
+    } else if (dir[i] < 0.0) {
+      step[i] = -1;
+    } else {
+      step[i] = 0;
+    }
+    if (step[i] != 0) {
+      const double border = (cur[i] - base + (step[i] > 0 ? 1 : 0)) * size_m;
+      t_max[i] = (border - a[i]) / dir[i];
+      t_delta[i] = size_m / std::abs(dir[i]);
+    } else {
+      t_max[i] = std::numeric_limits<double>::infinity();
+      t_delta[i] = std::numeric_limits<double>::infinity();
+    }
+  }
+  // At most one step per cell boundary crossed, plus slack for rounding.
+  const int max_steps = (end - cur).cwiseAbs().sum() + 3;
+  for (int n = 0; n < max_steps; ++n) {
+    if (!visit(cur)) return false;
+    int dim = 0;
+    if (t_max[1] < t_max[dim]) dim = 1;
+    if (t_max[2] < t_max[dim]) dim = 2;
+    if (t_max[dim] > length) break;  // rounding: b's cell reached within its border
+    cur[dim] += step[dim];
+    t_max[dim] += t_delta[dim];
+    if (cur == end) break;
+  }
+  return true;
+}
+
+// Checks OctoMap binary data (OccupancyOcTreeBase::writeBinaryData) before it reaches
+// readBinaryData, which trusts its input (no depth limit, no end-of-stream check): per inner
+// node two bytes hold 2 bits per child (00 none, 01 occupied leaf, 10 free leaf, 11 inner,
+// described next, depth first). Valid when inner nodes stop above the leaf depth 16 and the
+// data ends exactly after the root's subtree.
+bool validOctreeData(const std::string& data, std::string* why) {
+  std::size_t pos = 0;
+  // Explicit stack of (depth of the node, children still to describe).
+  struct Frame {
+    int depth;
+    int pending;
+  };
+  std::vector<Frame> stack;
+  auto readNode = [&](int depth) {
+    if (pos + 2 > data.size()) {
+      *why = "truncated octree data";
+      return false;
+    }
+    const auto a = static_cast<unsigned char>(data[pos]);
+    const auto b = static_cast<unsigned char>(data[pos + 1]);
+    pos += 2;
+    int inner = 0;
+    for (int i = 0; i < 4; ++i) {
+      inner += ((a >> (2 * i)) & 0x3) == 0x3;
+      inner += ((b >> (2 * i)) & 0x3) == 0x3;
+    }
+    if (inner > 0 && depth + 1 >= 16) {
+      *why = "corrupt octree data (inner node below the leaf depth)";
+      return false;
+    }
+    stack.push_back({depth, inner});
+    return true;
+  };
+  if (!readNode(0)) return false;
+  while (!stack.empty()) {
+    if (stack.back().pending == 0) {
+      stack.pop_back();
+      continue;
+    }
+    --stack.back().pending;
+    if (!readNode(stack.back().depth + 1)) return false;
+  }
+  if (pos != data.size()) {
+    *why = "trailing bytes after the octree data";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+const char* toString(VoxelState state) {
+  switch (state) {
+    case VoxelState::kUnknown:
+      return "unknown";
+    case VoxelState::kFree:
+      return "free";
+    case VoxelState::kOccupied:
+      return "occupied";
+  }
+  return "?";
+}
+
+bool BoundingBox::isValid(std::string* why) const {
+  if (!min_W.allFinite() || !max_W.allFinite()) {
+    if (why) *why = "bbox corners must be finite";
+    return false;
+  }
+  if (!(min_W.array() < max_W.array()).all()) {
+    if (why) *why = "bbox min must be < max on every axis";
+    return false;
+  }
+  return true;
+}
+
+bool VolumetricMap::Config::isValid(std::string* why) const {
+  auto fail = [why](const char* msg) {
+    if (why) *why = msg;
+    return false;
+  };
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) {
+    return fail("resolution_m must be > 0");
+  }
+  if (!(prob_hit > 0.5 && prob_hit < 1.0)) return fail("prob_hit must be in (0.5, 1)");
+  if (!(prob_miss > 0.0 && prob_miss < 0.5)) return fail("prob_miss must be in (0, 0.5)");
+  if (!(clamping_min > 0.0 && clamping_min < occupancy_threshold)) {
+    return fail("clamping_min must be in (0, occupancy_threshold)");
+  }
+  if (!(clamping_max > occupancy_threshold && clamping_max < 1.0)) {
+    return fail("clamping_max must be in (occupancy_threshold, 1)");
+  }
+  if (!(occupancy_threshold > 0.0 && occupancy_threshold < 1.0)) {
+    return fail("occupancy_threshold must be in (0, 1)");
+  }
+  if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
+  std::string box_why;
+  if (!bbox.isValid(&box_why)) {
+    if (why) *why = box_why;
+    return false;
+  }
+  if (pixel_stride < 1) return fail("pixel_stride must be >= 1");
+  if (!(free_no_depth_range_m >= 0.0 && free_no_depth_range_m <= max_range_m)) {
+    return fail("free_no_depth_range_m must be in [0, max_range_m]");
+  }
+  if (!(max_cluster_extent_m > 0.0) || !std::isfinite(max_cluster_extent_m)) {
+    return fail("max_cluster_extent_m must be > 0");
+  }
+  if (min_cluster_voxels < 1) return fail("min_cluster_voxels must be >= 1");
+  const Eigen::Vector3d cells = (bbox.max_W - bbox.min_W) / resolution_m + Eigen::Vector3d::Ones();
+  if (cells.prod() > kMaxGridCells) {
+    return fail("bbox / resolution_m gives more than 512 M box voxels");
+  }
+  // Keys must stay inside OctoMap's 16-bit key range.
+  const double limit = (kKeyBase - 2) * resolution_m;
+  if (bbox.min_W.cwiseAbs().maxCoeff() >= limit || bbox.max_W.cwiseAbs().maxCoeff() >= limit) {
+    return fail("bbox exceeds the octree's extent (2^15 voxels from the origin)");
+  }
+  const double side = 2.0 * std::ceil(max_range_m / resolution_m) + 5.0;
+  if (side * side * side > kMaxRayBufferCells) {
+    return fail("max_range_m / resolution_m too large (ray buffer over 256 M voxels)");
+  }
+  return true;
+}
+
+struct VolumetricMap::Impl {
+  Config config;
+  double res = 0.2;
+  double inv_res = 5.0;
+  std::unique_ptr<octomap::OcTree> tree;
+
+  // Dense state grid over the box (keys kmin..kmax inclusive), x fastest.
+  Key kmin, kmax, dims;
+  std::vector<std::uint8_t> grid;
+  std::array<std::size_t, 3> counts{};  // by state
+  std::size_t num_frontiers = 0;
+
+  // Local ray buffer: a cube of side ray_side voxels centred on the camera's voxel.
+  int ray_half = 0;
+  int ray_side = 0;
+  std::vector<std::uint8_t> ray_buf;
+
+  explicit Impl(const Config& c) : config(c) {
+    std::string why;
+    if (!c.isValid(&why)) throw std::invalid_argument("VolumetricMap::Config: " + why);
+    res = c.resolution_m;
+    inv_res = 1.0 / res;
+    tree = newTree();
+    kmin = keyOf(c.bbox.min_W, inv_res, kKeyBase);
+    const Eigen::Vector3d top = c.bbox.max_W / res - Eigen::Vector3d::Constant(1e-9);
+    kmax = Key(static_cast<int>(std::floor(top.x())) + kKeyBase,
+               static_cast<int>(std::floor(top.y())) + kKeyBase,
+               static_cast<int>(std::floor(top.z())) + kKeyBase);
+    kmax = kmax.cwiseMax(kmin);
+    dims = kmax - kmin + Key::Ones();
+    grid.assign(static_cast<std::size_t>(dims.x()) * dims.y() * dims.z(), 0);
+    counts = {grid.size(), 0, 0};
+    ray_half = static_cast<int>(std::ceil(c.max_range_m / res)) + 2;
+    ray_side = 2 * ray_half + 1;
+  }
+
+  std::unique_ptr<octomap::OcTree> newTree() const {
+    auto t = std::make_unique<octomap::OcTree>(res);
+    t->setProbHit(config.prob_hit);
+    t->setProbMiss(config.prob_miss);
+    t->setClampingThresMin(config.clamping_min);
+    t->setClampingThresMax(config.clamping_max);
+    t->setOccupancyThres(config.occupancy_threshold);
+    return t;
+  }
+
+  bool inGrid(const Key& k) const {
+    return (k.array() >= kmin.array()).all() && (k.array() <= kmax.array()).all();
+  }
+  std::size_t gridIndex(const Key& k) const {
+    return static_cast<std::size_t>(k.x() - kmin.x()) +
+           static_cast<std::size_t>(dims.x()) *
+               (static_cast<std::size_t>(k.y() - kmin.y()) +
+                static_cast<std::size_t>(dims.y()) * static_cast<std::size_t>(k.z() - kmin.z()));
+  }
+  Key gridKey(std::size_t idx) const {
+    const int x = static_cast<int>(idx % dims.x());
+    const std::size_t yz = idx / dims.x();
+    const int y = static_cast<int>(yz % dims.y());
+    const int z = static_cast<int>(yz / dims.y());
+    return Key(x, y, z) + kmin;
+  }
+  Eigen::Vector3d centre(const Key& k) const {
+    return (k.cast<double>() - Eigen::Vector3d::Constant(kKeyBase - 0.5)) * res;
+  }
+  static octomap::OcTreeKey octKey(const Key& k) {
+    return octomap::OcTreeKey(static_cast<octomap::key_type>(k.x()),
+                              static_cast<octomap::key_type>(k.y()),
+                              static_cast<octomap::key_type>(k.z()));
+  }
+
+  VoxelState treeState(const Key& k) const {
+    if (!keyInTree(k)) return VoxelState::kUnknown;
+    const octomap::OcTreeNode* n = tree->search(octKey(k));
+    if (n == nullptr) return VoxelState::kUnknown;
+    return tree->isNodeOccupied(n) ? VoxelState::kOccupied : VoxelState::kFree;
+  }
+  VoxelState stateOf(const Key& k) const {
+    if (inGrid(k)) return static_cast<VoxelState>(grid[gridIndex(k)] & kStateMask);
+    return treeState(k);
+  }
+  VoxelState nodeState(const octomap::OcTreeNode* n) const {
+    if (n == nullptr) return VoxelState::kUnknown;
+    return tree->isNodeOccupied(n) ? VoxelState::kOccupied : VoxelState::kFree;
+  }
+
+  // Writes the state of a box voxel; records it in *changed when it changed.
+  void setGridState(std::size_t idx, VoxelState s, std::vector<std::size_t>* changed) {
+    std::uint8_t& g = grid[idx];
+    const auto old = static_cast<std::uint8_t>(g & kStateMask);
+    const auto now = static_cast<std::uint8_t>(s);
+    if (old == now) return;
+    --counts[old];
+    ++counts[now];
+    g = static_cast<std::uint8_t>((g & ~kStateMask) | now);
+    if (changed) changed->push_back(idx);
+  }
+
+  void updateVoxel(const Key& k, bool hit, std::vector<std::size_t>* changed) {
+    const octomap::OcTreeNode* n = tree->updateNode(octKey(k), hit, false);
+    if (inGrid(k)) setGridState(gridIndex(k), nodeState(n), changed);
+  }
+
+  bool isFrontier(std::size_t idx, const Key& k) const {
+    if ((grid[idx] & kStateMask) != static_cast<std::uint8_t>(VoxelState::kFree)) return false;
+    const std::size_t sx = 1, sy = dims.x(), sz = static_cast<std::size_t>(dims.x()) * dims.y();
+    const auto unknown = [&](std::size_t j) { return (grid[j] & kStateMask) == 0; };
+    if (k.x() > kmin.x() && unknown(idx - sx)) return true;
+    if (k.x() < kmax.x() && unknown(idx + sx)) return true;
+    if (k.y() > kmin.y() && unknown(idx - sy)) return true;
+    if (k.y() < kmax.y() && unknown(idx + sy)) return true;
+    if (k.z() > kmin.z() && unknown(idx - sz)) return true;
+    if (k.z() < kmax.z() && unknown(idx + sz)) return true;
+    return false;
+  }
+
+  void setFrontier(std::size_t idx, bool f) {
+    std::uint8_t& g = grid[idx];
+    const bool was = (g & kFrontierBit) != 0;
+    if (was == f) return;
+    if (f) {
+      g |= kFrontierBit;
+      ++num_frontiers;
+    } else {
+      g &= static_cast<std::uint8_t>(~kFrontierBit);
+      --num_frontiers;
+    }
+  }
+
+  // Re-evaluates the frontier flag of the changed voxels and their 6-neighbours.
+  void updateFrontiers(const std::vector<std::size_t>& changed) {
+    std::vector<std::size_t> cand;
+    cand.reserve(changed.size() * 3);
+    const std::size_t sy = dims.x(), sz = static_cast<std::size_t>(dims.x()) * dims.y();
+    auto add = [&](std::size_t j) {
+      if (grid[j] & kMarkBit) return;
+      grid[j] |= kMarkBit;
+      cand.push_back(j);
+    };
+    for (std::size_t idx : changed) {
+      const Key k = gridKey(idx);
+      add(idx);
+      if (k.x() > kmin.x()) add(idx - 1);
+      if (k.x() < kmax.x()) add(idx + 1);
+      if (k.y() > kmin.y()) add(idx - sy);
+      if (k.y() < kmax.y()) add(idx + sy);
+      if (k.z() > kmin.z()) add(idx - sz);
+      if (k.z() < kmax.z()) add(idx + sz);
+    }
+    for (std::size_t j : cand) {
+      grid[j] &= static_cast<std::uint8_t>(~kMarkBit);
+      setFrontier(j, isFrontier(j, gridKey(j)));
+    }
+  }
+
+  void recomputeFrontiers() {
+    num_frontiers = 0;
+    std::size_t idx = 0;
+    for (int z = kmin.z(); z <= kmax.z(); ++z) {
+      for (int y = kmin.y(); y <= kmax.y(); ++y) {
+        for (int x = kmin.x(); x <= kmax.x(); ++x, ++idx) {
+          std::uint8_t& g = grid[idx];
+          g &= static_cast<std::uint8_t>(~kFrontierBit);
+          if (isFrontier(idx, Key(x, y, z))) {
+            g |= kFrontierBit;
+            ++num_frontiers;
+          }
+        }
+      }
+    }
+  }
+
+  // Rebuilds the box grid from the octree's leaves.
+  void rebuildGrid() {
+    std::fill(grid.begin(), grid.end(), 0);
+    counts = {grid.size(), 0, 0};
+    if (tree->getRoot() == nullptr) {
+      num_frontiers = 0;
+      return;
+    }
+    for (auto it = tree->begin_leafs_bbx(octKey(kmin), octKey(kmax)), end = tree->end_leafs_bbx();
+         it != end; ++it) {
+      const VoxelState s = tree->isNodeOccupied(*it) ? VoxelState::kOccupied : VoxelState::kFree;
+      const double half = 0.5 * it.getSize();
+      const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+      const Key lo =
+          keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMax(kmin);
+      const Key hi =
+          keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(kmax);
+      for (int z = lo.z(); z <= hi.z(); ++z) {
+        for (int y = lo.y(); y <= hi.y(); ++y) {
+          for (int x = lo.x(); x <= hi.x(); ++x) setGridState(gridIndex(Key(x, y, z)), s, nullptr);
+        }
+      }
+    }
+    recomputeFrontiers();
+  }
+};
+
+VolumetricMap::VolumetricMap(const Config& config) : impl_(std::make_unique<Impl>(config)) {}
+VolumetricMap::~VolumetricMap() = default;
+VolumetricMap::VolumetricMap(VolumetricMap&&) noexcept = default;
+VolumetricMap& VolumetricMap::operator=(VolumetricMap&&) noexcept = default;
+
+const VolumetricMap::Config& VolumetricMap::config() const { return impl_->config; }
+
+bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera,
+                                   const common::Transform& T_W_C, IntegrationStats* stats_out,
+                                   std::string* why) {
+  Impl& m = *impl_;
+  IntegrationStats stats;
+  auto fail = [why](const std::string& msg) {
+    if (why) *why = msg;
+    return false;
+  };
+  std::string reason;
+  if (depth_m.empty()) return fail("empty depth map");
+  if (depth_m.type() != CV_32FC1) return fail("depth map is not 32FC1");
+  if (!camera.isValid(&reason)) return fail("invalid camera: " + reason);
+  if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
+    std::ostringstream s;
+    s << "depth map is " << depth_m.cols << "x" << depth_m.rows << " px, camera is "
+      << camera.width() << "x" << camera.height();
+    return fail(s.str());
+  }
+  if (!common::isValidTransform(T_W_C, 1e-4)) return fail("pose is not a finite rigid transform");
+  const Eigen::Vector3d o_W = T_W_C.translation();
+  const Key ok = keyOf(o_W, m.inv_res, kKeyBase);
+  if (!keyInTree((ok.array() - m.ray_half).matrix()) ||
+      !keyInTree((ok.array() + m.ray_half).matrix())) {
+    return fail("camera too far from the origin for the octree");
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  if (m.ray_buf.empty()) {
+    m.ray_buf.assign(static_cast<std::size_t>(m.ray_side) * m.ray_side * m.ray_side, 0);
+  }
+  const int side = m.ray_side;
+  const Key cube0 = ok - Key::Constant(m.ray_half);
+  auto local = [&](const Key& k) {
+    const Key l = k - cube0;
+    return static_cast<std::size_t>(l.x()) +
+           static_cast<std::size_t>(side) *
+               (static_cast<std::size_t>(l.y()) +
+                static_cast<std::size_t>(side) * static_cast<std::size_t>(l.z()));
+  };
+  std::vector<std::size_t> touched;  // ray buffer cells to clear afterwards
+  std::vector<Key> hits, free_ends, free_cells;
+  std::vector<Eigen::Vector3d> free_end_points;
+
+  const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
+  const Eigen::Vector3f t = o_W.cast<float>();
+  const float fx_inv = static_cast<float>(1.0 / camera.fx());
+  const float fy_inv = static_cast<float>(1.0 / camera.fy());
+  const float cx = static_cast<float>(camera.cx()), cy = static_cast<float>(camera.cy());
+  const double max_range = m.config.max_range_m;
+  const double no_depth_range = m.config.free_no_depth_range_m;
+  const int stride = m.config.pixel_stride;
+  auto addFreeEnd = [&](const Eigen::Vector3d& p) {
+    const Key k = keyOf(p, m.inv_res, kKeyBase);
+    const std::size_t li = local(k);
+    if (m.ray_buf[li] & kRayEnd) return;
+    if (m.ray_buf[li] == 0) touched.push_back(li);
+    m.ray_buf[li] |= kRayEnd;
+    free_end_points.push_back(p);
+  };
+  for (int y = 0; y < depth_m.rows; y += stride) {
+    const float* row = depth_m.ptr<float>(y);
+    const float by = (static_cast<float>(y) - cy) * fy_inv;
+    for (int x = 0; x < depth_m.cols; x += stride) {
+      const float d = row[x];
+      const float bx = (static_cast<float>(x) - cx) * fx_inv;
+      if (std::isnan(d)) {
+        ++stats.pixels_nan;
+        if (no_depth_range > 0.0) {
+          const Eigen::Vector3d dir =
+              (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>().normalized();
+          addFreeEnd(o_W + dir * no_depth_range);
+        }
+        continue;
+      }
+      if (!std::isfinite(d) || d <= 0.f) {
+        ++stats.pixels_invalid;
+        continue;
+      }
+      ++stats.pixels_used;
+      const Eigen::Vector3d p_W = (R * Eigen::Vector3f(bx * d, by * d, d) + t).cast<double>();
+      const double r = (p_W - o_W).norm();
+      if (r > max_range) {
+        ++stats.pixels_far;
+        addFreeEnd(o_W + (p_W - o_W) * (max_range / r));
+        continue;
+      }
+      const Key k = keyOf(p_W, m.inv_res, kKeyBase);
+      const std::size_t li = local(k);
+      if (m.ray_buf[li] & kRayHit) continue;
+      if (m.ray_buf[li] == 0) touched.push_back(li);
+      m.ray_buf[li] |= kRayHit;
+      hits.push_back(k);
+    }
+  }
+  if (hits.empty() && free_end_points.empty()) {
+    for (std::size_t li : touched) m.ray_buf[li] = 0;
+    std::ostringstream s;
+    s << "no valid depth pixel (" << stats.pixels_nan << " NaN, " << stats.pixels_invalid
+      << " infinite or <= 0)";
+    return fail(s.str());
+  }
+  auto markFree = [&](const Key& k) {
+    const std::size_t li = local(k);
+    std::uint8_t& b = m.ray_buf[li];
+    if (b & kRayFree) return true;
+    if (b == 0) touched.push_back(li);
+    b |= kRayFree;
+    free_cells.push_back(k);
+    return true;
+  };
+  // One ray per distinct end voxel: to its centre for hits, to the cut point for free ends.
+  for (const Key& k : hits) traverse(o_W, m.centre(k), m.res, kKeyBase, markFree);
+  for (const Eigen::Vector3d& p : free_end_points) {
+    traverse(o_W, p, m.res, kKeyBase, markFree);
+    markFree(keyOf(p, m.inv_res, kKeyBase));
+  }
+  stats.rays = hits.size() + free_end_points.size();
+  stats.raycast_ms = msSince(t0);
+
+  const auto t1 = std::chrono::steady_clock::now();
+  std::vector<std::size_t> changed;
+  for (const Key& k : hits) m.updateVoxel(k, true, &changed);
+  for (const Key& k : free_cells) {
+    if (m.ray_buf[local(k)] & kRayHit) continue;  // occupied wins within one scan
+    m.updateVoxel(k, false, &changed);
+    ++stats.free_updates;
+  }
+  stats.occupied_updates = hits.size();
+  for (std::size_t li : touched) m.ray_buf[li] = 0;
+  stats.changed_in_box = changed.size();
+  stats.update_ms = msSince(t1);
+
+  const auto t2 = std::chrono::steady_clock::now();
+  m.updateFrontiers(changed);
+  stats.frontier_ms = msSince(t2);
+  if (stats_out) *stats_out = stats;
+  return true;
+}
+
+VoxelState VolumetricMap::state(const Eigen::Vector3d& p_W) const {
+  if (!p_W.allFinite()) return VoxelState::kUnknown;
+  return impl_->stateOf(keyOf(p_W, impl_->inv_res, kKeyBase));
+}
+
+StateCounts VolumetricMap::countInBox(const BoundingBox& box) const {
+  const Impl& m = *impl_;
+  StateCounts c;
+  if (!box.isValid()) return c;
+  // Voxels whose centres (k - base + 0.5) res lie in [min, max].
+  const Eigen::Vector3d lo_f = box.min_W * m.inv_res - Eigen::Vector3d::Constant(0.5);
+  const Eigen::Vector3d hi_f = box.max_W * m.inv_res - Eigen::Vector3d::Constant(0.5);
+  Key lo, hi;
+  for (int i = 0; i < 3; ++i) {
+    lo[i] = std::max(0, static_cast<int>(std::ceil(lo_f[i])) + kKeyBase);
+    hi[i] = std::min(kMaxKey, static_cast<int>(std::floor(hi_f[i])) + kKeyBase);
+  }
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        switch (m.stateOf(Key(x, y, z))) {
+          case VoxelState::kUnknown:
+            ++c.unknown;
+            break;
+          case VoxelState::kFree:
+            ++c.free;
+            break;
+          case VoxelState::kOccupied:
+            ++c.occupied;
+            break;
+        }
+      }
+    }
+  }
+  return c;
+}
+
+StateCounts VolumetricMap::boxCounts() const {
+  StateCounts c;
+  c.unknown = impl_->counts[0];
+  c.free = impl_->counts[1];
+  c.occupied = impl_->counts[2];
+  return c;
+}
+
+double VolumetricMap::exploredFraction() const {
+  const auto& c = impl_->counts;
+  return static_cast<double>(c[1] + c[2]) / static_cast<double>(impl_->grid.size());
+}
+
+bool VolumetricMap::isSegmentFree(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W,
+                                  bool unknown_blocks) const {
+  const Impl& m = *impl_;
+  if (!a_W.allFinite() || !b_W.allFinite()) return false;
+  return traverse(a_W, b_W, m.res, kKeyBase, [&](const Key& k) {
+    const VoxelState s = m.stateOf(k);
+    return !(s == VoxelState::kOccupied || (unknown_blocks && s == VoxelState::kUnknown));
+  });
+}
+
+std::size_t VolumetricMap::countVisible(const Eigen::Vector3d& from_W,
+                                        const std::vector<Eigen::Vector3d>& targets_W,
+                                        bool unknown_blocks) const {
+  std::size_t n = 0;
+  for (const Eigen::Vector3d& t : targets_W) n += isSegmentFree(from_W, t, unknown_blocks) ? 1 : 0;
+  return n;
+}
+
+bool VolumetricMap::isSphereInCollision(const Eigen::Vector3d& centre_W, double radius_m,
+                                        bool unknown_is_occupied) const {
+  const Impl& m = *impl_;
+  if (!centre_W.allFinite() || !(radius_m >= 0.0)) return true;
+  const Key lo = keyOf(centre_W - Eigen::Vector3d::Constant(radius_m), m.inv_res, kKeyBase);
+  const Key hi = keyOf(centre_W + Eigen::Vector3d::Constant(radius_m), m.inv_res, kKeyBase);
+  const double r2 = radius_m * radius_m;
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        const Key k(x, y, z);
+        // Squared distance from the centre to the voxel's cube.
+        const Eigen::Vector3d vmin =
+            (k.cast<double>() - Eigen::Vector3d::Constant(kKeyBase)) * m.res;
+        const Eigen::Vector3d vmax = vmin + Eigen::Vector3d::Constant(m.res);
+        const Eigen::Vector3d closest = centre_W.cwiseMax(vmin).cwiseMin(vmax);
+        if ((closest - centre_W).squaredNorm() > r2) continue;
+        const VoxelState s = m.stateOf(k);
+        if (s == VoxelState::kOccupied || (unknown_is_occupied && s == VoxelState::kUnknown)) {
+          return true;
+        }
+      }
+    }
+  }
+  return false;
+}
+
+std::size_t VolumetricMap::numFrontiers() const { return impl_->num_frontiers; }
+
+std::vector<Eigen::Vector3d> VolumetricMap::frontierVoxels() const {
+  const Impl& m = *impl_;
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(m.num_frontiers);
+  for (std::size_t i = 0; i < m.grid.size(); ++i) {
+    if (m.grid[i] & kFrontierBit) out.push_back(m.centre(m.gridKey(i)));
+  }
+  return out;
+}
+
+std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
+  const Impl& m = *impl_;
+  std::vector<std::size_t> fr;
+  fr.reserve(m.num_frontiers);
+  for (std::size_t i = 0; i < m.grid.size(); ++i) {
+    if (m.grid[i] & kFrontierBit) fr.push_back(i);
+  }
+  std::unordered_map<std::size_t, std::size_t> pos;
+  pos.reserve(fr.size() * 2);
+  for (std::size_t j = 0; j < fr.size(); ++j) pos.emplace(fr[j], j);
+  std::vector<bool> assigned(fr.size(), false);
+  const double radius = 0.5 * m.config.max_cluster_extent_m;
+  const double r2 = radius * radius;
+  std::vector<FrontierCluster> clusters;
+  std::vector<std::size_t> queue;
+  for (std::size_t s = 0; s < fr.size(); ++s) {
+    if (assigned[s]) continue;
+    const Key seed_k = m.gridKey(fr[s]);
+    const Eigen::Vector3d seed = m.centre(seed_k);
+    queue.assign(1, s);
+    assigned[s] = true;
+    FrontierCluster c;
+    Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const std::size_t j = queue[q];
+      const Key k = m.gridKey(fr[j]);
+      const Eigen::Vector3d p = m.centre(k);
+      c.voxels_W.push_back(p);
+      c.extent_m = std::max(c.extent_m, (p - seed).norm());
+      // Direction toward the unknown 6-neighbours.
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      for (int axis = 0; axis < 3; ++axis) {
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+          Key nk = k;
+          nk[axis] += sgn;
+          if (!m.inGrid(nk)) continue;
+          if ((m.grid[m.gridIndex(nk)] & kStateMask) == 0) n[axis] += sgn;
+        }
+      }
+      if (n.squaredNorm() > 0.0) normal_sum += n.normalized();
+      for (int dz = -1; dz <= 1; ++dz) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const Key nk = k + Key(dx, dy, dz);
+            if ((dx == 0 && dy == 0 && dz == 0) || !m.inGrid(nk)) continue;
+            const std::size_t gi = m.gridIndex(nk);
+            if (!(m.grid[gi] & kFrontierBit)) continue;
+            const std::size_t nj = pos.at(gi);
+            if (assigned[nj]) continue;
+            if ((m.centre(nk) - seed).squaredNorm() > r2) continue;
+            assigned[nj] = true;
+            queue.push_back(nj);
+          }
+        }
+      }
+    }
+    if (c.voxels_W.size() < m.config.min_cluster_voxels) continue;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (const auto& p : c.voxels_W) sum += p;
+    c.centroid_W = sum / static_cast<double>(c.voxels_W.size());
+    if (normal_sum.norm() > 1e-9) c.normal_W = normal_sum.normalized();
+    clusters.push_back(std::move(c));
+  }
+  return clusters;
+}
+
+ReinitStats VolumetricMap::reinitialize(const std::vector<Eigen::Vector3d>& points_W,
+                                        const std::vector<common::Transform>& keyframe_T_W_C,
+                                        const common::PinholeCamera& camera) {
+  Impl& m = *impl_;
+  ReinitStats st;
+  const auto t0 = std::chrono::steady_clock::now();
+  clear();
+  // Occupied voxels from the surfel positions.
+  std::unordered_set<std::uint64_t> seen;
+  seen.reserve(points_W.size());
+  for (const Eigen::Vector3d& p : points_W) {
+    if (!p.allFinite()) continue;
+    const Key k = keyOf(p, m.inv_res, kKeyBase);
+    if (!keyInTree(k)) continue;
+    ++st.points_used;
+    const std::uint64_t h = (static_cast<std::uint64_t>(k.x()) << 32) |
+                            (static_cast<std::uint64_t>(k.y()) << 16) |
+                            static_cast<std::uint64_t>(k.z());
+    if (!seen.insert(h).second) continue;
+    m.updateVoxel(k, true, nullptr);
+  }
+  st.occupied_voxels = seen.size();
+
+  // Coarse grid (cells of 2 x 2 x 2 voxels: coarse key = key / 2) over the box.
+  const double cres = 2.0 * m.res;
+  const int cbase = kKeyBase / 2;
+  const Key cmin(m.kmin.x() >> 1, m.kmin.y() >> 1, m.kmin.z() >> 1);
+  const Key cmax(m.kmax.x() >> 1, m.kmax.y() >> 1, m.kmax.z() >> 1);
+  const Key cdims = cmax - cmin + Key::Ones();
+  auto cinside = [&](const Key& c) {
+    return (c.array() >= cmin.array()).all() && (c.array() <= cmax.array()).all();
+  };
+  auto cindex = [&](const Key& c) {
+    const Key l = c - cmin;
+    return static_cast<std::size_t>(l.x()) +
+           static_cast<std::size_t>(cdims.x()) *
+               (static_cast<std::size_t>(l.y()) +
+                static_cast<std::size_t>(cdims.y()) * static_cast<std::size_t>(l.z()));
+  };
+  std::vector<std::uint8_t> coarse(static_cast<std::size_t>(cdims.x()) * cdims.y() * cdims.z(), 0);
+  std::vector<Key> targets;
+  for (std::size_t i = 0; i < m.grid.size(); ++i) {
+    if ((m.grid[i] & kStateMask) != static_cast<std::uint8_t>(VoxelState::kOccupied)) continue;
+    const Key k = m.gridKey(i);
+    const Key c(k.x() >> 1, k.y() >> 1, k.z() >> 1);
+    std::uint8_t& b = coarse[cindex(c)];
+    if (b & kCoarseOccupied) continue;
+    b |= kCoarseOccupied;
+    targets.push_back(c);
+  }
+  const double max_range2 = m.config.max_range_m * m.config.max_range_m;
+  const bool use_camera = camera.isValid(nullptr);
+  for (const common::Transform& T_W_C : keyframe_T_W_C) {
+    if (!common::isValidTransform(T_W_C, 1e-4)) continue;
+    const Eigen::Vector3d o = T_W_C.translation();
+    if (!m.config.bbox.contains(o)) continue;
+    ++st.poses_used;
+    const common::Transform T_C_W = T_W_C.inverse(Eigen::Isometry);
+    for (const Key& c : targets) {
+      const Eigen::Vector3d cc = (c.cast<double>() - Eigen::Vector3d::Constant(cbase - 0.5)) * cres;
+      if ((cc - o).squaredNorm() > max_range2) continue;
+      if (use_camera) {
+        const Eigen::Vector3d p_C = T_C_W * cc;
+        Eigen::Vector2d uv;
+        if (!camera.projectToImage(p_C, &uv)) continue;
+      }
+      ++st.rays;
+      const bool reached = traverse(o, cc, cres, cbase, [&](const Key& ck) {
+        if (!cinside(ck)) return false;
+        std::uint8_t& b = coarse[cindex(ck)];
+        if (b & kCoarseOccupied) return false;
+        b |= kCoarseFree;
+        return true;
+      });
+      if (!reached) ++st.rays_blocked;
+    }
+  }
+  // Free the voxels of the free coarse cells (never an occupied one).
+  for (std::size_t i = 0; i < coarse.size(); ++i) {
+    if (coarse[i] != kCoarseFree) continue;
+    const int x = static_cast<int>(i % cdims.x());
+    const std::size_t yz = i / cdims.x();
+    const Key c = Key(x, static_cast<int>(yz % cdims.y()), static_cast<int>(yz / cdims.y())) + cmin;
+    for (int dz = 0; dz < 2; ++dz) {
+      for (int dy = 0; dy < 2; ++dy) {
+        for (int dx = 0; dx < 2; ++dx) {
+          const Key k(2 * c.x() + dx, 2 * c.y() + dy, 2 * c.z() + dz);
+          if (!m.inGrid(k)) continue;
+          if ((m.grid[m.gridIndex(k)] & kStateMask) != 0) continue;
+          m.updateVoxel(k, false, nullptr);
+          ++st.free_voxels;
+        }
+      }
+    }
+  }
+  m.recomputeFrontiers();
+  st.ms = msSince(t0);
+  return st;
+}
+
+std::vector<Eigen::Vector3d> VolumetricMap::occupiedVoxels(bool box_only) const {
+  const Impl& m = *impl_;
+  std::vector<Eigen::Vector3d> out;
+  if (m.tree->getRoot() == nullptr) return out;
+  for (auto it = m.tree->begin_leafs(), end = m.tree->end_leafs(); it != end; ++it) {
+    if (!m.tree->isNodeOccupied(*it)) continue;
+    const double half = 0.5 * it.getSize();
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    const Key lo = keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * m.res), m.inv_res, kKeyBase);
+    const Key hi = keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * m.res), m.inv_res, kKeyBase);
+    for (int z = lo.z(); z <= hi.z(); ++z) {
+      for (int y = lo.y(); y <= hi.y(); ++y) {
+        for (int x = lo.x(); x <= hi.x(); ++x) {
+          const Key k(x, y, z);
+          if (box_only && !m.inGrid(k)) continue;
+          out.push_back(m.centre(k));
+        }
+      }
+    }
+  }
+  return out;
+}
+
+std::string VolumetricMap::toBinary() const {
+  std::ostringstream s(std::ios::out | std::ios::binary);
+  impl_->tree->writeBinaryData(s);
+  return s.str();
+}
+
+bool VolumetricMap::fromBinary(const std::string& data, double resolution_m, std::string* why) {
+  Impl& m = *impl_;
+  if (!(std::abs(resolution_m - m.res) <= 1e-9 * m.res)) {
+    if (why) {
+      std::ostringstream s;
+      s << "resolution " << resolution_m << " m differs from the map's " << m.res << " m";
+      *why = s.str();
+    }
+    return false;
+  }
+  std::unique_ptr<octomap::OcTree> tree = m.newTree();
+  if (!data.empty()) {
+    std::string reason;
+    if (!validOctreeData(data, &reason)) {
+      if (why) *why = reason;
+      return false;
+    }
+    std::istringstream s(data, std::ios::in | std::ios::binary);
+    tree->readBinaryData(s);
+    if (s.fail()) {
+      if (why) *why = "octree data could not be read";
+      return false;
+    }
+  }
+  m.tree = std::move(tree);
+  m.rebuildGrid();
+  return true;
+}
+
+bool VolumetricMap::writeFile(const std::string& path, std::string* why) const {
+  if (!impl_->tree->writeBinaryConst(path)) {
+    if (why) *why = "cannot write " + path;
+    return false;
+  }
+  return true;
+}
+
+void VolumetricMap::clear() {
+  Impl& m = *impl_;
+  m.tree->clear();
+  std::fill(m.grid.begin(), m.grid.end(), 0);
+  m.counts = {m.grid.size(), 0, 0};
+  m.num_frontiers = 0;
+}
+
+std::size_t VolumetricMap::numLeafNodes() const {
+  return impl_->tree->getRoot() == nullptr ? 0 : impl_->tree->getNumLeafNodes();
+}
+
+std::size_t VolumetricMap::memoryBytes() const {
+  return impl_->tree->memoryUsage() + impl_->grid.size() + impl_->ray_buf.size();
+}
+
+Eigen::Vector3d VolumetricMap::voxelCentre(const Eigen::Vector3d& p_W) const {
+  return impl_->centre(keyOf(p_W, impl_->inv_res, kKeyBase));
+}
+
+}  // namespace volumetric
+}  // namespace active_mvs

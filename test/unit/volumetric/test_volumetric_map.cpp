@@ -1,0 +1,364 @@
+// Unit tests of volumetric::VolumetricMap on analytic depth maps of planes (small cameras,
+// small boxes: milliseconds each).
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "active_mvs/volumetric/volumetric_map.h"
+
+namespace c = active_mvs::common;
+namespace v = active_mvs::volumetric;
+
+namespace {
+
+// A camera at c_W looking along world +y (optical x = world x, optical y = world -z).
+c::Transform lookingAlongY(const Eigen::Vector3d& c_W) {
+  c::Transform T = c::Transform::Identity();
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d::UnitX();
+  R.col(1) = -Eigen::Vector3d::UnitZ();
+  R.col(2) = Eigen::Vector3d::UnitY();
+  T.linear() = R;
+  T.translation() = c_W;
+  return T;
+}
+
+// Depth map of the plane y = wall_y seen by camera at T_W_C (NaN where it is not ahead).
+cv::Mat planeDepth(const c::PinholeCamera& cam, const c::Transform& T_W_C, double wall_y) {
+  cv::Mat d(cam.height(), cam.width(), CV_32FC1);
+  for (int y = 0; y < cam.height(); ++y) {
+    for (int x = 0; x < cam.width(); ++x) {
+      const Eigen::Vector3d ray_W = T_W_C.linear() * cam.unproject(Eigen::Vector2d(x, y), 1.0);
+      const double s = (wall_y - T_W_C.translation().y()) / ray_W.y();
+      d.at<float>(y, x) = s > 0.0 ? static_cast<float>(s) : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  return d;
+}
+
+v::VolumetricMap::Config smallConfig() {
+  v::VolumetricMap::Config cfg;
+  cfg.resolution_m = 0.2;
+  cfg.bbox.min_W = Eigen::Vector3d(-4.0, -0.6, 0.0);
+  cfg.bbox.max_W = Eigen::Vector3d(4.0, 8.0, 4.0);
+  cfg.pixel_stride = 1;
+  cfg.max_range_m = 20.0;
+  return cfg;
+}
+
+const c::PinholeCamera kCam = c::PinholeCamera::fromHorizontalFov(160, 120, M_PI / 2.0);
+
+// The wall at y = 5.1 (mid-voxel) seen from (0, 0, 2).
+struct WallFixture : ::testing::Test {
+  WallFixture() : map(smallConfig()) {
+    T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+    std::string why;
+    EXPECT_TRUE(map.integrateDepth(planeDepth(kCam, T, 5.1), kCam, T, &stats, &why)) << why;
+  }
+  v::VolumetricMap map;
+  c::Transform T;
+  v::IntegrationStats stats;
+};
+
+}  // namespace
+
+TEST(VolumetricConfig, InvalidFieldsAreNamed) {
+  v::VolumetricMap::Config cfg;
+  std::string why;
+  EXPECT_TRUE(cfg.isValid(&why)) << why;
+  cfg.resolution_m = 0.0;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("resolution_m"), std::string::npos) << why;
+  EXPECT_THROW(v::VolumetricMap{cfg}, std::invalid_argument);
+  cfg = v::VolumetricMap::Config();
+  cfg.bbox.max_W.x() = cfg.bbox.min_W.x();
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("bbox"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
+  cfg.pixel_stride = 0;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("pixel_stride"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
+  cfg.prob_hit = 0.4;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("prob_hit"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
+  cfg.free_no_depth_range_m = cfg.max_range_m + 1.0;
+  EXPECT_FALSE(cfg.isValid(&why));
+}
+
+TEST_F(WallFixture, FreeInFrontOccupiedAtUnknownBehind) {
+  EXPECT_GT(stats.rays, 100u);
+  EXPECT_EQ(stats.pixels_nan, 0u);
+  for (double x : {-1.0, 0.0, 1.3}) {
+    for (double z : {1.5, 2.0, 2.7}) {
+      for (double y : {1.0, 2.5, 4.5}) {
+        EXPECT_EQ(map.state({x, y, z}), v::VoxelState::kFree) << x << " " << y << " " << z;
+      }
+      EXPECT_EQ(map.state({x, 5.1, z}), v::VoxelState::kOccupied) << x << " " << z;
+      EXPECT_EQ(map.state({x, 5.7, z}), v::VoxelState::kUnknown) << x << " " << z;
+    }
+  }
+  // Outside the frustum: unknown.
+  EXPECT_EQ(map.state({3.5, 1.0, 2.0}), v::VoxelState::kUnknown);
+  // Counts agree with a box query and with the explored fraction.
+  const v::StateCounts box = map.boxCounts();
+  const v::StateCounts q = map.countInBox(map.config().bbox);
+  EXPECT_EQ(box.free, q.free);
+  EXPECT_EQ(box.occupied, q.occupied);
+  EXPECT_EQ(box.unknown, q.unknown);
+  EXPECT_NEAR(map.exploredFraction(),
+              static_cast<double>(box.free + box.occupied) / static_cast<double>(box.total()),
+              1e-12);
+  EXPECT_GT(box.occupied, 100u);
+}
+
+TEST_F(WallFixture, ExploredFractionGrows) {
+  const double e1 = map.exploredFraction();
+  EXPECT_GT(e1, 0.05);
+  EXPECT_LT(e1, 0.9);
+  const c::Transform T2 = lookingAlongY(Eigen::Vector3d(2.5, 0.5, 2.0));
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T2, 5.1), kCam, T2));
+  EXPECT_GT(map.exploredFraction(), e1 + 0.01);
+  // Re-integrating the same view changes nothing in the states.
+  const v::StateCounts before = map.boxCounts();
+  v::IntegrationStats st;
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T2, 5.1), kCam, T2, &st));
+  EXPECT_EQ(map.boxCounts().free, before.free);
+  EXPECT_EQ(st.changed_in_box, 0u);
+}
+
+TEST_F(WallFixture, FrontiersAreFreeVoxelsNextToUnknown) {
+  const std::vector<Eigen::Vector3d> fr = map.frontierVoxels();
+  ASSERT_GT(fr.size(), 50u);
+  EXPECT_EQ(fr.size(), map.numFrontiers());
+  const double r = map.config().resolution_m;
+  const v::BoundingBox& box = map.config().bbox;
+  for (const Eigen::Vector3d& p : fr) {
+    ASSERT_EQ(map.state(p), v::VoxelState::kFree);
+    bool next_to_unknown = false;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (double s : {-r, r}) {
+        Eigen::Vector3d q = p;
+        q[axis] += s;
+        if (box.contains(q) && map.state(q) == v::VoxelState::kUnknown) next_to_unknown = true;
+      }
+    }
+    ASSERT_TRUE(next_to_unknown) << p.transpose();
+  }
+  // The incremental frontiers equal a full recomputation (through a serialisation round
+  // trip, which rebuilds them from scratch).
+  const c::Transform T2 = lookingAlongY(Eigen::Vector3d(-2.0, 1.0, 1.0));
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T2, 5.1), kCam, T2));
+  v::VolumetricMap copy(map.config());
+  ASSERT_TRUE(copy.fromBinary(map.toBinary(), 0.2));
+  EXPECT_EQ(copy.numFrontiers(), map.numFrontiers());
+  EXPECT_EQ(copy.frontierVoxels(), map.frontierVoxels());
+}
+
+TEST(VolumetricFrontiers, TwoSeparateViewsGiveTwoClusters) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.max_cluster_extent_m = 100.0;
+  cfg.min_cluster_voxels = 5;
+  v::VolumetricMap map(cfg);
+  const c::PinholeCamera narrow = c::PinholeCamera::fromHorizontalFov(80, 60, M_PI / 6.0);
+  for (double x : {-2.0, 2.0}) {
+    const c::Transform T = lookingAlongY(Eigen::Vector3d(x, 0.0, 2.0));
+    ASSERT_TRUE(map.integrateDepth(planeDepth(narrow, T, 3.1), narrow, T));
+  }
+  std::vector<v::FrontierCluster> clusters = map.frontierClusters();
+  ASSERT_EQ(clusters.size(), 2u);
+  EXPECT_LT(clusters[0].centroid_W.x() * clusters[1].centroid_W.x(), 0.0);
+  std::size_t total = 0;
+  for (const auto& cl : clusters) total += cl.voxels_W.size();
+  EXPECT_EQ(total, map.numFrontiers());
+
+  // A small extent splits them; no cluster is wider than the limit.
+  cfg.max_cluster_extent_m = 1.0;
+  cfg.min_cluster_voxels = 1;
+  v::VolumetricMap fine(cfg);
+  ASSERT_TRUE(fine.fromBinary(map.toBinary(), 0.2));
+  clusters = fine.frontierClusters();
+  EXPECT_GT(clusters.size(), 4u);
+  total = 0;
+  for (const auto& cl : clusters) {
+    total += cl.voxels_W.size();
+    EXPECT_LE(cl.extent_m, 0.5 + 1e-9);
+    for (const auto& p : cl.voxels_W) EXPECT_LE((p - cl.centroid_W).norm(), 1.0 + 1e-9);
+  }
+  EXPECT_EQ(total, fine.numFrontiers());
+}
+
+TEST(VolumetricFrontiers, ClusterNormalPointsToTheUnknown) {
+  // A thin slab box cut at x = -0.4: the frontier is the right side of the frustum
+  // (x = y tan 45 deg), with the unknown at +x.
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.bbox.min_W = Eigen::Vector3d(-0.4, -0.4, 1.6);
+  cfg.bbox.max_W = Eigen::Vector3d(8.0, 8.0, 2.4);
+  cfg.max_cluster_extent_m = 100.0;
+  v::VolumetricMap map(cfg);
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T, 3.1), kCam, T));
+  const std::vector<v::FrontierCluster> clusters = map.frontierClusters();
+  ASSERT_EQ(clusters.size(), 1u);
+  const Eigen::Vector3d n = clusters[0].normal_W;
+  EXPECT_NEAR(n.norm(), 1.0, 1e-9);
+  EXPECT_GT(n.x(), 0.5) << n.transpose();
+  EXPECT_LT(n.y(), 0.0) << n.transpose();
+}
+
+TEST_F(WallFixture, SegmentVisibilityAndSphereCollision) {
+  const Eigen::Vector3d a(0.0, 1.0, 2.0);
+  EXPECT_TRUE(map.isSegmentFree(a, {0.0, 3.0, 2.0}, true));
+  EXPECT_TRUE(map.isSegmentFree(a, {0.0, 3.0, 2.0}, false));
+  EXPECT_FALSE(map.isSegmentFree(a, {0.0, 7.0, 2.0}, false));  // through the wall
+  // The target voxel itself does not count: a wall voxel is visible from the front.
+  EXPECT_TRUE(map.isSegmentFree(a, {0.0, 5.1, 2.0}, true));
+  // Into the unknown outside the frustum.
+  EXPECT_TRUE(map.isSegmentFree(a, {3.5, 1.0, 2.0}, false));
+  EXPECT_FALSE(map.isSegmentFree(a, {3.5, 1.0, 2.0}, true));
+  EXPECT_EQ(map.countVisible(a, {{0.0, 3.0, 2.0}, {0.0, 7.0, 2.0}, {0.5, 5.1, 2.0}}, true), 2u);
+
+  EXPECT_FALSE(map.isSphereInCollision({0.0, 2.5, 2.0}, 0.5, true));
+  EXPECT_TRUE(map.isSphereInCollision({0.0, 4.7, 2.0}, 0.5, false));  // touches the wall
+  EXPECT_FALSE(map.isSphereInCollision({0.0, 4.3, 2.0}, 0.5, false));
+  EXPECT_TRUE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, true));
+  EXPECT_FALSE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, false));
+}
+
+TEST_F(WallFixture, BinaryRoundTrip) {
+  const std::string data = map.toBinary();
+  ASSERT_FALSE(data.empty());
+  v::VolumetricMap copy(map.config());
+  std::string why;
+  ASSERT_TRUE(copy.fromBinary(data, 0.2, &why)) << why;
+  EXPECT_EQ(copy.numLeafNodes(), map.numLeafNodes());
+  EXPECT_EQ(copy.boxCounts().free, map.boxCounts().free);
+  EXPECT_EQ(copy.boxCounts().occupied, map.boxCounts().occupied);
+  EXPECT_EQ(copy.numFrontiers(), map.numFrontiers());
+  EXPECT_EQ(copy.occupiedVoxels(false), map.occupiedVoxels(false));
+  EXPECT_EQ(copy.toBinary(), data);
+
+  // OctoMap itself reads it (what an octomap_msgs client does with Octomap.data).
+  octomap::OcTree tree(0.2);
+  std::istringstream s(data);
+  tree.readBinaryData(s);
+  EXPECT_EQ(tree.getNumLeafNodes(), map.numLeafNodes());
+  const octomap::OcTreeNode* wall = tree.search(0.0, 5.1, 2.0);
+  ASSERT_NE(wall, nullptr);
+  EXPECT_TRUE(tree.isNodeOccupied(wall));
+  const octomap::OcTreeNode* air = tree.search(0.0, 2.5, 2.0);
+  ASSERT_NE(air, nullptr);
+  EXPECT_FALSE(tree.isNodeOccupied(air));
+  EXPECT_EQ(tree.search(0.0, 5.7, 2.0), nullptr);
+
+  // Bad data and a wrong resolution are rejected and leave the map as it was.
+  const std::size_t leaves = copy.numLeafNodes();
+  EXPECT_FALSE(copy.fromBinary(data, 0.1, &why));
+  EXPECT_NE(why.find("resolution"), std::string::npos) << why;
+  EXPECT_FALSE(copy.fromBinary(data.substr(0, data.size() / 2), 0.2, &why));
+  EXPECT_FALSE(copy.fromBinary(data + "xy", 0.2, &why));
+  EXPECT_FALSE(copy.fromBinary(std::string(64, '\xff'), 0.2, &why));
+  EXPECT_EQ(copy.numLeafNodes(), leaves);
+  // The empty tree round-trips too.
+  EXPECT_TRUE(copy.fromBinary(v::VolumetricMap(map.config()).toBinary(), 0.2, &why)) << why;
+  EXPECT_EQ(copy.exploredFraction(), 0.0);
+}
+
+TEST_F(WallFixture, ReinitialisationKeepsOccupiedAndFreesInFront) {
+  const std::vector<Eigen::Vector3d> occupied = map.occupiedVoxels(false);
+  ASSERT_GT(occupied.size(), 100u);
+  v::ReinitStats st = map.reinitialize(occupied, {T}, kCam);
+  EXPECT_EQ(st.occupied_voxels, occupied.size());
+  EXPECT_EQ(st.poses_used, 1u);
+  EXPECT_GT(st.rays, 0u);
+  EXPECT_GT(st.free_voxels, 100u);
+  for (const Eigen::Vector3d& p : occupied) {
+    ASSERT_EQ(map.state(p), v::VoxelState::kOccupied) << p.transpose();
+  }
+  EXPECT_EQ(map.state({0.0, 2.5, 2.0}), v::VoxelState::kFree);
+  EXPECT_EQ(map.state({0.0, 5.7, 2.0}), v::VoxelState::kUnknown);
+  EXPECT_EQ(map.state({3.5, 1.0, 2.0}), v::VoxelState::kUnknown);
+  EXPECT_GT(map.numFrontiers(), 0u);
+
+  // Shifted points (a loop-closure correction): the occupied voxels move with them.
+  std::vector<Eigen::Vector3d> moved = occupied;
+  for (auto& p : moved) p.y() += 0.4;
+  st = map.reinitialize(moved, {T}, c::PinholeCamera());
+  EXPECT_EQ(map.state({0.0, 5.5, 2.0}), v::VoxelState::kOccupied);
+  EXPECT_EQ(map.state({0.0, 4.5, 2.0}), v::VoxelState::kFree);
+  // A non-finite pose is skipped.
+  st = map.reinitialize(moved, {c::Transform(Eigen::Matrix4d::Constant(NAN))}, kCam);
+  EXPECT_EQ(st.poses_used, 0u);
+  EXPECT_EQ(map.state({0.0, 4.5, 2.0}), v::VoxelState::kUnknown);
+}
+
+TEST(VolumetricIntegration, FarPointsFreeUpToTheRangeWithoutHit) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.bbox.max_W.y() = 30.0;
+  cfg.max_range_m = 6.0;
+  v::VolumetricMap map(cfg);
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  v::IntegrationStats st;
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T, 9.1), kCam, T, &st));
+  EXPECT_EQ(st.pixels_far, st.pixels_used);
+  EXPECT_EQ(map.boxCounts().occupied, 0u);
+  EXPECT_EQ(map.state({0.0, 5.0, 2.0}), v::VoxelState::kFree);
+  EXPECT_EQ(map.state({0.0, 7.0, 2.0}), v::VoxelState::kUnknown);
+}
+
+TEST(VolumetricIntegration, FreeRaysOfPixelsWithoutDepthOnlyWhenEnabled) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  cv::Mat depth = planeDepth(kCam, T, 5.1);
+  depth.colRange(0, 80).setTo(std::numeric_limits<float>::quiet_NaN());  // left half: none
+  v::VolumetricMap off(cfg);
+  ASSERT_TRUE(off.integrateDepth(depth, kCam, T));
+  EXPECT_EQ(off.state({-1.5, 2.0, 2.0}), v::VoxelState::kUnknown);
+  cfg.free_no_depth_range_m = 3.0;
+  v::VolumetricMap on(cfg);
+  ASSERT_TRUE(on.integrateDepth(depth, kCam, T));
+  EXPECT_EQ(on.state({-1.5, 2.0, 2.0}), v::VoxelState::kFree);
+  EXPECT_EQ(on.state({-1.5, 4.0, 2.0}), v::VoxelState::kUnknown);  // beyond 3 m
+}
+
+TEST(VolumetricIntegration, BadInputIsRejectedWithAReason) {
+  v::VolumetricMap map(smallConfig());
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  const cv::Mat good = planeDepth(kCam, T, 5.1);
+  std::string why;
+  EXPECT_FALSE(map.integrateDepth(cv::Mat(), kCam, T, nullptr, &why));
+  EXPECT_NE(why.find("empty"), std::string::npos) << why;
+  EXPECT_FALSE(
+      map.integrateDepth(cv::Mat(60, 80, CV_32FC1, cv::Scalar(3.0)), kCam, T, nullptr, &why));
+  EXPECT_NE(why.find("80x60"), std::string::npos) << why;
+  cv::Mat as_double;
+  good.convertTo(as_double, CV_64F);
+  EXPECT_FALSE(map.integrateDepth(as_double, kCam, T, nullptr, &why));
+  EXPECT_NE(why.find("32FC1"), std::string::npos) << why;
+  c::Transform bad = T;
+  bad.translation().x() = std::nan("");
+  EXPECT_FALSE(map.integrateDepth(good, kCam, bad, nullptr, &why));
+  EXPECT_NE(why.find("pose"), std::string::npos) << why;
+  EXPECT_FALSE(map.integrateDepth(good, c::PinholeCamera(), T, nullptr, &why));
+  EXPECT_NE(why.find("camera"), std::string::npos) << why;
+  const cv::Mat nan(kCam.height(), kCam.width(), CV_32FC1,
+                    cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  EXPECT_FALSE(map.integrateDepth(nan, kCam, T, nullptr, &why));
+  EXPECT_NE(why.find("no valid depth"), std::string::npos) << why;
+  const cv::Mat inf(kCam.height(), kCam.width(), CV_32FC1,
+                    cv::Scalar(std::numeric_limits<float>::infinity()));
+  EXPECT_FALSE(map.integrateDepth(inf, kCam, T, nullptr, &why));
+  EXPECT_EQ(map.exploredFraction(), 0.0);  // untouched by all of the above
+  // Single infinite / negative pixels are skipped and counted.
+  cv::Mat some = good.clone();
+  some.at<float>(10, 10) = std::numeric_limits<float>::infinity();
+  some.at<float>(20, 20) = -1.0f;
+  v::IntegrationStats st;
+  EXPECT_TRUE(map.integrateDepth(some, kCam, T, &st, &why)) << why;
+  EXPECT_EQ(st.pixels_invalid, 2u);
+  EXPECT_EQ(map.state({0.0, 5.1, 2.0}), v::VoxelState::kOccupied);
+}
