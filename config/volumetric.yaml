@@ -1,0 +1,24 @@
+# volumetric_node parameters (docs/volumetric.md). Every value is checked at start-up; a
+# wrong one stops the node with the field's name. Omitted values keep the defaults shown here.
+resolution_m: 0.2          # leaf size; 16 M box voxels for the church box
+prob_hit: 0.7              # OctoMap sensor model (its defaults)
+prob_miss: 0.4
+clamping_min: 0.1192
+clamping_max: 0.971
+occupancy_threshold: 0.5
+max_range_m: 20.0          # rays cut here; farther points free the ray, no hit
+pixel_stride: 1            # every pixel (34 ms per 752x480 depth map, docs/benchmarks.md)
+free_no_depth_range_m: 0.0 # off: a NaN pixel is "not converged", not "nothing there"
+# The exploration box: set it to the scene's bounding_box (scenes/<scene>.yaml). Church:
+bbox:
+  min: [-32.0, -28.0, 0.0]
+  max: [32.0, 28.0, 36.0]
+frontiers:
+  max_cluster_extent_m: 4.0  # region growing within 2 m of the seed
+  min_cluster_voxels: 10     # smaller clusters are dropped as noise
+world_frame: world
+warn_period_s: 5.0
+publish_occupied: true     # octomap/occupied, built only when subscribed
+publish_frontiers: true    # octomap/frontiers, built only when subscribed
+marker_alpha: 0.8
+log_every_n: 20

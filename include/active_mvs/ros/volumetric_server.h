@@ -1,0 +1,77 @@
+/// \file
+/// VolumetricServer: volumetric_node, the volumetric map M of PAPER.md (sections III, IV.D,
+/// V.A) as a ROS node around volumetric::VolumetricMap.
+///
+/// Subscribes: `depth/depth_map` (DepthMap: integrated), `slam/keyframe_poses` (KeyframePoses:
+///             on loop_closure the map is re-initialised from the surfels),
+///             `surfel/surfels` (PointCloud2 with x y z ...: the latest is kept).
+/// Publishes:  `octomap/binary` (Octomap, latched, after every change), `octomap/occupied`
+///             (PointCloud2 of occupied voxel centres, when subscribed), `octomap/frontiers`
+///             (MarkerArray, one CUBE_LIST per frontier cluster, when subscribed).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include "active_mvs/DepthMap.h"
+#include "active_mvs/KeyframePoses.h"
+#include "active_mvs/volumetric/volumetric_map.h"
+
+namespace active_mvs {
+
+/// The volumetric node. Single-threaded (callbacks on the global queue).
+class VolumetricServer {
+ public:
+  struct Config {
+    volumetric::VolumetricMap::Config map;
+    std::string world_frame = "world";
+    double warn_period_s = 5.0;     ///< throttle of the bad-input warnings
+    double marker_alpha = 0.8;      ///< frontier marker opacity
+    bool publish_occupied = true;   ///< octomap/occupied (only built when subscribed)
+    bool publish_frontiers = true;  ///< octomap/frontiers (only built when subscribed)
+    int log_every_n = 20;           ///< INFO line every n integrated depth maps
+    bool isValid(std::string* why) const;
+  };
+
+  /// Loads and checks the parameters (logs the effective values); on an invalid value logs
+  /// the field and throws std::invalid_argument.
+  VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private);
+
+  const Config& config() const { return config_; }
+  const volumetric::VolumetricMap& map() const { return *map_; }
+
+ private:
+  void depthCallback(const DepthMapConstPtr& msg);
+  void posesCallback(const KeyframePosesConstPtr& msg);
+  void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
+  void reinitialize();
+  void publish(const ros::Time& stamp);
+
+  ros::NodeHandle nh_, nh_private_;
+  Config config_;
+  std::unique_ptr<volumetric::VolumetricMap> map_;
+  ros::Subscriber depth_sub_, poses_sub_, surfels_sub_;
+  ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_;
+
+  common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
+  std::vector<Eigen::Vector3d> surfel_points_W_;  ///< latest surfel positions
+  ros::Time surfels_stamp_;
+  bool have_surfels_ = false;
+  bool reinit_pending_ = false;  ///< loop closure waiting for newer surfels
+  ros::Time reinit_stamp_;
+  std::vector<common::Transform> reinit_poses_T_W_C_;
+
+  std::uint64_t integrated_ = 0;
+  std::uint64_t rejected_depth_maps_ = 0;
+  std::uint64_t rejected_pose_msgs_ = 0;
+  std::uint64_t rejected_surfel_msgs_ = 0;
+  std::uint64_t reinits_ = 0;
+  std::size_t last_marker_count_ = 0;
+};
+
+}  // namespace active_mvs

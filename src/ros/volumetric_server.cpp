@@ -1,0 +1,402 @@
+#include "active_mvs/ros/volumetric_server.h"
+
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <sstream>
+#include <stdexcept>
+
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include "active_mvs/Octomap.h"
+#include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/ros_params.h"
+
+namespace active_mvs {
+
+namespace {
+
+// Reads the x y z (float32) of every point of a PointCloud2; false with the reason if the
+// fields are missing or the sizes are inconsistent. Non-finite points are dropped.
+bool pointsFromCloud(const sensor_msgs::PointCloud2& cloud, std::vector<Eigen::Vector3d>* points,
+                     std::string* why) {
+  int offset[3] = {-1, -1, -1};
+  const char* names[3] = {"x", "y", "z"};
+  for (const auto& f : cloud.fields) {
+    for (int i = 0; i < 3; ++i) {
+      if (f.name != names[i]) continue;
+      if (f.datatype != sensor_msgs::PointField::FLOAT32 || f.count != 1) {
+        *why = std::string("field ") + names[i] + " is not one float32";
+        return false;
+      }
+      offset[i] = static_cast<int>(f.offset);
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (offset[i] < 0) {
+      *why = std::string("no field ") + names[i];
+      return false;
+    }
+    if (static_cast<std::uint64_t>(offset[i]) + 4 > cloud.point_step) {
+      *why = "field offset beyond point_step";
+      return false;
+    }
+  }
+  const std::uint64_t w = cloud.width, h = cloud.height;
+  if (w * h == 0) {
+    *why = "empty cloud";
+    return false;
+  }
+  if (static_cast<std::uint64_t>(cloud.row_step) < w * cloud.point_step ||
+      cloud.data.size() < static_cast<std::uint64_t>(cloud.row_step) * h) {
+    *why = "data shorter than width x height x point_step";
+    return false;
+  }
+  if (cloud.is_bigendian) {
+    *why = "big-endian clouds are not supported";
+    return false;
+  }
+  points->clear();
+  points->reserve(w * h);
+  for (std::uint64_t r = 0; r < h; ++r) {
+    for (std::uint64_t c = 0; c < w; ++c) {
+      const std::uint8_t* p = cloud.data.data() + r * cloud.row_step + c * cloud.point_step;
+      float v[3];
+      for (int i = 0; i < 3; ++i) std::memcpy(&v[i], p + offset[i], sizeof(float));
+      const Eigen::Vector3d q(v[0], v[1], v[2]);
+      if (q.allFinite()) points->push_back(q);
+    }
+  }
+  if (points->empty()) {
+    *why = "no finite point";
+    return false;
+  }
+  return true;
+}
+
+// A distinct colour per index (golden-ratio hues, full saturation).
+std_msgs::ColorRGBA colour(std::size_t i, double alpha) {
+  const double h = std::fmod(0.1 + 0.618033988749895 * static_cast<double>(i), 1.0) * 6.0;
+  const double x = 1.0 - std::abs(std::fmod(h, 2.0) - 1.0);
+  double r = 0, g = 0, b = 0;
+  switch (static_cast<int>(h)) {
+    case 0:
+      r = 1;
+      g = x;
+      break;
+    case 1:
+      r = x;
+      g = 1;
+      break;
+    case 2:
+      g = 1;
+      b = x;
+      break;
+    case 3:
+      g = x;
+      b = 1;
+      break;
+    case 4:
+      r = x;
+      b = 1;
+      break;
+    default:
+      r = 1;
+      b = x;
+      break;
+  }
+  std_msgs::ColorRGBA c;
+  c.r = static_cast<float>(r);
+  c.g = static_cast<float>(g);
+  c.b = static_cast<float>(b);
+  c.a = static_cast<float>(alpha);
+  return c;
+}
+
+}  // namespace
+
+bool VolumetricServer::Config::isValid(std::string* why) const {
+  if (!map.isValid(why)) return false;
+  if (world_frame.empty()) {
+    *why = "world_frame must not be empty";
+    return false;
+  }
+  if (!(warn_period_s >= 0.0)) {
+    *why = "warn_period_s must be >= 0";
+    return false;
+  }
+  if (!(marker_alpha >= 0.0 && marker_alpha <= 1.0)) {
+    *why = "marker_alpha must be in [0, 1]";
+    return false;
+  }
+  if (log_every_n < 1) {
+    *why = "log_every_n must be >= 1";
+    return false;
+  }
+  return true;
+}
+
+VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
+    : nh_(nh), nh_private_(nh_private) {
+  Config& c = config_;
+  auto& m = c.map;
+  const ros::NodeHandle& p = nh_private_;
+  try {
+    ros_params::read(p, "world_frame", &c.world_frame);
+    ros_params::read(p, "warn_period_s", &c.warn_period_s);
+    ros_params::read(p, "marker_alpha", &c.marker_alpha);
+    ros_params::read(p, "publish_occupied", &c.publish_occupied);
+    ros_params::read(p, "publish_frontiers", &c.publish_frontiers);
+    ros_params::read(p, "log_every_n", &c.log_every_n);
+    ros_params::read(p, "resolution_m", &m.resolution_m);
+    ros_params::read(p, "prob_hit", &m.prob_hit);
+    ros_params::read(p, "prob_miss", &m.prob_miss);
+    ros_params::read(p, "clamping_min", &m.clamping_min);
+    ros_params::read(p, "clamping_max", &m.clamping_max);
+    ros_params::read(p, "occupancy_threshold", &m.occupancy_threshold);
+    ros_params::read(p, "max_range_m", &m.max_range_m);
+    ros_params::readVector3(p, "bbox/min", &m.bbox.min_W);
+    ros_params::readVector3(p, "bbox/max", &m.bbox.max_W);
+    ros_params::read(p, "pixel_stride", &m.pixel_stride);
+    ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
+    ros_params::read(p, "frontiers/max_cluster_extent_m", &m.max_cluster_extent_m);
+    std::uint32_t min_cluster = static_cast<std::uint32_t>(m.min_cluster_voxels);
+    ros_params::readUnsigned(p, "frontiers/min_cluster_voxels", &min_cluster);
+    m.min_cluster_voxels = min_cluster;
+  } catch (const std::invalid_argument& ex) {
+    ROS_FATAL_STREAM("volumetric_node: " << ex.what());
+    throw;
+  }
+  std::string why;
+  if (!c.isValid(&why)) {
+    ROS_FATAL_STREAM("volumetric_node: invalid parameter: " << why);
+    throw std::invalid_argument(why);
+  }
+  map_ = std::make_unique<volumetric::VolumetricMap>(m);
+  const volumetric::StateCounts box = map_->boxCounts();
+  ROS_INFO_STREAM("volumetric_node: resolution "
+                  << m.resolution_m << " m, hit/miss " << m.prob_hit << "/" << m.prob_miss
+                  << ", clamping [" << m.clamping_min << ", " << m.clamping_max << "], threshold "
+                  << m.occupancy_threshold << ", max range " << m.max_range_m << " m, stride "
+                  << m.pixel_stride << " px, free rays without depth "
+                  << (m.free_no_depth_range_m > 0.0
+                          ? "up to " + std::to_string(m.free_no_depth_range_m) + " m"
+                          : std::string("off"))
+                  << "; box [" << m.bbox.min_W.transpose() << "] - [" << m.bbox.max_W.transpose()
+                  << "] (" << box.total() << " voxels); clusters <= " << m.max_cluster_extent_m
+                  << " m, >= " << m.min_cluster_voxels << " voxels");
+
+  binary_pub_ = nh_.advertise<Octomap>("octomap/binary", 1, true);
+  occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("octomap/occupied", 1);
+  frontiers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("octomap/frontiers", 1);
+  depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
+  poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);
+  surfels_sub_ = nh_.subscribe("surfel/surfels", 2, &VolumetricServer::surfelsCallback, this);
+  publish(ros::Time::now());  // the empty map, so that the planner starts from something
+}
+
+void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
+  std::string why;
+  common::PinholeCamera camera;
+  common::Transform T_W_C;
+  bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &camera, &why) &&
+            ros_conv::transformFromPose(msg->pose, &T_W_C, &why);
+  cv::Mat depth;
+  if (ok) {
+    const sensor_msgs::Image& img = msg->depth;
+    if (img.encoding != sensor_msgs::image_encodings::TYPE_32FC1) {
+      why = "depth encoding is '" + img.encoding + "', not 32FC1";
+      ok = false;
+    } else if (img.width == 0 || img.height == 0) {
+      why = "empty depth image";
+      ok = false;
+    } else if (img.step < img.width * 4u ||
+               img.data.size() < static_cast<std::size_t>(img.step) * img.height) {
+      why = "depth image data shorter than its size";
+      ok = false;
+    } else {
+      try {
+        depth = cv_bridge::toCvCopy(img)->image;
+      } catch (const std::exception& e) {
+        why = std::string("depth conversion failed: ") + e.what();
+        ok = false;
+      }
+    }
+  }
+  volumetric::IntegrationStats st;
+  if (ok) {
+    try {
+      ok = map_->integrateDepth(depth, camera, T_W_C, &st, &why);
+    } catch (const std::exception& e) {  // e.g. bad_alloc: keep the node and its map
+      why = std::string("integration failed: ") + e.what();
+      ok = false;
+    }
+  }
+  if (!ok) {
+    ++rejected_depth_maps_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                             "volumetric_node: rejected depth map of keyframe "
+                                 << msg->keyframe_id << ": " << why << " (" << rejected_depth_maps_
+                                 << " rejected so far)");
+    return;
+  }
+  last_camera_ = camera;
+  ++integrated_;
+  if (integrated_ % static_cast<std::uint64_t>(config_.log_every_n) == 1 ||
+      config_.log_every_n == 1) {
+    ROS_INFO_STREAM("volumetric_node: depth map "
+                    << integrated_ << " (keyframe " << msg->keyframe_id << "): " << st.rays
+                    << " rays, " << st.changed_in_box << " voxels changed, "
+                    << st.raycast_ms + st.update_ms << " ms (+ frontiers " << st.frontier_ms
+                    << " ms); explored " << 100.0 * map_->exploredFraction() << " %, "
+                    << map_->numFrontiers() << " frontier voxels");
+  }
+  publish(msg->header.stamp);
+}
+
+void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
+  if (!msg->loop_closure) return;  // only loop closures re-initialise (PAPER.md IV.D)
+  if (msg->ids.size() != msg->poses.size()) {
+    ++rejected_pose_msgs_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                             "volumetric_node: rejected keyframe poses: "
+                                 << msg->ids.size() << " ids, " << msg->poses.size() << " poses ("
+                                 << rejected_pose_msgs_ << " rejected so far)");
+    return;
+  }
+  std::vector<common::Transform> poses;
+  std::size_t bad = 0;
+  for (const auto& pose : msg->poses) {
+    common::Transform T;
+    std::string why;
+    if (ros_conv::transformFromPose(pose, &T, &why)) {
+      poses.push_back(T);
+    } else {
+      ++bad;
+    }
+  }
+  if (bad > 0) {
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                             "volumetric_node: skipped " << bad << " invalid keyframe poses");
+  }
+  if (poses.empty()) {
+    ++rejected_pose_msgs_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                             "volumetric_node: loop closure without a valid pose ignored ("
+                                 << rejected_pose_msgs_ << " rejected so far)");
+    return;
+  }
+  reinit_poses_T_W_C_ = std::move(poses);
+  reinit_stamp_ = msg->header.stamp;
+  reinit_pending_ = true;
+  // The surfels deformed by this loop closure are those stamped at or after it.
+  if (have_surfels_ && surfels_stamp_ >= reinit_stamp_) {
+    reinitialize();
+  } else {
+    ROS_INFO_STREAM("volumetric_node: loop closure at " << reinit_stamp_
+                                                        << ": waiting for the deformed surfels");
+  }
+}
+
+void VolumetricServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
+  std::vector<Eigen::Vector3d> points;
+  std::string why;
+  if (!pointsFromCloud(*msg, &points, &why)) {
+    ++rejected_surfel_msgs_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: rejected surfels: "
+                                                        << why << " (" << rejected_surfel_msgs_
+                                                        << " rejected so far)");
+    return;
+  }
+  surfel_points_W_ = std::move(points);
+  surfels_stamp_ = msg->header.stamp;
+  have_surfels_ = true;
+  if (reinit_pending_ && surfels_stamp_ >= reinit_stamp_) reinitialize();
+}
+
+void VolumetricServer::reinitialize() {
+  reinit_pending_ = false;
+  volumetric::ReinitStats st;
+  try {
+    st = map_->reinitialize(surfel_points_W_, reinit_poses_T_W_C_, last_camera_);
+  } catch (const std::exception& e) {
+    ROS_ERROR_STREAM("volumetric_node: re-initialisation failed: " << e.what());
+    return;
+  }
+  ++reinits_;
+  ROS_INFO_STREAM("volumetric_node: re-initialised from "
+                  << st.points_used << " surfels (" << st.occupied_voxels
+                  << " occupied voxels) and " << st.poses_used << " poses: " << st.rays
+                  << " coarse rays (" << st.rays_blocked << " blocked), " << st.free_voxels
+                  << " free voxels, " << st.ms << " ms");
+  publish(surfels_stamp_);
+}
+
+void VolumetricServer::publish(const ros::Time& stamp) {
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = config_.world_frame;
+  Octomap msg;
+  msg.header = header;
+  msg.binary = true;
+  msg.id = "OcTree";
+  msg.resolution = config_.map.resolution_m;
+  const std::string data = map_->toBinary();
+  msg.data.resize(data.size());
+  if (!data.empty()) std::memcpy(msg.data.data(), data.data(), data.size());
+  binary_pub_.publish(msg);
+
+  if (config_.publish_occupied && occupied_pub_.getNumSubscribers() > 0) {
+    const std::vector<Eigen::Vector3d> pts = map_->occupiedVoxels(false);
+    sensor_msgs::PointCloud2 cloud;
+    cloud.header = header;
+    sensor_msgs::PointCloud2Modifier mod(cloud);
+    mod.setPointCloud2FieldsByString(1, "xyz");
+    mod.resize(pts.size());
+    sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z");
+    for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz) {
+      *ix = static_cast<float>(pts[i].x());
+      *iy = static_cast<float>(pts[i].y());
+      *iz = static_cast<float>(pts[i].z());
+    }
+    occupied_pub_.publish(cloud);
+  }
+
+  if (config_.publish_frontiers && frontiers_pub_.getNumSubscribers() > 0) {
+    const std::vector<volumetric::FrontierCluster> clusters = map_->frontierClusters();
+    visualization_msgs::MarkerArray array;
+    visualization_msgs::Marker clear;
+    clear.header = header;
+    clear.ns = "frontiers";
+    clear.action = visualization_msgs::Marker::DELETEALL;
+    array.markers.push_back(clear);
+    const double s = config_.map.resolution_m;
+    for (std::size_t i = 0; i < clusters.size(); ++i) {
+      visualization_msgs::Marker mk;
+      mk.header = header;
+      mk.ns = "frontiers";
+      mk.id = static_cast<int>(i);
+      mk.type = visualization_msgs::Marker::CUBE_LIST;
+      mk.action = visualization_msgs::Marker::ADD;
+      mk.pose.orientation.w = 1.0;
+      mk.scale.x = mk.scale.y = mk.scale.z = s;
+      mk.color = colour(i, config_.marker_alpha);
+      mk.points.reserve(clusters[i].voxels_W.size());
+      for (const Eigen::Vector3d& p : clusters[i].voxels_W) {
+        geometry_msgs::Point q;
+        q.x = p.x();
+        q.y = p.y();
+        q.z = p.z();
+        mk.points.push_back(q);
+      }
+      array.markers.push_back(mk);
+    }
+    last_marker_count_ = clusters.size();
+    frontiers_pub_.publish(array);
+  }
+}
+
+}  // namespace active_mvs

@@ -1,0 +1,250 @@
+// rostest of volumetric_node: publishes depth maps of a wall at y = 5.1 m (analytic, small
+// camera), reads octomap/binary back with OctoMap and checks free / occupied / unknown at
+// known points, checks the frontier markers, sends malformed depth maps, poses and surfels
+// (the node must survive and keep its map), then a loop closure with surfels of a moved wall
+// (the map must be re-initialised from them).
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <sstream>
+
+#include <cv_bridge/cv_bridge.h>
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include "active_mvs/DepthMap.h"
+#include "active_mvs/KeyframePoses.h"
+#include "active_mvs/Octomap.h"
+#include "active_mvs/ros/conversions.h"
+
+namespace c = active_mvs::common;
+
+namespace {
+
+const c::PinholeCamera kCam = c::PinholeCamera::fromHorizontalFov(160, 120, M_PI / 2.0);
+
+c::Transform lookingAlongY(const Eigen::Vector3d& c_W) {
+  c::Transform T = c::Transform::Identity();
+  T.linear().col(0) = Eigen::Vector3d::UnitX();
+  T.linear().col(1) = -Eigen::Vector3d::UnitZ();
+  T.linear().col(2) = Eigen::Vector3d::UnitY();
+  T.translation() = c_W;
+  return T;
+}
+
+cv::Mat wallDepth(const c::Transform& T_W_C, double wall_y) {
+  cv::Mat d(kCam.height(), kCam.width(), CV_32FC1);
+  for (int y = 0; y < d.rows; ++y) {
+    for (int x = 0; x < d.cols; ++x) {
+      const Eigen::Vector3d ray = T_W_C.linear() * kCam.unproject(Eigen::Vector2d(x, y), 1.0);
+      const double s = (wall_y - T_W_C.translation().y()) / ray.y();
+      d.at<float>(y, x) = s > 0 ? static_cast<float>(s) : std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  return d;
+}
+
+active_mvs::DepthMap depthMsg(std::uint32_t id, const c::Transform& T, const cv::Mat& depth) {
+  active_mvs::DepthMap m;
+  m.header.stamp = ros::Time(1.0 + id);
+  m.header.frame_id = "world";
+  m.keyframe_id = id;
+  m.pose = active_mvs::ros_conv::poseFromTransform(T);
+  m.camera_info = active_mvs::ros_conv::cameraInfoFromCamera(kCam, m.header);
+  m.depth =
+      *cv_bridge::CvImage(m.header, sensor_msgs::image_encodings::TYPE_32FC1, depth).toImageMsg();
+  return m;
+}
+
+bool waitFor(const std::function<bool()>& done, double timeout_s) {
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
+  while (ros::ok() && !done() && ros::WallTime::now() < deadline) {
+    ros::spinOnce();
+    ros::WallDuration(0.01).sleep();
+  }
+  return done();
+}
+
+// 0 unknown, 1 free, 2 occupied in a tree read from the message.
+int stateAt(const octomap::OcTree& tree, double x, double y, double z) {
+  const octomap::OcTreeNode* n = tree.search(x, y, z);
+  if (n == nullptr) return 0;
+  return tree.isNodeOccupied(n) ? 2 : 1;
+}
+
+std::unique_ptr<octomap::OcTree> readTree(const active_mvs::Octomap& msg) {
+  EXPECT_TRUE(msg.binary);
+  EXPECT_EQ(msg.id, "OcTree");
+  auto tree = std::make_unique<octomap::OcTree>(msg.resolution);
+  if (msg.data.empty()) return tree;
+  std::string data(reinterpret_cast<const char*>(msg.data.data()), msg.data.size());
+  std::istringstream s(data);
+  tree->readBinaryData(s);
+  EXPECT_FALSE(s.fail());
+  return tree;
+}
+
+sensor_msgs::PointCloud2 wallSurfels(double wall_y, const ros::Time& stamp) {
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header.stamp = stamp;
+  cloud.header.frame_id = "world";
+  sensor_msgs::PointCloud2Modifier mod(cloud);
+  mod.setPointCloud2Fields(
+      9, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
+      sensor_msgs::PointField::FLOAT32, "normal_x", 1, sensor_msgs::PointField::FLOAT32, "normal_y",
+      1, sensor_msgs::PointField::FLOAT32, "normal_z", 1, sensor_msgs::PointField::FLOAT32, "rgb",
+      1, sensor_msgs::PointField::FLOAT32, "radius", 1, sensor_msgs::PointField::FLOAT32, "weight",
+      1, sensor_msgs::PointField::FLOAT32);
+  std::vector<Eigen::Vector3f> pts;
+  for (double x = -3.5; x <= 3.5; x += 0.1) {
+    for (double z = 0.1; z <= 3.9; z += 0.1) pts.emplace_back(x, wall_y, z);
+  }
+  mod.resize(pts.size());
+  sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z"),
+      inz(cloud, "normal_y"), iw(cloud, "weight");
+  for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz, ++inz, ++iw) {
+    *ix = pts[i].x();
+    *iy = pts[i].y();
+    *iz = pts[i].z();
+    *inz = -1.f;
+    *iw = 0.5f;
+  }
+  return cloud;
+}
+
+}  // namespace
+
+TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
+  ros::NodeHandle nh;
+  active_mvs::OctomapConstPtr last;
+  int maps = 0;
+  visualization_msgs::MarkerArrayConstPtr markers;
+  ros::Subscriber map_sub = nh.subscribe<active_mvs::Octomap>(
+      "octomap/binary", 10, [&](const active_mvs::OctomapConstPtr& m) {
+        last = m;
+        ++maps;
+      });
+  ros::Subscriber marker_sub = nh.subscribe<visualization_msgs::MarkerArray>(
+      "octomap/frontiers", 10,
+      [&](const visualization_msgs::MarkerArrayConstPtr& m) { markers = m; });
+  ros::Publisher depth_pub = nh.advertise<active_mvs::DepthMap>("depth/depth_map", 10);
+  ros::Publisher poses_pub = nh.advertise<active_mvs::KeyframePoses>("slam/keyframe_poses", 10);
+  ros::Publisher surfel_pub = nh.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 10);
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return depth_pub.getNumSubscribers() > 0 && poses_pub.getNumSubscribers() > 0 &&
+               surfel_pub.getNumSubscribers() > 0 && map_sub.getNumPublishers() > 0 &&
+               marker_sub.getNumPublishers() > 0 && maps > 0;
+      },
+      20.0));
+  ros::WallDuration(0.3).sleep();  // let the node see the marker subscription
+  ros::spinOnce();
+
+  // The latched empty map first.
+  ASSERT_TRUE(last);
+  EXPECT_NEAR(last->resolution, 0.2, 1e-12);
+
+  // Three views of the wall.
+  const std::vector<c::Transform> views = {lookingAlongY({0.0, 0.0, 2.0}),
+                                           lookingAlongY({1.5, 0.5, 2.0}),
+                                           lookingAlongY({-1.5, 0.5, 1.5})};
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const int before = maps;
+    depth_pub.publish(depthMsg(i, views[i], wallDepth(views[i], 5.1)));
+    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "depth map " << i;
+  }
+  {
+    auto tree = readTree(*last);
+    EXPECT_EQ(stateAt(*tree, 0.0, 2.5, 2.0), 1);
+    EXPECT_EQ(stateAt(*tree, 1.0, 4.5, 2.5), 1);
+    EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 2);
+    EXPECT_EQ(stateAt(*tree, 2.0, 5.1, 1.0), 2);
+    EXPECT_EQ(stateAt(*tree, 0.0, 5.7, 2.0), 0);
+    EXPECT_EQ(stateAt(*tree, -3.9, 0.2, 3.9), 0);  // outside every frustum
+  }
+  ASSERT_TRUE(waitFor([&] { return markers && markers->markers.size() > 1; }, 5.0));
+  std::size_t cubes = 0;
+  for (const auto& m : markers->markers) {
+    if (m.action != visualization_msgs::Marker::ADD) continue;
+    EXPECT_EQ(m.type, visualization_msgs::Marker::CUBE_LIST);
+    EXPECT_FALSE(m.points.empty());
+    cubes += m.points.size();
+  }
+  EXPECT_GT(cubes, 20u);
+
+  // Malformed depth maps: none may change the map; the node must stay alive.
+  const int before_bad = maps;
+  {
+    active_mvs::DepthMap m = depthMsg(10, views[0], wallDepth(views[0], 5.1));
+    cv::Mat small(60, 80, CV_32FC1, cv::Scalar(3.0));
+    m.depth = *cv_bridge::CvImage(m.header, "32FC1", small).toImageMsg();  // size mismatch
+    depth_pub.publish(m);
+    m = depthMsg(11, views[0], wallDepth(views[0], 3.1));
+    m.pose.position.x = std::numeric_limits<double>::quiet_NaN();  // NaN pose
+    depth_pub.publish(m);
+    m = depthMsg(12, views[0], wallDepth(views[0], 3.1));
+    m.depth = sensor_msgs::Image();  // empty
+    m.depth.encoding = "32FC1";
+    depth_pub.publish(m);
+    m = depthMsg(13, views[0], wallDepth(views[0], 3.1));
+    m.depth.data.resize(m.depth.data.size() / 2);  // truncated
+    depth_pub.publish(m);
+    m = depthMsg(14, views[0], wallDepth(views[0], 3.1));
+    m.depth.encoding = "16UC1";
+    depth_pub.publish(m);
+    m = depthMsg(15, views[0],
+                 cv::Mat(kCam.height(), kCam.width(), CV_32FC1,
+                         cv::Scalar(std::numeric_limits<float>::quiet_NaN())));  // no depth
+    depth_pub.publish(m);
+    active_mvs::KeyframePoses bad_poses;
+    bad_poses.loop_closure = true;
+    bad_poses.ids = {1, 2};
+    bad_poses.poses.resize(1);
+    poses_pub.publish(bad_poses);
+    sensor_msgs::PointCloud2 bad_cloud = wallSurfels(6.1, ros::Time(200.0));
+    bad_cloud.data.resize(7);
+    surfel_pub.publish(bad_cloud);
+  }
+  waitFor([] { return false; }, 1.0);
+  EXPECT_EQ(maps, before_bad) << "a malformed input changed the map";
+  {
+    const int before = maps;
+    const c::Transform T = lookingAlongY({0.5, 1.0, 2.5});
+    depth_pub.publish(depthMsg(20, T, wallDepth(T, 5.1)));
+    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "node dead after bad input";
+    auto tree = readTree(*last);
+    EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 2);  // the map was kept
+    EXPECT_EQ(stateAt(*tree, 0.0, 3.05, 2.0), 1);
+  }
+
+  // Loop closure: the wall moved to y = 6.1 in the deformed surfels.
+  {
+    const int before = maps;
+    surfel_pub.publish(wallSurfels(6.1, ros::Time(100.0)));
+    active_mvs::KeyframePoses poses;
+    poses.header.stamp = ros::Time(99.0);
+    poses.loop_closure = true;
+    poses.ids = {0, 1, 2};
+    for (const auto& T : views) poses.poses.push_back(active_mvs::ros_conv::poseFromTransform(T));
+    poses_pub.publish(poses);
+    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "no re-initialisation";
+    auto tree = readTree(*last);
+    EXPECT_EQ(stateAt(*tree, 0.0, 6.1, 2.0), 2);
+    EXPECT_EQ(stateAt(*tree, 1.0, 6.1, 3.0), 2);
+    EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 1);  // the old wall is free now
+    EXPECT_EQ(stateAt(*tree, 0.0, 3.0, 2.0), 1);
+    EXPECT_EQ(stateAt(*tree, 0.0, 6.9, 2.0), 0);
+  }
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "volumetric_node_test");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}
