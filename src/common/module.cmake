@@ -5,6 +5,7 @@ add_library(active_mvs_common
   src/common/se3.cpp
   src/common/image.cpp
   src/common/mvs_heuristics.cpp
+  src/common/ply.cpp
 )
 target_include_directories(active_mvs_common PUBLIC include)
 target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS})
@@ -19,6 +20,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_se3.cpp
     test/unit/common/test_image.cpp
     test/unit/common/test_mvs_heuristics.cpp
+    test/unit/common/test_ply.cpp
   )
   target_link_libraries(test_common active_mvs_common gtest_main gtest)
 endif()

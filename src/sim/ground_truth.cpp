@@ -2,10 +2,11 @@
 #include <sys/stat.h>
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
 
+#include "active_mvs/common/ply.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
@@ -26,11 +27,6 @@ bool makeDirs(const std::string& dir) {
   }
   struct stat st;
   return stat(dir.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
-}
-
-template <typename T>
-void put(std::ofstream& out, T v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof(T));  // little-endian host (x86-64)
 }
 
 }  // namespace
@@ -150,43 +146,31 @@ bool exportGroundTruth(const Scene& scene, const std::string& out_dir, double sp
   const TriangleSoup soup = mergeMeshes(scene, {MeshRole::kTarget});
   if (soup.indices.empty()) return fail("export: the scene has no target triangles");
   {
-    const std::string path = out_dir + "/target_mesh.ply";
-    std::ofstream out(path, std::ios::binary);
-    if (!out) return fail("export: cannot write '" + path + "'");
-    out << "ply\nformat binary_little_endian 1.0\ncomment active_mvs ground truth: " << scene.name
-        << " target structure, world frame, metres\nelement vertex " << soup.positions_W.size()
-        << "\nproperty float x\nproperty float y\nproperty float z\nelement face "
-        << soup.indices.size() / 3 << "\nproperty list uchar int vertex_indices\nend_header\n";
-    for (const Eigen::Vector3f& p : soup.positions_W) {
-      put(out, p.x());
-      put(out, p.y());
-      put(out, p.z());
-    }
-    for (std::size_t t = 0; t < soup.indices.size(); t += 3) {
-      put(out, static_cast<std::uint8_t>(3));
-      for (int k = 0; k < 3; ++k) put(out, static_cast<std::int32_t>(soup.indices[t + k]));
-    }
-    if (!out) return fail("export: error writing '" + path + "'");
+    common::PlyData mesh;
+    mesh.comments.push_back("active_mvs ground truth: " + scene.name +
+                            " target structure, world frame, metres");
+    mesh.positions = soup.positions_W;
+    for (std::size_t t = 0; t + 2 < soup.indices.size(); t += 3)
+      mesh.triangles.push_back({soup.indices[t], soup.indices[t + 1], soup.indices[t + 2]});
+    std::string reason;
+    if (!common::writePly(out_dir + "/target_mesh.ply", mesh, &reason))
+      return fail("export: " + reason);
   }
   {
     SurfaceSample sample = sampleTargetSurface(scene, spacing_m);
     const std::size_t all = sample.points_W.size();
     std::string reason;
     if (!filterVisibleSamples(scene, &sample, &reason)) return fail("export: " + reason);
-    const std::string path = out_dir + "/target_points.ply";
-    std::ofstream out(path, std::ios::binary);
-    if (!out) return fail("export: cannot write '" + path + "'");
-    out << "ply\nformat binary_little_endian 1.0\ncomment active_mvs ground truth: " << scene.name
-        << " target surface sample, spacing " << spacing_m << " m, " << sample.points_W.size()
-        << " of " << all << " samples visible from outside\nelement vertex "
-        << sample.points_W.size()
-        << "\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty "
-           "float ny\nproperty float nz\nend_header\n";
-    for (std::size_t i = 0; i < sample.points_W.size(); ++i) {
-      for (int k = 0; k < 3; ++k) put(out, sample.points_W[i][k]);
-      for (int k = 0; k < 3; ++k) put(out, sample.normals_W[i][k]);
-    }
-    if (!out) return fail("export: error writing '" + path + "'");
+    common::PlyData points;
+    std::ostringstream comment;
+    comment << "active_mvs ground truth: " << scene.name << " target surface sample, spacing "
+            << spacing_m << " m, " << sample.points_W.size() << " of " << all
+            << " samples visible from outside";
+    points.comments.push_back(comment.str());
+    points.positions = std::move(sample.points_W);
+    points.normals = std::move(sample.normals_W);
+    if (!common::writePly(out_dir + "/target_points.ply", points, &reason))
+      return fail("export: " + reason);
   }
   return true;
 }

@@ -1,0 +1,58 @@
+/// \file
+/// The reconstruction metrics of the paper (DESIGN.md, Metrics): accuracy, the mean
+/// distance from the reconstructed model to the ground-truth surface, and completeness, the
+/// share of ground-truth surface points within a threshold of the reconstruction; plus the
+/// precision / recall / F-score per threshold of Tanks and Temples (Knapitsch et al. 2017).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "active_mvs/common/ply.h"
+
+namespace active_mvs {
+namespace eval {
+
+struct EvalConfig {
+  std::vector<double> thresholds_m{0.05, 0.10, 0.15};  ///< completeness thresholds (paper)
+  double cell_m = 0.2;                                 ///< grid cell of the distance queries
+  double max_distance_m = 10.0;  ///< distances are searched up to this; farther = this value
+  /// > 0: a model mesh is sampled by area at this spacing for the accuracy (its vertices
+  /// are used as they are when 0 or when the model has no triangles).
+  double model_sample_spacing_m = 0.0;
+  int num_threads = 2;
+  bool isValid(std::string* why = nullptr) const;
+};
+
+struct ModelMetrics {
+  std::size_t model_points = 0;  ///< points of the model the accuracy is computed over
+  std::size_t gt_points = 0;
+  double accuracy_mean_m = 0.0;  ///< mean model -> ground truth distance (the paper's accuracy)
+  double accuracy_median_m = 0.0;
+  double accuracy_rms_m = 0.0;
+  std::vector<double> thresholds_m;
+  std::vector<double> completeness_pct;  ///< ground truth within threshold of the model (recall)
+  std::vector<double> precision_pct;     ///< model within threshold of the ground truth
+  std::vector<double> fscore_pct;
+};
+
+/// Samples a mesh uniformly by area, about one point per spacing^2 (deterministic), plus
+/// its vertices.
+std::vector<Eigen::Vector3f> sampleMesh(const common::PlyData& mesh, double spacing_m);
+
+/// Metrics of `model` (points, or a mesh: distances then go to its triangles) against the
+/// ground truth: the target surface mesh `gt_mesh` (accuracy is measured to its triangles;
+/// to gt_points if it has none) and the dense sample `gt_points` (completeness). False (and
+/// why) for an empty model or ground truth or a bad config.
+bool evaluateModel(const common::PlyData& model, const common::PlyData& gt_mesh,
+                   const common::PlyData& gt_points, const EvalConfig& config,
+                   ModelMetrics* metrics, std::string* why);
+
+/// The metrics as one JSON object (completeness keyed by threshold in cm: "completeness_10cm_pct").
+std::string toJson(const ModelMetrics& m);
+
+/// The metrics as `key=value` pairs for a bench line.
+std::string toKeyValues(const ModelMetrics& m);
+
+}  // namespace eval
+}  // namespace active_mvs

@@ -1,0 +1,26 @@
+# Module `eval`: the paper's reconstruction metrics (accuracy, completeness at 5/10/15 cm,
+# precision and F-score) of a model against a scene's ground truth. No ROS.
+find_package(Threads REQUIRED)
+add_library(active_mvs_eval
+  src/eval/surface_distance.cpp
+  src/eval/metrics.cpp
+)
+target_include_directories(active_mvs_eval PUBLIC include)
+target_link_libraries(active_mvs_eval PUBLIC active_mvs_common Threads::Threads)
+target_compile_options(active_mvs_eval PRIVATE -O3)
+
+# Tool: eval_model MODEL.ply GT_DIR [--json OUT.json]
+add_executable(eval_model src/eval/eval_model_main.cpp)
+target_link_libraries(eval_model active_mvs_eval)
+install(TARGETS active_mvs_eval eval_model
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_eval
+    test/unit/eval/test_surface_distance.cpp
+    test/unit/eval/test_metrics.cpp
+  )
+  target_link_libraries(test_eval active_mvs_eval gtest_main gtest)
+endif()
