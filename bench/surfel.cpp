@@ -1,0 +1,139 @@
+// scripts/bench surfel [--stride N] [--threads N] [--target_surfels N] [--timed N]
+//                      [--sigma_rel S]
+// Surfel fusion speed and accuracy: synthetic 752x480 depth maps (90 degree FOV) of a long
+// wall, 10 m away, the camera moving 4 m sideways per frame (yaw alternating +-8 degrees),
+// 1 % depth noise, 30 % of 16x16 blocks flagged interpolated. The map is filled until it
+// holds target_surfels, then `timed` more frames are fused and timed (median). Last line:
+// `surfel: fuse_ms=<median> surfels=<n> rms_to_plane_m=<...> ...`.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "active_mvs/surfel/surfel_map.h"
+#include "active_mvs/surfel/synthetic_frames.h"
+
+namespace c = active_mvs::common;
+namespace s = active_mvs::surfel;
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  s::SurfelMap::Config cfg;
+  std::size_t target = 1000000;
+  int timed = 15;
+  double sigma_rel = 0.01;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    const char* v = argv[i + 1];
+    if (a == "--stride")
+      cfg.stride_px = std::atoi(v);
+    else if (a == "--threads")
+      cfg.num_threads = std::atoi(v);
+    else if (a == "--target_surfels")
+      target = std::strtoull(v, nullptr, 10);
+    else if (a == "--timed")
+      timed = std::atoi(v);
+    else if (a == "--sigma_rel")
+      sigma_rel = std::atof(v);
+    else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  std::string why;
+  if (!cfg.isValid(&why)) {
+    std::fprintf(stderr, "bad option: %s\n", why.c_str());
+    return 2;
+  }
+  s::SurfelMap map(cfg);
+  const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(752, 480, M_PI / 2);
+  s::SyntheticRect wall;
+  wall.origin_W = Eigen::Vector3d(-50, 0, -20);
+  wall.axis_u_W = Eigen::Vector3d(2000, 0, 0);
+  wall.axis_v_W = Eigen::Vector3d(0, 0, 50);
+  s::SyntheticNoise noise;
+  noise.sigma_rel = sigma_rel;
+  noise.interpolated_fraction = 0.3;
+  noise.seed = 11;
+  std::vector<double> fuse_ms;
+  std::vector<double> phase_ms[4];
+  std::size_t measurements = 0, fused = 0, created = 0;
+  int frame = 0;
+  int timed_done = 0;
+  const int max_frames = 2000;
+  while (timed_done < timed && frame < max_frames) {
+    const double x = 4.0 * frame;
+    const double yaw = (frame % 2 ? 8.0 : -8.0) * M_PI / 180.0;
+    const Eigen::Vector3d c_W(x, -10, 5);
+    const Eigen::Vector3d target_W = c_W + Eigen::Vector3d(std::sin(yaw), std::cos(yaw), -0.1);
+    const s::DepthFrame f =
+        s::renderSyntheticFrame(cam, s::lookAtTarget(c_W, target_W), {wall}, noise, frame, frame);
+    const bool timing = map.size() >= target;
+    const auto t0 = std::chrono::steady_clock::now();
+    const s::FuseStats st = map.fuse(f, &why);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!st.accepted) {
+      std::fprintf(stderr, "frame %d rejected: %s\n", frame, why.c_str());
+      return 1;
+    }
+    if (timing) {
+      fuse_ms.push_back(ms);
+      measurements += st.measurements;
+      fused += st.fused;
+      created += st.created;
+      ++timed_done;
+      std::printf(
+          "frame %3d: %7.2f ms (measure %.1f, project %.1f, associate %.1f, update %.1f), "
+          "%zu surfels, %zu measurements, %zu fused, %zu created, %zu redundant, "
+          "%zu removed\n",
+          frame, ms, st.measure_ms, st.project_ms, st.associate_ms, st.update_ms, map.size(),
+          st.measurements, st.fused, st.created, st.redundant, st.removed);
+      const double phases[4] = {st.measure_ms, st.project_ms, st.associate_ms, st.update_ms};
+      for (int k = 0; k < 4; ++k) phase_ms[k].push_back(phases[k]);
+    }
+    ++frame;
+  }
+  double sum2 = 0.0, sum2_multi = 0.0;
+  std::size_t n_multi = 0;
+  map.forEach([&](const s::Surfel& sf) {
+    const double d = sf.p_W.y();
+    sum2 += d * d;
+    if (sf.fused_count >= 3) {
+      sum2_multi += d * d;
+      ++n_multi;
+    }
+  });
+  const double rms = std::sqrt(sum2 / std::max<std::size_t>(1, map.size()));
+  const double rms_multi = std::sqrt(sum2_multi / std::max<std::size_t>(1, n_multi));
+  const double single_view_sigma = sigma_rel * 10.0;
+  std::printf(
+      "surfel: fuse_ms=%.2f fuse_ms_p90=%.2f surfels=%zu rms_to_plane_m=%.4f "
+      "rms_fused3_m=%.4f noise_at_10m_m=%.3f stride_px=%d threads=%d frames=%d "
+      "measurements_per_frame=%zu fused_fraction=%.3f measure_ms=%.2f project_ms=%.2f "
+      "associate_ms=%.2f update_ms=%.2f\n",
+      median(fuse_ms), percentile(fuse_ms, 0.9), map.size(), rms, rms_multi, single_view_sigma,
+      cfg.stride_px, cfg.num_threads, frame, measurements / std::max(1, timed_done),
+      static_cast<double>(fused) / std::max<std::size_t>(1, measurements), median(phase_ms[0]),
+      median(phase_ms[1]), median(phase_ms[2]), median(phase_ms[3]));
+  return 0;
+}
