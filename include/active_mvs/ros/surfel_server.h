@@ -1,0 +1,68 @@
+/// \file
+/// SurfelServer: surfel_node, the surface model F of PAPER.md section IV.C-D as a ROS node
+/// around surfel::SurfelMap.
+///
+/// Subscribes: `depth/depth_map` (DepthMap), `slam/keyframe_poses` (KeyframePoses).
+/// Publishes:  `surfel/surfels` (sensor_msgs/PointCloud2, latched, frame world, float32 fields
+///             x y z normal_x normal_y normal_z rgb radius weight; rgb packed as in PCL),
+///             after a fusion or a pose update, at most every publish_period_s.
+/// Service:    `surfel/save_model` (SaveModel): writes the model as PLY (surfel/ply_io.h).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <ros/ros.h>
+
+#include "active_mvs/DepthMap.h"
+#include "active_mvs/KeyframePoses.h"
+#include "active_mvs/SaveModel.h"
+#include "active_mvs/surfel/surfel_map.h"
+
+namespace active_mvs {
+
+/// The surfel node. Single-threaded (callbacks run in the one spinner).
+class SurfelServer {
+ public:
+  struct Config {
+    surfel::SurfelMap::Config map;
+    std::string world_frame = "world";
+    double publish_period_s = 1.0;    ///< wall-clock throttle of surfel/surfels (0: every change)
+    double publish_min_weight = 0.0;  ///< surfels lighter than this are not published
+    double warn_period_s = 5.0;       ///< throttle of the bad-input warnings
+    bool isValid(std::string* why) const;
+  };
+
+  /// Loads and checks the parameters (logs the effective values); on an invalid value logs
+  /// the field and throws std::invalid_argument.
+  SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private);
+
+  const Config& config() const { return config_; }
+  const surfel::SurfelMap& map() const { return *map_; }
+
+ private:
+  void depthCallback(const DepthMapConstPtr& msg);
+  void posesCallback(const KeyframePosesConstPtr& msg);
+  bool saveModel(SaveModel::Request& req, SaveModel::Response& res);
+  void timerCallback(const ros::WallTimerEvent&);
+  void maybePublish();
+  void publish();
+
+  ros::NodeHandle nh_, nh_private_;
+  Config config_;
+  std::unique_ptr<surfel::SurfelMap> map_;
+  ros::Subscriber depth_sub_, poses_sub_;
+  ros::Publisher cloud_pub_;
+  ros::ServiceServer save_srv_;
+  ros::WallTimer publish_timer_;
+  ros::WallTime last_publish_;
+  ros::Time last_stamp_;
+  bool dirty_ = false;
+  std::uint64_t fused_maps_ = 0;
+  std::uint64_t bad_depth_maps_ = 0;
+  std::uint64_t bad_poses_ = 0;
+  std::uint64_t published_ = 0;
+};
+
+}  // namespace active_mvs

@@ -1,0 +1,305 @@
+#include "active_mvs/ros/surfel_server.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+
+#include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/ros_params.h"
+#include "active_mvs/surfel/ply_io.h"
+
+namespace active_mvs {
+
+namespace {
+
+namespace enc = sensor_msgs::image_encodings;
+
+// The image as a cv::Mat of the given encoding, after checking what cv_bridge does not: the
+// declared encoding (one of `accepted`), the step and the data size. Empty Mat + reason on
+// failure.
+cv::Mat imageFrom(const sensor_msgs::Image& image, const char* name,
+                  std::initializer_list<std::string> accepted, const std::string& to,
+                  std::string* why) {
+  std::ostringstream err;
+  bool ok_enc = false;
+  for (const std::string& a : accepted) ok_enc |= image.encoding == a;
+  if (image.width == 0 || image.height == 0) {
+    err << name << " is empty";
+  } else if (!ok_enc) {
+    err << name << " has encoding '" << image.encoding << "'";
+  } else {
+    const int bpp = enc::bitDepth(image.encoding) / 8 * enc::numChannels(image.encoding);
+    if (image.step < image.width * static_cast<std::uint32_t>(bpp) ||
+        image.data.size() < static_cast<std::size_t>(image.step) * image.height) {
+      err << name << " has " << image.data.size() << " bytes for " << image.width << "x"
+          << image.height << " (step " << image.step << ")";
+    } else {
+      try {
+        return cv_bridge::toCvCopy(image, to)->image;
+      } catch (const std::exception& e) {
+        err << name << " conversion failed: " << e.what();
+      }
+    }
+  }
+  *why = err.str();
+  return cv::Mat();
+}
+
+float packRgb(const std::array<std::uint8_t, 3>& rgb) {
+  const std::uint32_t v = (static_cast<std::uint32_t>(rgb[0]) << 16) |
+                          (static_cast<std::uint32_t>(rgb[1]) << 8) | rgb[2];
+  float f;
+  std::memcpy(&f, &v, sizeof(f));
+  return f;
+}
+
+}  // namespace
+
+bool SurfelServer::Config::isValid(std::string* why) const {
+  if (!map.isValid(why)) return false;
+  if (world_frame.empty()) {
+    *why = "world_frame must not be empty";
+    return false;
+  }
+  if (!(publish_period_s >= 0.0) || !std::isfinite(publish_period_s)) {
+    *why = "publish_period_s must be >= 0";
+    return false;
+  }
+  if (!(publish_min_weight >= 0.0) || !std::isfinite(publish_min_weight)) {
+    *why = "publish_min_weight must be >= 0";
+    return false;
+  }
+  if (!(warn_period_s >= 0.0)) {
+    *why = "warn_period_s must be >= 0";
+    return false;
+  }
+  return true;
+}
+
+SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
+    : nh_(nh), nh_private_(nh_private) {
+  Config& c = config_;
+  surfel::SurfelMap::Config& m = c.map;
+  const ros::NodeHandle& p = nh_private_;
+  try {
+    ros_params::read(p, "world_frame", &c.world_frame);
+    ros_params::read(p, "publish_period_s", &c.publish_period_s);
+    ros_params::read(p, "publish_min_weight", &c.publish_min_weight);
+    ros_params::read(p, "warn_period_s", &c.warn_period_s);
+    ros_params::read(p, "sigma_max_m", &m.sigma_max_m);
+    ros_params::read(p, "theta_var_m2", &m.theta_var_m2);
+    ros_params::read(p, "stride_px", &m.stride_px);
+    ros_params::read(p, "normal_step_px", &m.normal_step_px);
+    ros_params::read(p, "normal_smooth_px", &m.normal_smooth_px);
+    ros_params::read(p, "max_depth_jump_rel", &m.max_depth_jump_rel);
+    ros_params::read(p, "min_depth_m", &m.min_depth_m);
+    ros_params::read(p, "max_depth_m", &m.max_depth_m);
+    ros_params::readAngleDeg(p, "max_incidence_deg", &m.max_incidence_rad);
+    double radius_angle_rad = std::acos(m.min_radius_cos);
+    ros_params::readAngleDeg(p, "radius_max_angle_deg", &radius_angle_rad);
+    m.min_radius_cos = std::cos(radius_angle_rad);
+    ros_params::read(p, "fuse_depth_rel", &m.fuse_depth_rel);
+    ros_params::read(p, "fuse_depth_min_m", &m.fuse_depth_min_m);
+    ros_params::readAngleDeg(p, "fuse_normal_deg", &m.fuse_normal_rad);
+    ros_params::read(p, "max_weight", &m.max_weight);
+    ros_params::read(p, "inactive_frames", &m.inactive_frames);
+    ros_params::read(p, "min_weight", &m.min_weight);
+    int max_surfels = static_cast<int>(m.max_surfels);
+    ros_params::read(p, "max_surfels", &max_surfels);
+    if (max_surfels < 1) throw std::invalid_argument("parameter ~max_surfels must be >= 1");
+    m.max_surfels = static_cast<std::size_t>(max_surfels);
+    ros_params::read(p, "num_threads", &m.num_threads);
+  } catch (const std::invalid_argument& ex) {
+    ROS_FATAL_STREAM("surfel_node: " << ex.what());
+    throw;
+  }
+  std::string why;
+  if (!c.isValid(&why)) {
+    ROS_FATAL_STREAM("surfel_node: invalid parameter: " << why);
+    throw std::invalid_argument(why);
+  }
+  ROS_INFO_STREAM("surfel_node: sigma_max "
+                  << m.sigma_max_m << " m, theta_var " << m.theta_var_m2 << " m^2 (w_const "
+                  << m.sigma_max_m - std::sqrt(m.theta_var_m2) << "), stride " << m.stride_px
+                  << " px, normals: step " << m.normal_step_px << " px, box "
+                  << 2 * m.normal_smooth_px + 1 << " px; depth [" << m.min_depth_m << ", "
+                  << m.max_depth_m << "] m, fuse gates " << m.fuse_depth_rel
+                  << " x depth (>= " << m.fuse_depth_min_m << " m), "
+                  << m.fuse_normal_rad * 180.0 / M_PI << " deg; max weight " << m.max_weight
+                  << "; inactive after " << m.inactive_frames << " maps, removed below weight "
+                  << m.min_weight << "; cap " << m.max_surfels << " surfels; " << m.num_threads
+                  << " threads; publish every " << c.publish_period_s << " s");
+  map_ = std::make_unique<surfel::SurfelMap>(m);
+  cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 1, true);
+  save_srv_ = nh_.advertiseService("surfel/save_model", &SurfelServer::saveModel, this);
+  depth_sub_ = nh_.subscribe("depth/depth_map", 10, &SurfelServer::depthCallback, this);
+  poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &SurfelServer::posesCallback, this);
+  if (c.publish_period_s > 0.0) {
+    publish_timer_ = nh_.createWallTimer(ros::WallDuration(c.publish_period_s),
+                                         &SurfelServer::timerCallback, this);
+  }
+}
+
+void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
+  surfel::DepthFrame f;
+  f.keyframe_id = msg->keyframe_id;
+  f.stamp_s = msg->header.stamp.toSec();
+  std::string why;
+  bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &f.camera, &why) &&
+            ros_conv::transformFromPose(msg->pose, &f.T_W_C, &why);
+  if (ok) {
+    f.depth_m = imageFrom(msg->depth, "depth", {enc::TYPE_32FC1}, enc::TYPE_32FC1, &why);
+    ok = !f.depth_m.empty();
+  }
+  if (ok) {
+    f.variance_m2 = imageFrom(msg->variance, "variance", {enc::TYPE_32FC1}, enc::TYPE_32FC1, &why);
+    ok = !f.variance_m2.empty();
+  }
+  if (ok) {
+    f.flags = imageFrom(msg->flags, "flags", {enc::MONO8, enc::TYPE_8UC1}, enc::MONO8, &why);
+    ok = !f.flags.empty();
+  }
+  if (ok && !msg->image.data.empty()) {
+    const bool colour = msg->image.encoding == enc::RGB8 || msg->image.encoding == enc::BGR8;
+    f.image = imageFrom(msg->image, "image", {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8},
+                        colour ? enc::RGB8 : enc::MONO8, &why);
+    ok = !f.image.empty();
+  }
+  surfel::FuseStats st;
+  if (ok) {
+    st = map_->fuse(f, &why);
+    ok = st.accepted;
+  }
+  if (!ok) {
+    ++bad_depth_maps_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                             "surfel_node: rejected the depth map of keyframe "
+                                 << msg->keyframe_id << ": " << why << " (" << bad_depth_maps_
+                                 << " rejected so far)");
+    return;
+  }
+  ++fused_maps_;
+  last_stamp_ = msg->header.stamp;
+  ROS_INFO_STREAM("surfel_node: keyframe "
+                  << msg->keyframe_id << ": " << st.measurements << " measurements, " << st.fused
+                  << " fused, " << st.created << " new, " << st.removed << " removed, "
+                  << st.evicted + st.dropped_cap << " over the cap; " << map_->size()
+                  << " surfels; " << st.total_ms << " ms");
+  const std::size_t skipped = st.skipped_range + st.skipped_variance + st.skipped_weight;
+  if (st.skipped_variance > 0) {
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe "
+                                                        << msg->keyframe_id << ": skipped "
+                                                        << st.skipped_variance
+                                                        << " pixels with a bad variance ("
+                                                        << skipped << " pixels skipped in all)");
+  }
+  dirty_ = true;
+  maybePublish();
+}
+
+void SurfelServer::posesCallback(const KeyframePosesConstPtr& msg) {
+  std::vector<std::uint32_t> ids;
+  std::vector<common::Transform> poses;
+  if (msg->ids.size() != msg->poses.size()) {
+    ++bad_poses_;
+    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe_poses with "
+                                                        << msg->ids.size() << " ids and "
+                                                        << msg->poses.size()
+                                                        << " poses: using the common part");
+  }
+  const std::size_t n = std::min(msg->ids.size(), msg->poses.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    common::Transform T;
+    std::string why;
+    if (!ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
+      ++bad_poses_;
+      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: bad pose of keyframe "
+                                                          << msg->ids[i] << ": " << why << " ("
+                                                          << bad_poses_ << " so far)");
+      continue;
+    }
+    ids.push_back(msg->ids[i]);
+    poses.push_back(T);
+  }
+  const std::size_t moved = map_->updatePoses(ids, poses);
+  if (moved > 0) {
+    ROS_INFO_STREAM("surfel_node: pose update" << (msg->loop_closure ? " (loop closure)" : "")
+                                               << " moved " << moved << " surfels");
+    dirty_ = true;
+    maybePublish();
+  }
+}
+
+bool SurfelServer::saveModel(SaveModel::Request& req, SaveModel::Response& res) {
+  std::string why;
+  if (req.path.empty()) {
+    res.success = false;
+    res.message = "empty path";
+  } else if (surfel::writePly(req.path, *map_, &why)) {
+    res.success = true;
+    std::ostringstream os;
+    os << "wrote " << map_->size() << " surfels to " << req.path;
+    res.message = os.str();
+    ROS_INFO_STREAM("surfel_node: " << res.message);
+  } else {
+    res.success = false;
+    res.message = why;
+    ROS_WARN_STREAM("surfel_node: save_model failed: " << why);
+  }
+  return true;  // the outcome is in the response
+}
+
+void SurfelServer::timerCallback(const ros::WallTimerEvent&) {
+  if (dirty_) maybePublish();
+}
+
+void SurfelServer::maybePublish() {
+  if (config_.publish_period_s > 0.0 && published_ > 0 &&
+      (ros::WallTime::now() - last_publish_).toSec() < config_.publish_period_s) {
+    return;  // the timer publishes later
+  }
+  publish();
+}
+
+void SurfelServer::publish() {
+  dirty_ = false;
+  last_publish_ = ros::WallTime::now();
+  ++published_;
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header.stamp = last_stamp_;
+  cloud.header.frame_id = config_.world_frame;
+  sensor_msgs::PointCloud2Modifier mod(cloud);
+  using PF = sensor_msgs::PointField;
+  mod.setPointCloud2Fields(9, "x", 1, PF::FLOAT32, "y", 1, PF::FLOAT32, "z", 1, PF::FLOAT32,
+                           "normal_x", 1, PF::FLOAT32, "normal_y", 1, PF::FLOAT32, "normal_z", 1,
+                           PF::FLOAT32, "rgb", 1, PF::FLOAT32, "radius", 1, PF::FLOAT32, "weight",
+                           1, PF::FLOAT32);
+  const float min_w = static_cast<float>(config_.publish_min_weight);
+  std::size_t n = 0;
+  map_->forEach([&n, min_w](const surfel::Surfel& s) { n += s.weight >= min_w; });
+  mod.resize(n);
+  // All fields are float32 and contiguous: write the records directly.
+  float* out = reinterpret_cast<float*>(cloud.data.data());
+  map_->forEach([&out, min_w](const surfel::Surfel& s) {
+    if (s.weight < min_w) return;
+    out[0] = s.p_W.x();
+    out[1] = s.p_W.y();
+    out[2] = s.p_W.z();
+    out[3] = s.n_W.x();
+    out[4] = s.n_W.y();
+    out[5] = s.n_W.z();
+    out[6] = packRgb(s.rgb);
+    out[7] = s.radius_m;
+    out[8] = s.weight;
+    out += 9;
+  });
+  cloud_pub_.publish(cloud);
+}
+
+}  // namespace active_mvs
