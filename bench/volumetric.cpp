@@ -15,6 +15,8 @@
 #include <vector>
 
 #include <octomap/OcTree.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/parse.h"
 #include "active_mvs/volumetric/volumetric_map.h"
@@ -84,6 +86,7 @@ int main(int argc, char** argv) {
   int frames = 36;
   v::VolumetricMap::Config cfg;
   bool compare = false;
+  std::string image_path;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* {
@@ -102,12 +105,14 @@ int main(int argc, char** argv) {
       cfg.resolution_m = value;
     } else if (a == "--max-range" && c::parseDouble(next(), &value)) {
       cfg.max_range_m = value;
+    } else if (a == "--image") {
+      image_path = next();
     } else if (a == "--compare") {
       compare = true;
     } else {
       std::fprintf(stderr,
                    "usage: bench_volumetric [--frames N] [--stride S] [--resolution R] "
-                   "[--max-range M] [--compare]\n");
+                   "[--max-range M] [--compare] [--image PNG]\n");
       return 2;
     }
   }
@@ -130,6 +135,7 @@ int main(int argc, char** argv) {
   v::VolumetricMap map(cfg);
   std::vector<double> integrate_ms, raycast_ms, update_ms, frontier_ms, total_ms;
   std::size_t rays = 0;
+  std::size_t changed = 0;
   for (int f = 0; f < frames; ++f) {
     v::IntegrationStats st;
     const auto t0 = std::chrono::steady_clock::now();
@@ -144,6 +150,7 @@ int main(int argc, char** argv) {
     integrate_ms.push_back(st.raycast_ms + st.update_ms);
     frontier_ms.push_back(st.frontier_ms);
     rays += st.rays;
+    changed += st.changed_in_box;
   }
   std::vector<double> cluster_ms;
   std::size_t clusters = 0;
@@ -169,9 +176,14 @@ int main(int argc, char** argv) {
     load_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
+  // Re-initialisation (PAPER.md IV.D) from the occupied voxels and all poses.
+  const std::vector<Eigen::Vector3d> occupied = map.occupiedVoxels(false);
+  v::VolumetricMap reinit(cfg);
+  const v::ReinitStats rs = reinit.reinitialize(occupied, poses, cam);
   const v::StateCounts box = map.boxCounts();
   std::printf("%d frames 752x480, stride %d, resolution %.2f m, max range %.1f m; box %zu voxels\n",
               frames, cfg.pixel_stride, cfg.resolution_m, cfg.max_range_m, box.total());
+  std::printf("  changed box voxels/frame %.0f\n", static_cast<double>(changed) / frames);
   std::printf(
       "  rays/frame %.0f; median ms: raycast %.1f, octree+grid update %.1f, "
       "integrate %.1f, frontier update %.2f, total %.1f\n",
@@ -182,6 +194,62 @@ int main(int argc, char** argv) {
               map.memoryBytes() / 1e6);
   std::printf("  binary %.2f MB: write %.1f ms, load (grid + frontiers rebuilt) %.1f ms\n",
               data.size() / 1e6, median(serialise_ms), median(load_ms));
+
+  std::printf(
+      "  re-init from %zu occupied voxels, %zu poses: %zu coarse rays (%zu blocked), %.0f "
+      "ms; free %zu occupied %zu (integrated: free %zu occupied %zu)\n",
+      occupied.size(), rs.poses_used, rs.rays, rs.rays_blocked, rs.ms, reinit.boxCounts().free,
+      reinit.boxCounts().occupied, map.boxCounts().free, map.boxCounts().occupied);
+
+  if (!image_path.empty()) {
+    // Top view of the slab z in [3.6, 4.4] m (the camera height): grey unknown, white free,
+    // black occupied; frontier voxels coloured by cluster. 4 px per voxel.
+    const v::BoundingBox& b = cfg.bbox;
+    const double r = cfg.resolution_m;
+    const int W = static_cast<int>(std::round((b.max_W.x() - b.min_W.x()) / r));
+    const int H = static_cast<int>(std::round((b.max_W.y() - b.min_W.y()) / r));
+    cv::Mat img(H, W, CV_8UC3, cv::Scalar(128, 128, 128));
+    for (int j = 0; j < H; ++j) {
+      for (int i = 0; i < W; ++i) {
+        int occ = 0, fr = 0;
+        for (double z = 3.7; z < 4.4; z += r) {
+          const v::VoxelState s = map.state(
+              Eigen::Vector3d(b.min_W.x() + (i + 0.5) * r, b.max_W.y() - (j + 0.5) * r, z));
+          occ += s == v::VoxelState::kOccupied;
+          fr += s == v::VoxelState::kFree;
+        }
+        if (occ > 0) {
+          img.at<cv::Vec3b>(j, i) = cv::Vec3b(0, 0, 0);
+        } else if (fr > 0) {
+          img.at<cv::Vec3b>(j, i) = cv::Vec3b(255, 255, 255);
+        }
+      }
+    }
+    const std::vector<v::FrontierCluster> cl = map.frontierClusters();
+    for (std::size_t k = 0; k < cl.size(); ++k) {
+      cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(static_cast<int>((k * 47) % 180), 255, 230)), bgr;
+      cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+      for (const Eigen::Vector3d& p : cl[k].voxels_W) {
+        if (p.z() < 3.6 || p.z() > 4.4) continue;
+        const int i = static_cast<int>((p.x() - b.min_W.x()) / r);
+        const int j = static_cast<int>((b.max_W.y() - p.y()) / r);
+        if (i >= 0 && i < W && j >= 0 && j < H) img.at<cv::Vec3b>(j, i) = bgr.at<cv::Vec3b>(0, 0);
+      }
+    }
+    for (const c::Transform& T : poses) {
+      const Eigen::Vector3d o = T.translation();
+      cv::circle(img,
+                 cv::Point(static_cast<int>((o.x() - b.min_W.x()) / r),
+                           static_cast<int>((b.max_W.y() - o.y()) / r)),
+                 2, cv::Scalar(0, 0, 255), -1);
+    }
+    cv::resize(img, img, cv::Size(), 2.0, 2.0, cv::INTER_NEAREST);
+    if (!cv::imwrite(image_path, img)) {
+      std::fprintf(stderr, "cannot write %s\n", image_path.c_str());
+      return 1;
+    }
+    std::printf("  wrote %s\n", image_path.c_str());
+  }
 
   if (compare) {
     // OctoMap's own batch insertion of the same points (stride, max range).
