@@ -16,7 +16,7 @@ if(CATKIN_ENABLE_TESTING)
   # Registered with catkin directly (what add_rostest_gtest does), as the other fragments do.
   catkin_add_executable_with_gtest(volumetric_node_test test/integration/volumetric_node_test.cpp)
   target_include_directories(volumetric_node_test SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
-  target_link_libraries(volumetric_node_test active_mvs_ros ${OCTOMAP_LIBRARIES}
+  target_link_libraries(volumetric_node_test active_mvs_ros_volumetric ${OCTOMAP_LIBRARIES}
     ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
   add_dependencies(volumetric_node_test volumetric_node ${PROJECT_NAME}_generate_messages_cpp)
   catkin_run_tests_target("rostest" "test_integration_volumetric_node.test"

@@ -11,7 +11,6 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <visualization_msgs/MarkerArray.h>
 
-#include "active_mvs/Octomap.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
@@ -117,6 +116,35 @@ std_msgs::ColorRGBA colour(std::size_t i, double alpha) {
 }
 
 }  // namespace
+
+namespace volumetric_ros {
+
+Octomap toOctomapMsg(const volumetric::VolumetricMap& map, const std_msgs::Header& header) {
+  Octomap msg;
+  msg.header = header;
+  msg.binary = true;
+  msg.id = "OcTree";
+  msg.resolution = map.config().resolution_m;
+  const std::string data = map.toBinary();
+  msg.data.resize(data.size());
+  if (!data.empty()) std::memcpy(msg.data.data(), data.data(), data.size());
+  return msg;
+}
+
+bool fromOctomapMsg(const Octomap& msg, volumetric::VolumetricMap* map, std::string* why) {
+  if (!msg.binary) {
+    *why = "not a binary octomap";
+    return false;
+  }
+  if (msg.id != "OcTree") {
+    *why = "octomap id is '" + msg.id + "', not OcTree";
+    return false;
+  }
+  const std::string data(reinterpret_cast<const char*>(msg.data.data()), msg.data.size());
+  return map->fromBinary(data, msg.resolution, why);
+}
+
+}  // namespace volumetric_ros
 
 bool VolumetricServer::Config::isValid(std::string* why) const {
   if (!map.isValid(why)) return false;
@@ -339,15 +367,7 @@ void VolumetricServer::publish(const ros::Time& stamp) {
   std_msgs::Header header;
   header.stamp = stamp;
   header.frame_id = config_.world_frame;
-  Octomap msg;
-  msg.header = header;
-  msg.binary = true;
-  msg.id = "OcTree";
-  msg.resolution = config_.map.resolution_m;
-  const std::string data = map_->toBinary();
-  msg.data.resize(data.size());
-  if (!data.empty()) std::memcpy(msg.data.data(), data.data(), data.size());
-  binary_pub_.publish(msg);
+  binary_pub_.publish(volumetric_ros::toOctomapMsg(*map_, header));
 
   if (config_.publish_occupied && occupied_pub_.getNumSubscribers() > 0) {
     const std::vector<Eigen::Vector3d> pts = map_->occupiedVoxels(false);

@@ -21,6 +21,7 @@
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/Octomap.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/volumetric_server.h"
 
 namespace c = active_mvs::common;
 
@@ -166,6 +167,26 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     EXPECT_EQ(stateAt(*tree, 2.0, 5.1, 1.0), 2);
     EXPECT_EQ(stateAt(*tree, 0.0, 5.7, 2.0), 0);
     EXPECT_EQ(stateAt(*tree, -3.9, 0.2, 3.9), 0);  // outside every frustum
+  }
+  {
+    // The same through the planner's path: the message into a VolumetricMap.
+    active_mvs::volumetric::VolumetricMap::Config cfg;
+    cfg.bbox.min_W = Eigen::Vector3d(-4.0, -0.6, 0.0);
+    cfg.bbox.max_W = Eigen::Vector3d(4.0, 8.0, 4.0);
+    active_mvs::volumetric::VolumetricMap map(cfg);
+    std::string why;
+    ASSERT_TRUE(active_mvs::volumetric_ros::fromOctomapMsg(*last, &map, &why)) << why;
+    using S = active_mvs::volumetric::VoxelState;
+    EXPECT_EQ(map.state({0.0, 2.5, 2.0}), S::kFree);
+    EXPECT_EQ(map.state({0.0, 5.1, 2.0}), S::kOccupied);
+    EXPECT_GT(map.numFrontiers(), 20u);
+    EXPECT_FALSE(map.frontierClusters().empty());
+    active_mvs::Octomap bad = *last;
+    bad.resolution = 0.1;
+    EXPECT_FALSE(active_mvs::volumetric_ros::fromOctomapMsg(bad, &map, &why));
+    bad = *last;
+    bad.binary = false;
+    EXPECT_FALSE(active_mvs::volumetric_ros::fromOctomapMsg(bad, &map, &why));
   }
   ASSERT_TRUE(waitFor([&] { return markers && markers->markers.size() > 1; }, 5.0));
   std::size_t cubes = 0;

@@ -20,9 +20,23 @@
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
+#include "active_mvs/Octomap.h"
 #include "active_mvs/volumetric/volumetric_map.h"
 
 namespace active_mvs {
+
+/// Octomap messages <-> VolumetricMap, for volumetric_node and its clients (the planner).
+namespace volumetric_ros {
+
+/// The map as an Octomap message (binary = true, id = "OcTree", OcTree::writeBinaryData).
+Octomap toOctomapMsg(const volumetric::VolumetricMap& map, const std_msgs::Header& header);
+
+/// Loads an Octomap message into *map (whose Config gives the box and the sensor model):
+/// false with the reason for a non-binary message, an id other than "OcTree", a resolution
+/// other than the map's, or corrupt data; *map is unchanged then.
+bool fromOctomapMsg(const Octomap& msg, volumetric::VolumetricMap* map, std::string* why);
+
+}  // namespace volumetric_ros
 
 /// The volumetric node. Single-threaded (callbacks on the global queue).
 class VolumetricServer {
