@@ -6,6 +6,7 @@ add_library(active_mvs_planning
   src/planning/gtsp.cpp
   src/planning/gtsp_io.cpp
   src/planning/cmaes.cpp
+  src/planning/circular_planner.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
 
@@ -31,6 +32,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_gtsp.cpp
     test/unit/planning/test_gtsp_io.cpp
     test/unit/planning/test_cmaes.cpp
+    test/unit/planning/test_circular_planner.cpp
   )
   target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

@@ -1,0 +1,20 @@
+# ROS part of module `planning`: planner_node (ros/planner_server.h), circular mode so far.
+add_library(active_mvs_ros_planning src/ros/planner_server.cpp)
+target_link_libraries(active_mvs_ros_planning PUBLIC active_mvs_ros active_mvs_planning
+  ${catkin_LIBRARIES})
+add_dependencies(active_mvs_ros_planning ${PROJECT_NAME}_generate_messages_cpp)
+add_executable(planner_node src/nodes/planner_node.cpp)
+target_link_libraries(planner_node active_mvs_ros_planning)
+install(TARGETS active_mvs_ros_planning planner_node
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  # Registered with catkin directly (what add_rostest does): the top level finds rostest
+  # only after the ROS fragments are included.
+  catkin_run_tests_target("rostest" "test_integration_planner_node.test"
+    "rostest-test_integration_planner_node.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_planner_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/planner_node.test"
+    DEPENDENCIES planner_node)
+endif()
