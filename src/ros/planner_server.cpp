@@ -41,6 +41,9 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   const ros::NodeHandle& p = nh_private_;
   try {
     ros_params::read(p, "mode", &c.mode);
+    // The box from a scene YAML loaded under ~scene (mission.launch), or given directly.
+    ros_params::readVector3(p, "scene/bounding_box/min", &c.box_min_W);
+    ros_params::readVector3(p, "scene/bounding_box/max", &c.box_max_W);
     ros_params::readVector3(p, "bounding_box/min", &c.box_min_W);
     ros_params::readVector3(p, "bounding_box/max", &c.box_max_W);
     ros_params::read(p, "start_delay_s", &c.start_delay_s);
@@ -102,6 +105,7 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   }
   if (progress_ + 1 >= path_.size() && (path_.back().p_W - p_W).norm() < config_.goal_tolerance_m) {
     state_ = "done";
+    done_stamp_ = msg->header.stamp;
     std::ostringstream m;
     m << "circular path flown: " << path_length_m_ << " m in "
       << (msg->header.stamp - command_stamp_).toSec() << " s";
@@ -158,7 +162,8 @@ void PlannerServer::publishStatus() {
   s.state = state_;
   s.path_length_m = static_cast<float>(path_length_m_);
   if (state_ == "flying" || state_ == "done")
-    s.flight_time_s = static_cast<float>((last_stamp_ - command_stamp_).toSec());
+    s.flight_time_s = static_cast<float>(
+        ((state_ == "done" ? done_stamp_ : last_stamp_) - command_stamp_).toSec());
   std::ostringstream m;
   m << message_;
   if (state_ == "flying") m << "; waypoint " << progress_ << " of " << path_.size() - 1;

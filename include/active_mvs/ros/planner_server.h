@@ -57,7 +57,7 @@ class PlannerServer {
   double path_length_m_ = 0.0;
   std::size_t progress_ = 0;  ///< index of the last waypoint passed
   bool have_first_pose_ = false;
-  ros::Time first_pose_stamp_, command_stamp_, last_stamp_;
+  ros::Time first_pose_stamp_, command_stamp_, last_stamp_, done_stamp_;
   Eigen::Vector3d last_p_W_ = Eigen::Vector3d::Zero();
   std::uint64_t rejected_poses_ = 0;
 };
