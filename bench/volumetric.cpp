@@ -276,14 +276,42 @@ int main(int argc, char** argv) {
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count());
       }
-      std::printf("  octomap insertPointCloud (discretize=%s): median %.1f ms, leaves %zu\n",
-                  discretize ? "true" : "false", median(ms), tree.getNumLeafNodes());
+      // Agreement of the states on a lattice of every 3rd box voxel where either map knows.
+      std::size_t known = 0, same = 0;
+      std::size_t confusion[3][3] = {};
+      const v::BoundingBox& b = cfg.bbox;
+      const double step = 3.0 * cfg.resolution_m;
+      for (double z = b.min_W.z() + 0.5 * cfg.resolution_m; z < b.max_W.z(); z += step) {
+        for (double y = b.min_W.y() + 0.5 * cfg.resolution_m; y < b.max_W.y(); y += step) {
+          for (double x = b.min_W.x() + 0.5 * cfg.resolution_m; x < b.max_W.x(); x += step) {
+            const octomap::OcTreeNode* n = tree.search(x, y, z);
+            const v::VoxelState theirs = n == nullptr             ? v::VoxelState::kUnknown
+                                         : tree.isNodeOccupied(n) ? v::VoxelState::kOccupied
+                                                                  : v::VoxelState::kFree;
+            const v::VoxelState ours = map.state(Eigen::Vector3d(x, y, z));
+            if (ours == v::VoxelState::kUnknown && theirs == v::VoxelState::kUnknown) continue;
+            ++known;
+            same += ours == theirs;
+            ++confusion[static_cast<int>(ours)][static_cast<int>(theirs)];
+          }
+        }
+      }
+      std::printf(
+          "  octomap insertPointCloud (discretize=%s): median %.1f ms, leaves %zu, "
+          "same state as ours at %.2f %% of %zu known lattice voxels\n",
+          discretize ? "true" : "false", median(ms), tree.getNumLeafNodes(),
+          100.0 * same / std::max<std::size_t>(known, 1), known);
+      std::printf(
+          "    ours/theirs: free/unknown %zu, occupied/unknown %zu, unknown/free %zu, "
+          "unknown/occupied %zu, free/occupied %zu, occupied/free %zu\n",
+          confusion[1][0], confusion[2][0], confusion[0][1], confusion[0][2], confusion[1][2],
+          confusion[2][1]);
     }
   }
   std::printf(
-      "volumetric: integrate_ms=%.1f frontier_ms=%.2f cluster_ms=%.1f stride=%d "
+      "volumetric: integrate_ms=%.1f frontier_ms=%.2f cluster_ms=%.1f reinit_ms=%.0f stride=%d "
       "voxels=%zu explored_pct=%.1f\n",
-      median(integrate_ms), median(frontier_ms), median(cluster_ms), cfg.pixel_stride,
+      median(integrate_ms), median(frontier_ms), median(cluster_ms), rs.ms, cfg.pixel_stride,
       box.free + box.occupied, 100.0 * map.exploredFraction());
   return 0;
 }
