@@ -362,3 +362,32 @@ TEST(VolumetricIntegration, BadInputIsRejectedWithAReason) {
   EXPECT_EQ(st.pixels_invalid, 2u);
   EXPECT_EQ(map.state({0.0, 5.1, 2.0}), v::VoxelState::kOccupied);
 }
+
+TEST(VolumetricIntegration, VoxelsOutsideTheBoxLiveInTheOctree) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.bbox.min_W = Eigen::Vector3d(-1.0, 1.5, 1.0);  // all inside the frustum
+  cfg.bbox.max_W = Eigen::Vector3d(1.0, 3.0, 3.0);
+  v::VolumetricMap map(cfg);
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T, 5.1), kCam, T));
+  // The wall and the free space beyond the box are mapped all the same.
+  EXPECT_EQ(map.state({0.0, 5.1, 2.0}), v::VoxelState::kOccupied);
+  EXPECT_EQ(map.state({2.0, 4.0, 2.0}), v::VoxelState::kFree);
+  EXPECT_EQ(map.state({0.0, 5.7, 2.0}), v::VoxelState::kUnknown);
+  EXPECT_EQ(map.boxCounts().occupied, 0u);
+  // A box query across the exploration box's edge counts both parts (voxel centres x in
+  // -0.5..0.3, y in 2.1..5.1, z in 1.5..2.3).
+  v::BoundingBox across;
+  across.min_W = Eigen::Vector3d(-0.55, 2.0, 1.45);
+  across.max_W = Eigen::Vector3d(0.45, 5.2, 2.35);
+  const v::StateCounts n = map.countInBox(across);
+  EXPECT_EQ(n.total(), 5u * 16u * 5u);
+  EXPECT_EQ(n.occupied, 5u * 5u);  // the wall layer y in [5.0, 5.2)
+  EXPECT_EQ(n.unknown, 0u);
+  EXPECT_FALSE(map.isSegmentFree({0.0, 1.0, 2.0}, {0.0, 6.0, 2.0}, false));
+  EXPECT_TRUE(map.isSphereInCollision({0.0, 4.8, 2.0}, 0.3, false));
+  // Frontiers only inside the box; the box faces are not frontiers.
+  for (const Eigen::Vector3d& p : map.frontierVoxels()) EXPECT_TRUE(cfg.bbox.contains(p));
+  EXPECT_EQ(map.numFrontiers(), 0u);  // the box is inside the frustum: all free
+  EXPECT_EQ(map.exploredFraction(), 1.0);
+}
