@@ -1,18 +1,26 @@
 # Module `eval`: the paper's reconstruction metrics (accuracy, completeness at 5/10/15 cm,
 # precision and F-score) of a model against a scene's ground truth. No ROS.
+# Screened Poisson meshing through PCL (libpcl-dev): its headers stay in poisson_mesher.cpp.
 find_package(Threads REQUIRED)
+find_package(PCL REQUIRED COMPONENTS common search kdtree surface)
 add_library(active_mvs_eval
   src/eval/surface_distance.cpp
   src/eval/metrics.cpp
+  src/eval/poisson_mesher.cpp
 )
 target_include_directories(active_mvs_eval PUBLIC include)
-target_link_libraries(active_mvs_eval PUBLIC active_mvs_common Threads::Threads)
+target_include_directories(active_mvs_eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(active_mvs_eval PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(active_mvs_eval PUBLIC active_mvs_common Threads::Threads
+  PRIVATE ${PCL_LIBRARIES})
 target_compile_options(active_mvs_eval PRIVATE -O3)
 
-# Tool: eval_model MODEL.ply GT_DIR [--json OUT.json]
+# Tools: eval_model MODEL.ply GT_DIR [--json OUT.json]; poisson_mesh POINTS.ply OUT.ply
 add_executable(eval_model src/eval/eval_model_main.cpp)
 target_link_libraries(eval_model active_mvs_eval)
-install(TARGETS active_mvs_eval eval_model
+add_executable(poisson_mesh src/eval/poisson_mesh_main.cpp)
+target_link_libraries(poisson_mesh active_mvs_eval)
+install(TARGETS active_mvs_eval eval_model poisson_mesh
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -21,6 +29,7 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_eval
     test/unit/eval/test_surface_distance.cpp
     test/unit/eval/test_metrics.cpp
+    test/unit/eval/test_poisson_mesher.cpp
   )
   target_link_libraries(test_eval active_mvs_eval gtest_main gtest)
 endif()
