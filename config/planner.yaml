@@ -1,5 +1,6 @@
-# planner_node parameters. Only the paper's "Circular" baseline exists so far; the launch
-# file loads the scene's bounding_box into ~bounding_box/{min,max}.
+# planner_node parameters. Only the paper's "Circular" baseline exists so far. The
+# exploration box: ~bounding_box/{min,max}, or a scene YAML loaded under ~scene
+# (mission.launch does that).
 mode: circular
 start_delay_s: 2.0         # sim s after the first slam/pose before the first command
 goal_tolerance_m: 0.6      # done within this of the last waypoint
