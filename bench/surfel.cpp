@@ -104,10 +104,10 @@ int main(int argc, char** argv) {
       ++timed_done;
       std::printf(
           "frame %3d: %7.2f ms (measure %.1f, project %.1f, associate %.1f, update %.1f), "
-          "%zu surfels, %zu measurements, %zu fused, %zu created, %zu redundant, "
+          "%zu surfels, %zu measurements, %zu fused, %zu created, %zu merged, "
           "%zu removed\n",
           frame, ms, st.measure_ms, st.project_ms, st.associate_ms, st.update_ms, map.size(),
-          st.measurements, st.fused, st.created, st.redundant, st.removed);
+          st.measurements, st.fused, st.created, st.merged, st.removed);
       const double phases[4] = {st.measure_ms, st.project_ms, st.associate_ms, st.update_ms};
       for (int k = 0; k < 4; ++k) phase_ms[k].push_back(phases[k]);
     }

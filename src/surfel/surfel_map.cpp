@@ -8,8 +8,6 @@
 #include <stdexcept>
 #include <thread>
 
-#include <opencv2/imgproc.hpp>
-
 namespace active_mvs {
 namespace surfel {
 
@@ -29,6 +27,24 @@ void parallelFor(std::size_t n, int n_threads, std::size_t min_n, const Body& bo
   for (int t = 0; t < n_threads; ++t) {
     const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
     threads.emplace_back([&body, b, e, t]() { body(b, e, t); });
+  }
+  for (auto& th : threads) th.join();
+}
+
+// Runs body(k, thread) for k in [0, n), thread t taking k = t, t + n_threads, ... (busy and
+// idle items shared evenly).
+template <typename Body>
+void parallelInterleaved(std::size_t n, int n_threads, const Body& body) {
+  if (n_threads <= 1 || n < 2) {
+    for (std::size_t k = 0; k < n; ++k) body(k, 0);
+    return;
+  }
+  std::vector<std::thread> threads;
+  threads.reserve(n_threads);
+  for (int t = 0; t < n_threads; ++t) {
+    threads.emplace_back([&body, n, n_threads, t]() {
+      for (std::size_t k = t; k < n; k += n_threads) body(k, t);
+    });
   }
   for (auto& th : threads) th.join();
 }
@@ -147,10 +163,10 @@ void SurfelMap::clear() {
   storage_.clear();
   alive_.clear();
   anchor_slot_.clear();
-  free_.clear();
   claim_.clear();
   keyframes_.clear();
   keyframe_slot_.clear();
+  chunks_.clear();
   live_ = 0;
   frame_ = 0;
   reserveStorage();
@@ -168,26 +184,52 @@ void SurfelMap::reserveStorage() {
 void SurfelMap::kill(std::size_t i) {
   if (!alive_[i]) return;
   alive_[i] = 0;
-  free_.push_back(i);
   --live_;
 }
 
 void SurfelMap::addSurfel(const Surfel& s, std::uint32_t anchor_slot) {
-  std::size_t i;
-  if (!free_.empty()) {
-    i = free_.back();
-    free_.pop_back();
-    storage_[i] = s;
-    alive_[i] = 1;
-    anchor_slot_[i] = anchor_slot;
-  } else {
-    i = storage_.size();
-    storage_.push_back(s);
-    alive_.push_back(1);
-    anchor_slot_.push_back(anchor_slot);
-    claim_.push_back(-1);
+  // Appended (never into a dead slot): a chunk holds surfels made close in time, hence close
+  // in space, and its box stays tight for culling. compact() reclaims the dead slots.
+  const std::size_t i = storage_.size();
+  storage_.push_back(s);
+  alive_.push_back(1);
+  anchor_slot_.push_back(anchor_slot);
+  claim_.push_back(-1);
+  const std::size_t k = i / kChunk;
+  if (chunks_.size() <= k) chunks_.resize(k + 1);
+  chunks_[k].box.extend(s.p_W);
+  if (s.weight < config_.min_weight) {
+    chunks_[k].min_light_frame = std::min(chunks_[k].min_light_frame, s.last_fused_frame);
   }
   ++live_;
+}
+
+void SurfelMap::compact() {
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < storage_.size(); ++i) {
+    if (!alive_[i]) continue;
+    if (w != i) {
+      storage_[w] = storage_[i];
+      anchor_slot_[w] = anchor_slot_[i];
+    }
+    ++w;
+  }
+  storage_.resize(w);
+  anchor_slot_.resize(w);
+  alive_.assign(w, 1);
+  claim_.assign(w, -1);
+  chunks_.assign((w + kChunk - 1) / kChunk, Chunk());
+  const float min_w = config_.min_weight;
+  parallelInterleaved(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
+    Chunk& ch = chunks_[k];
+    const std::size_t b = k * kChunk, e = std::min(w, b + kChunk);
+    for (std::size_t i = b; i < e; ++i) {
+      ch.box.extend(storage_[i].p_W);
+      if (storage_[i].weight < min_w) {
+        ch.min_light_frame = std::min(ch.min_light_frame, storage_[i].last_fused_frame);
+      }
+    }
+  });
 }
 
 std::size_t SurfelMap::evictForRoom(std::size_t needed, std::uint32_t f_now) {
@@ -254,6 +296,16 @@ std::size_t SurfelMap::moveAnchored(const std::vector<std::uint8_t>& changed,
               });
   std::size_t n = 0;
   for (std::size_t m : moved) n += m;
+  if (n > 0) {
+    parallelInterleaved(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
+      Eigen::AlignedBox3f box;
+      const std::size_t b = k * kChunk, e = std::min(storage_.size(), b + kChunk);
+      for (std::size_t i = b; i < e; ++i) {
+        if (alive_[i]) box.extend(storage_[i].p_W);
+      }
+      chunks_[k].box = box;
+    });
+  }
   return n;
 }
 
@@ -322,27 +374,62 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   const float cos_incidence = std::cos(c.max_incidence_rad);
   const float rel = c.max_depth_jump_rel;
   const int k = c.normal_step_px;
-  // The box mean of the valid depths (normalised box filters), for the normals.
+  // The box mean of the valid depths, for the normals: separable sums (horizontal running
+  // sums, then 2r+1 rows added), on the worker threads.
   const int r_box = c.normal_smooth_px;
-  cv::Mat smoothed;
+  cv::Mat& smoothed = smoothed_;
   if (r_box > 0) {
-    cv::Mat valid_depth(cam.height(), cam.width(), CV_32F),
-        valid(cam.height(), cam.width(), CV_32F);
-    for (int y = 0; y < cam.height(); ++y) {
-      const float* dr = frame.depth_m.ptr<float>(y);
-      float* vd = valid_depth.ptr<float>(y);
-      float* vm = valid.ptr<float>(y);
-      for (int x = 0; x < cam.width(); ++x) {
-        const bool ok = dr[x] >= c.min_depth_m && dr[x] <= c.max_depth_m;
-        vd[x] = ok ? dr[x] : 0.f;
-        vm[x] = ok ? 1.f : 0.f;
+    const int W = cam.width(), H = cam.height();
+    cv::Mat& hsum = valid_depth_;
+    cv::Mat& hcnt = valid_;
+    hsum.create(H, W, CV_32F);
+    hcnt.create(H, W, CV_32F);
+    smoothed.create(H, W, CV_32F);
+    const float dmin = c.min_depth_m, dmax = c.max_depth_m;
+    parallelFor(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+      std::vector<double> vd(W + 2 * r_box + 1, 0.0);  // double: long rows of large depths
+      std::vector<float> vc(W + 2 * r_box + 1, 0.f);
+      for (std::size_t y = yb; y < ye; ++y) {
+        const float* dr = frame.depth_m.ptr<float>(y);
+        // Prefix sums over the row (zero padded by r_box on both sides).
+        double sd = 0.0;
+        float sc = 0.f;
+        for (int x = 0; x < W + 2 * r_box; ++x) {
+          const int xi = x - r_box;
+          const float d = xi >= 0 && xi < W ? dr[xi] : NAN;
+          const bool ok = d >= dmin && d <= dmax;
+          sd += ok ? d : 0.f;
+          sc += ok ? 1.f : 0.f;
+          vd[x + 1] = sd;
+          vc[x + 1] = sc;
+        }
+        float* hs = hsum.ptr<float>(y);
+        float* hc = hcnt.ptr<float>(y);
+        for (int x = 0; x < W; ++x) {
+          hs[x] = static_cast<float>(vd[x + 2 * r_box + 1] - vd[x]);
+          hc[x] = vc[x + 2 * r_box + 1] - vc[x];
+        }
       }
-    }
-    const cv::Size box(2 * r_box + 1, 2 * r_box + 1);
-    cv::boxFilter(valid_depth, valid_depth, CV_32F, box, cv::Point(-1, -1), false,
-                  cv::BORDER_CONSTANT);
-    cv::boxFilter(valid, valid, CV_32F, box, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
-    cv::divide(valid_depth, valid, smoothed);  // valid >= 1 wherever the centre is valid
+    });
+    parallelFor(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+      std::vector<float> sd(W), sc(W);
+      for (std::size_t y = yb; y < ye; ++y) {
+        std::fill(sd.begin(), sd.end(), 0.f);
+        std::fill(sc.begin(), sc.end(), 0.f);
+        const int y0 = std::max(0, static_cast<int>(y) - r_box);
+        const int y1 = std::min(H - 1, static_cast<int>(y) + r_box);
+        for (int yy = y0; yy <= y1; ++yy) {
+          const float* hs = hsum.ptr<float>(yy);
+          const float* hc = hcnt.ptr<float>(yy);
+          for (int x = 0; x < W; ++x) {
+            sd[x] += hs[x];
+            sc[x] += hc[x];
+          }
+        }
+        float* out = smoothed.ptr<float>(y);
+        for (int x = 0; x < W; ++x) out[x] = sc[x] > 0.f ? sd[x] / sc[x] : NAN;
+      }
+    });
   }
   const cv::Mat& normal_depth = r_box > 0 ? smoothed : frame.depth_m;
   parallelFor(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int thread) {
@@ -469,20 +556,54 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   std::vector<std::vector<std::size_t>> doomed(nt);
   const float zmin = c.min_depth_m, zmax = c.max_depth_m;
   const float inv_s = 1.f / s;
-  parallelFor(storage_.size(), nt, kMinParallel, [&](std::size_t b, std::size_t e, int thread) {
+  // Frustum half-spaces (planes through the camera centre) for culling chunk boxes.
+  const float ax_min = (-0.5f - cx) / fx, ax_max = (cam.width() - 0.5f - cx) / fx;
+  const float ay_min = (-0.5f - cy) / fy, ay_max = (cam.height() - 0.5f - cy) / fy;
+  const float min_w = c.min_weight;
+  const int64_t inactive = c.inactive_frames;
+  const bool parallel = storage_.size() >= kMinParallel;
+  const std::size_t n_chunks = chunks_.size();
+  for (int t = 0; t < (parallel ? nt : 1); ++t) cand_[t].assign(cells, noCandidate());
+  parallelInterleaved(n_chunks, parallel ? nt : 1, [&](std::size_t k, int thread) {
+    Chunk& ch = chunks_[k];
+    if (ch.box.isEmpty()) return;
+    const bool scan_removal = ch.min_light_frame != kNoFrame &&
+                              static_cast<int64_t>(f_now) - ch.min_light_frame > inactive;
+    bool visible = true;
+    {
+      int out_near = 0, out_far = 0, out_l = 0, out_r = 0, out_t = 0, out_b = 0;
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3f q =
+            R_C_W * ch.box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner)) + t_C_W;
+        out_near += q.z() <= zmin;
+        out_far += q.z() >= zmax;
+        out_l += q.x() < ax_min * q.z();
+        out_r += q.x() > ax_max * q.z();
+        out_t += q.y() < ay_min * q.z();
+        out_b += q.y() > ay_max * q.z();
+      }
+      visible = out_near < 8 && out_far < 8 && out_l < 8 && out_r < 8 && out_t < 8 && out_b < 8;
+    }
+    if (!visible && !scan_removal) return;
     std::vector<Candidate>& cb = cand_[thread];
-    const Candidate none = noCandidate();
-    cb.assign(cells, none);
     std::vector<std::size_t>& dm = doomed[thread];
+    Eigen::AlignedBox3f box;
+    std::uint32_t min_light = kNoFrame;
+    const std::size_t b = k * kChunk, e = std::min(storage_.size(), b + kChunk);
     for (std::size_t i = b; i < e; ++i) {
       if (!alive_[i]) continue;
       const Surfel& sf = storage_[i];
-      // Would be inactive after this frame unless fused now, and light: removal candidate.
-      if (static_cast<int64_t>(f_now) - static_cast<int64_t>(sf.last_fused_frame) >
-              c.inactive_frames &&
-          sf.weight < c.min_weight) {
-        dm.push_back(i);
+      box.extend(sf.p_W);
+      if (sf.weight < min_w) {
+        // Would be inactive after this frame unless fused now, and light: removal candidate.
+        if (static_cast<int64_t>(f_now) - static_cast<int64_t>(sf.last_fused_frame) > inactive) {
+          dm.push_back(i);
+          min_light = std::min(min_light, f_now);  // if it survives, it was fused now
+        } else {
+          min_light = std::min(min_light, sf.last_fused_frame);
+        }
       }
+      if (!visible) continue;
       const Eigen::Vector3f p = R_C_W * sf.p_W + t_C_W;
       if (!(p.z() > zmin && p.z() < zmax)) continue;
       const float iz = 1.f / p.z();
@@ -504,9 +625,11 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
         cd.index = static_cast<std::int32_t>(i);
       }
     }
+    ch.box = box;  // exact again
+    ch.min_light_frame = min_light;
   });
   std::vector<Candidate>& cand = cand_[0];
-  if (storage_.size() >= kMinParallel) {
+  if (parallel) {
     for (int t = 1; t < nt; ++t) {
       const std::vector<Candidate>& other = cand_[t];
       parallelFor(cells, nt, kMinParallel, [&](std::size_t b, std::size_t e, int) {
@@ -518,12 +641,11 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   }
 
   const auto t2 = std::chrono::steady_clock::now();
-  // 3. Each measurement picks, in the 3x3 cells around its own, the matching surfel (depth and
-  // normal gates, the measurement on its disc) nearest to it in the tangent plane.
+  // 3. Each measurement takes the surfel of its own cell if that one matches (depth and normal
+  // gates, the measurement on its disc); else, among the 8 neighbouring cells' surfels, the
+  // matching one nearest to it in the tangent plane.
   std::vector<std::int32_t>& assoc = assoc_;
-  std::vector<float>& assoc_dist = assoc_dist_;
   assoc.assign(cells, -1);
-  assoc_dist.assign(cells, 0.f);
   const float cos_normal = std::cos(c.fuse_normal_rad);
   parallelFor(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
     for (std::size_t gy = yb; gy < ye; ++gy) {
@@ -533,49 +655,70 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
         if (m.weight <= 0.f) continue;
         const float gate = std::max(static_cast<float>(c.fuse_depth_rel) * m.p_C.z(),
                                     static_cast<float>(c.fuse_depth_min_m));
+        // Tangential distance if cd matches m, else a negative value.
+        auto match = [&](const Candidate& cd) -> float {
+          if (cd.index < 0) return -1.f;
+          if (std::abs(cd.p_C.z() - m.p_C.z()) > gate) return -1.f;
+          if (cd.n_C.dot(m.n_C) < cos_normal) return -1.f;
+          const Eigen::Vector3f dp = m.p_C - cd.p_C;
+          const float tangential = (dp - dp.dot(cd.n_C) * cd.n_C).norm();
+          return tangential > std::max(cd.radius_m, m.radius_m) ? -1.f : tangential;
+        };
+        if (match(cand[cell]) >= 0.f) {
+          assoc[cell] = cand[cell].index;
+          continue;
+        }
         float best = std::numeric_limits<float>::infinity();
         std::int32_t best_i = -1;
         for (int ny = std::max<int>(0, gy - 1); ny <= std::min<int>(gh - 1, gy + 1); ++ny) {
           for (int nx = std::max(0, gx - 1); nx <= std::min(gw - 1, gx + 1); ++nx) {
+            if (ny == static_cast<int>(gy) && nx == gx) continue;
             const Candidate& cd = cand[static_cast<std::size_t>(ny) * gw + nx];
-            if (cd.index < 0) continue;
-            if (std::abs(cd.p_C.z() - m.p_C.z()) > gate) continue;
-            if (cd.n_C.dot(m.n_C) < cos_normal) continue;
-            const Eigen::Vector3f dp = m.p_C - cd.p_C;
-            const float tangential = (dp - dp.dot(cd.n_C) * cd.n_C).norm();
-            if (tangential > std::max(cd.radius_m, m.radius_m)) continue;
-            if (tangential < best) {
+            const float tangential = match(cd);
+            if (tangential >= 0.f && tangential < best) {
               best = tangential;
               best_i = cd.index;
             }
           }
         }
         assoc[cell] = best_i;
-        assoc_dist[cell] = best;
       }
     }
   });
 
   const auto t3 = std::chrono::steady_clock::now();
-  // 4. One measurement per surfel: the nearest claims it, the others are redundant (the
-  // surfel already covers them).
-  std::vector<std::size_t> touched;
+  // 4. The measurements of one surfel are one observation of it: their weighted mean, with
+  // their mean weight (so a view adds at most one measurement's weight, however many of its
+  // pixels a surfel covers).
+  struct Observation {
+    std::size_t surfel;
+    Eigen::Vector3f sum_p = Eigen::Vector3f::Zero(), sum_n = Eigen::Vector3f::Zero();
+    float sum_rgb[3] = {0.f, 0.f, 0.f};
+    float sum_w = 0.f, min_radius = std::numeric_limits<float>::infinity();
+    int count = 0;
+  };
+  std::vector<Observation> obs;
+  obs.reserve(stats.measurements);
   for (std::size_t cell = 0; cell < cells; ++cell) {
     const std::int32_t j = assoc[cell];
     if (j < 0) continue;
     std::int32_t& cl = claim_[j];
     if (cl < 0) {
-      cl = static_cast<std::int32_t>(cell);
-      touched.push_back(j);
-    } else if (assoc_dist[cell] < assoc_dist[cl]) {
-      cl = static_cast<std::int32_t>(cell);
+      cl = static_cast<std::int32_t>(obs.size());
+      obs.emplace_back();
+      obs.back().surfel = j;
+    } else {
+      ++stats.merged;
     }
-  }
-  stats.redundant = 0;
-  for (std::size_t cell = 0; cell < cells; ++cell) {
-    if (assoc[cell] >= 0 && claim_[assoc[cell]] != static_cast<std::int32_t>(cell)) {
-      ++stats.redundant;
-    }
+    Observation& o = obs[cl];
+    const Measurement& m = meas_[cell];
+    o.sum_p += m.weight * m.p_C;
+    o.sum_n += m.weight * m.n_C;
+    for (int ch = 0; ch < 3; ++ch) o.sum_rgb[ch] += m.weight * m.rgb[ch];
+    o.sum_w += m.weight;
+    o.min_radius = std::min(o.min_radius, m.radius_m);
+    ++o.count;
+    ++stats.fused;
   }
 
   // 5. Fusion (ElasticFusion): weighted means of position, normal and colour; the weight
@@ -583,30 +726,32 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   const Eigen::Matrix3f R_W_C = frame.T_W_C.linear().cast<float>();
   const Eigen::Vector3f t_W_C = frame.T_W_C.translation().cast<float>();
   const float wmax = c.max_weight;
-  for (std::size_t j : touched) {
-    const Measurement& m = meas_[claim_[j]];
+  for (const Observation& o : obs) {
+    const std::size_t j = o.surfel;
     claim_[j] = -1;
     Surfel& sf = storage_[j];
-    const Eigen::Vector3f p_W = R_W_C * m.p_C + t_W_C;
-    const Eigen::Vector3f n_W = R_W_C * m.n_C;
-    const float w0 = sf.weight, a = m.weight, inv = 1.f / (w0 + a);
+    const float inv_sum = 1.f / o.sum_w;
+    const Eigen::Vector3f p_W = R_W_C * (o.sum_p * inv_sum) + t_W_C;
+    const Eigen::Vector3f n_W = R_W_C * o.sum_n;  // direction only
+    const float w0 = sf.weight, a = o.sum_w / o.count, inv = 1.f / (w0 + a);
     sf.p_W = (w0 * sf.p_W + a * p_W) * inv;
-    const Eigen::Vector3f n = w0 * sf.n_W + a * n_W;
+    const Eigen::Vector3f n = w0 * sf.n_W + a * n_W.normalized();
     if (n.squaredNorm() > 1e-12f) sf.n_W = n.normalized();
     for (int ch = 0; ch < 3; ++ch) {
-      sf.rgb[ch] = static_cast<std::uint8_t>(
-          std::lround(std::clamp((w0 * sf.rgb[ch] + a * m.rgb[ch]) * inv, 0.f, 255.f)));
+      sf.rgb[ch] = static_cast<std::uint8_t>(std::lround(
+          std::clamp((w0 * sf.rgb[ch] + a * o.sum_rgb[ch] * inv_sum) * inv, 0.f, 255.f)));
     }
     sf.weight = std::min(w0 + a, wmax);
-    sf.radius_m = std::min(sf.radius_m, m.radius_m);
+    sf.radius_m = std::min(sf.radius_m, o.min_radius);
     sf.last_fused_keyframe = frame.keyframe_id;
     sf.last_fused_stamp_s = frame.stamp_s;
     sf.last_fused_frame = f_now;
     ++sf.fused_count;
     anchor_slot_[j] = slot;
     sf.anchor_keyframe = frame.keyframe_id;
+    chunks_[j / kChunk].box.extend(sf.p_W);  // light ones keep their chunk's min_light_frame
   }
-  stats.fused = touched.size();
+  stats.fused_surfels = obs.size();
 
   // 6. Inactive low-weight surfels (not fused just now) are removed.
   for (const auto& dm : doomed) {
@@ -626,10 +771,18 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   if (live_ + new_count > c.max_surfels) {
     stats.evicted = evictForRoom(live_ + new_count - c.max_surfels, f_now);
   }
+  // Dead slots are reclaimed when they are a quarter of the storage, or when the storage
+  // would pass the cap.
+  const std::size_t dead = storage_.size() - live_;
+  if ((dead > 0 && storage_.size() + new_count > c.max_surfels) ||
+      (dead >= kChunk && 4 * dead >= storage_.size())) {
+    compact();
+    stats.compacted = true;
+  }
   for (std::size_t cell = 0; cell < cells; ++cell) {
     const Measurement& m = meas_[cell];
     if (m.weight <= 0.f || assoc[cell] >= 0) continue;
-    if (live_ >= c.max_surfels) {
+    if (storage_.size() >= c.max_surfels) {
       ++stats.dropped_cap;
       continue;
     }

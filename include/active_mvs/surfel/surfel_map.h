@@ -14,6 +14,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "active_mvs/surfel/surfel.h"
 
 namespace active_mvs {
@@ -21,14 +23,16 @@ namespace surfel {
 
 /// What one fuse() call did, for logging and tests.
 struct FuseStats {
-  bool accepted = false;         ///< false: the frame was rejected (reason in fuse()'s *why)
-  std::size_t measurements = 0;  ///< pixels (on the stride grid) that gave a surfel measurement
-  std::size_t fused = 0;         ///< measurements fused into an existing surfel
-  std::size_t redundant = 0;     ///< measurements on a surfel that already took a closer one
-  std::size_t created = 0;       ///< new surfels
-  std::size_t removed = 0;       ///< inactive low-weight surfels removed
-  std::size_t evicted = 0;       ///< surfels removed to stay under max_surfels
-  std::size_t dropped_cap = 0;   ///< new surfels not created because the cap was reached
+  bool accepted = false;          ///< false: the frame was rejected (reason in fuse()'s *why)
+  std::size_t measurements = 0;   ///< pixels (on the stride grid) that gave a surfel measurement
+  std::size_t fused = 0;          ///< measurements fused into an existing surfel
+  std::size_t fused_surfels = 0;  ///< surfels that took measurements
+  std::size_t merged = 0;         ///< measurements that shared a surfel with another one
+  std::size_t created = 0;        ///< new surfels
+  std::size_t removed = 0;        ///< inactive low-weight surfels removed
+  std::size_t evicted = 0;        ///< surfels removed to stay under max_surfels
+  std::size_t dropped_cap = 0;    ///< new surfels not created because the cap was reached
+  bool compacted = false;         ///< dead storage slots were reclaimed in this call
   // Pixels with a finite depth that gave no measurement, by reason:
   std::size_t skipped_range = 0;     ///< depth outside [min_depth_m, max_depth_m] or <= 0 / inf
   std::size_t skipped_variance = 0;  ///< converged pixel with a non-finite or negative variance
@@ -129,6 +133,15 @@ class SurfelMap {
     std::int32_t index;  ///< storage slot, -1: none
   };
   static Candidate noCandidate();
+  static constexpr std::size_t kChunk = 4096;  ///< storage slots per culling chunk
+  static constexpr std::uint32_t kNoFrame = 0xFFFFFFFFu;
+  /// A block of kChunk storage slots: bounds of its live surfels (conservative between
+  /// rescans) for frustum culling, and the oldest last fusion among its light surfels (so
+  /// chunks out of view are scanned for removal only when one may be due).
+  struct Chunk {
+    Eigen::AlignedBox3f box;  ///< empty when no surfel was added since the last rescan
+    std::uint32_t min_light_frame = kNoFrame;
+  };
   static constexpr std::size_t kMaxReserve = 4000000;
   static constexpr std::size_t kMinParallel = 4096;  ///< fewer surfels / cells: one thread
   void reserveStorage();
@@ -136,6 +149,7 @@ class SurfelMap {
   std::size_t moveAnchored(const std::vector<std::uint8_t>& changed,
                            const std::vector<common::Transform>& delta);
   void kill(std::size_t index);
+  void compact();  ///< drops the dead slots (stable: chunks stay coherent)
   void addSurfel(const Surfel& s, std::uint32_t anchor_slot);
   std::size_t evictForRoom(std::size_t needed, std::uint32_t f_now);
 
@@ -143,7 +157,6 @@ class SurfelMap {
   std::vector<Surfel> storage_;
   std::vector<std::uint8_t> alive_;
   std::vector<std::uint32_t> anchor_slot_;  ///< per storage slot, index into keyframes_
-  std::vector<std::size_t> free_;           ///< dead storage slots, reused first
   std::size_t live_ = 0;
   std::uint32_t frame_ = 0;
   struct KeyframeSlot {
@@ -151,13 +164,13 @@ class SurfelMap {
     common::Transform T_W_C = common::Transform::Identity();
   };
   std::vector<KeyframeSlot> keyframes_;
+  std::vector<Chunk> chunks_;
   std::unordered_map<std::uint32_t, std::uint32_t> keyframe_slot_;
   // Scratch buffers reused between frames.
   std::vector<std::int32_t> claim_;           ///< per storage slot: measurement that fused into it
   std::vector<Measurement> meas_;             ///< per stride cell
   std::vector<std::vector<Candidate>> cand_;  ///< per thread, per stride cell
   std::vector<std::int32_t> assoc_;           ///< per stride cell: matched surfel or -1
-  std::vector<float> assoc_dist_;             ///< per stride cell: its tangential distance
   cv::Mat valid_depth_, valid_, smoothed_;    ///< normal smoothing
 };
 
