@@ -302,6 +302,11 @@ struct VolumetricMap::Impl {
                               static_cast<octomap::key_type>(k.z()));
   }
 
+  /// True if p_W lies inside the octree's extent (16-bit keys around the origin).
+  bool inExtent(const Eigen::Vector3d& p_W) const {
+    return p_W.allFinite() && p_W.cwiseAbs().maxCoeff() < (kKeyBase - 1) * res;
+  }
+
   VoxelState treeState(const Key& k) const {
     if (!keyInTree(k)) return VoxelState::kUnknown;
     const octomap::OcTreeNode* n = tree->search(octKey(k));
@@ -458,6 +463,7 @@ bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::Pinhole
   }
   if (!common::isValidTransform(T_W_C, 1e-4)) return fail("pose is not a finite rigid transform");
   const Eigen::Vector3d o_W = T_W_C.translation();
+  if (!m.inExtent(o_W)) return fail("camera too far from the origin for the octree");
   const Key ok = keyOf(o_W, m.inv_res, kKeyBase);
   if (!keyInTree((ok.array() - m.ray_half).matrix()) ||
       !keyInTree((ok.array() + m.ray_half).matrix())) {
@@ -578,14 +584,14 @@ bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::Pinhole
 }
 
 VoxelState VolumetricMap::state(const Eigen::Vector3d& p_W) const {
-  if (!p_W.allFinite()) return VoxelState::kUnknown;
+  if (!impl_->inExtent(p_W)) return VoxelState::kUnknown;
   return impl_->stateOf(keyOf(p_W, impl_->inv_res, kKeyBase));
 }
 
 StateCounts VolumetricMap::countInBox(const BoundingBox& box) const {
   const Impl& m = *impl_;
   StateCounts c;
-  if (!box.isValid()) return c;
+  if (!box.isValid()) return c;  // (cost: one lookup per voxel of the box)
   // Voxels whose centres (k - base + 0.5) res lie in [min, max].
   const Eigen::Vector3d lo_f = box.min_W * m.inv_res - Eigen::Vector3d::Constant(0.5);
   const Eigen::Vector3d hi_f = box.max_W * m.inv_res - Eigen::Vector3d::Constant(0.5);
@@ -630,7 +636,7 @@ double VolumetricMap::exploredFraction() const {
 bool VolumetricMap::isSegmentFree(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W,
                                   bool unknown_blocks) const {
   const Impl& m = *impl_;
-  if (!a_W.allFinite() || !b_W.allFinite()) return false;
+  if (!m.inExtent(a_W) || !m.inExtent(b_W)) return false;
   return traverse(a_W, b_W, m.res, kKeyBase, [&](const Key& k) {
     const VoxelState s = m.stateOf(k);
     return !(s == VoxelState::kOccupied || (unknown_blocks && s == VoxelState::kUnknown));
@@ -648,7 +654,12 @@ std::size_t VolumetricMap::countVisible(const Eigen::Vector3d& from_W,
 bool VolumetricMap::isSphereInCollision(const Eigen::Vector3d& centre_W, double radius_m,
                                         bool unknown_is_occupied) const {
   const Impl& m = *impl_;
-  if (!centre_W.allFinite() || !(radius_m >= 0.0)) return true;
+  // Outside the octree, a non-finite centre or a radius over 1000 voxels: in collision.
+  if (!(radius_m >= 0.0 && radius_m <= 1000.0 * m.res) ||
+      !m.inExtent(centre_W + Eigen::Vector3d::Constant(radius_m)) ||
+      !m.inExtent(centre_W - Eigen::Vector3d::Constant(radius_m))) {
+    return true;
+  }
   const Key lo = keyOf(centre_W - Eigen::Vector3d::Constant(radius_m), m.inv_res, kKeyBase);
   const Key hi = keyOf(centre_W + Eigen::Vector3d::Constant(radius_m), m.inv_res, kKeyBase);
   const double r2 = radius_m * radius_m;
@@ -761,9 +772,8 @@ ReinitStats VolumetricMap::reinitialize(const std::vector<Eigen::Vector3d>& poin
   std::unordered_set<std::uint64_t> seen;
   seen.reserve(points_W.size());
   for (const Eigen::Vector3d& p : points_W) {
-    if (!p.allFinite()) continue;
+    if (!m.inExtent(p)) continue;
     const Key k = keyOf(p, m.inv_res, kKeyBase);
-    if (!keyInTree(k)) continue;
     ++st.points_used;
     const std::uint64_t h = (static_cast<std::uint64_t>(k.x()) << 32) |
                             (static_cast<std::uint64_t>(k.y()) << 16) |
@@ -933,6 +943,7 @@ std::size_t VolumetricMap::memoryBytes() const {
 }
 
 Eigen::Vector3d VolumetricMap::voxelCentre(const Eigen::Vector3d& p_W) const {
+  if (!impl_->inExtent(p_W)) return p_W;
   return impl_->centre(keyOf(p_W, impl_->inv_res, kKeyBase));
 }
 

@@ -129,9 +129,10 @@ class VolumetricMap {
                       const common::Transform& T_W_C, IntegrationStats* stats = nullptr,
                       std::string* why = nullptr);
 
-  /// State of the voxel holding p_W.
+  /// State of the voxel holding p_W (unknown outside the octree's extent, +-6553 m at 0.2 m).
   VoxelState state(const Eigen::Vector3d& p_W) const;
-  /// Counts voxels whose centres lie in box (any box; fast inside config().bbox).
+  /// Counts voxels whose centres lie in box (any box, one lookup per voxel; fast inside
+  /// config().bbox).
   StateCounts countInBox(const BoundingBox& box) const;
   /// Counts of the exploration box (the box grown to whole voxels).
   StateCounts boxCounts() const;
@@ -140,7 +141,8 @@ class VolumetricMap {
 
   /// True if no voxel on the segment a_W -> b_W is occupied (nor unknown, if
   /// unknown_blocks), the voxel holding b_W excluded (so a frontier or surface voxel can be
-  /// the target). Voxel traversal (Amanatides-Woo) in leaf keys.
+  /// the target). Voxel traversal (Amanatides-Woo) in leaf keys. False for points outside
+  /// the octree's extent.
   bool isSegmentFree(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W,
                      bool unknown_blocks) const;
   /// How many of targets_W are visible from from_W (isSegmentFree to each), for view
@@ -149,7 +151,9 @@ class VolumetricMap {
                            const std::vector<Eigen::Vector3d>& targets_W,
                            bool unknown_blocks) const;
   /// True if a voxel intersecting the sphere (centre_W, radius_m) is occupied (or unknown,
-  /// if unknown_is_occupied). Voxels outside the box count by their octree state.
+  /// if unknown_is_occupied). Voxels outside the box count by their octree state. True
+  /// (conservatively) for a non-finite centre, a radius < 0 or over 1000 voxels, or a sphere
+  /// leaving the octree's extent.
   bool isSphereInCollision(const Eigen::Vector3d& centre_W, double radius_m,
                            bool unknown_is_occupied) const;
 

@@ -227,6 +227,14 @@ TEST_F(WallFixture, SegmentVisibilityAndSphereCollision) {
   EXPECT_FALSE(map.isSphereInCollision({0.0, 4.3, 2.0}, 0.5, false));
   EXPECT_TRUE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, true));
   EXPECT_FALSE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, false));
+  // Garbage in: conservative answers, no hang.
+  const double nan = std::nan("");
+  EXPECT_FALSE(map.isSegmentFree(a, {nan, 0.0, 0.0}, false));
+  EXPECT_FALSE(map.isSegmentFree(a, {1e30, 0.0, 0.0}, false));
+  EXPECT_TRUE(map.isSphereInCollision({nan, 0.0, 0.0}, 0.5, false));
+  EXPECT_TRUE(map.isSphereInCollision({0.0, 2.5, 2.0}, 1e9, false));
+  EXPECT_TRUE(map.isSphereInCollision({0.0, 2.5, 2.0}, -1.0, false));
+  EXPECT_EQ(map.state({1e30, 0.0, 0.0}), v::VoxelState::kUnknown);
 }
 
 TEST_F(WallFixture, BinaryRoundTrip) {
@@ -290,6 +298,11 @@ TEST_F(WallFixture, ReinitialisationKeepsOccupiedAndFreesInFront) {
   st = map.reinitialize(moved, {T}, c::PinholeCamera());
   EXPECT_EQ(map.state({0.0, 5.5, 2.0}), v::VoxelState::kOccupied);
   EXPECT_EQ(map.state({0.0, 4.5, 2.0}), v::VoxelState::kFree);
+  // Non-finite and far-away points are skipped.
+  moved.push_back(Eigen::Vector3d(std::nan(""), 0.0, 0.0));
+  moved.push_back(Eigen::Vector3d(1e30, 0.0, 0.0));
+  st = map.reinitialize(moved, {T}, kCam);
+  EXPECT_EQ(st.points_used, moved.size() - 2);
   // A non-finite pose is skipped.
   st = map.reinitialize(moved, {c::Transform(Eigen::Matrix4d::Constant(NAN))}, kCam);
   EXPECT_EQ(st.poses_used, 0u);
@@ -343,6 +356,10 @@ TEST(VolumetricIntegration, BadInputIsRejectedWithAReason) {
   bad.translation().x() = std::nan("");
   EXPECT_FALSE(map.integrateDepth(good, kCam, bad, nullptr, &why));
   EXPECT_NE(why.find("pose"), std::string::npos) << why;
+  bad = T;
+  bad.translation().x() = 1e7;
+  EXPECT_FALSE(map.integrateDepth(good, kCam, bad, nullptr, &why));
+  EXPECT_NE(why.find("too far"), std::string::npos) << why;
   EXPECT_FALSE(map.integrateDepth(good, c::PinholeCamera(), T, nullptr, &why));
   EXPECT_NE(why.find("camera"), std::string::npos) << why;
   const cv::Mat nan(kCam.height(), kCam.width(), CV_32FC1,
