@@ -359,3 +359,45 @@ TEST(SurfelMap, MemoryCapEvictsInactiveLightSurfelsFirst) {
   EXPECT_LE(map.size(), 6000u);
   EXPECT_TRUE(st2.accepted);
 }
+
+TEST(SurfelMap, RevisitAfterCullingAndCompactionFusesIntoTheOldSurfels) {
+  s::SurfelMap::Config cfg;
+  cfg.inactive_frames = 2;
+  cfg.min_weight = 1.5;
+  s::SurfelMap map(cfg);
+  std::string why;
+  ASSERT_TRUE(map.fuse(wallView(0.0, 0), &why).accepted);
+  ASSERT_TRUE(map.fuse(wallView(0.0, 1), &why).accepted);  // weight 2: kept when inactive
+  const std::size_t n_wall = map.size();
+  // Far walls seen once each (light, removed later): the wall is out of view (culled) and
+  // the dead slots get compacted away.
+  bool compacted = false;
+  for (int i = 0; i < 12; ++i) {
+    s::SyntheticRect far;
+    far.origin_W = Eigen::Vector3d(90 + 30 * i, 20, 0);
+    far.axis_u_W = Eigen::Vector3d(20, 0, 0);
+    far.axis_v_W = Eigen::Vector3d(0, 0, 8);
+    const Eigen::Vector3d c_W(100 + 30 * i, 14, 4);
+    const s::FuseStats st = map.fuse(
+        s::renderSyntheticFrame(smallCamera(), s::lookAtTarget(c_W, c_W + Eigen::Vector3d(0, 6, 0)),
+                                {far}, s::SyntheticNoise(), 10 + i, 10 + i),
+        &why);
+    ASSERT_TRUE(st.accepted) << why;
+    EXPECT_EQ(st.fused, 0u);
+    compacted |= st.compacted;
+  }
+  EXPECT_TRUE(compacted);
+  std::size_t wall_left = 0;
+  map.forEach([&wall_left](const s::Surfel& sf) { wall_left += sf.p_W.y() < 1.f; });
+  EXPECT_EQ(wall_left, n_wall);
+  // Back at the wall: it fuses into the old surfels.
+  const s::FuseStats st = map.fuse(wallView(0.0, 30), &why);
+  ASSERT_TRUE(st.accepted);
+  EXPECT_GT(st.fused, 0.95 * st.measurements);
+  EXPECT_EQ(st.created, 0u);
+  map.forEach([](const s::Surfel& sf) {
+    if (sf.p_W.y() < 1.f) {
+      EXPECT_EQ(sf.last_fused_keyframe, 30u);
+    }
+  });
+}
