@@ -22,3 +22,4 @@ publish_occupied: true     # octomap/occupied, built only when subscribed
 publish_frontiers: true    # octomap/frontiers, built only when subscribed
 marker_alpha: 0.8
 log_every_n: 20
+reinit_clouds: 2           # after a loop closure, re-initialise from each of the next 2 surfel clouds

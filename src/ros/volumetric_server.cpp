@@ -160,6 +160,10 @@ bool VolumetricServer::Config::isValid(std::string* why) const {
     *why = "marker_alpha must be in [0, 1]";
     return false;
   }
+  if (reinit_clouds < 1) {
+    *why = "reinit_clouds must be >= 1";
+    return false;
+  }
   if (log_every_n < 1) {
     *why = "log_every_n must be >= 1";
     return false;
@@ -179,6 +183,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "publish_occupied", &c.publish_occupied);
     ros_params::read(p, "publish_frontiers", &c.publish_frontiers);
     ros_params::read(p, "log_every_n", &c.log_every_n);
+    ros_params::read(p, "reinit_clouds", &c.reinit_clouds);
     ros_params::read(p, "resolution_m", &m.resolution_m);
     ros_params::read(p, "prob_hit", &m.prob_hit);
     ros_params::read(p, "prob_miss", &m.prob_miss);
@@ -272,6 +277,7 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
     return;
   }
   last_camera_ = camera;
+  keyframe_T_W_C_[msg->keyframe_id] = T_W_C;
   ++integrated_;
   if (integrated_ % static_cast<std::uint64_t>(config_.log_every_n) == 1 ||
       config_.log_every_n == 1) {
@@ -286,7 +292,6 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
 }
 
 void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
-  if (!msg->loop_closure) return;  // only loop closures re-initialise (PAPER.md IV.D)
   if (msg->ids.size() != msg->poses.size()) {
     ++rejected_pose_msgs_;
     ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
@@ -295,13 +300,15 @@ void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
                                  << rejected_pose_msgs_ << " rejected so far)");
     return;
   }
-  std::vector<common::Transform> poses;
-  std::size_t bad = 0;
-  for (const auto& pose : msg->poses) {
+  // Every update (bundle adjustment or loop closure) refreshes the poses the next
+  // re-initialisation casts its free rays from.
+  std::size_t good = 0, bad = 0;
+  for (std::size_t i = 0; i < msg->ids.size(); ++i) {
     common::Transform T;
     std::string why;
-    if (ros_conv::transformFromPose(pose, &T, &why)) {
-      poses.push_back(T);
+    if (ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
+      keyframe_T_W_C_[msg->ids[i]] = T;
+      ++good;
     } else {
       ++bad;
     }
@@ -310,23 +317,20 @@ void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
     ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
                              "volumetric_node: skipped " << bad << " invalid keyframe poses");
   }
-  if (poses.empty()) {
+  if (!msg->loop_closure) return;  // only loop closures re-initialise (PAPER.md IV.D)
+  if (good == 0) {
     ++rejected_pose_msgs_;
     ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
                              "volumetric_node: loop closure without a valid pose ignored ("
                                  << rejected_pose_msgs_ << " rejected so far)");
     return;
   }
-  reinit_poses_T_W_C_ = std::move(poses);
-  reinit_stamp_ = msg->header.stamp;
-  reinit_pending_ = true;
-  // The surfels deformed by this loop closure are those stamped at or after it.
-  if (have_surfels_ && surfels_stamp_ >= reinit_stamp_) {
-    reinitialize();
-  } else {
-    ROS_INFO_STREAM("volumetric_node: loop closure at " << reinit_stamp_
-                                                        << ": waiting for the deformed surfels");
-  }
+  // surfel_node deforms its surfels on the same message and then publishes them: the next
+  // surfel clouds received carry the deformation.
+  reinit_clouds_left_ = config_.reinit_clouds;
+  ROS_INFO_STREAM("volumetric_node: loop closure ("
+                  << good << " poses): re-initialising on the next " << config_.reinit_clouds
+                  << " surfel cloud(s)");
 }
 
 void VolumetricServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
@@ -341,15 +345,19 @@ void VolumetricServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& m
   }
   surfel_points_W_ = std::move(points);
   surfels_stamp_ = msg->header.stamp;
-  have_surfels_ = true;
-  if (reinit_pending_ && surfels_stamp_ >= reinit_stamp_) reinitialize();
+  if (reinit_clouds_left_ > 0) {
+    --reinit_clouds_left_;
+    reinitialize();
+  }
 }
 
 void VolumetricServer::reinitialize() {
-  reinit_pending_ = false;
+  std::vector<common::Transform> poses;
+  poses.reserve(keyframe_T_W_C_.size());
+  for (const auto& kv : keyframe_T_W_C_) poses.push_back(kv.second);
   volumetric::ReinitStats st;
   try {
-    st = map_->reinitialize(surfel_points_W_, reinit_poses_T_W_C_, last_camera_);
+    st = map_->reinitialize(surfel_points_W_, poses, last_camera_);
   } catch (const std::exception& e) {
     ROS_ERROR_STREAM("volumetric_node: re-initialisation failed: " << e.what());
     return;

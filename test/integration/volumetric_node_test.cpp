@@ -243,16 +243,19 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     EXPECT_EQ(stateAt(*tree, 0.0, 3.05, 2.0), 1);
   }
 
-  // Loop closure: the wall moved to y = 6.1 in the deformed surfels.
+  // Loop closure: the wall moved to y = 6.1 in the deformed surfels, which surfel_node
+  // publishes after the loop closure.
   {
-    const int before = maps;
-    surfel_pub.publish(wallSurfels(6.1, ros::Time(100.0)));
+    int before = maps;
     active_mvs::KeyframePoses poses;
     poses.header.stamp = ros::Time(99.0);
     poses.loop_closure = true;
     poses.ids = {0, 1, 2};
     for (const auto& T : views) poses.poses.push_back(active_mvs::ros_conv::poseFromTransform(T));
     poses_pub.publish(poses);
+    waitFor([] { return false; }, 0.5);  // different topics: make sure the poses come first
+    EXPECT_EQ(maps, before) << "a loop closure alone must not change the map";
+    surfel_pub.publish(wallSurfels(6.1, ros::Time(100.0)));
     ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "no re-initialisation";
     auto tree = readTree(*last);
     EXPECT_EQ(stateAt(*tree, 0.0, 6.1, 2.0), 2);
@@ -260,6 +263,17 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 1);  // the old wall is free now
     EXPECT_EQ(stateAt(*tree, 0.0, 3.0, 2.0), 1);
     EXPECT_EQ(stateAt(*tree, 0.0, 6.9, 2.0), 0);
+    // reinit_clouds = 2: the next cloud re-initialises once more, the one after does not.
+    before = maps;
+    surfel_pub.publish(wallSurfels(6.5, ros::Time(101.0)));
+    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "no second re-initialisation";
+    tree = readTree(*last);
+    EXPECT_EQ(stateAt(*tree, 0.0, 6.5, 2.0), 2);
+    EXPECT_EQ(stateAt(*tree, 0.0, 6.1, 2.0), 1);
+    before = maps;
+    surfel_pub.publish(wallSurfels(7.1, ros::Time(102.0)));
+    waitFor([] { return false; }, 0.5);
+    EXPECT_EQ(maps, before) << "a third cloud re-initialised the map";
   }
 }
 

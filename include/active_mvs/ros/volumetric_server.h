@@ -3,7 +3,8 @@
 /// V.A) as a ROS node around volumetric::VolumetricMap.
 ///
 /// Subscribes: `depth/depth_map` (DepthMap: integrated), `slam/keyframe_poses` (KeyframePoses:
-///             on loop_closure the map is re-initialised from the surfels),
+///             the latest keyframe poses; on loop_closure the map is re-initialised from
+///             the next reinit_clouds surfel clouds),
 ///             `surfel/surfels` (PointCloud2 with x y z ...: the latest is kept).
 /// Publishes:  `octomap/binary` (Octomap, latched, after every change), `octomap/occupied`
 ///             (PointCloud2 of occupied voxel centres, when subscribed), `octomap/frontiers`
@@ -11,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,6 +51,9 @@ class VolumetricServer {
     bool publish_occupied = true;   ///< octomap/occupied (only built when subscribed)
     bool publish_frontiers = true;  ///< octomap/frontiers (only built when subscribed)
     int log_every_n = 20;           ///< INFO line every n integrated depth maps
+    /// After a loop closure, re-initialise from each of the next n surfel clouds received
+    /// (2: the first may have left surfel_node before it processed the loop closure).
+    int reinit_clouds = 2;
     bool isValid(std::string* why) const;
   };
 
@@ -75,10 +80,9 @@ class VolumetricServer {
   common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
   std::vector<Eigen::Vector3d> surfel_points_W_;  ///< latest surfel positions
   ros::Time surfels_stamp_;
-  bool have_surfels_ = false;
-  bool reinit_pending_ = false;  ///< loop closure waiting for newer surfels
-  ros::Time reinit_stamp_;
-  std::vector<common::Transform> reinit_poses_T_W_C_;
+  /// Latest pose of every keyframe (depth maps, then keyframe pose updates).
+  std::map<std::uint32_t, common::Transform> keyframe_T_W_C_;
+  int reinit_clouds_left_ = 0;  ///< surfel clouds still to re-initialise from
 
   std::uint64_t integrated_ = 0;
   std::uint64_t rejected_depth_maps_ = 0;
