@@ -1,5 +1,5 @@
 // scripts/bench surfel [--stride N] [--threads N] [--target_surfels N] [--timed N]
-//                      [--sigma_rel S]
+//                      [--sigma_rel S] | [--figure PATH.png]
 // Surfel fusion speed and accuracy: synthetic 752x480 depth maps (90 degree FOV) of a long
 // wall, 10 m away, the camera moving 4 m sideways per frame (yaw alternating +-8 degrees),
 // 1 % depth noise, 30 % of 16x16 blocks flagged interpolated. The map is filled until it
@@ -13,6 +13,8 @@
 #include <cstring>
 #include <string>
 #include <vector>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "active_mvs/surfel/surfel_map.h"
 #include "active_mvs/surfel/synthetic_frames.h"
@@ -32,6 +34,75 @@ double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
+}
+
+// --figure PATH: a box (two walls on the ground) fused from 8 noisy views around it, the
+// surfels splatted (z-buffered discs) from an oblique view; left: shaded by the normal, right:
+// weight (dark = 1 view, bright = max). Writes a PNG; returns false on failure.
+bool writeFigure(const std::string& path) {
+  std::vector<s::SyntheticRect> rects(3);
+  rects[0].origin_W = {-3, 0, 0};
+  rects[0].axis_u_W = {6, 0, 0};
+  rects[0].axis_v_W = {0, 0, 4};
+  rects[1].origin_W = {3, 0, 0};
+  rects[1].axis_u_W = {0, 4, 0};
+  rects[1].axis_v_W = {0, 0, 4};
+  rects[2].origin_W = {-8, -8, 0};
+  rects[2].axis_u_W = {16, 0, 0};
+  rects[2].axis_v_W = {0, 16, 0};
+  s::SurfelMap::Config cfg;
+  s::SurfelMap map(cfg);
+  const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(376, 240, M_PI / 2);
+  s::SyntheticNoise noise;
+  noise.sigma_rel = 0.005;
+  noise.interpolated_fraction = 0.3;
+  const Eigen::Vector3d centre(1, 1, 1.5);
+  std::string why;
+  for (int i = 0; i < 8; ++i) {
+    const double th = -M_PI / 2 - 0.2 + 0.12 * i;
+    const Eigen::Vector3d c_W = centre + Eigen::Vector3d(9 * std::cos(th), 9 * std::sin(th), 2);
+    if (!map.fuse(s::renderSyntheticFrame(cam, s::lookAtTarget(c_W, centre), rects, noise, i, i),
+                  &why)
+             .accepted) {
+      std::fprintf(stderr, "figure: %s\n", why.c_str());
+      return false;
+    }
+  }
+  const int W = 640, H = 400;
+  const c::PinholeCamera view = c::PinholeCamera::fromHorizontalFov(W, H, 70 * M_PI / 180);
+  const c::Transform T_W_V = s::lookAtTarget(Eigen::Vector3d(7, -10, 6), centre);
+  const c::Transform T_V_W = T_W_V.inverse();
+  cv::Mat zbuf(H, W, CV_32F, cv::Scalar(1e9f));
+  cv::Mat img(H, 2 * W, CV_8UC3, cv::Scalar(255, 255, 255));
+  const Eigen::Vector3f light = Eigen::Vector3f(0.5f, -0.6f, 0.6f).normalized();
+  const float wmax = static_cast<float>(cfg.max_weight);
+  map.forEach([&](const s::Surfel& sf) {
+    const Eigen::Vector3d p = T_V_W * sf.p_W.cast<double>();
+    if (p.z() < 0.5) return;
+    const Eigen::Vector2d uv = view.project(p);
+    const int r = std::max(1, static_cast<int>(std::ceil(sf.radius_m * view.fx() / p.z())));
+    const float shade = 0.25f + 0.75f * std::max(0.f, sf.n_W.dot(light));
+    const float wn = std::min(1.f, std::log1p(sf.weight) / std::log1p(wmax));
+    const cv::Vec3b grey(static_cast<uchar>(255 * shade), static_cast<uchar>(255 * shade),
+                         static_cast<uchar>(255 * shade));
+    const cv::Vec3b heat(static_cast<uchar>(255 * (1 - wn)), static_cast<uchar>(200 * wn),
+                         static_cast<uchar>(255 * wn));  // BGR: blue (light) .. yellow (heavy)
+    for (int dy = -r; dy <= r; ++dy) {
+      for (int dx = -r; dx <= r; ++dx) {
+        if (dx * dx + dy * dy > r * r) continue;
+        const int x = static_cast<int>(std::lround(uv.x())) + dx;
+        const int y = static_cast<int>(std::lround(uv.y())) + dy;
+        if (x < 0 || y < 0 || x >= W || y >= H) continue;
+        float& z = zbuf.at<float>(y, x);
+        if (p.z() >= z) continue;
+        z = static_cast<float>(p.z());
+        img.at<cv::Vec3b>(y, x) = grey;
+        img.at<cv::Vec3b>(y, x + W) = heat;
+      }
+    }
+  });
+  std::printf("figure: %zu surfels from 8 views of the box -> %s\n", map.size(), path.c_str());
+  return cv::imwrite(path, img);
 }
 
 }  // namespace
@@ -54,6 +125,8 @@ int main(int argc, char** argv) {
       timed = std::atoi(v);
     else if (a == "--sigma_rel")
       sigma_rel = std::atof(v);
+    else if (a == "--figure")
+      return writeFigure(v) ? 0 : 1;
     else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
