@@ -122,7 +122,7 @@ install(TARGETS active_mvs_ros pipeline_monitor_node bench_camera_projection
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
-                 scripts/run_mission
+                 scripts/run_mission scripts/mission
         DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_layering.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

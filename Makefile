@@ -3,7 +3,7 @@ SHELL := /bin/bash
 export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
 
 SCENE ?= church
-PLANNER ?= ours
+PLANNER ?= circular
 
 .PHONY: all deps build test lint bench run clean format format-check
 

@@ -7,6 +7,8 @@
   <arg name="config" default="$(find active_mvs)/config/simulator.yaml"/>
   <arg name="real_time_factor" default="1.0"/>
   <arg name="lockstep" default="false"/>
+  <arg name="image_width_px" default="752"/>
+  <arg name="image_height_px" default="480"/>
   <arg name="namespace" default="/"/>
   <param name="/use_sim_time" value="true"/>
   <group ns="$(arg namespace)">
@@ -18,6 +20,8 @@
       <param name="urdf" value="$(arg urdf)"/>
       <param name="real_time_factor" value="$(arg real_time_factor)"/>
       <param name="lockstep/enabled" value="$(arg lockstep)"/>
+      <param name="image_width_px" value="$(arg image_width_px)"/>
+      <param name="image_height_px" value="$(arg image_height_px)"/>
     </node>
   </group>
 </launch>

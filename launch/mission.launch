@@ -1,0 +1,50 @@
+<launch>
+  <!-- A whole mission, headless: the simulator (lockstep, as fast as the pipeline allows),
+       slam_node (ground truth), depth_node (REMODE), surfel_node, volumetric_node,
+       planner_node and the pipeline monitor. scripts/mission runs it, saves and evaluates
+       the model and writes results/:
+         roslaunch active_mvs mission.launch scene:=church planner:=circular
+       headless:=false adds rviz. -->
+  <arg name="scene" default="church"/>
+  <arg name="scene_file" default="$(find active_mvs)/scenes/$(arg scene).yaml"/>
+  <arg name="planner" default="circular"/>
+  <arg name="headless" default="true"/>
+  <arg name="real_time_factor" default="0.0"/>
+  <arg name="lockstep" default="true"/>
+  <arg name="image_width_px" default="752"/>
+  <arg name="image_height_px" default="480"/>
+  <arg name="keyframe_interval" default="10"/>
+
+  <include file="$(find active_mvs)/launch/simulator.launch">
+    <arg name="scene_file" value="$(arg scene_file)"/>
+    <arg name="real_time_factor" value="$(arg real_time_factor)"/>
+    <arg name="lockstep" value="$(arg lockstep)"/>
+    <arg name="image_width_px" value="$(arg image_width_px)"/>
+    <arg name="image_height_px" value="$(arg image_height_px)"/>
+  </include>
+  <node pkg="active_mvs" type="slam_node" name="slam_node" output="screen" required="true">
+    <rosparam command="load" file="$(find active_mvs)/config/slam.yaml"/>
+    <param name="keyframe_interval" value="$(arg keyframe_interval)"/>
+  </node>
+  <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen" required="true">
+    <rosparam command="load" file="$(find active_mvs)/config/depth.yaml"/>
+  </node>
+  <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen" required="true">
+    <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
+  </node>
+  <node pkg="active_mvs" type="volumetric_node" name="volumetric_node" output="screen"
+        required="true">
+    <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml"/>
+    <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+  </node>
+  <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen" required="true">
+    <rosparam command="load" file="$(find active_mvs)/config/planner.yaml"/>
+    <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <param name="mode" value="$(arg planner)"/>
+  </node>
+  <node pkg="active_mvs" type="pipeline_monitor_node" name="pipeline_monitor" output="screen">
+    <rosparam command="load" file="$(find active_mvs)/config/pipeline_monitor.yaml"/>
+  </node>
+  <node unless="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find active_mvs)/rviz/active_mvs.rviz"/>
+</launch>

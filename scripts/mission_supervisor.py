@@ -1,0 +1,330 @@
+"""The mission supervisor behind scripts/mission (run it through that script, which sets up
+the ROS environment). Launches mission.launch on a private ROS master, follows
+planner/status and sim/status, records the flown path, then saves the surfel model,
+meshes it, evaluates it and writes the results directory:
+
+  metrics.json          flight time, path length, wall time, accuracy, completeness,
+                        per-node CPU time, the end state of every node
+  model_surfels.ply     the surfel model (surfel/save_model)
+  model_mesh.ply        its screened Poisson mesh (poisson_mesh)
+  octomap.bt            the volumetric map (octomap's .bt format, for octovis)
+  trajectory.png        the flown path over the exploration box, top view and side view
+  roslaunch.log         everything the nodes printed
+"""
+import argparse
+import datetime
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+WS = os.environ.get("AMVS_WS", os.path.join(ROOT, ".ws"))
+BIN = os.path.join(WS, "devel", "lib", "active_mvs")
+
+
+def log(msg):
+    print("mission: " + msg, flush=True)
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def read_bbox(scene_file):
+    """The bounding_box of a scene YAML (min and max lists)."""
+    import yaml
+    with open(scene_file) as f:
+        scene = yaml.safe_load(f)
+    box = scene["bounding_box"]
+    return [float(v) for v in box["min"]], [float(v) for v in box["max"]]
+
+
+def node_cpu_seconds(launch_pid):
+    """CPU seconds (user + system) of every node process under roslaunch, by node name."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    out = {}
+    try:
+        children = subprocess.run(["pgrep", "-P", str(launch_pid)], capture_output=True,
+                                  text=True).stdout.split()
+    except OSError:
+        return out
+    for pid in children:
+        try:
+            with open("/proc/%s/cmdline" % pid, "rb") as f:
+                args = f.read().decode(errors="replace").split("\0")
+            with open("/proc/%s/stat" % pid) as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        name = next((a.split(":=", 1)[1] for a in args if a.startswith("__name:=")),
+                    os.path.basename(args[0]))
+        out[name] = round((int(fields[11]) + int(fields[12])) / ticks, 1)
+    return out
+
+
+def write_octomap(msg, path):
+    """octomap's .bt file: its text header, then the binary tree data of the message."""
+    with open(path, "wb") as f:
+        f.write(b"# Octomap OcTree binary file\n")
+        f.write(("id %s\nsize 0\nres %g\ndata\n" % (msg.id or "OcTree", msg.resolution)).encode())
+        f.write(bytes((b + 256) % 256 for b in msg.data))
+
+
+def plot_trajectory(path_xyz, bbox, png):
+    """Top (x-y) and side (x-z) views of the flown path inside the exploration box."""
+    import cv2
+    import numpy as np
+    lo, hi = bbox
+    scale = 12.0  # px per m
+    margin = 30
+    w = int((hi[0] - lo[0]) * scale) + 2 * margin
+    h_top = int((hi[1] - lo[1]) * scale) + 2 * margin
+    h_side = int((hi[2] - lo[2]) * scale) + 2 * margin
+    img = np.full((h_top + h_side, w, 3), 255, np.uint8)
+
+    def top(p):
+        return (int(margin + (p[0] - lo[0]) * scale), int(margin + (hi[1] - p[1]) * scale))
+
+    def side(p):
+        return (int(margin + (p[0] - lo[0]) * scale),
+                int(h_top + margin + (hi[2] - p[2]) * scale))
+
+    cv2.rectangle(img, top(lo), top(hi), (160, 160, 160), 1)
+    cv2.rectangle(img, side(lo), side(hi), (160, 160, 160), 1)
+    cv2.putText(img, "top (x-y)", (margin, margin - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                (0, 0, 0), 1)
+    cv2.putText(img, "side (x-z)", (margin, h_top + margin - 10), cv2.FONT_HERSHEY_SIMPLEX,
+                0.5, (0, 0, 0), 1)
+    n = len(path_xyz)
+    for i in range(1, n):
+        c = (int(255 * i / n), 60, int(255 * (1 - i / n)))  # blue -> red over time
+        cv2.line(img, top(path_xyz[i - 1]), top(path_xyz[i]), c, 2)
+        cv2.line(img, side(path_xyz[i - 1]), side(path_xyz[i]), c, 2)
+    if n:
+        cv2.circle(img, top(path_xyz[0]), 5, (0, 160, 0), -1)
+    cv2.imwrite(png, img)
+
+
+class Watcher:
+    """Keeps the latest status messages and the flown path (ground truth)."""
+
+    def __init__(self):
+        import rospy
+        from active_mvs.msg import MissionStatus, Octomap
+        from nav_msgs.msg import Odometry
+        self.lock = threading.Lock()
+        self.planner = None
+        self.sim = None
+        self.monitor = None
+        self.octomap = None
+        self.path = []
+        rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
+        rospy.Subscriber("sim/status", MissionStatus, self._set("sim"))
+        rospy.Subscriber("monitor/status", MissionStatus, self._set("monitor"))
+        rospy.Subscriber("octomap/binary", Octomap, self._set("octomap"), queue_size=1,
+                         buff_size=1 << 26)
+        rospy.Subscriber("ground_truth/odometry", Odometry, self._odom, queue_size=50)
+
+    def _set(self, name):
+        def cb(msg):
+            with self.lock:
+                setattr(self, name, msg)
+        return cb
+
+    def _odom(self, msg):
+        p = msg.pose.pose.position
+        with self.lock:
+            if not self.path or sum((a - b) ** 2 for a, b in zip(self.path[-1], (p.x, p.y, p.z))) > 0.04:
+                self.path.append((p.x, p.y, p.z))
+
+
+def status_dict(msg):
+    if msg is None:
+        return None
+    return {"state": msg.state, "flight_time_s": round(msg.flight_time_s, 2),
+            "path_length_m": round(msg.path_length_m, 2), "keyframes": msg.keyframes,
+            "surfels": msg.surfels, "explored_fraction": round(msg.explored_fraction, 4),
+            "message": msg.message}
+
+
+def main():
+    ap = argparse.ArgumentParser(prog="scripts/mission")
+    ap.add_argument("--scene", default="church")
+    ap.add_argument("--planner", default="circular")
+    ap.add_argument("--timeout-min", type=float, default=180.0, help="wall-clock limit")
+    ap.add_argument("--results", default="", help="results directory (default: results/<scene>-<planner>-<time>)")
+    ap.add_argument("--quick", action="store_true",
+                    help="376x240 images and a keyframe every 5 frames (a fast smoke mission)")
+    ap.add_argument("--headless", default="true", choices=["true", "false"])
+    args = ap.parse_args()
+
+    scene_file = os.path.join(ROOT, "scenes", args.scene + ".yaml")
+    if not os.path.isfile(scene_file):
+        log("no scene %s (scenes/*.yaml: %s)" % (scene_file, ", ".join(
+            sorted(f[:-5] for f in os.listdir(os.path.join(ROOT, "scenes")) if f.endswith(".yaml")))))
+        return 2
+    if args.planner != "circular":
+        log("planner '%s' does not exist yet; planners: circular (the paper's Circular "
+            "baseline). Nothing was run." % args.planner)
+        return 2
+    stamp = datetime.datetime.utcnow().strftime("%Y%m%d-%H%M%S")
+    out = os.path.abspath(args.results or os.path.join(ROOT, "results", "%s-%s-%s" % (
+        args.scene, args.planner, stamp)))
+    os.makedirs(out, exist_ok=True)
+    latest = os.path.join(ROOT, "results", "latest")
+    if not args.results:
+        try:
+            if os.path.islink(latest):
+                os.unlink(latest)
+            os.symlink(out, latest)
+        except OSError:
+            pass
+    log("results in %s" % out)
+
+    # Ground truth of the scene (once per scene).
+    gt_dir = os.path.join(ROOT, "results", "gt", args.scene)
+    if not os.path.isfile(os.path.join(gt_dir, "target_points.ply")):
+        log("exporting the ground truth of %s" % args.scene)
+        subprocess.run([os.path.join(BIN, "scene_tool"), "export-gt", scene_file, gt_dir, "0.05"],
+                       check=True)
+
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
+    os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
+    launch_args = ["scene:=" + args.scene, "planner:=" + args.planner, "headless:=" + args.headless]
+    if args.quick:
+        launch_args += ["image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"]
+    launch_log = open(os.path.join(out, "roslaunch.log"), "w")
+    wall0 = time.time()
+    launch = subprocess.Popen(["roslaunch", "-p", str(port), "active_mvs", "mission.launch"] +
+                              launch_args, stdout=launch_log, stderr=subprocess.STDOUT, env=env,
+                              preexec_fn=os.setsid)
+    log("roslaunch mission.launch %s (master on port %d, pid %d)" % (" ".join(launch_args), port,
+                                                                     launch.pid))
+    result = {"scene": args.scene, "planner": args.planner, "quick": args.quick,
+              "started_utc": stamp}
+    end_reason = "timeout"
+    cpu = {}
+    watcher = None
+    try:
+        import rospy
+        deadline = time.time() + 60.0
+        while True:
+            try:
+                import rosgraph
+                if rosgraph.Master("/mission").is_online():
+                    break
+            except Exception:
+                pass
+            if time.time() > deadline or launch.poll() is not None:
+                raise RuntimeError("the ROS master did not come up (see roslaunch.log)")
+            time.sleep(0.5)
+        rospy.init_node("mission_supervisor", anonymous=True, disable_signals=True)
+        watcher = Watcher()
+        last_print = 0.0
+        limit = wall0 + 60.0 * args.timeout_min
+        while time.time() < limit:
+            if launch.poll() is not None:
+                end_reason = "roslaunch exited (%d): a required node died, see roslaunch.log" % launch.returncode
+                break
+            with watcher.lock:
+                planner, sim = watcher.planner, watcher.sim
+            if sim is not None and sim.state == "failed":
+                end_reason = "collision: " + sim.message
+                break
+            if planner is not None and planner.state in ("done", "failed"):
+                end_reason = "planner " + planner.state
+                break
+            if time.time() - last_print > 30.0:
+                last_print = time.time()
+                mon = watcher.monitor
+                log("%4.0f s wall: sim %s t=%.0f s, planner %s (%s)%s" % (
+                    time.time() - wall0, sim.state if sim else "-", sim.flight_time_s if sim else 0,
+                    planner.state if planner else "-", planner.message if planner else "",
+                    (", monitor: " + mon.message) if mon else ""))
+            time.sleep(1.0)
+        log("end: " + end_reason)
+        cpu = node_cpu_seconds(launch.pid)
+        # Save the model while the nodes still run.
+        from active_mvs.srv import SaveModel
+        surfel_ply = os.path.join(out, "model_surfels.ply")
+        try:
+            rospy.wait_for_service("surfel/save_model", timeout=20.0)
+            resp = rospy.ServiceProxy("surfel/save_model", SaveModel)(surfel_ply)
+            result["save_model"] = {"success": resp.success, "message": resp.message}
+        except Exception as e:  # keep going: whatever else was measured is still written
+            result["save_model"] = {"success": False, "message": str(e)}
+        log("save_model: %s" % result["save_model"])
+        with watcher.lock:
+            result["end_status"] = {"planner": status_dict(watcher.planner),
+                                    "sim": status_dict(watcher.sim),
+                                    "monitor": status_dict(watcher.monitor)}
+            octo = watcher.octomap
+            path = list(watcher.path)
+        if octo is not None:
+            write_octomap(octo, os.path.join(out, "octomap.bt"))
+    except Exception as e:
+        end_reason = "supervisor error: %s" % e
+        log(end_reason)
+        path = watcher.path if watcher else []
+    finally:
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+        launch_log.close()
+    result["end"] = end_reason
+    result["wall_time_s"] = round(time.time() - wall0, 1)
+    result["node_cpu_s"] = cpu
+    sim_end = (result.get("end_status") or {}).get("sim") or {}
+    result["flight_time_min"] = round(sim_end.get("flight_time_s", 0.0) / 60.0, 2)
+    result["path_length_m"] = sim_end.get("path_length_m", 0.0)
+    result["collided"] = end_reason.startswith("collision")
+
+    # Mesh and evaluate the model.
+    surfel_ply = os.path.join(out, "model_surfels.ply")
+    mesh_ply = os.path.join(out, "model_mesh.ply")
+    if os.path.isfile(surfel_ply):
+        r = subprocess.run([os.path.join(BIN, "poisson_mesh"), surfel_ply, mesh_ply],
+                           capture_output=True, text=True)
+        log((r.stdout + r.stderr).strip())
+        model = mesh_ply if r.returncode == 0 else surfel_ply
+        r = subprocess.run([os.path.join(BIN, "eval_model"), model, gt_dir, "--json",
+                            os.path.join(out, "metrics_model.json"), "--spacing", "0.02"],
+                           capture_output=True, text=True)
+        log((r.stdout + r.stderr).strip().splitlines()[-1] if (r.stdout + r.stderr).strip() else "eval_model: no output")
+        if r.returncode == 0:
+            with open(os.path.join(out, "metrics_model.json")) as f:
+                result["model"] = json.load(f)
+            result["model"]["evaluated"] = os.path.basename(model)
+    else:
+        log("no model was saved: nothing to evaluate")
+    try:
+        plot_trajectory(path, read_bbox(scene_file), os.path.join(out, "trajectory.png"))
+    except Exception as e:
+        log("trajectory plot: %s" % e)
+    with open(os.path.join(out, "metrics.json"), "w") as f:
+        json.dump(result, f, indent=2)
+    m = result.get("model", {})
+    log("%s/%s: %s; flight %.2f min, path %.1f m, wall %.0f s; accuracy %s m, completeness "
+        "5/10/15 cm %s / %s / %s %%" % (
+            args.scene, args.planner, end_reason, result["flight_time_min"], result["path_length_m"],
+            result["wall_time_s"], m.get("accuracy_mean_m", "-"), m.get("completeness_5cm_pct", "-"),
+            m.get("completeness_10cm_pct", "-"), m.get("completeness_15cm_pct", "-")))
+    ok = result["end"] == "planner done" and "model" in result
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
