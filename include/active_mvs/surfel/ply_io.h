@@ -1,7 +1,7 @@
 /// \file
-/// Surfels to and from PLY (binary little endian): one `vertex` element with float x y z,
-/// float nx ny nz, uchar red green blue, float radius, float weight (world frame, metres).
-/// Readable by MeshLab / CloudCompare / Open3D (as an oriented, coloured point cloud).
+/// Surfels to and from PLY (through common/ply.h, binary little endian): one `vertex` element
+/// with float x y z, float nx ny nz, uchar red green blue, float radius, float weight (world
+/// frame, metres). Readable by MeshLab / CloudCompare / Open3D (an oriented, coloured cloud).
 #pragma once
 
 #include <string>
@@ -19,9 +19,9 @@ bool writePly(const std::string& path, const SurfelMap& map, std::string* why);
 /// Writes surfels to path, as above.
 bool writePly(const std::string& path, const std::vector<Surfel>& surfels, std::string* why);
 
-/// Reads a PLY written by writePly (binary little endian or ASCII with the same vertex
-/// properties, any order; unknown properties are skipped). Fills position, normal, colour,
-/// radius and weight; false with the reason in *why.
+/// Reads a PLY written by writePly (or any PLY common::readPly reads: ASCII or binary, any
+/// property order and types; absent normals, colours, radius or weight keep the Surfel
+/// defaults). False with the reason in *why.
 bool readPly(const std::string& path, std::vector<Surfel>* surfels, std::string* why);
 
 }  // namespace surfel

@@ -75,7 +75,7 @@ TEST(SurfelPly, EmptyMapAndAsciiRead) {
     a << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n2\n";
   }
   EXPECT_FALSE(s::readPly(path, &out, &why));
-  EXPECT_NE(why.find("ends after 2 of 3"), std::string::npos) << why;
+  EXPECT_NE(why.find(path), std::string::npos) << why;  // common::readPly names file and place
   std::remove(path.c_str());
 }
 
