@@ -41,7 +41,9 @@ cv::Mat imageFrom(const sensor_msgs::Image& image, const char* name,
           << image.height << " (step " << image.step << ")";
     } else {
       try {
-        return cv_bridge::toCvCopy(image, to)->image;
+        // cv_bridge refuses 8UC1 -> mono8 ("not a color format"): keep 8UC1 as it is.
+        return cv_bridge::toCvCopy(image, image.encoding == enc::TYPE_8UC1 ? std::string() : to)
+            ->image;
       } catch (const std::exception& e) {
         err << name << " conversion failed: " << e.what();
       }

@@ -142,7 +142,10 @@ TEST(SurfelNode, FusesDepthMapsSurvivesBadOnesAndSavesTheModel) {
   bad = toMsg(frames[4]);
   bad.depth.step = 3;
   EXPECT_FALSE(sendAndWait(bad, 1.0));
-  ASSERT_TRUE(sendAndWait(toMsg(frames[4]), 20.0)) << "surfel_node died on a malformed map";
+  // A good map (flags declared 8UC1 instead of mono8: accepted too) after them.
+  active_mvs::DepthMap good = toMsg(frames[4]);
+  good.flags.encoding = enc::TYPE_8UC1;
+  ASSERT_TRUE(sendAndWait(good, 20.0)) << "surfel_node died on a malformed map";
 
   // The cloud: the contract's fields, points on the box.
   ASSERT_TRUE(last_cloud);
