@@ -1,5 +1,5 @@
 // scripts/bench surfel [--stride N] [--threads N] [--target_surfels N] [--timed N]
-//                      [--sigma_rel S] | [--figure PATH.png]
+//                      [--sigma_rel S] | --figure PATH.png | --remode
 // Surfel fusion speed and accuracy: synthetic 752x480 depth maps (90 degree FOV) of a long
 // wall, 10 m away, the camera moving 4 m sideways per frame (yaw alternating +-8 degrees),
 // 1 % depth noise, 30 % of 16x16 blocks flagged interpolated. The map is filled until it
@@ -16,11 +16,14 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "active_mvs/depth/depth_estimator.h"
+#include "active_mvs/depth/synthetic_views.h"
 #include "active_mvs/surfel/surfel_map.h"
 #include "active_mvs/surfel/synthetic_frames.h"
 
 namespace c = active_mvs::common;
 namespace s = active_mvs::surfel;
+namespace d = active_mvs::depth;
 
 namespace {
 
@@ -105,6 +108,119 @@ bool writeFigure(const std::string& path) {
   return cv::imwrite(path, img);
 }
 
+// --remode: REMODE depth maps (depth::DepthEstimator, as in depth_node) of a textured block
+// (two walls and the ground, analytic renders) from 16 keyframes on an arc, fused; prints
+// the surfels' distances to the true surface.
+int runRemode() {
+  std::vector<d::TexturedRect> rects(3);
+  rects[0].origin_W = {-6, -4, 0};  // front wall (y = -4)
+  rects[0].axis_u_W = {12, 0, 0};
+  rects[0].axis_v_W = {0, 0, 8};
+  rects[1].origin_W = {6, -4, 0};  // right wall (x = 6)
+  rects[1].axis_u_W = {0, 8, 0};
+  rects[1].axis_v_W = {0, 0, 8};
+  rects[2].origin_W = {-40, -40, 0};  // ground
+  rects[2].axis_u_W = {80, 0, 0};
+  rects[2].axis_v_W = {0, 80, 0};
+  for (std::size_t i = 0; i < rects.size(); ++i) {
+    rects[i].texel_m = 0.06;
+    rects[i].seed = 1 + i;
+  }
+  std::vector<s::SyntheticRect> truth(rects.size());
+  for (std::size_t i = 0; i < rects.size(); ++i) {
+    truth[i].origin_W = rects[i].origin_W;
+    truth[i].axis_u_W = rects[i].axis_u_W;
+    truth[i].axis_v_W = rects[i].axis_v_W;
+  }
+  d::DepthEstimator::Config dc;
+  dc.num_sources = 6;
+  dc.min_depth_m = 2.0;
+  dc.max_depth_m = 60.0;
+  dc.filter.theta_var_m2 = 0.16;
+  dc.post.theta_var_m2 = 0.16;
+  dc.post.grid_cell_px = 16;
+  d::DepthEstimator est(dc);
+  s::SurfelMap::Config sc;
+  sc.theta_var_m2 = 0.16;
+  s::SurfelMap map(sc);
+  const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(400, 250, M_PI / 2);
+  const Eigen::Vector3d center(1, -4, 3);
+  std::string why;
+  std::vector<double> fuse_ms;
+  std::vector<Eigen::Vector3d> centres;
+  std::size_t in_pixels = 0, in_close = 0;
+  auto fuseResults = [&](const std::vector<d::DepthResult>& results) {
+    for (const d::DepthResult& r : results) {
+      s::DepthFrame f;
+      f.keyframe_id = r.keyframe_id;
+      f.stamp_s = r.stamp_s;
+      f.camera = r.camera;
+      f.T_W_C = r.T_W_C;
+      f.depth_m = r.depth.depth_m;
+      f.variance_m2 = r.depth.variance_m2;
+      f.flags = r.depth.flags;
+      f.image = r.image;
+      const cv::Mat t = d::renderRects(r.camera, r.T_W_C, rects).depth_m;
+      for (int y = 0; y < t.rows; ++y) {
+        for (int x = 0; x < t.cols; ++x) {
+          const float dd = r.depth.depth_m.at<float>(y, x), tt = t.at<float>(y, x);
+          if (!std::isfinite(dd) || !std::isfinite(tt)) continue;
+          ++in_pixels;
+          in_close += std::abs(dd - tt) < 0.02f * tt;
+        }
+      }
+      const s::FuseStats st = map.fuse(f, &why);
+      if (!st.accepted) std::fprintf(stderr, "rejected: %s\n", why.c_str());
+      fuse_ms.push_back(st.total_ms);
+      std::printf("keyframe %2u: %zu measurements, %zu fused, %zu new, %zu removed -> %zu\n",
+                  r.keyframe_id, st.measurements, st.fused, st.created, st.removed, map.size());
+    }
+  };
+  for (int i = 0; i < 16; ++i) {
+    const double th = -M_PI / 2 - 0.6 + 0.08 * i;
+    const Eigen::Vector3d c_W = center + Eigen::Vector3d(14 * std::cos(th), 14 * std::sin(th), 0);
+    d::KeyframeData kf;
+    kf.id = i;
+    kf.stamp_s = i;
+    kf.camera = cam;
+    kf.T_W_C = d::lookAt(c_W, center);
+    centres.push_back(c_W);
+    kf.gray = d::renderRects(cam, kf.T_W_C, rects).image;
+    for (int k = 1; k <= 6 && k <= i; ++k) {
+      kf.covisible_ids.push_back(i - k);
+      kf.covisible_weights.push_back(100 - k);
+    }
+    if (!est.addKeyframe(kf, &why)) std::fprintf(stderr, "keyframe: %s\n", why.c_str());
+    fuseResults(est.processReady());
+  }
+  fuseResults(est.flush());
+  std::vector<double> dist, dist_heavy, rel;
+  map.forEach([&](const s::Surfel& sf) {
+    const double e = s::distanceToRects(sf.p_W.cast<double>(), truth);
+    dist.push_back(e);
+    if (sf.weight >= 2.f) dist_heavy.push_back(e);
+    double range = 1e9;
+    for (const Eigen::Vector3d& cc : centres) {
+      range = std::min(range, (sf.p_W.cast<double>() - cc).norm());
+    }
+    rel.push_back(e / range);
+  });
+  auto frac = [](const std::vector<double>& v, double t) {
+    return v.empty() ? 0.0
+                     : static_cast<double>(
+                           std::count_if(v.begin(), v.end(), [t](double x) { return x < t; })) /
+                           v.size();
+  };
+  std::printf(
+      "surfel_remode: surfels=%zu median_err_m=%.4f within_5cm=%.3f within_10cm=%.3f "
+      "weight2_surfels=%zu weight2_median_err_m=%.4f weight2_within_5cm=%.3f "
+      "within_2pct_of_range=%.3f input_pixels_within_2pct=%.3f fuse_ms=%.2f\n",
+      dist.size(), median(dist), frac(dist, 0.05), frac(dist, 0.10), dist_heavy.size(),
+      median(dist_heavy), frac(dist_heavy, 0.05), frac(rel, 0.02),
+      static_cast<double>(in_close) / std::max<std::size_t>(1, in_pixels), median(fuse_ms));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -112,6 +228,7 @@ int main(int argc, char** argv) {
   std::size_t target = 1000000;
   int timed = 15;
   double sigma_rel = 0.01;
+  if (argc == 2 && std::strcmp(argv[1], "--remode") == 0) return runRemode();
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     const char* v = argv[i + 1];

@@ -26,5 +26,6 @@ endif()
 # Benchmark (scripts/bench surfel): fusion of synthetic depth maps of a wall into a ~1M
 # surfel map.
 add_executable(bench_surfel bench/surfel.cpp)
-target_link_libraries(bench_surfel active_mvs_surfel)
+# (--remode feeds it REMODE depth maps from module depth, which comes before surfel.)
+target_link_libraries(bench_surfel active_mvs_surfel active_mvs_depth)
 install(TARGETS bench_surfel RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
