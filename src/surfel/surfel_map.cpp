@@ -690,15 +690,8 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   // 4. The measurements of one surfel are one observation of it: their weighted mean, with
   // their mean weight (so a view adds at most one measurement's weight, however many of its
   // pixels a surfel covers).
-  struct Observation {
-    std::size_t surfel;
-    Eigen::Vector3f sum_p = Eigen::Vector3f::Zero(), sum_n = Eigen::Vector3f::Zero();
-    float sum_rgb[3] = {0.f, 0.f, 0.f};
-    float sum_w = 0.f, min_radius = std::numeric_limits<float>::infinity();
-    int count = 0;
-  };
-  std::vector<Observation> obs;
-  obs.reserve(stats.measurements);
+  std::vector<Observation>& obs = obs_;  // scratch kept between frames (no page faults)
+  obs.clear();
   for (std::size_t cell = 0; cell < cells; ++cell) {
     const std::int32_t j = assoc[cell];
     if (j < 0) continue;
@@ -706,7 +699,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
     if (cl < 0) {
       cl = static_cast<std::int32_t>(obs.size());
       obs.emplace_back();
-      obs.back().surfel = j;
+      obs.back().surfel = static_cast<std::size_t>(j);
     } else {
       ++stats.merged;
     }

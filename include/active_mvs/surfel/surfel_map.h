@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -132,6 +133,14 @@ class SurfelMap {
     float score;         ///< |z - z_meas| (or z where the cell has no measurement); lower wins
     std::int32_t index;  ///< storage slot, -1: none
   };
+  /// The measurements matched to one surfel in one depth map (camera frame, weighted sums).
+  struct Observation {
+    std::size_t surfel = 0;
+    Eigen::Vector3f sum_p = Eigen::Vector3f::Zero(), sum_n = Eigen::Vector3f::Zero();
+    float sum_rgb[3] = {0.f, 0.f, 0.f};
+    float sum_w = 0.f, min_radius = std::numeric_limits<float>::infinity();
+    int count = 0;
+  };
   static Candidate noCandidate();
   static constexpr std::size_t kChunk = 4096;  ///< storage slots per culling chunk
   static constexpr std::uint32_t kNoFrame = 0xFFFFFFFFu;
@@ -171,6 +180,7 @@ class SurfelMap {
   std::vector<Measurement> meas_;             ///< per stride cell
   std::vector<std::vector<Candidate>> cand_;  ///< per thread, per stride cell
   std::vector<std::int32_t> assoc_;           ///< per stride cell: matched surfel or -1
+  std::vector<Observation> obs_;              ///< per fused surfel of the current frame
   cv::Mat valid_depth_, valid_, smoothed_;    ///< normal smoothing
 };
 
