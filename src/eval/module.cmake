@@ -1,7 +1,6 @@
 # Module `eval`: the paper's reconstruction metrics (accuracy, completeness at 5/10/15 cm,
 # precision and F-score) of a model against a scene's ground truth. No ROS.
 # Screened Poisson meshing through PCL (libpcl-dev): its headers stay in poisson_mesher.cpp.
-find_package(Threads REQUIRED)
 find_package(PCL REQUIRED COMPONENTS common search kdtree surface)
 add_library(active_mvs_eval
   src/eval/surface_distance.cpp
