@@ -220,7 +220,8 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
                           : std::string("off"))
                   << "; box [" << m.bbox.min_W.transpose() << "] - [" << m.bbox.max_W.transpose()
                   << "] (" << box.total() << " voxels); clusters <= " << m.max_cluster_extent_m
-                  << " m, >= " << m.min_cluster_voxels << " voxels");
+                  << " m, >= " << m.min_cluster_voxels << " voxels; re-init from the next "
+                  << c.reinit_clouds << " surfel clouds after a loop closure");
 
   binary_pub_ = nh_.advertise<Octomap>("octomap/binary", 1, true);
   occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("octomap/occupied", 1);
