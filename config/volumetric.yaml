@@ -9,10 +9,9 @@ occupancy_threshold: 0.5
 max_range_m: 20.0          # rays cut here; farther points free the ray, no hit
 pixel_stride: 1            # every pixel (34 ms per 752x480 depth map, docs/benchmarks.md)
 free_no_depth_range_m: 0.0 # off: a NaN pixel is "not converged", not "nothing there"
-# The exploration box: set it to the scene's bounding_box (scenes/<scene>.yaml). Church:
-bbox:
-  min: [-32.0, -28.0, 0.0]
-  max: [32.0, 28.0, 36.0]
+# The exploration box comes from the scene: the launch files load scenes/<scene>.yaml into
+# ~scene (~scene/bounding_box/min, max). bbox/min and bbox/max, if set, override it:
+# bbox: {min: [-32.0, -28.0, 0.0], max: [32.0, 28.0, 36.0]}   # (the church box, the default)
 frontiers:
   max_cluster_extent_m: 4.0  # region growing within 2 m of the seed
   min_cluster_voxels: 10     # smaller clusters are dropped as noise

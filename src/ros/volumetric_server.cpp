@@ -176,6 +176,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   Config& c = config_;
   auto& m = c.map;
   const ros::NodeHandle& p = nh_private_;
+  std::string box_source = "default (church)";
   try {
     ros_params::read(p, "world_frame", &c.world_frame);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
@@ -191,8 +192,16 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "clamping_max", &m.clamping_max);
     ros_params::read(p, "occupancy_threshold", &m.occupancy_threshold);
     ros_params::read(p, "max_range_m", &m.max_range_m);
+    // The exploration box: the scene file's bounding_box (the launch files load the scene
+    // into ~scene), overridden by bbox/min, bbox/max; the church box if neither is given.
+    ros_params::readVector3(p, "scene/bounding_box/min", &m.bbox.min_W);
+    ros_params::readVector3(p, "scene/bounding_box/max", &m.bbox.max_W);
+    if (p.hasParam("scene/bounding_box/min") || p.hasParam("scene/bounding_box/max")) {
+      box_source = "~scene/bounding_box";
+    }
     ros_params::readVector3(p, "bbox/min", &m.bbox.min_W);
     ros_params::readVector3(p, "bbox/max", &m.bbox.max_W);
+    if (p.hasParam("bbox/min") || p.hasParam("bbox/max")) box_source = "~bbox";
     ros_params::read(p, "pixel_stride", &m.pixel_stride);
     ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
     ros_params::read(p, "frontiers/max_cluster_extent_m", &m.max_cluster_extent_m);
@@ -218,8 +227,9 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
                   << (m.free_no_depth_range_m > 0.0
                           ? "up to " + std::to_string(m.free_no_depth_range_m) + " m"
                           : std::string("off"))
-                  << "; box [" << m.bbox.min_W.transpose() << "] - [" << m.bbox.max_W.transpose()
-                  << "] (" << box.total() << " voxels); clusters <= " << m.max_cluster_extent_m
+                  << "; box (" << box_source << ") [" << m.bbox.min_W.transpose() << "] - ["
+                  << m.bbox.max_W.transpose() << "] (" << box.total()
+                  << " voxels); clusters <= " << m.max_cluster_extent_m
                   << " m, >= " << m.min_cluster_voxels << " voxels; re-init from the next "
                   << c.reinit_clouds << " surfel clouds after a loop closure");
 
