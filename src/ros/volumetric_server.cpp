@@ -236,6 +236,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   binary_pub_ = nh_.advertise<Octomap>("octomap/binary", 1, true);
   occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("octomap/occupied", 1);
   frontiers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("octomap/frontiers", 1);
+  save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);
   surfels_sub_ = nh_.subscribe("surfel/surfels", 2, &VolumetricServer::surfelsCallback, this);
@@ -380,6 +381,25 @@ void VolumetricServer::reinitialize() {
                   << " coarse rays (" << st.rays_blocked << " blocked), " << st.free_voxels
                   << " free voxels, " << st.ms << " ms");
   publish(surfels_stamp_);
+}
+
+bool VolumetricServer::save(SaveModel::Request& req, SaveModel::Response& res) {
+  std::string why;
+  if (req.path.empty()) {
+    res.success = false;
+    res.message = "empty path";
+  } else if (map_->writeFile(req.path, &why)) {
+    res.success = true;
+    std::ostringstream os;
+    os << "wrote " << map_->numLeafNodes() << " leaves to " << req.path;
+    res.message = os.str();
+    ROS_INFO_STREAM("volumetric_node: " << res.message);
+  } else {
+    res.success = false;
+    res.message = why;
+    ROS_WARN_STREAM("volumetric_node: octomap/save failed: " << why);
+  }
+  return true;  // the outcome is in the response
 }
 
 void VolumetricServer::publish(const ros::Time& stamp) {

@@ -3,7 +3,10 @@
 // known points, checks the frontier markers, sends malformed depth maps, poses and surfels
 // (the node must survive and keep its map), then a loop closure with surfels of a moved wall
 // (the map must be re-initialised from them).
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <sstream>
@@ -20,6 +23,7 @@
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/Octomap.h"
+#include "active_mvs/SaveModel.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/volumetric_server.h"
 
@@ -197,6 +201,22 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     cubes += m.points.size();
   }
   EXPECT_GT(cubes, 20u);
+
+  {
+    // octomap/save writes a .bt file that OctoMap reads back.
+    active_mvs::SaveModel srv;
+    srv.request.path = "/tmp/volumetric_node_test_" + std::to_string(::getpid()) + ".bt";
+    ASSERT_TRUE(ros::service::call("octomap/save", srv));
+    EXPECT_TRUE(srv.response.success) << srv.response.message;
+    octomap::OcTree tree(0.1);
+    ASSERT_TRUE(tree.readBinary(srv.request.path));
+    EXPECT_NEAR(tree.getResolution(), 0.2, 1e-12);
+    EXPECT_EQ(tree.getNumLeafNodes(), readTree(*last)->getNumLeafNodes());
+    std::remove(srv.request.path.c_str());
+    srv.request.path = "/nonexistent_dir/x.bt";
+    ASSERT_TRUE(ros::service::call("octomap/save", srv));
+    EXPECT_FALSE(srv.response.success);
+  }
 
   // Malformed depth maps: none may change the map; the node must stay alive.
   const int before_bad = maps;

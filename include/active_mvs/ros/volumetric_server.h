@@ -9,6 +9,7 @@
 /// Publishes:  `octomap/binary` (Octomap, latched, after every change), `octomap/occupied`
 ///             (PointCloud2 of occupied voxel centres, when subscribed), `octomap/frontiers`
 ///             (MarkerArray, one CUBE_LIST per frontier cluster, when subscribed).
+/// Services:   `octomap/save` (SaveModel: writes the map as an OctoMap .bt file).
 #pragma once
 
 #include <cstdint>
@@ -23,6 +24,7 @@
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/Octomap.h"
+#include "active_mvs/SaveModel.h"
 #include "active_mvs/volumetric/volumetric_map.h"
 
 namespace active_mvs {
@@ -69,6 +71,7 @@ class VolumetricServer {
   void posesCallback(const KeyframePosesConstPtr& msg);
   void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
   void reinitialize();
+  bool save(SaveModel::Request& req, SaveModel::Response& res);
   void publish(const ros::Time& stamp);
 
   ros::NodeHandle nh_, nh_private_;
@@ -76,6 +79,7 @@ class VolumetricServer {
   std::unique_ptr<volumetric::VolumetricMap> map_;
   ros::Subscriber depth_sub_, poses_sub_, surfels_sub_;
   ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_;
+  ros::ServiceServer save_srv_;
 
   common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
   std::vector<Eigen::Vector3d> surfel_points_W_;  ///< latest surfel positions
