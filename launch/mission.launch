@@ -14,6 +14,9 @@
   <arg name="image_width_px" default="752"/>
   <arg name="image_height_px" default="480"/>
   <arg name="keyframe_interval" default="10"/>
+  <!-- Convergence threshold of the depth filter; also the variance the surfel weights of
+       interpolated pixels use (w_const = sigma_max - sqrt(theta_var)): one value for both. -->
+  <arg name="theta_var_m2" default="0.04"/>
 
   <include file="$(find active_mvs)/launch/simulator.launch">
     <arg name="scene_file" value="$(arg scene_file)"/>
@@ -28,9 +31,11 @@
   </node>
   <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/depth.yaml"/>
+    <param name="filter/theta_var_m2" value="$(arg theta_var_m2)"/>
   </node>
   <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
+    <param name="theta_var_m2" value="$(arg theta_var_m2)"/>
   </node>
   <node pkg="active_mvs" type="volumetric_node" name="volumetric_node" output="screen"
         required="true">

@@ -7,7 +7,7 @@ meshes it, evaluates it and writes the results directory:
                         per-node CPU time, the end state of every node
   model_surfels.ply     the surfel model (surfel/save_model)
   model_mesh.ply        its screened Poisson mesh (poisson_mesh)
-  octomap.bt            the volumetric map (octomap's .bt format, for octovis)
+  octomap.bt            the volumetric map (octomap/save: octomap's .bt format, for octovis)
   trajectory.png        the flown path over the exploration box, top view and side view
   roslaunch.log         everything the nodes printed
 """
@@ -71,14 +71,6 @@ def node_cpu_seconds(launch_pid):
     return out
 
 
-def write_octomap(msg, path):
-    """octomap's .bt file: its text header, then the binary tree data of the message."""
-    with open(path, "wb") as f:
-        f.write(b"# Octomap OcTree binary file\n")
-        f.write(("id %s\nsize 0\nres %g\ndata\n" % (msg.id or "OcTree", msg.resolution)).encode())
-        f.write(bytes((b + 256) % 256 for b in msg.data))
-
-
 def plot_trajectory(path_xyz, bbox, png):
     """Top (x-y) and side (x-z) views of the flown path inside the exploration box."""
     import cv2
@@ -106,7 +98,8 @@ def plot_trajectory(path_xyz, bbox, png):
                 0.5, (0, 0, 0), 1)
     n = len(path_xyz)
     for i in range(1, n):
-        c = (int(255 * i / n), 60, int(255 * (1 - i / n)))  # blue -> red over time
+        f = i / n
+        c = (int(255 * (1 - f)), 60, int(255 * f))  # BGR: blue at the start, red at the end
         cv2.line(img, top(path_xyz[i - 1]), top(path_xyz[i]), c, 2)
         cv2.line(img, side(path_xyz[i - 1]), side(path_xyz[i]), c, 2)
     if n:
@@ -119,19 +112,16 @@ class Watcher:
 
     def __init__(self):
         import rospy
-        from active_mvs.msg import MissionStatus, Octomap
+        from active_mvs.msg import MissionStatus
         from nav_msgs.msg import Odometry
         self.lock = threading.Lock()
         self.planner = None
         self.sim = None
         self.monitor = None
-        self.octomap = None
         self.path = []
         rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
         rospy.Subscriber("sim/status", MissionStatus, self._set("sim"))
         rospy.Subscriber("monitor/status", MissionStatus, self._set("monitor"))
-        rospy.Subscriber("octomap/binary", Octomap, self._set("octomap"), queue_size=1,
-                         buff_size=1 << 26)
         rospy.Subscriber("ground_truth/odometry", Odometry, self._odom, queue_size=50)
 
     def _set(self, name):
@@ -264,14 +254,17 @@ def main():
         except Exception as e:  # keep going: whatever else was measured is still written
             result["save_model"] = {"success": False, "message": str(e)}
         log("save_model: %s" % result["save_model"])
+        try:
+            rospy.wait_for_service("octomap/save", timeout=10.0)
+            resp = rospy.ServiceProxy("octomap/save", SaveModel)(os.path.join(out, "octomap.bt"))
+            result["save_octomap"] = {"success": resp.success, "message": resp.message}
+        except Exception as e:
+            result["save_octomap"] = {"success": False, "message": str(e)}
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),
                                     "sim": status_dict(watcher.sim),
                                     "monitor": status_dict(watcher.monitor)}
-            octo = watcher.octomap
             path = list(watcher.path)
-        if octo is not None:
-            write_octomap(octo, os.path.join(out, "octomap.bt"))
     except Exception as e:
         end_reason = "supervisor error: %s" % e
         log(end_reason)
@@ -298,10 +291,12 @@ def main():
     if os.path.isfile(surfel_ply):
         r = subprocess.run([os.path.join(BIN, "poisson_mesh"), surfel_ply, mesh_ply],
                            capture_output=True, text=True)
-        log((r.stdout + r.stderr).strip())
+        # PCL's Poisson code prints a line for every non-manifold edge it mends: keep ours.
+        log("\n".join(l for l in (r.stdout + r.stderr).splitlines()
+                      if not l.startswith("Vertex pair")))
         model = mesh_ply if r.returncode == 0 else surfel_ply
         r = subprocess.run([os.path.join(BIN, "eval_model"), model, gt_dir, "--json",
-                            os.path.join(out, "metrics_model.json"), "--spacing", "0.02"],
+                            os.path.join(out, "metrics_model.json")],
                            capture_output=True, text=True)
         log((r.stdout + r.stderr).strip().splitlines()[-1] if (r.stdout + r.stderr).strip() else "eval_model: no output")
         if r.returncode == 0:

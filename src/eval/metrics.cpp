@@ -26,6 +26,8 @@ bool EvalConfig::isValid(std::string* why) const {
     err << "max_distance_m must be > 0";
   else if (!(model_sample_spacing_m >= 0.0 && std::isfinite(model_sample_spacing_m)))
     err << "model_sample_spacing_m must be >= 0";
+  else if (!std::isfinite(crop_margin_m) || !(ground_band_m >= 0.0 && std::isfinite(ground_band_m)))
+    err << "crop_margin_m must be finite and ground_band_m >= 0";
   else if (num_threads < 1 || num_threads > 64)
     err << "num_threads must be in [1, 64]";
   if (err.tellp() == 0) return true;
@@ -91,13 +93,39 @@ bool evaluateModel(const common::PlyData& model, const common::PlyData& gt_mesh,
     for (double& x : d) x = std::min(x, config.max_distance_m);
     return d;
   };
-  const std::vector<double> acc =
+  std::vector<double> acc =
       capped(to_truth.distances(model_points, config.max_distance_m, config.num_threads));
+  std::size_t cropped = 0;
+  if (config.crop_margin_m >= 0.0) {
+    Eigen::AlignedBox3f box;
+    for (const Eigen::Vector3f& p :
+         gt_mesh.triangles.empty() ? gt_points.positions : gt_mesh.positions)
+      if (p.allFinite()) box.extend(p);
+    const float ground_z = box.min().z();
+    box.min().array() -= static_cast<float>(config.crop_margin_m);
+    box.max().array() += static_cast<float>(config.crop_margin_m);
+    std::vector<double> kept;
+    kept.reserve(acc.size());
+    for (std::size_t i = 0; i < acc.size(); ++i) {
+      const Eigen::Vector3f& p = model_points[i];
+      const bool outside = !box.contains(p);
+      const bool ground = p.z() < ground_z + config.ground_band_m && acc[i] > config.ground_band_m;
+      if (outside || ground) {
+        ++cropped;
+        continue;
+      }
+      kept.push_back(acc[i]);
+    }
+    acc.swap(kept);
+  }
+  if (acc.empty())
+    return fail("no model point is on the target (all cropped as outside or ground)");
   const std::vector<double> comp =
       capped(to_model.distances(gt_points.positions, config.max_distance_m, config.num_threads));
 
   ModelMetrics m;
   m.model_points = acc.size();
+  m.cropped_points = cropped;
   m.gt_points = comp.size();
   double sum = 0.0, sum2 = 0.0;
   for (double d : acc) {
@@ -137,7 +165,8 @@ std::string cm(double t_m) {
 std::string toJson(const ModelMetrics& m) {
   std::ostringstream s;
   s << std::setprecision(6);
-  s << "{\n  \"model_points\": " << m.model_points << ",\n  \"gt_points\": " << m.gt_points
+  s << "{\n  \"model_points\": " << m.model_points
+    << ",\n  \"cropped_points\": " << m.cropped_points << ",\n  \"gt_points\": " << m.gt_points
     << ",\n  \"accuracy_mean_m\": " << m.accuracy_mean_m
     << ",\n  \"accuracy_median_m\": " << m.accuracy_median_m
     << ",\n  \"accuracy_rms_m\": " << m.accuracy_rms_m;
@@ -157,7 +186,8 @@ std::string toKeyValues(const ModelMetrics& m) {
     << " accuracy_median_m=" << m.accuracy_median_m;
   for (std::size_t i = 0; i < m.thresholds_m.size(); ++i)
     s << " completeness_" << cm(m.thresholds_m[i]) << "cm_pct=" << m.completeness_pct[i];
-  s << " model_points=" << m.model_points << " gt_points=" << m.gt_points;
+  s << " model_points=" << m.model_points << " cropped_points=" << m.cropped_points
+    << " gt_points=" << m.gt_points;
   return s.str();
 }
 

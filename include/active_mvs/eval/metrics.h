@@ -21,11 +21,19 @@ struct EvalConfig {
   /// are used as they are when 0 or when the model has no triangles).
   double model_sample_spacing_m = 0.0;
   int num_threads = 2;
+  /// The model is cropped to the target before the accuracy (as benchmarks crop to a
+  /// bounding volume): points farther than crop_margin_m outside the ground truth's box are
+  /// dropped, and so are points of the ground (below its height + ground_band_m and farther
+  /// than ground_band_m from the truth; the ground height is the truth's lowest point).
+  /// crop_margin_m < 0: no cropping.
+  double crop_margin_m = 2.0;
+  double ground_band_m = 0.15;
   bool isValid(std::string* why = nullptr) const;
 };
 
 struct ModelMetrics {
-  std::size_t model_points = 0;  ///< points of the model the accuracy is computed over
+  std::size_t model_points = 0;    ///< points of the model the accuracy is computed over
+  std::size_t cropped_points = 0;  ///< model points dropped as outside the target or ground
   std::size_t gt_points = 0;
   double accuracy_mean_m = 0.0;  ///< mean model -> ground truth distance (the paper's accuracy)
   double accuracy_median_m = 0.0;

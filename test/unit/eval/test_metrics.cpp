@@ -86,6 +86,35 @@ TEST(Metrics, AMeshModelIsMeasuredByItsSurface) {
   EXPECT_NEAR(m.completeness_pct[0], 100.0, 1e-9);
 }
 
+TEST(Metrics, TheGroundAndFarPointsAreCroppedBeforeTheAccuracy) {
+  // The truth: a 4 x 4 m wall standing on the ground (x-z plane at y = 0, z in [0, 4]).
+  common::PlyData wall;
+  wall.positions = {{0, 0, 0}, {4, 0, 0}, {4, 0, 4}, {0, 0, 4}};
+  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  common::PlyData wall_points;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j)
+      wall_points.positions.emplace_back(0.05f + 0.1f * i, 0.f, 0.05f + 0.1f * j);
+  // The model: the wall exactly, plus the ground in front of it (y in (0.5, 4]) and a
+  // point 10 m away.
+  common::PlyData model = wall_points;
+  const std::size_t on_wall = model.positions.size();
+  for (int i = 0; i < 40; ++i)
+    for (int j = 1; j <= 8; ++j) model.positions.emplace_back(0.05f + 0.1f * i, 0.5f * j, 0.f);
+  model.positions.emplace_back(2.f, -12.f, 2.f);
+  ModelMetrics m;
+  std::string why;
+  ASSERT_TRUE(evaluateModel(model, wall, wall_points, EvalConfig(), &m, &why)) << why;
+  EXPECT_EQ(m.model_points, on_wall);
+  EXPECT_EQ(m.cropped_points, 40u * 8u + 1u);
+  EXPECT_NEAR(m.accuracy_mean_m, 0.0, 1e-6);
+  EvalConfig no_crop;
+  no_crop.crop_margin_m = -1.0;
+  ASSERT_TRUE(evaluateModel(model, wall, wall_points, no_crop, &m, &why)) << why;
+  EXPECT_EQ(m.cropped_points, 0u);
+  EXPECT_GT(m.accuracy_mean_m, 0.3);
+}
+
 TEST(Metrics, BadInputIsRefusedWithAReason) {
   ModelMetrics m;
   std::string why;
