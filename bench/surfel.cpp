@@ -64,8 +64,7 @@ bool writeFigure(const std::string& path) {
   for (int i = 0; i < 8; ++i) {
     const double th = -M_PI / 2 - 0.2 + 0.12 * i;
     const Eigen::Vector3d c_W = centre + Eigen::Vector3d(9 * std::cos(th), 9 * std::sin(th), 2);
-    if (!map.fuse(s::renderSyntheticFrame(cam, s::lookAtTarget(c_W, centre), rects, noise, i, i),
-                  &why)
+    if (!map.fuse(s::renderSyntheticFrame(cam, s::lookAt(c_W, centre), rects, noise, i, i), &why)
              .accepted) {
       std::fprintf(stderr, "figure: %s\n", why.c_str());
       return false;
@@ -73,7 +72,7 @@ bool writeFigure(const std::string& path) {
   }
   const int W = 640, H = 400;
   const c::PinholeCamera view = c::PinholeCamera::fromHorizontalFov(W, H, 70 * M_PI / 180);
-  const c::Transform T_W_V = s::lookAtTarget(Eigen::Vector3d(7, -10, 6), centre);
+  const c::Transform T_W_V = s::lookAt(Eigen::Vector3d(7, -10, 6), centre);
   const c::Transform T_V_W = T_W_V.inverse();
   cv::Mat zbuf(H, W, CV_32F, cv::Scalar(1e9f));
   cv::Mat img(H, 2 * W, CV_8UC3, cv::Scalar(255, 255, 255));
@@ -276,7 +275,7 @@ int main(int argc, char** argv) {
     const Eigen::Vector3d c_W(x, -10, 5);
     const Eigen::Vector3d target_W = c_W + Eigen::Vector3d(std::sin(yaw), std::cos(yaw), -0.1);
     const s::DepthFrame f =
-        s::renderSyntheticFrame(cam, s::lookAtTarget(c_W, target_W), {wall}, noise, frame, frame);
+        s::renderSyntheticFrame(cam, s::lookAt(c_W, target_W), {wall}, noise, frame, frame);
     const bool timing = map.size() >= target;
     const auto t0 = std::chrono::steady_clock::now();
     const s::FuseStats st = map.fuse(f, &why);

@@ -45,6 +45,20 @@ double rotationAngle(const Eigen::Matrix3d& R_A, const Eigen::Matrix3d& R_B) {
   return std::acos(std::clamp(c, -1.0, 1.0));
 }
 
+Transform lookAt(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W) {
+  const Eigen::Vector3d z = (target_W - c_W).normalized();
+  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
+  if (x.norm() < 1e-9) x = Eigen::Vector3d::UnitX();
+  x.normalize();
+  const Eigen::Vector3d y = z.cross(x);
+  Transform T = Transform::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = y;
+  T.linear().col(2) = z;
+  T.translation() = c_W;
+  return T;
+}
+
 Transform interpolate(const Transform& T0, const Transform& T1, double s) {
   const Eigen::Quaterniond q0(T0.linear());
   const Eigen::Quaterniond q1(T1.linear());
@@ -62,8 +76,7 @@ Eigen::Matrix3d R_body_optical(double pitch_down_rad) {
   R_level.col(1) = -Eigen::Vector3d::UnitZ();
   R_level.col(2) = Eigen::Vector3d::UnitX();
   // Pitching down is a positive rotation about body y (x towards -z).
-  return Eigen::AngleAxisd(pitch_down_rad, Eigen::Vector3d::UnitY()).toRotationMatrix() *
-         R_level;
+  return Eigen::AngleAxisd(pitch_down_rad, Eigen::Vector3d::UnitY()).toRotationMatrix() * R_level;
 }
 
 }  // namespace common

@@ -46,20 +46,6 @@ double texture(const TexturedRect& r, double s_m, double t_m) {
 
 }  // namespace
 
-common::Transform lookAt(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W) {
-  const Eigen::Vector3d z = (target_W - c_W).normalized();
-  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
-  if (x.norm() < 1e-9) x = Eigen::Vector3d::UnitX();
-  x.normalize();
-  const Eigen::Vector3d y = z.cross(x);
-  common::Transform T = common::Transform::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = c_W;
-  return T;
-}
-
 SyntheticView renderRects(const common::PinholeCamera& camera, const common::Transform& T_W_C,
                           const std::vector<TexturedRect>& rects) {
   SyntheticView out;

@@ -87,19 +87,5 @@ double distanceToRects(const Eigen::Vector3d& p_W, const std::vector<SyntheticRe
   return best;
 }
 
-common::Transform lookAtTarget(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W) {
-  const Eigen::Vector3d z = (target_W - c_W).normalized();
-  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
-  if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitX();
-  x.normalize();
-  const Eigen::Vector3d y = z.cross(x);
-  common::Transform T = common::Transform::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = c_W;
-  return T;
-}
-
 }  // namespace surfel
 }  // namespace active_mvs

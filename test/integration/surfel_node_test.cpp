@@ -117,7 +117,7 @@ TEST(SurfelNode, FusesDepthMapsSurvivesBadOnesAndSavesTheModel) {
     const double th = -M_PI / 2 + 0.15 * i;
     const Eigen::Vector3d c_W = center + Eigen::Vector3d(9 * std::cos(th), 9 * std::sin(th), 1.5);
     frames.push_back(
-        s::renderSyntheticFrame(cam, s::lookAtTarget(c_W, center), rects, noise, i, 1.0 + i));
+        s::renderSyntheticFrame(cam, s::lookAt(c_W, center), rects, noise, i, 1.0 + i));
   }
   for (int i = 0; i < 4; ++i) {
     EXPECT_TRUE(sendAndWait(toMsg(frames[i]), 20.0)) << "no cloud after depth map " << i;

@@ -37,6 +37,10 @@ Eigen::Vector3d logSO3(const Eigen::Matrix3d& R);
 /// Angle in radians of the rotation R_A^T R_B, in [0, pi].
 double rotationAngle(const Eigen::Matrix3d& R_A, const Eigen::Matrix3d& R_B);
 
+/// A camera at c_W looking at target_W: optical z towards it, x horizontal (z x world-up),
+/// image y down as world -z; looking straight up or down, x is world x.
+Transform lookAt(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W);
+
 /// Interpolates between T0 (s = 0) and T1 (s = 1): linear in translation, slerp in
 /// rotation.
 Transform interpolate(const Transform& T0, const Transform& T1, double s);

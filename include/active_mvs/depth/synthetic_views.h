@@ -37,8 +37,8 @@ struct SyntheticView {
 SyntheticView renderRects(const common::PinholeCamera& camera, const common::Transform& T_W_C,
                           const std::vector<TexturedRect>& rects);
 
-/// A camera at c_W looking at target_W (optical z towards it, image y down as world -z).
-common::Transform lookAt(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W);
+/// A camera at c_W looking at target_W (common/se3.h).
+using common::lookAt;
 
 }  // namespace depth
 }  // namespace active_mvs

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "active_mvs/common/se3.h"
 #include "active_mvs/surfel/surfel.h"
 
 namespace active_mvs {
@@ -40,8 +41,8 @@ DepthFrame renderSyntheticFrame(const common::PinholeCamera& camera, const commo
 /// clamped onto each rectangle).
 double distanceToRects(const Eigen::Vector3d& p_W, const std::vector<SyntheticRect>& rects);
 
-/// A camera at c_W looking at target_W (optical z towards it, image y down as world -z).
-common::Transform lookAtTarget(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W);
+/// A camera at c_W looking at target_W (common/se3.h).
+using common::lookAt;
 
 }  // namespace surfel
 }  // namespace active_mvs

@@ -9,20 +9,7 @@ namespace c = active_mvs::common;
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 
-// A camera at c_W looking at target_W (optical z towards it, y roughly down).
-c::Transform lookAt(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target_W) {
-  const Eigen::Vector3d z = (target_W - c_W).normalized();
-  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());
-  if (x.norm() < 1e-9) x = Eigen::Vector3d::UnitX();
-  x.normalize();
-  const Eigen::Vector3d y = z.cross(x);
-  c::Transform T = c::Transform::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = y;
-  T.linear().col(2) = z;
-  T.translation() = c_W;
-  return T;
-}
+using c::lookAt;
 }  // namespace
 
 TEST(MvsHeuristics, ConfigValidation) {

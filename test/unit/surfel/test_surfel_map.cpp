@@ -24,8 +24,7 @@ c::PinholeCamera smallCamera() { return c::PinholeCamera::fromHorizontalFov(160,
 
 // A view of the wall from 6 m, shifted sideways by dx_m.
 s::DepthFrame wallView(double dx_m, std::uint32_t id, double sigma_rel = 0.0) {
-  const c::Transform T =
-      s::lookAtTarget(Eigen::Vector3d(dx_m, -6, 4), Eigen::Vector3d(dx_m * 0.5, 0, 4));
+  const c::Transform T = s::lookAt(Eigen::Vector3d(dx_m, -6, 4), Eigen::Vector3d(dx_m * 0.5, 0, 4));
   s::SyntheticNoise noise;
   noise.sigma_rel = sigma_rel;
   noise.seed = 3;
@@ -184,7 +183,7 @@ TEST(SurfelMap, InactiveLowWeightSurfelsAreRemoved) {
   far.origin_W = Eigen::Vector3d(90, 20, 0);
   far.axis_u_W = Eigen::Vector3d(20, 0, 0);
   far.axis_v_W = Eigen::Vector3d(0, 0, 8);
-  const c::Transform T = s::lookAtTarget(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
+  const c::Transform T = s::lookAt(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
   std::size_t removed = 0;
   for (int i = 0; i < 3; ++i) {
     const s::FuseStats st = map.fuse(
@@ -220,8 +219,7 @@ TEST(SurfelMap, PoseUpdateMovesSurfelsWithTheirKeyframe) {
   far.origin_W = Eigen::Vector3d(90, 20, 0);
   far.axis_u_W = Eigen::Vector3d(20, 0, 0);
   far.axis_v_W = Eigen::Vector3d(0, 0, 8);
-  const c::Transform T_far =
-      s::lookAtTarget(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
+  const c::Transform T_far = s::lookAt(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
   ASSERT_TRUE(
       map.fuse(s::renderSyntheticFrame(smallCamera(), T_far, {far}, s::SyntheticNoise(), 9, 9),
                &why)
@@ -346,7 +344,7 @@ TEST(SurfelMap, MemoryCapEvictsInactiveLightSurfelsFirst) {
   far.origin_W = Eigen::Vector3d(90, 20, 0);
   far.axis_u_W = Eigen::Vector3d(20, 0, 0);
   far.axis_v_W = Eigen::Vector3d(0, 0, 8);
-  const c::Transform T = s::lookAtTarget(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
+  const c::Transform T = s::lookAt(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
   const s::FuseStats st =
       map.fuse(s::renderSyntheticFrame(smallCamera(), T, {far}, s::SyntheticNoise(), 1, 1), &why);
   ASSERT_TRUE(st.accepted);
@@ -379,7 +377,7 @@ TEST(SurfelMap, RevisitAfterCullingAndCompactionFusesIntoTheOldSurfels) {
     far.axis_v_W = Eigen::Vector3d(0, 0, 8);
     const Eigen::Vector3d c_W(100 + 30 * i, 14, 4);
     const s::FuseStats st = map.fuse(
-        s::renderSyntheticFrame(smallCamera(), s::lookAtTarget(c_W, c_W + Eigen::Vector3d(0, 6, 0)),
+        s::renderSyntheticFrame(smallCamera(), s::lookAt(c_W, c_W + Eigen::Vector3d(0, 6, 0)),
                                 {far}, s::SyntheticNoise(), 10 + i, 10 + i),
         &why);
     ASSERT_TRUE(st.accepted) << why;
