@@ -8,12 +8,12 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <sensor_msgs/image_encodings.h>
-#include <std_msgs/UInt32.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/depth/synthetic_views.h"
 #include "active_mvs/ros/conversions.h"
+#include "depth_feeder.h"
 
 namespace c = active_mvs::common;
 namespace d = active_mvs::depth;
@@ -57,37 +57,11 @@ active_mvs::Keyframe toMsg(std::uint32_t id, const c::PinholeCamera& cam, const 
 
 TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
   ros::NodeHandle nh;
-  std::map<std::uint32_t, active_mvs::DepthMapConstPtr> maps;
-  std::uint32_t last_ack = 0;
-  int acks = 0;
-  ros::Subscriber depth_sub = nh.subscribe<active_mvs::DepthMap>(
-      "depth/depth_map", 20,
-      [&maps](const active_mvs::DepthMapConstPtr& m) { maps[m->keyframe_id] = m; });
-  ros::Subscriber ack_sub =
-      nh.subscribe<std_msgs::UInt32>("depth/ack", 100, [&](const std_msgs::UInt32ConstPtr& m) {
-        last_ack = m->data;
-        ++acks;
-      });
-  ros::Publisher pub = nh.advertise<active_mvs::Keyframe>("slam/keyframe", 10);
-  const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
-  while (ros::ok() &&
-         (pub.getNumSubscribers() == 0 || ack_sub.getNumPublishers() == 0 ||
-          depth_sub.getNumPublishers() == 0) &&
-         ros::WallTime::now() < connect_deadline) {
-    ros::WallDuration(0.05).sleep();
-  }
-  ASSERT_GT(pub.getNumSubscribers(), 0u);
-
+  active_mvs::test::DepthFeeder feeder(nh);
+  ASSERT_TRUE(feeder.waitForConnections()) << "depth_node is not connected";
   auto sendAndWait = [&](const active_mvs::Keyframe& kf) {
-    const int before = acks;
-    pub.publish(kf);
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
-    while (ros::ok() && acks == before && ros::WallTime::now() < deadline) {
-      ros::spinOnce();
-      ros::WallDuration(0.01).sleep();
-    }
-    EXPECT_GT(acks, before) << "no ack for keyframe " << kf.id;
-    EXPECT_EQ(last_ack, kf.id);
+    EXPECT_TRUE(feeder.sendAndWait(kf)) << "no ack for keyframe " << kf.id;
+    EXPECT_EQ(feeder.lastAck(), kf.id);
   };
 
   const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(400, 250, M_PI / 2);
@@ -115,12 +89,8 @@ TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
     sendAndWait(toMsg(i, cam, T, v.image));
   }
   // With wait_keyframes = 5, keyframes 0 .. n-6 are processed.
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-  while (ros::ok() && maps.size() < static_cast<std::size_t>(n - 5) &&
-         ros::WallTime::now() < deadline) {
-    ros::spinOnce();
-    ros::WallDuration(0.02).sleep();
-  }
+  feeder.waitForMaps(static_cast<std::size_t>(n - 5));
+  const auto& maps = feeder.maps();
   EXPECT_EQ(maps.size(), static_cast<std::size_t>(n - 5));
   EXPECT_EQ(maps.count(100) + maps.count(101) + maps.count(102), 0u);
   for (const auto& [id, m] : maps) {

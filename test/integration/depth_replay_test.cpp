@@ -13,13 +13,13 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <std_msgs/UInt32.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
+#include "depth_feeder.h"
 
 namespace {
 
@@ -50,45 +50,16 @@ TEST(DepthReplay, RecordedKeyframesGiveDepthMapsThatMatchTheScene) {
   }
   ASSERT_GE(keyframes.size(), 12u) << bag_path;
 
-  std::map<std::uint32_t, active_mvs::DepthMapConstPtr> maps;
-  std::uint32_t last_ack = 0;
-  int acks = 0;
-  ros::Subscriber depth_sub = nh.subscribe<active_mvs::DepthMap>(
-      "depth/depth_map", 50,
-      [&maps](const active_mvs::DepthMapConstPtr& m) { maps[m->keyframe_id] = m; });
-  ros::Subscriber ack_sub =
-      nh.subscribe<std_msgs::UInt32>("depth/ack", 100, [&](const std_msgs::UInt32ConstPtr& m) {
-        last_ack = m->data;
-        ++acks;
-      });
-  ros::Publisher pub = nh.advertise<active_mvs::Keyframe>("slam/keyframe", 10);
-  const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
-  while (ros::ok() &&
-         (pub.getNumSubscribers() == 0 || ack_sub.getNumPublishers() == 0 ||
-          depth_sub.getNumPublishers() == 0) &&
-         ros::WallTime::now() < connect_deadline) {
-    ros::WallDuration(0.05).sleep();
-  }
-  ASSERT_GT(pub.getNumSubscribers(), 0u);
-
+  active_mvs::test::DepthFeeder feeder(nh);
+  ASSERT_TRUE(feeder.waitForConnections()) << "depth_node is not connected";
   for (const active_mvs::KeyframeConstPtr& kf : keyframes) {
-    const int before = acks;
-    pub.publish(*kf);
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
-    while (ros::ok() && acks == before && ros::WallTime::now() < deadline) {
-      ros::spinOnce();
-      ros::WallDuration(0.005).sleep();
-    }
-    ASSERT_GT(acks, before) << "no ack for keyframe " << kf->id;
-    EXPECT_EQ(last_ack, kf->id);
+    ASSERT_TRUE(feeder.sendAndWait(*kf)) << "no ack for keyframe " << kf->id;
+    EXPECT_EQ(feeder.lastAck(), kf->id);
   }
   // With wait_keyframes = 5 every keyframe but the last five is processed.
   const std::size_t expected = keyframes.size() - 5;
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-  while (ros::ok() && maps.size() < expected && ros::WallTime::now() < deadline) {
-    ros::spinOnce();
-    ros::WallDuration(0.02).sleep();
-  }
+  feeder.waitForMaps(expected);
+  const auto& maps = feeder.maps();
   ASSERT_EQ(maps.size(), expected);
 
   active_mvs::sim::Scene scene;
@@ -100,8 +71,8 @@ TEST(DepthReplay, RecordedKeyframesGiveDepthMapsThatMatchTheScene) {
     active_mvs::common::Transform T_W_C;
     ASSERT_TRUE(active_mvs::ros_conv::cameraFromCameraInfo(m->camera_info, &camera, &why)) << why;
     ASSERT_TRUE(active_mvs::ros_conv::transformFromPose(m->pose, &T_W_C, &why)) << why;
-    auto renderer = active_mvs::sim::Renderer::create(camera, scene,
-                                                      active_mvs::sim::Renderer::Config(), &why);
+    auto renderer =
+        active_mvs::sim::Renderer::create(camera, scene, active_mvs::sim::Renderer::Config(), &why);
     ASSERT_TRUE(renderer) << why;
     const active_mvs::sim::RenderedView truth_view = renderer->render(T_W_C);
     const cv::Mat& truth = truth_view.depth_m;
@@ -128,8 +99,8 @@ TEST(DepthReplay, RecordedKeyframesGiveDepthMapsThatMatchTheScene) {
       }
     }
     ASSERT_GT(e.structure, 0);
-    ROS_INFO("keyframe %u: %d sources, converged %.1f %%, filled %.1f %%, within 2 %% %.1f %%",
-             id, static_cast<int>(m->source_ids.size()), 100.0 * e.converged / e.structure,
+    ROS_INFO("keyframe %u: %d sources, converged %.1f %%, filled %.1f %%, within 2 %% %.1f %%", id,
+             static_cast<int>(m->source_ids.size()), 100.0 * e.converged / e.structure,
              100.0 * e.filled / e.structure, 100.0 * e.within_2pct / std::max(1, e.filled));
     EXPECT_FALSE(m->source_ids.empty()) << "keyframe " << id;
     EXPECT_GT(e.filled, 0.55 * e.structure) << "keyframe " << id;
