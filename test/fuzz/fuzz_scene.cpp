@@ -2,6 +2,7 @@
 // Input: one mode byte, then the payload.
 //   'o' 'p' 'd' 's' 'f': a mesh file (OBJ, PLY, COLLADA, STL, OFF) through appendMeshMemory
 //   't':                 a TGA texture through internal::decodeTga
+//   'P':                 a PLY file through common::parsePly (models, ground truth, surfels)
 //   anything else:       scene YAML through parseScene (relative paths resolve in the
 //                        assimp-testmodels directory, so seeds can name real models)
 // The loaders must return false with a message, never crash, hang or leak.
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "active_mvs/common/ply.h"
 #include "active_mvs/sim/scene.h"
 #include "scene_internal.h"
 
@@ -40,6 +42,26 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       break;
     default:
       break;
+  }
+  if (mode == 'P') {
+    active_mvs::common::PlyData ply;
+    if (active_mvs::common::parsePly(std::string(reinterpret_cast<const char*>(payload), n),
+                                     "fuzz.ply", &ply, &why)) {
+      // What parses is consistent: optional arrays per vertex, indices in range.
+      const std::size_t v = ply.positions.size();
+      if ((!ply.normals.empty() && ply.normals.size() != v) ||
+          (!ply.colors_rgb.empty() && ply.colors_rgb.size() != v))
+        __builtin_trap();
+      for (const auto& [name, values] : ply.vertex_scalars) {
+        if (values.size() != v) __builtin_trap();
+      }
+      for (const auto& t : ply.triangles) {
+        if (t[0] >= v || t[1] >= v || t[2] >= v) __builtin_trap();
+      }
+    } else if (why.empty()) {
+      __builtin_trap();  // a refusal must say why
+    }
+    return 0;
   }
   if (mode == 't') {
     const cv::Mat bgr = internal::decodeTga(std::vector<unsigned char>(payload, payload + n));
