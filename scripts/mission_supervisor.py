@@ -9,6 +9,7 @@ meshes it, evaluates it and writes the results directory:
   model_mesh.ply        its screened Poisson mesh (poisson_mesh)
   octomap.bt            the volumetric map (octomap/save: octomap's .bt format, for octovis)
   trajectory.png        the flown path over the exploration box, top view and side view
+  model_view.png        the surfels from above the south-east corner (grey = their colour)
   roslaunch.log         everything the nodes printed
 """
 import argparse
@@ -104,6 +105,53 @@ def plot_trajectory(path_xyz, bbox, png):
         cv2.line(img, side(path_xyz[i - 1]), side(path_xyz[i]), c, 2)
     if n:
         cv2.circle(img, top(path_xyz[0]), 5, (0, 160, 0), -1)
+    cv2.imwrite(png, img)
+
+
+def read_ply_vertices(path):
+    """The vertex table of a binary little-endian PLY (what common::writePly writes)."""
+    import numpy as np
+    data = open(path, "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    header = data[:end].decode(errors="replace").splitlines()
+    types = {"float": "<f4", "double": "<f8", "uchar": "u1", "int": "<i4", "uint": "<u4"}
+    count, fields, in_vertex = 0, [], False
+    for line in header:
+        words = line.split()
+        if words[:2] == ["element", "vertex"]:
+            count, in_vertex = int(words[2]), True
+        elif words[:1] == ["element"]:
+            in_vertex = False
+        elif in_vertex and words[:1] == ["property"] and words[1] != "list":
+            fields.append((words[2], types[words[1]]))
+    dtype = np.dtype(fields)
+    return np.frombuffer(data[end:end + count * dtype.itemsize], dtype=dtype)
+
+
+def plot_model(surfel_ply, png):
+    """An oblique orthographic view of the surfels (far ones drawn first)."""
+    import cv2
+    import numpy as np
+    v = read_ply_vertices(surfel_ply)
+    if len(v) == 0:
+        return
+    x, y, z = v["x"], v["y"], v["z"]
+    az, el = np.radians(35.0), np.radians(25.0)
+    right = np.cos(az) * x - np.sin(az) * y
+    ahead = np.sin(az) * x + np.cos(az) * y
+    up = np.cos(el) * z - np.sin(el) * ahead
+    depth = np.sin(el) * z + np.cos(el) * ahead
+    w, h = 900, 600
+    span = max(np.ptp(right), np.ptp(up) * 1.5, 1e-3)
+    scale = 0.9 * w / span
+    u = ((right - right.mean()) * scale + w / 2).astype(int)
+    r = (-(up - up.min()) * scale + h * 0.95).astype(int)
+    grey = v["red"] if "red" in v.dtype.names else np.full(len(v), 96, np.uint8)
+    img = np.full((h, w), 255, np.uint8)
+    order = np.argsort(-depth)
+    inside = (u >= 0) & (u < w) & (r >= 0) & (r < h)
+    order = order[inside[order]]
+    img[r[order], u[order]] = grey[order]
     cv2.imwrite(png, img)
 
 
@@ -309,6 +357,11 @@ def main():
         plot_trajectory(path, read_bbox(scene_file), os.path.join(out, "trajectory.png"))
     except Exception as e:
         log("trajectory plot: %s" % e)
+    try:
+        if os.path.isfile(surfel_ply):
+            plot_model(surfel_ply, os.path.join(out, "model_view.png"))
+    except Exception as e:
+        log("model view: %s" % e)
     with open(os.path.join(out, "metrics.json"), "w") as f:
         json.dump(result, f, indent=2)
     m = result.get("model", {})
