@@ -117,21 +117,13 @@ bool makeSimWorld(const std::string& name, const c::PinholeCamera& cam, World* w
 
 World makeSyntheticWorld(const c::PinholeCamera& cam) {
   // A 16 x 12 x 10 m textured block on a textured ground.
-  std::vector<d::TexturedRect> rects;
-  auto rect = [&](Eigen::Vector3d o, Eigen::Vector3d u, Eigen::Vector3d v, std::uint32_t seed) {
-    d::TexturedRect r;
-    r.origin_W = o;
-    r.axis_u_W = u;
-    r.axis_v_W = v;
-    r.texel_m = 0.04;
-    r.seed = seed;
-    rects.push_back(r);
-  };
-  rect({-8, -6, 0}, {16, 0, 0}, {0, 0, 10}, 1);
-  rect({8, -6, 0}, {0, 12, 0}, {0, 0, 10}, 2);
-  rect({8, 6, 0}, {-16, 0, 0}, {0, 0, 10}, 3);
-  rect({-8, 6, 0}, {0, -12, 0}, {0, 0, 10}, 4);
-  rect({-60, -60, 0}, {120, 0, 0}, {0, 120, 0}, 5);
+  const double texel_m = 0.04;
+  const std::vector<d::TexturedRect> rects = {
+      d::texturedRect({-8, -6, 0}, {16, 0, 0}, {0, 0, 10}, texel_m, 1),
+      d::texturedRect({8, -6, 0}, {0, 12, 0}, {0, 0, 10}, texel_m, 2),
+      d::texturedRect({8, 6, 0}, {-16, 0, 0}, {0, 0, 10}, texel_m, 3),
+      d::texturedRect({-8, 6, 0}, {0, -12, 0}, {0, 0, 10}, texel_m, 4),
+      d::texturedRect({-60, -60, 0}, {120, 0, 0}, {0, 120, 0}, texel_m, 5)};
   World w;
   w.render = [cam, rects](const c::Transform& T) {
     const d::SyntheticView v = d::renderRects(cam, T, rects);

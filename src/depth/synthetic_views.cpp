@@ -46,6 +46,17 @@ double texture(const TexturedRect& r, double s_m, double t_m) {
 
 }  // namespace
 
+TexturedRect texturedRect(const Eigen::Vector3d& origin_W, const Eigen::Vector3d& axis_u_W,
+                          const Eigen::Vector3d& axis_v_W, double texel_m, std::uint32_t seed) {
+  TexturedRect r;
+  r.origin_W = origin_W;
+  r.axis_u_W = axis_u_W;
+  r.axis_v_W = axis_v_W;
+  r.texel_m = texel_m;
+  r.seed = seed;
+  return r;
+}
+
 SyntheticView renderRects(const common::PinholeCamera& camera, const common::Transform& T_W_C,
                           const std::vector<TexturedRect>& rects) {
   SyntheticView out;

@@ -42,10 +42,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   try {
     ros_params::read(p, "mode", &c.mode);
     // The box from a scene YAML loaded under ~scene (mission.launch), or given directly.
-    ros_params::readVector3(p, "scene/bounding_box/min", &c.box_min_W);
-    ros_params::readVector3(p, "scene/bounding_box/max", &c.box_max_W);
-    ros_params::readVector3(p, "bounding_box/min", &c.box_min_W);
-    ros_params::readVector3(p, "bounding_box/max", &c.box_max_W);
+    ros_params::readExplorationBox(p, "bounding_box", &c.box_min_W, &c.box_max_W);
     ros_params::read(p, "start_delay_s", &c.start_delay_s);
     ros_params::read(p, "goal_tolerance_m", &c.goal_tolerance_m);
     ros_params::read(p, "progress_window_m", &c.progress_window_m);

@@ -192,16 +192,11 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "clamping_max", &m.clamping_max);
     ros_params::read(p, "occupancy_threshold", &m.occupancy_threshold);
     ros_params::read(p, "max_range_m", &m.max_range_m);
-    // The exploration box: the scene file's bounding_box (the launch files load the scene
-    // into ~scene), overridden by bbox/min, bbox/max; the church box if neither is given.
-    ros_params::readVector3(p, "scene/bounding_box/min", &m.bbox.min_W);
-    ros_params::readVector3(p, "scene/bounding_box/max", &m.bbox.max_W);
-    if (p.hasParam("scene/bounding_box/min") || p.hasParam("scene/bounding_box/max")) {
-      box_source = "~scene/bounding_box";
-    }
-    ros_params::readVector3(p, "bbox/min", &m.bbox.min_W);
-    ros_params::readVector3(p, "bbox/max", &m.bbox.max_W);
-    if (p.hasParam("bbox/min") || p.hasParam("bbox/max")) box_source = "~bbox";
+    // The exploration box: ~scene/bounding_box, overridden by ~bbox; the church box if
+    // neither is given.
+    const std::string source =
+        ros_params::readExplorationBox(p, "bbox", &m.bbox.min_W, &m.bbox.max_W);
+    if (source != "default") box_source = source;
     ros_params::read(p, "pixel_stride", &m.pixel_stride);
     ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
     ros_params::read(p, "frontiers/max_cluster_extent_m", &m.max_cluster_extent_m);

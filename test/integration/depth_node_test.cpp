@@ -21,20 +21,10 @@ namespace d = active_mvs::depth;
 namespace {
 
 std::vector<d::TexturedRect> block() {
-  std::vector<d::TexturedRect> rects;
-  auto rect = [&](Eigen::Vector3d o, Eigen::Vector3d u, Eigen::Vector3d v, std::uint32_t seed) {
-    d::TexturedRect r;
-    r.origin_W = o;
-    r.axis_u_W = u;
-    r.axis_v_W = v;
-    r.texel_m = 0.06;
-    r.seed = seed;
-    rects.push_back(r);
-  };
-  rect({-6, -4, 0}, {12, 0, 0}, {0, 0, 8}, 1);     // front wall (y = -4)
-  rect({6, -4, 0}, {0, 8, 0}, {0, 0, 8}, 2);       // right wall (x = 6)
-  rect({-40, -40, 0}, {80, 0, 0}, {0, 80, 0}, 3);  // ground
-  return rects;
+  const double texel_m = 0.06;
+  return {d::texturedRect({-6, -4, 0}, {12, 0, 0}, {0, 0, 8}, texel_m, 1),      // front (y = -4)
+          d::texturedRect({6, -4, 0}, {0, 8, 0}, {0, 0, 8}, texel_m, 2),        // right (x = 6)
+          d::texturedRect({-40, -40, 0}, {80, 0, 0}, {0, 80, 0}, texel_m, 3)};  // ground
 }
 
 active_mvs::Keyframe toMsg(std::uint32_t id, const c::PinholeCamera& cam, const c::Transform& T,

@@ -26,6 +26,10 @@ struct TexturedRect {
   std::uint32_t seed = 1;
 };
 
+/// The rectangle origin + s * axis_u + t * axis_v with the texture of texel_m and seed.
+TexturedRect texturedRect(const Eigen::Vector3d& origin_W, const Eigen::Vector3d& axis_u_W,
+                          const Eigen::Vector3d& axis_v_W, double texel_m, std::uint32_t seed);
+
 /// A rendered view: CV_8UC1 image and CV_32F depth along the optical axis (NaN = nothing).
 struct SyntheticView {
   cv::Mat image;

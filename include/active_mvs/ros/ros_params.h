@@ -52,5 +52,20 @@ inline void readVector3(const ros::NodeHandle& nh, const std::string& name,
   *value = Eigen::Vector3d(v[0], v[1], v[2]);
 }
 
+/// The exploration box of a node: the scene file's bounding_box (launch files load the
+/// scene YAML into the node's ~scene), overridden by ~override_ns/min and ~override_ns/max.
+/// Keeps *min / *max where neither is given. Returns where the box came from: "~scene/
+/// bounding_box", "~<override_ns>" or "default".
+inline std::string readExplorationBox(const ros::NodeHandle& nh, const std::string& override_ns,
+                                      Eigen::Vector3d* min, Eigen::Vector3d* max) {
+  std::string source = "default";
+  for (const std::string& ns : {std::string("scene/bounding_box"), override_ns}) {
+    readVector3(nh, ns + "/min", min);
+    readVector3(nh, ns + "/max", max);
+    if (nh.hasParam(ns + "/min") || nh.hasParam(ns + "/max")) source = "~" + ns;
+  }
+  return source;
+}
+
 }  // namespace ros_params
 }  // namespace active_mvs
