@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <set>
@@ -228,6 +229,269 @@ bool plyHeaderPlausible(const char* data, std::size_t size, std::string* why) {
   return true;
 }
 
+/// Whether the bytes look like a COLLADA document: assimp's test, the token "<collada" in
+/// any case (it looks in the first 200 bytes, we in the first 64 KiB).
+bool looksLikeCollada(const char* data, std::size_t size) {
+  std::string head;  // lower case, without the NUL bytes of UTF-16 or UTF-32 (as assimp does)
+  for (std::size_t i = 0; i < std::min<std::size_t>(size, 1 << 16); ++i) {
+    if (data[i] != '\0') head.push_back(std::tolower(static_cast<unsigned char>(data[i])));
+  }
+  return head.find("<collada") != std::string::npos;
+}
+
+bool hasExtension(const std::string& name, const std::string& ext) {
+  if (name.size() < ext.size()) return false;
+  for (std::size_t i = 0; i < ext.size(); ++i) {
+    const char c = name[name.size() - ext.size() + i];
+    if (std::tolower(static_cast<unsigned char>(c)) != ext[i]) return false;
+  }
+  return true;
+}
+
+/// Assimp's COLLADA parser (5.2) trusts the counts a document declares and reserves memory
+/// for them before it reads the values (<float_array count>, <triangles count> times the
+/// number of index offsets, the sum of a <vcount>), and it reads a <p> index list until the
+/// end of the text, taking a character it cannot parse for a 0 without moving past it: one
+/// stray ']' in a <p> made it grow an index array to 2.4 GB (found by the fuzz target).
+/// Before assimp sees a COLLADA document we scan its tags and reject
+///   - a declared count (arrays, <accessor> count x stride, primitives, <vertex_weights>, the
+///     indices of a primitive, the sum of a <vcount>) larger than the document's size: every
+///     value takes at least one byte;
+///   - count, stride and offset attributes that are not decimal numbers;
+///   - <p>, <vcount> and <v> lists holding anything but digits, signs and white space;
+///   - tags the scan cannot read (assimp's XML parser would refuse them too; so are UTF-16
+///     documents, which assimp 5.2 calls malformed XML).
+/// The scan does not expand XML entities: an '&' in an index list is rejected.
+bool colladaPlausible(const char* data, std::size_t size, std::string* why) {
+  const std::string doc(data, size);
+  const double bytes = static_cast<double>(size);
+  std::size_t pos = 0;
+  auto lineAt = [&](std::size_t at) {
+    return 1 + std::count(doc.begin(), doc.begin() + std::min(at, doc.size()), '\n');
+  };
+  auto fail = [&](std::size_t at, const std::string& what) {
+    *why = "COLLADA line " + std::to_string(lineAt(at)) + ": " + what;
+    return false;
+  };
+  auto isSpace = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  // Text from the document as the messages show it: at most 32 characters, printable.
+  auto shown = [](const std::string& text) {
+    std::string out = text.substr(0, 32);
+    for (char& c : out) {
+      if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
+    }
+    return out + (text.size() > 32 ? "..." : "");
+  };
+  const std::size_t nul = doc.find('\0');
+  if (nul != std::string::npos) {
+    return fail(nul, "a NUL byte, which XML text cannot hold (UTF-16 and UTF-32 are not read)");
+  }
+  auto numberText = [](double v) {
+    std::ostringstream s;
+    s.precision(15);
+    s << v;
+    return s.str();
+  };
+  auto tooMany = [&](double declared, const std::string& what) {
+    return what + " declares " + numberText(declared) + " values but the document has only " +
+           std::to_string(size) + " bytes";
+  };
+  // The tag as the messages name it: <name count="..." ...> with its numeric attributes.
+  auto tagText = [&](const std::string& name,
+                     const std::vector<std::pair<std::string, std::string>>& attrs) {
+    std::string text = "<" + shown(name);
+    for (const auto& [k, v] : attrs) {
+      if (k == "count" || k == "stride" || k == "offset") text += " " + k + "=\"" + shown(v) + "\"";
+    }
+    return text + ">";
+  };
+  // The primitive (<triangles>, <polylist>, ...) being read, if any.
+  std::string prim;
+  std::size_t prim_at = 0;
+  double prim_count = 0.0;
+  double prim_vcount_sum = 0.0;
+  double prim_max_offset = 0.0;
+  static const std::set<std::string> kPrimitives = {
+      "lines", "linestrips", "polygons", "polylist", "triangles", "trifans", "tristrips"};
+  auto primitiveIndices = [&]() {
+    double per = 0.0;  // polygons, strips and fans do not declare their index count
+    if (prim == "triangles") per = 3.0 * prim_count;
+    if (prim == "lines") per = 2.0 * prim_count;
+    if (prim == "polylist") per = prim_vcount_sum;
+    return per * (prim_max_offset + 1.0);
+  };
+  auto endPrimitive = [&]() {
+    const double indices = primitiveIndices();
+    if (indices > bytes) {
+      return fail(prim_at, tooMany(indices, "<" + prim + " count=\"" + numberText(prim_count) +
+                                                "\"> (its <p> indices, " +
+                                                numberText(prim_max_offset + 1) + " per vertex)"));
+    }
+    prim.clear();
+    return true;
+  };
+  while ((pos = doc.find('<', pos)) != std::string::npos) {
+    const std::size_t tag_at = pos;
+    auto skipTo = [&](const char* end_mark, const char* what) {
+      const std::size_t end = doc.find(end_mark, pos);
+      if (end == std::string::npos) return fail(tag_at, std::string("unterminated ") + what);
+      pos = end + std::strlen(end_mark);
+      return true;
+    };
+    if (doc.compare(pos, 4, "<!--") == 0) {
+      if (!skipTo("-->", "comment")) return false;
+      continue;
+    }
+    if (doc.compare(pos, 9, "<![CDATA[") == 0) {
+      if (!skipTo("]]>", "CDATA section")) return false;
+      continue;
+    }
+    if (doc.compare(pos, 2, "<?") == 0) {
+      if (!skipTo("?>", "processing instruction")) return false;
+      continue;
+    }
+    if (doc.compare(pos, 2, "<!") == 0) {  // DOCTYPE and its declarations
+      if (!skipTo(">", "declaration")) return false;
+      continue;
+    }
+    const bool closing = doc.compare(pos, 2, "</") == 0;
+    pos += closing ? 2 : 1;
+    const std::size_t name_at = pos;
+    while (pos < size && !isSpace(doc[pos]) && doc[pos] != '>' && doc[pos] != '/') ++pos;
+    const std::string name = doc.substr(name_at, pos - name_at);
+    if (name.empty()) return fail(tag_at, "unreadable tag");
+    // Attributes: name="value" or name='value'.
+    std::vector<std::pair<std::string, std::string>> attrs;
+    bool self_closing = false;
+    while (true) {
+      while (pos < size && isSpace(doc[pos])) ++pos;
+      if (pos >= size) return fail(tag_at, "unterminated tag <" + shown(name) + ">");
+      if (doc[pos] == '>') break;
+      if (doc[pos] == '/' && !closing && pos + 1 < size && doc[pos + 1] == '>') {
+        self_closing = true;
+        ++pos;
+        break;
+      }
+      const std::size_t attr_at = pos;
+      while (pos < size && !isSpace(doc[pos]) && doc[pos] != '=' && doc[pos] != '>' &&
+             doc[pos] != '/') {
+        ++pos;
+      }
+      const std::string attr = doc.substr(attr_at, pos - attr_at);
+      while (pos < size && isSpace(doc[pos])) ++pos;
+      if (closing || attr.empty() || pos >= size || doc[pos] != '=') {
+        return fail(tag_at, "unreadable tag <" + shown(name) + ">");
+      }
+      ++pos;
+      while (pos < size && isSpace(doc[pos])) ++pos;
+      if (pos >= size || (doc[pos] != '"' && doc[pos] != '\'')) {
+        return fail(tag_at, "unreadable tag <" + shown(name) + ">");
+      }
+      const std::size_t value_end = doc.find(doc[pos], pos + 1);
+      if (value_end == std::string::npos)
+        return fail(tag_at, "unterminated tag <" + shown(name) + ">");
+      attrs.emplace_back(attr, doc.substr(pos + 1, value_end - pos - 1));
+      pos = value_end + 1;
+    }
+    ++pos;  // past '>'
+    if (closing) {
+      if (!prim.empty() && name == prim && !endPrimitive()) return false;
+      continue;
+    }
+    // A numeric attribute of this tag: false if it is there but not a decimal number.
+    bool bad_number = false;
+    auto number = [&](const char* key, double fallback) {
+      double value = fallback;
+      for (const auto& [k, v] : attrs) {
+        if (k != key) continue;
+        const std::size_t b = v.find_first_not_of(" \t\r\n");
+        const std::size_t e = v.find_last_not_of(" \t\r\n");
+        const std::string digits = b == std::string::npos ? "" : v.substr(b, e - b + 1);
+        if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) {
+          *why = "COLLADA line " + std::to_string(lineAt(tag_at)) + ": <" + shown(name) + " " + k +
+                 "=\"" + shown(v) + "\">: not a decimal number";
+          bad_number = true;
+          return 0.0;
+        }
+        // More digits than a double holds exactly: far more than any document's size.
+        value = digits.size() > 15 ? HUGE_VAL : std::stod(digits);
+      }
+      return value;
+    };
+    const bool is_array = name.size() > 6 && name.compare(name.size() - 6, 6, "_array") == 0;
+    if (is_array || kPrimitives.count(name) > 0 || name == "vertex_weights") {
+      const double count = number("count", 0.0);
+      if (bad_number) return false;
+      if (count > bytes) return fail(tag_at, tooMany(count, tagText(name, attrs)));
+      if (kPrimitives.count(name) > 0 && !self_closing) {
+        if (!prim.empty() && !endPrimitive()) return false;
+        prim = name;
+        prim_at = tag_at;
+        prim_count = count;
+        prim_vcount_sum = 0.0;
+        prim_max_offset = 0.0;
+      }
+    } else if (name == "accessor") {
+      const double count = number("count", 0.0);
+      const double stride = number("stride", 1.0);
+      const double offset = number("offset", 0.0);
+      if (bad_number) return false;
+      if (count > bytes || stride > bytes || offset > bytes || offset + count * stride > bytes) {
+        return fail(tag_at, tooMany(offset + count * stride, tagText(name, attrs)));
+      }
+    } else if (name == "input") {
+      const double offset = number("offset", 0.0);
+      if (bad_number) return false;
+      if (offset > bytes) {
+        return fail(tag_at, tagText(name, attrs) + ": the offset is larger than the document's " +
+                                std::to_string(size) + " bytes");
+      }
+      if (!prim.empty()) prim_max_offset = std::max(prim_max_offset, offset);
+    } else if ((name == "p" || name == "vcount" || name == "v") && !self_closing) {
+      // An index list: integers and white space up to its end tag, nothing else.
+      const std::size_t end = doc.find('<', pos);
+      const std::string end_tag = "</" + name;
+      if (end == std::string::npos || doc.compare(end, end_tag.size(), end_tag) != 0 ||
+          (end + end_tag.size() < size && !isSpace(doc[end + end_tag.size()]) &&
+           doc[end + end_tag.size()] != '>')) {
+        return fail(tag_at,
+                    "<" + name + "> holds something other than numbers before </" + name + ">");
+      }
+      double sum = 0.0;
+      double value = -1.0;  // the number being read, -1 between numbers
+      for (std::size_t i = pos; i < end; ++i) {
+        const char c = doc[i];
+        if (c >= '0' && c <= '9') {
+          value = (value < 0.0 ? 0.0 : value * 10.0) + (c - '0');
+          continue;
+        }
+        if (value >= 0.0) sum += value;
+        value = -1.0;
+        if (!isSpace(c) && c != '-' && c != '+') {
+          std::ostringstream what;
+          what << "<" << name << "> ("
+               << (prim.empty() ? std::string("index list") : "in <" + prim + ">") << "): ";
+          if (std::isprint(static_cast<unsigned char>(c))) {
+            what << "'" << c << "'";
+          } else {
+            what << "byte 0x" << std::hex << static_cast<int>(static_cast<unsigned char>(c));
+          }
+          what << " is not part of a number (only digits, signs and white space)";
+          return fail(i, what.str());
+        }
+      }
+      if (value >= 0.0) sum += value;
+      if (name == "vcount") {
+        if (sum > bytes) return fail(tag_at, tooMany(sum, "<vcount> (its sum)"));
+        if (!prim.empty()) prim_vcount_sum += sum;
+      }
+      pos = end;
+    }
+  }
+  if (!prim.empty() && !endPrimitive()) return false;
+  return true;
+}
+
 /// A readable regular file (not a directory, device or FIFO that could block a reader).
 bool fileExists(const std::string& path) {
   struct stat st;
@@ -426,6 +690,15 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
     if (why != nullptr) *why = path + ": " + header_why;
     return false;
   }
+  if (hasExtension(path, ".dae") ||
+      looksLikeCollada(head.data(), std::min<std::size_t>(file_size, head.size()))) {
+    in.seekg(0, std::ios::beg);
+    const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (!colladaPlausible(doc.data(), doc.size(), &header_why)) {
+      if (why != nullptr) *why = path + ": " + header_why;
+      return false;
+    }
+  }
   Assimp::Importer importer;
   const aiScene* ai = postProcess(&importer, importer.ReadFile(path, kReadFlags), &reason);
   if (ai == nullptr) {
@@ -447,6 +720,12 @@ bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext
     return false;
   }
   if (!plyHeaderPlausible(static_cast<const char*>(data), size, &reason)) {
+    if (why != nullptr) *why = source + ": " + reason;
+    return false;
+  }
+  if ((hasExtension("." + ext_hint, ".dae") ||
+       looksLikeCollada(static_cast<const char*>(data), size)) &&
+      !colladaPlausible(static_cast<const char*>(data), size, &reason)) {
     if (why != nullptr) *why = source + ": " + reason;
     return false;
   }

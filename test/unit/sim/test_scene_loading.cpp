@@ -2,6 +2,10 @@
 // the file and the field, ground-truth export.
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <sstream>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -199,6 +203,117 @@ TEST(SceneMeshes, MissingTextureAndBrokenFilesAreErrorsNamingTheFile) {
   // ... while an old Blender header with a bare comment line still loads.
   Scene wuson;
   EXPECT_TRUE(appendMeshFile(kModels + "/PLY/Wuson.ply", MeshPlacement(), &wuson, &why)) << why;
+}
+
+/// The whole file as a string.
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// Replaces the one occurrence of `from` in `text` (the test fails if there is none).
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const std::size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+TEST(SceneMeshes, ColladaMemoryBombsAreErrorsNamingTheFileAndTheField) {
+  // A stray ']' in a <p> index list: assimp 5.2 read it as a 0 without moving past it and
+  // grew an index array to 2.4 GB (found by the fuzz target; the seed
+  // test/fuzz/scene_corpus/regression_collada_p_stray_char_oom).
+  const std::string name = "regression_collada_p_stray_char.dae";
+  const std::string file = kData + "/" + name;
+  Scene scene;
+  std::string why;
+  EXPECT_FALSE(appendMeshFile(file, MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find(file + ": COLLADA line 158: <p> (in <triangles>): ']'"), std::string::npos)
+      << why;
+  // The fuzz target's path: the same bytes from memory.
+  const std::string bytes = readFile(file);
+  ASSERT_GT(bytes.size(), 9000u);
+  EXPECT_FALSE(
+      appendMeshMemory(bytes.data(), bytes.size(), "dae", "", MeshPlacement(), &scene, &why));
+  EXPECT_NE(why.find("<memory.dae>: COLLADA line 158: <p>"), std::string::npos) << why;
+  // Through the scene loader.
+  const std::string err = parseError(kMinimal + "meshes:\n  - {file: " + name + "}\n");
+  EXPECT_NE(err.find(name), std::string::npos) << err;
+  EXPECT_NE(err.find("<p> (in <triangles>)"), std::string::npos) << err;
+  EXPECT_TRUE(scene.meshes.empty());
+
+  // Without the stray character it is a valid cube.
+  const std::string cube = replaced(bytes, "5 5]6 0", "5 5 6 0");
+  ASSERT_TRUE(appendMeshMemory(cube.data(), cube.size(), "dae", "", MeshPlacement(), &scene, &why))
+      << why;
+  EXPECT_EQ(scene.triangleCount(), 12u);
+  // Declared counts that the document's bytes could not hold (assimp reserves memory for
+  // them before reading the values).
+  const std::vector<std::pair<std::string, std::string>> bombs = {
+      {replaced(cube, "count=\"24\"", "count=\"1000000000\""),
+       "<float_array count=\"1000000000\"> declares 1000000000 values"},
+      {replaced(cube, "<accessor count=\"8\"", "<accessor count=\"80000\""),
+       "<accessor count=\"80000\" offset=\"0\" stride=\"3\">"},
+      {replaced(cube, "<triangles count=\"12\"", "<triangles count=\"400000000\""),
+       "<triangles count=\"400000000\">"},
+      // 12 triangles with 301 indices per vertex: 10836 indices in 9711 bytes.
+      {replaced(cube, "<input offset=\"1\"", "<input offset=\"300\""),
+       "line 155: <triangles count=\"12\"> (its <p> indices, 301 per vertex) declares 10836"},
+      {replaced(cube, "<input offset=\"1\"", "<input offset=\"0x7fffffff\""),
+       "<input offset=\"0x7fffffff\">: not a decimal number"},
+      {replaced(cube, "<p>0 0 2", "<vcount>99999 3</vcount><p>0 0 2"),
+       "<vcount> (its sum) declares 100002 values"},
+      {replaced(cube, "<p>0 0 2", "<p>0 &#93; 2"), "<p> (in <triangles>): '&'"},
+      {replaced(cube, "<p>0 0 2", "<p>0 <!-- --> 2"), "<p> holds something other than numbers"},
+  };
+  for (const auto& [doc, field] : bombs) {
+    Scene bomb;
+    EXPECT_FALSE(appendMeshMemory(doc.data(), doc.size(), "dae", "", MeshPlacement(), &bomb, &why));
+    EXPECT_NE(why.find(field), std::string::npos) << why;
+  }
+}
+
+TEST(SceneMeshes, RealColladaModelsPassTheGuard) {
+  // Every COLLADA model of assimp-testmodels that assimp 5.2 reads (not cube_UTF16LE.dae,
+  // "malformed XML", nor library_animation_clips.dae, a bad number): a byte order mark, XML
+  // entities, tristrips, polygons, instance nodes, two UV sets, vertex colours, cameras,
+  // lights, animations, upper-case extensions.
+  std::istringstream models(
+      "COLLADA.dae COLLADA_triangulate.dae Cinema4D.dae ConcavePolygon.dae "
+      "anims_with_full_rotations_between_keys.DAE box_nested_animation.dae cameras.dae "
+      "cube_UTF8BOM.dae cube_emptyTags.dae cube_triangulate.dae cube_tristrips.dae "
+      "cube_with_2UVs.DAE cube_xmlspecialchars.dae duck.dae duck_triangulate.dae "
+      "earthCylindrical.DAE kwxport_test_vcolors.dae lights.dae regr01.dae sphere.dae "
+      "sphere_triangulate.dae teapot_instancenodes.DAE teapots.DAE");
+  // Two name texture images that the package does not ship: those fail on the texture,
+  // never on the guard, from a file or (with no texture directory) from memory.
+  int loaded = 0;
+  for (std::string model; models >> model;) {
+    const std::string path = kModels + "/Collada/" + model;
+    Scene scene;
+    std::string why;
+    if (appendMeshFile(path, MeshPlacement(), &scene, &why)) {
+      ++loaded;
+      EXPECT_GT(scene.triangleCount(), 0u) << model;
+    } else {
+      EXPECT_NE(why.find("texture"), std::string::npos) << why;
+    }
+    EXPECT_EQ(why.find("COLLADA line"), std::string::npos) << why;
+    const std::string bytes = readFile(path);
+    Scene mem;
+    why.clear();
+    if (!appendMeshMemory(bytes.data(), bytes.size(), "dae", "", MeshPlacement(), &mem, &why)) {
+      EXPECT_NE(why.find("texture"), std::string::npos) << model << ": " << why;
+    }
+    EXPECT_EQ(why.find("COLLADA line"), std::string::npos) << model << ": " << why;
+  }
+  EXPECT_EQ(loaded, 21);
+  // UTF-16: assimp 5.2 says "malformed XML", the guard sees NUL bytes.
+  Scene utf16;
+  std::string why;
+  EXPECT_FALSE(
+      appendMeshFile(kModels + "/Collada/cube_UTF16LE.dae", MeshPlacement(), &utf16, &why));
+  EXPECT_NE(why.find("NUL byte"), std::string::npos) << why;
 }
 
 TEST(SceneYaml, ErrorsNameTheFileAndTheField) {
