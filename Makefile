@@ -4,6 +4,7 @@ export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
 
 SCENE ?= church
 PLANNER ?= circular
+DEPTH ?= remode
 
 .PHONY: all deps build test lint bench run clean format format-check
 
@@ -25,7 +26,7 @@ bench: build
 	@scripts/bench all
 
 run: deps
-	@scripts/run_mission --scene $(SCENE) --planner $(PLANNER)
+	@scripts/run_mission --scene $(SCENE) --planner $(PLANNER) --depth $(DEPTH)
 
 format:
 	@git ls-files '*.h' '*.cpp' | xargs clang-format -i

@@ -1,7 +1,8 @@
-# planner_node parameters. Only the paper's "Circular" baseline exists so far. The
-# exploration box: ~bounding_box/{min,max}, or a scene YAML loaded under ~scene
-# (mission.launch does that).
-mode: circular
+# planner_node parameters. Every value is checked at start-up; a wrong one stops the node
+# with its name. The exploration box: ~bounding_box/{min,max}, or a scene YAML loaded under
+# ~scene (mission.launch does that). mission.launch also loads config/volumetric.yaml under
+# ~map, so that the planner decodes octomap/binary with the volumetric node's settings.
+mode: circular             # circular (the paper's Circular baseline) | ours (the paper's planner)
 start_delay_s: 2.0         # sim s after the first slam/pose before the first command
 goal_tolerance_m: 0.6      # done within this of the last waypoint
 progress_window_m: 2.5
@@ -11,3 +12,51 @@ circular:
   height_fractions: [0.25, 0.6]  # ring heights, fractions of the box height
   squareness: 4.0          # superellipse exponent (2: ellipse)
   spacing_m: 2.0           # waypoint spacing along a ring
+# The paper's planner, part 1: frontier coverage by GTSP and the online loop (docs/planner.md).
+ours:
+  camera:                  # the rig's left camera (mission.launch sets the image size)
+    width_px: 752
+    height_px: 480
+    hfov_deg: 90.0
+    pitch_down_deg: 5.0    # DESIGN.md: 5 degrees down
+    range_m: 20.0          # = the volumetric map's max_range_m: farther is not mapped
+    border_px: 8.0
+  clearance:
+    radius_m: 0.7          # rotor tips 0.32 m (URDF) + 0.38 m (about two 0.2 m voxels) for tracking error
+    min_altitude_m: 1.0    # above the box floor (the ground)
+  sampling:                # views of a frontier cluster (PAPER.md V.A, GlobalSampling)
+    min_distance_m: 2.5    # horizontal distance to the cluster centroid
+    max_distance_m: 9.0    # half the sensing range: frontiers are cleared well inside it
+    height_spread_m: 3.0   # +- around the centroid's height
+    cone_half_angle_deg: 70.0  # most candidates on the side the frontier faces away from
+    cone_share: 0.75
+    candidates_per_cluster: 30
+    min_seen_fraction: 0.3 # a view sees more than this share of its cluster
+    max_views_per_cluster: 4
+    max_checked_voxels: 24 # frontier voxels ray cast per candidate
+  paths:                   # OMPL RRT-Connect in the box, map as validity checker
+    start_relax_radius_m: 2.5  # around the vehicle only occupied space blocks: above and below a
+                               # camera of +-32 degrees vertical view, the first 2 m stay unknown
+    check_step_m: 0.2      # = the map's resolution
+    planning_time_s: 0.08
+    waypoint_spacing_m: 1.0
+  motion:                  # the paper's limits; travel times use the simulator's 4-D metric
+    max_speed_m_s: 0.5
+    max_yaw_rate_rad_s: 0.25
+  cluster_extent_m: 8.0    # frontier clusters for planning: no wider than this (the volumetric
+                           # node draws 4 m ones); 8 m is what one view at 9 m covers
+  min_cluster_voxels: 15   # smaller frontier clusters are ignored (0.6 m^2 of frontier)
+  gtsp_time_s: 0.05        # GTSP budget per global step
+  max_path_attempts: 4     # tour views tried in order for a collision-free path
+  visit_radius_m: 2.0      # a region reached max_visits times and still frontier is given up
+  max_visits: 2
+  theta_time_s: 10.0       # re-plan the path to q_NBV after this much flight (PAPER.md theta_time)
+  reach_tolerance_m: 0.6
+  reach_tolerance_yaw_deg: 20.0
+  seen_share: 0.3          # the target cluster counts as seen below this share still frontier
+  seed: 1
+  loop_period_s: 0.5       # sim s between checks of the loop
+  map_period_s: 1.0        # decode octomap/binary at most this often (sim s)
+  initial_turn_steps: 4    # a full turn on the spot first (0: none)
+  return_home: false       # when done: false hovers, true flies back to the start
+  done_confirmations: 2    # consecutive "nothing left" steps before done

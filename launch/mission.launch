@@ -1,6 +1,6 @@
 <launch>
   <!-- A whole mission, headless: the simulator (lockstep, as fast as the pipeline allows),
-       slam_node (ground truth), depth_node (REMODE), surfel_node, volumetric_node,
+       slam_node (ground truth), depth_node (REMODE, or the true depth with depth:=ground_truth), surfel_node, volumetric_node,
        planner_node and the pipeline monitor. scripts/mission runs it, saves and evaluates
        the model and writes results/:
          roslaunch active_mvs mission.launch scene:=church planner:=circular
@@ -17,6 +17,10 @@
   <!-- Convergence threshold of the depth filter; also the variance the surfel weights of
        interpolated pixels use (w_const = sigma_max - sqrt(theta_var)): one value for both. -->
   <arg name="theta_var_m2" default="0.04"/>
+  <!-- remode: depth_node's online MVS; ground_truth: the simulator's true depth maps go
+       where depth_node's would (planning measured apart from MVS errors). -->
+  <arg name="depth" default="remode"/>
+  <arg name="seed" default="1"/>
 
   <include file="$(find active_mvs)/launch/simulator.launch">
     <arg name="scene_file" value="$(arg scene_file)"/>
@@ -32,6 +36,7 @@
   <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/depth.yaml"/>
     <param name="filter/theta_var_m2" value="$(arg theta_var_m2)"/>
+    <param name="mode" value="$(arg depth)"/>
   </node>
   <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
@@ -41,11 +46,17 @@
         required="true">
     <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <!-- True depth maps: a pixel without depth saw nothing within range, so its ray is free. -->
+    <param if="$(eval depth == 'ground_truth')" name="free_no_depth_range_m" value="20.0"/>
   </node>
   <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/planner.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml" ns="map"/>
     <param name="mode" value="$(arg planner)"/>
+    <param name="ours/camera/width_px" value="$(arg image_width_px)"/>
+    <param name="ours/camera/height_px" value="$(arg image_height_px)"/>
+    <param name="ours/seed" value="$(arg seed)"/>
   </node>
   <node pkg="active_mvs" type="pipeline_monitor_node" name="pipeline_monitor" output="screen">
     <rosparam command="load" file="$(find active_mvs)/config/pipeline_monitor.yaml"/>

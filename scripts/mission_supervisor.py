@@ -194,6 +194,10 @@ def status_dict(msg):
             "message": msg.message}
 
 
+# The planners planner_node runs (its PlannerMode names).
+PLANNERS = ["circular", "ours"]
+
+
 def main():
     ap = argparse.ArgumentParser(prog="scripts/mission")
     ap.add_argument("--scene", default="church")
@@ -203,6 +207,9 @@ def main():
     ap.add_argument("--quick", action="store_true",
                     help="376x240 images and a keyframe every 5 frames (a fast smoke mission)")
     ap.add_argument("--headless", default="true", choices=["true", "false"])
+    ap.add_argument("--depth", default="remode", choices=["remode", "ground_truth"],
+                    help="depth maps: REMODE (online MVS) or the simulator's true depth")
+    ap.add_argument("--seed", type=int, default=1, help="the planner's seed")
     args = ap.parse_args()
 
     scene_file = os.path.join(ROOT, "scenes", args.scene + ".yaml")
@@ -210,13 +217,13 @@ def main():
         log("no scene %s (scenes/*.yaml: %s)" % (scene_file, ", ".join(
             sorted(f[:-5] for f in os.listdir(os.path.join(ROOT, "scenes")) if f.endswith(".yaml")))))
         return 2
-    if args.planner != "circular":
-        log("planner '%s' does not exist yet; planners: circular (the paper's Circular "
-            "baseline). Nothing was run." % args.planner)
+    if args.planner not in PLANNERS:
+        log("planner '%s' does not exist; planners: %s (nbv and subcov are not written yet). "
+            "Nothing was run." % (args.planner, ", ".join(PLANNERS)))
         return 2
     stamp = datetime.datetime.utcnow().strftime("%Y%m%d-%H%M%S")
     out = os.path.abspath(args.results or os.path.join(ROOT, "results", "%s-%s-%s" % (
-        args.scene, args.planner, stamp)))
+        args.scene, args.planner + ("-gtdepth" if args.depth == "ground_truth" else ""), stamp)))
     os.makedirs(out, exist_ok=True)
     latest = os.path.join(ROOT, "results", "latest")
     if not args.results:
@@ -238,7 +245,8 @@ def main():
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
     os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
-    launch_args = ["scene:=" + args.scene, "planner:=" + args.planner, "headless:=" + args.headless]
+    launch_args = ["scene:=" + args.scene, "planner:=" + args.planner, "headless:=" + args.headless,
+                   "depth:=" + args.depth, "seed:=%d" % args.seed]
     if args.quick:
         launch_args += ["image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"]
     launch_log = open(os.path.join(out, "roslaunch.log"), "w")
@@ -249,12 +257,14 @@ def main():
     log("roslaunch mission.launch %s (master on port %d, pid %d)" % (" ".join(launch_args), port,
                                                                      launch.pid))
     result = {"scene": args.scene, "planner": args.planner, "quick": args.quick,
+              "depth": args.depth, "seed": args.seed,
               "started_utc": stamp}
     end_reason = "timeout"
     cpu = {}
     watcher = None
     try:
         import rospy
+        from active_mvs.msg import MissionStatus
         deadline = time.time() + 60.0
         while True:
             try:
@@ -279,7 +289,8 @@ def main():
             if sim is not None and sim.state == "failed":
                 end_reason = "collision: " + sim.message
                 break
-            if planner is not None and planner.state in ("done", "failed"):
+            if planner is not None and planner.state in (MissionStatus.STATE_DONE,
+                                                         MissionStatus.STATE_FAILED):
                 end_reason = "planner " + planner.state
                 break
             if time.time() - last_print > 30.0:

@@ -14,6 +14,7 @@ add_library(active_mvs_depth
   src/depth/tv_regularizer.cpp
   src/depth/post_processing.cpp
   src/depth/depth_estimator.cpp
+  src/depth/ground_truth_depth.cpp
 )
 target_include_directories(active_mvs_depth PUBLIC include)
 target_link_libraries(active_mvs_depth PUBLIC active_mvs_common ${OpenCV_LIBS} Threads::Threads
@@ -29,6 +30,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/depth/test_depth_filter.cpp
     test/unit/depth/test_tv_post.cpp
     test/unit/depth/test_depth_estimator.cpp
+    test/unit/depth/test_ground_truth_depth.cpp
   )
   target_link_libraries(test_depth active_mvs_depth gtest_main gtest)
 endif()

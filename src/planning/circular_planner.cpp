@@ -28,9 +28,7 @@ bool CircularPlanner::Config::isValid(std::string* why) const {
 }
 
 double CircularPlanner::pathLength(const std::vector<ViewPose>& path) {
-  double length = 0.0;
-  for (std::size_t i = 1; i < path.size(); ++i) length += (path[i].p_W - path[i - 1].p_W).norm();
-  return length;
+  return planning::pathLength(path);
 }
 
 bool CircularPlanner::plan(const Eigen::AlignedBox3d& box_W, const Eigen::Vector3d& p_start_W,

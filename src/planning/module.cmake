@@ -1,14 +1,24 @@
 # Module `planning`: the planner's solvers (GTSP large-neighbourhood search, CMA-ES), the
-# GTSPLIB reader and the planners built on them. No ROS. See docs/solvers.md.
-# (Eigen comes from the top-level include_directories; std::thread needs no extra library
-# with glibc >= 2.34.)
+# GTSPLIB reader and the planners built on them: the Circular baseline and the paper's
+# planner (view sampling, collision-free paths through OMPL, the exploration loop). No ROS.
+# See docs/solvers.md and docs/planner.md. (Eigen comes from the top-level
+# include_directories; std::thread needs no extra library with glibc >= 2.34.)
+# OMPL (Debian libompl-dev) stays private: its headers are only in path_planner.cpp.
+find_package(ompl REQUIRED)
 add_library(active_mvs_planning
   src/planning/gtsp.cpp
   src/planning/gtsp_io.cpp
   src/planning/cmaes.cpp
   src/planning/circular_planner.cpp
+  src/planning/view_pose.cpp
+  src/planning/view_sampling.cpp
+  src/planning/path_planner.cpp
+  src/planning/exploration_planner.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
+target_include_directories(active_mvs_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(active_mvs_planning PUBLIC active_mvs_volumetric active_mvs_common
+  PRIVATE ${OMPL_LIBRARIES})
 
 # Command-line tool: gtsp_solve FILE --time S --seed N
 add_executable(gtsp_solve src/planning/gtsp_solve_main.cpp)
@@ -33,7 +43,15 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_gtsp_io.cpp
     test/unit/planning/test_cmaes.cpp
     test/unit/planning/test_circular_planner.cpp
+    test/unit/planning/test_exploration.cpp
   )
   target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
+
+# Benchmark (scripts/bench planner [SCENE] [TRIALS]): global planning steps on a map the
+# bench records from the simulator's true depth along a partial flight.
+add_executable(bench_planner bench/planner.cpp)
+target_link_libraries(bench_planner active_mvs_planning active_mvs_sim)
+target_compile_definitions(bench_planner PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+install(TARGETS bench_planner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -35,6 +35,15 @@ cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
 
 bool DepthServer::Config::isValid(std::string* why) const {
   if (!estimator.isValid(why)) return false;
+  if (mode != "remode" && mode != "ground_truth") {
+    *why = "mode must be \"remode\" or \"ground_truth\", got \"" + mode + "\"";
+    return false;
+  }
+  if (!ground_truth.isValid(why)) return false;
+  if (ground_truth_buffer < 1) {
+    *why = "ground_truth/buffer must be >= 1";
+    return false;
+  }
   if (world_frame.empty()) {
     *why = "world_frame must not be empty";
     return false;
@@ -57,6 +66,9 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   const ros::NodeHandle& p = nh_private_;
   try {
     ros_params::read(p, "world_frame", &c.world_frame);
+    ros_params::read(p, "mode", &c.mode);
+    ros_params::read(p, "ground_truth/variance_m2", &c.ground_truth.variance_m2);
+    ros_params::read(p, "ground_truth/buffer", &c.ground_truth_buffer);
     ros_params::read(p, "cloud_stride_px", &c.cloud_stride_px);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
     ros_params::read(p, "num_sources", &e.num_sources);
@@ -90,6 +102,8 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
     ros_params::read(p, "filter/theta_var_m2", &e.filter.theta_var_m2);
     ros_params::read(p, "filter/num_threads", &e.filter.num_threads);
     e.post.theta_var_m2 = e.filter.theta_var_m2;  // one theta_var (section IV.A / IV.C)
+    c.ground_truth.min_depth_m = e.min_depth_m;   // one depth range for both modes
+    c.ground_truth.max_depth_m = e.max_depth_m;
     ros_params::read(p, "post/support_radius_px", &e.post.support_radius_px);
     ros_params::read(p, "post/min_support", &e.post.min_support);
     ros_params::read(p, "post/support_rel_depth", &e.post.support_rel_depth);
@@ -127,6 +141,13 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
                   << ", planar check " << (e.post.planar_check ? "on" : "off") << ", cell "
                   << e.post.grid_cell_px << " px, max edge " << e.post.max_edge_m
                   << " m, f_pl >= " << e.post.min_planarity);
+  ground_truth_mode_ = c.mode == "ground_truth";
+  if (ground_truth_mode_)
+    ROS_INFO_STREAM(
+        "depth_node: mode ground_truth: true depth maps (ground_truth/depth), "
+        "variance "
+        << c.ground_truth.variance_m2 << " m^2, range [" << c.ground_truth.min_depth_m << ", "
+        << c.ground_truth.max_depth_m << "] m");
   estimator_ = std::make_unique<depth::DepthEstimator>(e);
   depth_pub_ = nh_.advertise<DepthMap>("depth/depth_map", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("depth/cloud", 2);
@@ -134,9 +155,87 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);
   targets_sub_ = nh_.subscribe("planner/view_targets", 10, &DepthServer::viewTargetsCallback, this);
+  if (ground_truth_mode_)
+    true_depth_sub_ =
+        nh_.subscribe("ground_truth/depth", 10, &DepthServer::trueDepthCallback, this);
+}
+
+void DepthServer::trueDepthCallback(const sensor_msgs::ImageConstPtr& msg) {
+  true_depths_.push_back(msg);
+  while (true_depths_.size() > static_cast<std::size_t>(config_.ground_truth_buffer))
+    true_depths_.pop_front();
+  matchTrueDepth();
+}
+
+void DepthServer::matchTrueDepth() {
+  while (!waiting_keyframes_.empty()) {
+    const KeyframeConstPtr kf = waiting_keyframes_.front();
+    const ros::Time stamp = kf->header.stamp;
+    sensor_msgs::ImageConstPtr match;
+    bool newer_seen = false;
+    for (const auto& d : true_depths_) {
+      if (std::abs((d->header.stamp - stamp).toSec()) < 1e-4) match = d;
+      if (d->header.stamp > stamp + ros::Duration(1e-4)) newer_seen = true;
+    }
+    if (!match) {
+      // A later true depth has arrived and this one has not: it never will (dropped).
+      if (newer_seen ||
+          waiting_keyframes_.size() > static_cast<std::size_t>(config_.ground_truth_buffer)) {
+        ++unmatched_keyframes_;
+        ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: no true depth for keyframe "
+                                                            << kf->id << " at t=" << stamp.toSec()
+                                                            << " s (" << unmatched_keyframes_
+                                                            << " so far)");
+        waiting_keyframes_.pop_front();
+        continue;
+      }
+      return;
+    }
+    waiting_keyframes_.pop_front();
+    depth::DepthResult r;
+    r.keyframe_id = kf->id;
+    r.stamp_s = stamp.toSec();
+    std::string why;
+    bool ok = ros_conv::cameraFromCameraInfo(kf->camera_info, &r.camera, &why) &&
+              ros_conv::transformFromPose(kf->pose, &r.T_W_C, &why);
+    if (ok) {
+      r.image = grayFromImage(kf->image, &why);
+      ok = !r.image.empty();
+    }
+    cv::Mat depth;
+    if (ok) {
+      try {
+        depth = cv_bridge::toCvShare(match, sensor_msgs::image_encodings::TYPE_32FC1)->image;
+      } catch (const std::exception& ex) {
+        why = std::string("true depth conversion failed: ") + ex.what();
+        ok = false;
+      }
+    }
+    if (ok && (depth.cols != r.image.cols || depth.rows != r.image.rows)) {
+      why = "true depth and keyframe image differ in size";
+      ok = false;
+    }
+    if (ok) ok = depth::groundTruthDepth(depth, config_.ground_truth, &r.depth, &why);
+    if (!ok) {
+      ++bad_keyframes_;
+      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
+                                                          << kf->id << ": " << why << " ("
+                                                          << bad_keyframes_ << " skipped so far)");
+      continue;
+    }
+    publish(r);
+  }
 }
 
 void DepthServer::keyframeCallback(const KeyframeConstPtr& msg) {
+  if (ground_truth_mode_) {
+    waiting_keyframes_.push_back(msg);
+    matchTrueDepth();
+    std_msgs::UInt32 ack;
+    ack.data = msg->id;
+    ack_pub_.publish(ack);
+    return;
+  }
   depth::KeyframeData kf;
   kf.id = msg->id;
   kf.stamp_s = msg->header.stamp.toSec();

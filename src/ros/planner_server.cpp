@@ -5,18 +5,105 @@
 #include <stdexcept>
 
 #include <trajectory_msgs/MultiDOFJointTrajectory.h>
+#include <visualization_msgs/MarkerArray.h>
+#include <Eigen/Geometry>
 
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
+#include "active_mvs/ros/volumetric_server.h"
 
 namespace active_mvs {
+
+namespace {
+
+struct ModeName {
+  PlannerMode mode;
+  const char* name;
+};
+const ModeName kModes[] = {{PlannerMode::kCircular, "circular"}, {PlannerMode::kOurs, "ours"}};
+
+// The MissionStatus constants, one per state.
+const std::string& stateName(PlannerState s) {
+  static const std::string names[] = {
+      MissionStatus::STATE_WAITING,    MissionStatus::STATE_FLYING, MissionStatus::STATE_EXPLORING,
+      MissionStatus::STATE_INSPECTING, MissionStatus::STATE_DONE,   MissionStatus::STATE_FAILED};
+  return names[static_cast<int>(s)];
+}
+
+// Yaw of the body from a camera pose: the heading of the optical axis (the pitch is the
+// rig's, about the body's y axis, so it does not change the heading).
+double yawOfCamera(const common::Transform& T_W_C) {
+  const Eigen::Vector3d z = T_W_C.linear().col(2);
+  const Eigen::Vector3d x = T_W_C.linear().col(0);
+  // Looking (nearly) straight down, use the image's right axis: body y = -optical x.
+  if (z.head<2>().norm() < 1e-3) return std::atan2(x.x(), -x.y());
+  return std::atan2(z.y(), z.x());
+}
+
+trajectory_msgs::MultiDOFJointTrajectory trajectoryMsg(const std::vector<planning::ViewPose>& path,
+                                                       std::size_t first, const std::string& frame,
+                                                       const ros::Time& stamp) {
+  trajectory_msgs::MultiDOFJointTrajectory traj;
+  traj.header.stamp = stamp;
+  traj.header.frame_id = frame;
+  traj.joint_names.push_back("base_link");
+  for (std::size_t i = first; i < path.size(); ++i) {
+    trajectory_msgs::MultiDOFJointTrajectoryPoint point;
+    geometry_msgs::Transform t;
+    t.translation.x = path[i].p_W.x();
+    t.translation.y = path[i].p_W.y();
+    t.translation.z = path[i].p_W.z();
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(path[i].yaw_rad, Eigen::Vector3d::UnitZ()));
+    t.rotation.x = q.x();
+    t.rotation.y = q.y();
+    t.rotation.z = q.z();
+    t.rotation.w = q.w();
+    point.transforms.push_back(t);
+    traj.points.push_back(point);
+  }
+  return traj;
+}
+
+geometry_msgs::Point point(const Eigen::Vector3d& p) {
+  geometry_msgs::Point m;
+  m.x = p.x();
+  m.y = p.y();
+  m.z = p.z();
+  return m;
+}
+
+}  // namespace
+
+const char* toString(PlannerMode mode) {
+  for (const ModeName& m : kModes)
+    if (m.mode == mode) return m.name;
+  return "?";
+}
+
+bool plannerModeFromString(const std::string& name, PlannerMode* mode, std::string* why) {
+  std::ostringstream known;
+  for (const ModeName& m : kModes) {
+    if (name == m.name) {
+      *mode = m.mode;
+      return true;
+    }
+    known << (known.tellp() == 0 ? "" : ", ") << m.name;
+  }
+  if (why != nullptr)
+    *why = "mode \"" + name + "\" is not a planner; known: " + known.str() +
+           " (nbv and subcov are not written yet)";
+  return false;
+}
+
+const char* toString(PlannerState state) { return stateName(state).c_str(); }
 
 bool PlannerServer::Config::isValid(std::string* why) const {
   std::ostringstream err;
   std::string sub;
-  if (mode != "circular")
-    err << "mode must be \"circular\" (the only planner so far), got \"" << mode << "\"";
+  PlannerMode m;
+  if (!plannerModeFromString(mode, &m, &sub))
+    err << sub;
   else if (!box_min_W.allFinite() || !box_max_W.allFinite() ||
            !(box_min_W.array() < box_max_W.array()).all())
     err << "bounding_box/min must be below bounding_box/max in x, y and z";
@@ -30,6 +117,18 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "status_rate_hz must be in (0, 100]";
   else if (!circular.isValid(&sub))
     err << "circular/" << sub;
+  else if (!exploration.isValid(&sub))
+    err << "ours/" << sub;
+  else if (!map.isValid(&sub))
+    err << "map/" << sub;
+  else if (!(loop_period_s > 0.0 && loop_period_s <= 60.0))
+    err << "ours/loop_period_s must be in (0, 60]";
+  else if (!(map_period_s >= 0.0 && map_period_s <= 600.0))
+    err << "ours/map_period_s must be in [0, 600]";
+  else if (initial_turn_steps < 0 || initial_turn_steps > 16)
+    err << "ours/initial_turn_steps must be in [0, 16]";
+  else if (done_confirmations < 1)
+    err << "ours/done_confirmations must be >= 1";
   if (err.tellp() == 0) return true;
   if (why != nullptr) *why = err.str();
   return false;
@@ -39,6 +138,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     : nh_(nh), nh_private_(nh_private) {
   Config& c = config_;
   const ros::NodeHandle& p = nh_private_;
+  auto& e = c.exploration;
   try {
     ros_params::read(p, "mode", &c.mode);
     // The box from a scene YAML loaded under ~scene (mission.launch), or given directly.
@@ -52,8 +152,78 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "circular/height_fractions", &c.circular.height_fractions);
     ros_params::read(p, "circular/squareness", &c.circular.squareness);
     ros_params::read(p, "circular/spacing_m", &c.circular.spacing_m);
-  } catch (const std::invalid_argument& e) {
-    ROS_FATAL_STREAM("planner_node: " << e.what());
+    // The camera: its image and field of view, the rig's pitch, the map's range.
+    int width = e.sampling.camera.camera.width(), height = e.sampling.camera.camera.height();
+    double hfov_rad = e.sampling.camera.camera.horizontalFov();
+    ros_params::read(p, "ours/camera/width_px", &width);
+    ros_params::read(p, "ours/camera/height_px", &height);
+    ros_params::readAngleDeg(p, "ours/camera/hfov_deg", &hfov_rad);
+    if (width < 2 || height < 2 || !(hfov_rad > 0.0 && hfov_rad < M_PI))
+      throw std::invalid_argument("parameter ~ours/camera: width/height_px >= 2, hfov in (0, 180)");
+    e.sampling.camera.camera = common::PinholeCamera::fromHorizontalFov(width, height, hfov_rad);
+    ros_params::readAngleDeg(p, "ours/camera/pitch_down_deg", &e.sampling.camera.pitch_down_rad);
+    ros_params::read(p, "ours/camera/range_m", &e.sampling.camera.range_m);
+    ros_params::read(p, "ours/camera/border_px", &e.sampling.camera.border_px);
+    ros_params::read(p, "ours/clearance/radius_m", &e.sampling.clearance.radius_m);
+    ros_params::read(p, "ours/clearance/min_altitude_m", &e.sampling.clearance.min_altitude_m);
+    e.paths.clearance = e.sampling.clearance;
+    ros_params::read(p, "ours/sampling/min_distance_m", &e.sampling.min_distance_m);
+    ros_params::read(p, "ours/sampling/max_distance_m", &e.sampling.max_distance_m);
+    ros_params::read(p, "ours/sampling/height_spread_m", &e.sampling.height_spread_m);
+    ros_params::readAngleDeg(p, "ours/sampling/cone_half_angle_deg",
+                             &e.sampling.cone_half_angle_rad);
+    ros_params::read(p, "ours/sampling/cone_share", &e.sampling.cone_share);
+    ros_params::read(p, "ours/sampling/candidates_per_cluster", &e.sampling.candidates_per_cluster);
+    ros_params::read(p, "ours/sampling/min_seen_fraction", &e.sampling.min_seen_fraction);
+    ros_params::read(p, "ours/sampling/max_views_per_cluster", &e.sampling.max_views_per_cluster);
+    ros_params::read(p, "ours/sampling/max_checked_voxels", &e.sampling.max_checked_voxels);
+    ros_params::read(p, "ours/paths/start_relax_radius_m", &e.paths.start_relax_radius_m);
+    ros_params::read(p, "ours/paths/check_step_m", &e.paths.check_step_m);
+    ros_params::read(p, "ours/paths/planning_time_s", &e.paths.planning_time_s);
+    ros_params::read(p, "ours/paths/waypoint_spacing_m", &e.paths.waypoint_spacing_m);
+    ros_params::read(p, "ours/motion/max_speed_m_s", &e.motion.max_speed_m_s);
+    ros_params::read(p, "ours/motion/max_yaw_rate_rad_s", &e.motion.max_yaw_rate_rad_s);
+    int min_cluster_voxels = static_cast<int>(e.min_cluster_voxels);
+    ros_params::read(p, "ours/min_cluster_voxels", &min_cluster_voxels);
+    if (min_cluster_voxels < 1)
+      throw std::invalid_argument("parameter ~ours/min_cluster_voxels must be >= 1");
+    e.min_cluster_voxels = static_cast<std::size_t>(min_cluster_voxels);
+    ros_params::read(p, "ours/gtsp_time_s", &e.gtsp_time_s);
+    ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
+    ros_params::read(p, "ours/visit_radius_m", &e.visit_radius_m);
+    ros_params::read(p, "ours/max_visits", &e.max_visits);
+    ros_params::read(p, "ours/theta_time_s", &e.theta_time_s);
+    ros_params::read(p, "ours/reach_tolerance_m", &e.reach_tolerance_m);
+    ros_params::readAngleDeg(p, "ours/reach_tolerance_yaw_deg", &e.reach_tolerance_yaw_rad);
+    ros_params::read(p, "ours/seen_share", &e.seen_share);
+    int seed = static_cast<int>(e.seed);
+    ros_params::read(p, "ours/seed", &seed);
+    e.seed = static_cast<std::uint64_t>(seed);
+    ros_params::read(p, "ours/cluster_extent_m", &c.cluster_extent_m);
+    ros_params::read(p, "ours/loop_period_s", &c.loop_period_s);
+    ros_params::read(p, "ours/map_period_s", &c.map_period_s);
+    ros_params::read(p, "ours/initial_turn_steps", &c.initial_turn_steps);
+    ros_params::read(p, "ours/return_home", &c.return_home);
+    ros_params::read(p, "ours/done_confirmations", &c.done_confirmations);
+    // The volumetric node's map settings (mission.launch loads config/volumetric.yaml here).
+    ros_params::read(p, "map/resolution_m", &c.map.resolution_m);
+    ros_params::read(p, "map/prob_hit", &c.map.prob_hit);
+    ros_params::read(p, "map/prob_miss", &c.map.prob_miss);
+    ros_params::read(p, "map/clamping_min", &c.map.clamping_min);
+    ros_params::read(p, "map/clamping_max", &c.map.clamping_max);
+    ros_params::read(p, "map/occupancy_threshold", &c.map.occupancy_threshold);
+    ros_params::read(p, "map/max_range_m", &c.map.max_range_m);
+    ros_params::read(p, "map/frontiers/max_cluster_extent_m", &c.map.max_cluster_extent_m);
+    int map_min_cluster = static_cast<int>(c.map.min_cluster_voxels);
+    ros_params::read(p, "map/frontiers/min_cluster_voxels", &map_min_cluster);
+    if (map_min_cluster < 1)
+      throw std::invalid_argument("parameter ~map/frontiers/min_cluster_voxels must be >= 1");
+    c.map.min_cluster_voxels = static_cast<std::size_t>(map_min_cluster);
+    c.map.max_cluster_extent_m = c.cluster_extent_m;
+    c.map.bbox.min_W = c.box_min_W;
+    c.map.bbox.max_W = c.box_max_W;
+  } catch (const std::invalid_argument& ex) {
+    ROS_FATAL_STREAM("planner_node: " << ex.what());
     throw;
   }
   std::string why;
@@ -61,17 +231,43 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ROS_FATAL_STREAM("planner_node: parameter " << why);
     throw std::invalid_argument(why);
   }
-  ROS_INFO_STREAM("planner_node: mode " << c.mode << ", box [" << c.box_min_W.transpose()
-                                        << "] .. [" << c.box_max_W.transpose() << "] m, "
-                                        << c.circular.height_fractions.size() << " rings, margin "
-                                        << c.circular.margin_m << " m");
+  plannerModeFromString(c.mode, &mode_, nullptr);
   trajectory_pub_ =
       nh_.advertise<trajectory_msgs::MultiDOFJointTrajectory>("command/trajectory", 2, true);
   status_pub_ = nh_.advertise<MissionStatus>("planner/status", 5, true);
   pose_sub_ = nh_.subscribe("slam/pose", 50, &PlannerServer::poseCallback, this);
+  if (mode_ == PlannerMode::kOurs) {
+    explorer_ = std::make_unique<planning::ExplorationPlanner>(e);
+    map_ = std::make_unique<volumetric::VolumetricMap>(c.map);
+    markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("planner/markers", 2, true);
+    octomap_sub_ = nh_.subscribe("octomap/binary", 2, &PlannerServer::octomapCallback, this);
+    loop_timer_ = nh_.createTimer(ros::Duration(c.loop_period_s), &PlannerServer::loopTimer, this);
+    ROS_INFO_STREAM(
+        "planner_node: mode ours, box ["
+        << c.box_min_W.transpose() << "] .. [" << c.box_max_W.transpose() << "] m, camera "
+        << e.sampling.camera.camera.width() << "x" << e.sampling.camera.camera.height()
+        << " pitched " << e.sampling.camera.pitch_down_rad * 180.0 / M_PI << " deg, range "
+        << e.sampling.camera.range_m << " m, clearance " << e.sampling.clearance.radius_m
+        << " m, theta_time " << e.theta_time_s << " s, map " << c.map.resolution_m << " m");
+  } else {
+    ROS_INFO_STREAM("planner_node: mode circular, box ["
+                    << c.box_min_W.transpose() << "] .. [" << c.box_max_W.transpose() << "] m, "
+                    << c.circular.height_fractions.size() << " rings, margin "
+                    << c.circular.margin_m << " m");
+  }
   status_timer_ =
       nh_.createTimer(ros::Duration(1.0 / c.status_rate_hz), &PlannerServer::statusTimer, this);
   publishStatus();
+}
+
+void PlannerServer::setState(PlannerState state, const std::string& message) {
+  const bool changed = state != state_ || message != message_;
+  state_ = state;
+  message_ = message;
+  if (changed) {
+    ROS_INFO_STREAM("planner_node: " << toString(state_) << ": " << message_);
+    publishStatus();
+  }
 }
 
 void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) {
@@ -85,30 +281,37 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   }
   const Eigen::Vector3d p_W = T_W_C.translation();
   last_p_W_ = p_W;
+  last_yaw_rad_ = yawOfCamera(T_W_C);
   last_stamp_ = msg->header.stamp;
+  if (have_flown_p_ && state_ != PlannerState::kWaiting) flown_m_ += (p_W - flown_last_p_W_).norm();
+  flown_last_p_W_ = p_W;
+  have_flown_p_ = true;
   if (!have_first_pose_) {
     have_first_pose_ = true;
     first_pose_stamp_ = msg->header.stamp;
   }
-  if (state_ == "waiting") {
-    if ((msg->header.stamp - first_pose_stamp_).toSec() < config_.start_delay_s) return;
+  if (mode_ == PlannerMode::kCircular) circularProgress(p_W, msg->header.stamp);
+}
+
+void PlannerServer::circularProgress(const Eigen::Vector3d& p_W, const ros::Time& stamp) {
+  if (state_ == PlannerState::kWaiting) {
+    if ((stamp - first_pose_stamp_).toSec() < config_.start_delay_s) return;
     if (!planAndSend(p_W)) return;
   }
-  if (state_ != "flying") return;
-  // Progress: the farthest waypoint within reach among the next few.
-  const std::size_t look = std::min(path_.size(), progress_ + 12);
+  if (state_ != PlannerState::kFlying) return;
+  // Progress: the farthest waypoint within reach among the next few (the look-ahead spans
+  // more waypoints than the progress window can hold at the ring spacing).
+  constexpr std::size_t kLookAheadWaypoints = 12;
+  const std::size_t look = std::min(path_.size(), progress_ + kLookAheadWaypoints);
   for (std::size_t i = progress_ + 1; i < look; ++i) {
     if ((path_[i].p_W - p_W).norm() < config_.progress_window_m) progress_ = i;
   }
   if (progress_ + 1 >= path_.size() && (path_.back().p_W - p_W).norm() < config_.goal_tolerance_m) {
-    state_ = "done";
-    done_stamp_ = msg->header.stamp;
+    done_stamp_ = stamp;
     std::ostringstream m;
-    m << "circular path flown: " << path_length_m_ << " m in "
-      << (msg->header.stamp - command_stamp_).toSec() << " s";
-    message_ = m.str();
-    ROS_INFO_STREAM("planner_node: " << message_);
-    publishStatus();
+    m << "circular path flown: " << path_length_m_ << " m in " << (stamp - command_stamp_).toSec()
+      << " s";
+    setState(PlannerState::kDone, m.str());
   }
 }
 
@@ -116,39 +319,217 @@ bool PlannerServer::planAndSend(const Eigen::Vector3d& p_W) {
   planning::CircularPlanner planner(config_.circular);
   std::string why;
   if (!planner.plan(Eigen::AlignedBox3d(config_.box_min_W, config_.box_max_W), p_W, &path_, &why)) {
-    state_ = "failed";
-    message_ = why;
-    ROS_ERROR_STREAM("planner_node: " << why);
-    publishStatus();
+    setState(PlannerState::kFailed, why);
     return false;
   }
-  path_length_m_ = planning::CircularPlanner::pathLength(path_);
-  trajectory_msgs::MultiDOFJointTrajectory traj;
-  traj.header.stamp = last_stamp_;
-  traj.header.frame_id = config_.world_frame;
-  traj.joint_names.push_back("base_link");
+  path_length_m_ = planning::pathLength(path_);
   // The first point is where the vehicle is: skip it, the controller starts from there.
-  for (std::size_t i = 1; i < path_.size(); ++i) {
-    trajectory_msgs::MultiDOFJointTrajectoryPoint point;
-    geometry_msgs::Transform t;
-    t.translation.x = path_[i].p_W.x();
-    t.translation.y = path_[i].p_W.y();
-    t.translation.z = path_[i].p_W.z();
-    t.rotation.z = std::sin(0.5 * path_[i].yaw_rad);
-    t.rotation.w = std::cos(0.5 * path_[i].yaw_rad);
-    point.transforms.push_back(t);
-    traj.points.push_back(point);
-  }
+  const auto traj = trajectoryMsg(path_, 1, config_.world_frame, last_stamp_);
   trajectory_pub_.publish(traj);
   command_stamp_ = last_stamp_;
   progress_ = 0;
-  state_ = "flying";
   std::ostringstream m;
   m << "sent " << traj.points.size() << " waypoints, " << path_length_m_ << " m";
-  message_ = m.str();
-  ROS_INFO_STREAM("planner_node: " << message_);
-  publishStatus();
+  setState(PlannerState::kFlying, m.str());
   return true;
+}
+
+void PlannerServer::octomapCallback(const OctomapConstPtr& msg) { pending_map_ = msg; }
+
+bool PlannerServer::updateMap() {
+  if (!pending_map_) return map_ready_;
+  const ros::Time now = ros::Time::now();
+  if (map_ready_ && (now - map_decoded_at_).toSec() < config_.map_period_s) return true;
+  std::string why;
+  if (!volumetric_ros::fromOctomapMsg(*pending_map_, map_.get(), &why)) {
+    ++rejected_maps_;
+    ROS_WARN_STREAM_THROTTLE(5.0, "planner_node: rejected octomap/binary: "
+                                      << why << " (" << rejected_maps_ << " so far)");
+  } else {
+    map_ready_ = true;
+    map_decoded_at_ = now;
+  }
+  pending_map_.reset();
+  return map_ready_;
+}
+
+void PlannerServer::loopTimer(const ros::TimerEvent&) {
+  try {
+    runLoop();
+  } catch (const std::exception& ex) {
+    // A planning error must not kill the node (nothing built would be lost, but the mission
+    // would stall): hover and say so.
+    ++failed_steps_;
+    hover();
+    ROS_ERROR_STREAM("planner_node: planning step failed: " << ex.what());
+    message_ = std::string("planning step failed: ") + ex.what();
+  }
+}
+
+void PlannerServer::sendWaypoints(const std::vector<planning::ViewPose>& waypoints) {
+  // The first waypoint is where the vehicle was when planning started: skip it.
+  const std::size_t first = waypoints.size() > 1 ? 1 : 0;
+  trajectory_pub_.publish(trajectoryMsg(waypoints, first, config_.world_frame, last_stamp_));
+  path_ = waypoints;
+}
+
+void PlannerServer::hover() { sendWaypoints({planning::ViewPose{last_p_W_, last_yaw_rad_}}); }
+
+void PlannerServer::finish(const std::string& why) {
+  done_stamp_ = last_stamp_;
+  std::ostringstream m;
+  m << why << "; " << global_steps_ << " global steps, " << path_replans_ << " path re-plans, "
+    << explorer_->regionsGivenUp() << " regions given up";
+  if (config_.return_home) {
+    std::vector<Eigen::Vector3d> path;
+    std::string reason;
+    if (explorer_->pathPlanner().plan(*map_, last_p_W_, start_p_W_, &path, &reason)) {
+      sendWaypoints(explorer_->pathPlanner().toWaypoints(path, last_yaw_rad_, start_yaw_rad_));
+      m << "; returning to the start";
+    } else {
+      hover();
+      m << "; hovering (no path home: " << reason << ")";
+    }
+  } else {
+    hover();
+  }
+  setState(PlannerState::kDone, m.str());
+}
+
+void PlannerServer::runLoop() {
+  if (state_ == PlannerState::kDone || state_ == PlannerState::kFailed || !have_first_pose_) return;
+  const ros::Time now = last_stamp_;
+  if (state_ == PlannerState::kWaiting) {
+    if ((now - first_pose_stamp_).toSec() < config_.start_delay_s) return;
+    start_p_W_ = last_p_W_;
+    start_yaw_rad_ = last_yaw_rad_;
+    command_stamp_ = now;
+    // Look around first: the space behind the vehicle is unknown, and views must be in known
+    // free space.
+    std::vector<planning::ViewPose> turn{{last_p_W_, last_yaw_rad_}};
+    for (int k = 1; k <= config_.initial_turn_steps; ++k)
+      turn.push_back({last_p_W_, last_yaw_rad_ + 2.0 * M_PI * k / config_.initial_turn_steps});
+    const double turn_s = config_.initial_turn_steps > 0
+                              ? 2.0 * M_PI / config_.exploration.motion.max_yaw_rate_rad_s
+                              : 0.0;
+    if (config_.initial_turn_steps > 0) sendWaypoints(turn);
+    turn_end_ = now + ros::Duration(turn_s + 1.0);
+    turning_ = true;
+    setState(PlannerState::kExploring, "looking around the start");
+    return;
+  }
+  if (turning_) {
+    if (now < turn_end_) return;
+    turning_ = false;
+  }
+  if (!updateMap()) {
+    std::ostringstream m;
+    m << "waiting for octomap/binary" << (rejected_maps_ > 0 ? " (rejected ones so far)" : "");
+    setState(PlannerState::kExploring, m.str());
+    return;
+  }
+  const planning::ViewPose q{last_p_W_, last_yaw_rad_};
+  if (!config_.map.bbox.contains(q.p_W)) {
+    hover();
+    setState(PlannerState::kExploring, "the vehicle is outside the exploration box: hovering");
+    // Planning still runs: the path planner relaxes the start, and views lie in the box.
+  }
+  const planning::ReplanReason reason = explorer_->check(*map_, q, now.toSec());
+  if (reason == planning::ReplanReason::kNone) return;
+  if (reason == planning::ReplanReason::kPeriodic) {
+    std::string why;
+    if (explorer_->replanPath(*map_, q, now.toSec(), &why)) {
+      ++path_replans_;
+      sendWaypoints(explorer_->currentPlan().waypoints);
+      publishMarkers(explorer_->currentPlan());
+      return;
+    }
+    ROS_INFO_STREAM("planner_node: path re-plan failed (" << why << "): global step");
+  }
+  if (reason == planning::ReplanReason::kReached) explorer_->noteReached();
+  globalStep(reason);
+}
+
+void PlannerServer::globalStep(planning::ReplanReason reason) {
+  const planning::ViewPose q{last_p_W_, last_yaw_rad_};
+  const planning::GlobalPlan plan = explorer_->planGlobal(*map_, q, last_stamp_.toSec());
+  ++global_steps_;
+  ROS_INFO_STREAM("planner_node: global step "
+                  << global_steps_ << " (" << planning::toString(reason)
+                  << "): " << planning::toString(plan.status) << ", " << plan.clusters.size()
+                  << " clusters, " << plan.timing.total_s * 1e3 << " ms (sampling "
+                  << plan.timing.sampling_s * 1e3 << ", gtsp " << plan.timing.gtsp_s * 1e3
+                  << ", path " << plan.timing.path_s * 1e3 << "): " << plan.message);
+  publishMarkers(plan);
+  switch (plan.status) {
+    case planning::GlobalPlanStatus::kPlanned:
+      nothing_left_count_ = 0;
+      sendWaypoints(plan.waypoints);
+      setState(PlannerState::kExploring, plan.message);
+      return;
+    case planning::GlobalPlanStatus::kNoFrontier:
+    case planning::GlobalPlanStatus::kNoView:
+      hover();
+      if (++nothing_left_count_ >= config_.done_confirmations) {
+        finish(std::string("exploration complete: ") + plan.message);
+      } else {
+        setState(PlannerState::kExploring, "confirming: " + plan.message);
+      }
+      return;
+    case planning::GlobalPlanStatus::kNoPath:
+      ++failed_steps_;
+      hover();
+      setState(PlannerState::kExploring, "hovering, re-planning: " + plan.message);
+      return;
+    case planning::GlobalPlanStatus::kInvalid:
+      ++failed_steps_;
+      hover();
+      setState(PlannerState::kExploring, "hovering: " + plan.message);
+      return;
+  }
+}
+
+void PlannerServer::publishMarkers(const planning::GlobalPlan& plan) {
+  if (markers_pub_.getNumSubscribers() == 0) return;
+  visualization_msgs::MarkerArray array;
+  std_msgs::Header header;
+  header.stamp = last_stamp_;
+  header.frame_id = config_.world_frame;
+  auto make = [&](const std::string& ns, int type, double scale, float r, float g, float b) {
+    visualization_msgs::Marker m;
+    m.header = header;
+    m.ns = ns;
+    m.id = 0;
+    m.type = type;
+    m.action = visualization_msgs::Marker::ADD;
+    m.pose.orientation.w = 1.0;
+    m.scale.x = m.scale.y = m.scale.z = scale;
+    m.color.r = r;
+    m.color.g = g;
+    m.color.b = b;
+    m.color.a = 1.0f;
+    return m;
+  };
+  auto clusters = make("clusters", visualization_msgs::Marker::POINTS, 0.15, 1.0f, 0.6f, 0.0f);
+  for (const auto& c : plan.clusters)
+    for (const auto& v : c.voxels_W) clusters.points.push_back(point(v));
+  auto views = make("views", visualization_msgs::Marker::LINE_LIST, 0.05, 0.2f, 0.6f, 1.0f);
+  for (const auto& set : plan.views) {
+    for (const auto& v : set) {
+      views.points.push_back(point(v.q.p_W));
+      views.points.push_back(
+          point(v.q.p_W + Eigen::Vector3d(std::cos(v.q.yaw_rad), std::sin(v.q.yaw_rad), 0.0)));
+    }
+  }
+  auto tour = make("tour", visualization_msgs::Marker::LINE_STRIP, 0.08, 0.1f, 0.9f, 0.1f);
+  for (const auto& v : plan.tour) tour.points.push_back(point(v.p_W));
+  auto path = make("path", visualization_msgs::Marker::LINE_STRIP, 0.12, 1.0f, 0.1f, 0.1f);
+  for (const auto& p : plan.path_W) path.points.push_back(point(p));
+  for (auto* m : {&clusters, &views, &tour, &path}) {
+    if (m->points.empty()) m->action = visualization_msgs::Marker::DELETE;
+    array.markers.push_back(*m);
+  }
+  markers_pub_.publish(array);
 }
 
 void PlannerServer::statusTimer(const ros::TimerEvent&) { publishStatus(); }
@@ -156,15 +537,24 @@ void PlannerServer::statusTimer(const ros::TimerEvent&) { publishStatus(); }
 void PlannerServer::publishStatus() {
   MissionStatus s;
   s.header.stamp = ros::Time::now();
-  s.state = state_;
-  s.path_length_m = static_cast<float>(path_length_m_);
-  if (state_ == "flying" || state_ == "done")
+  s.state = toString(state_);
+  const bool started = state_ != PlannerState::kWaiting;
+  if (mode_ == PlannerMode::kCircular) {
+    s.path_length_m = static_cast<float>(path_length_m_);
+  } else {
+    s.path_length_m = static_cast<float>(flown_m_);
+    if (map_ready_) s.explored_fraction = static_cast<float>(map_->exploredFraction());
+  }
+  if (started && !(state_ == PlannerState::kFailed && command_stamp_.isZero()))
     s.flight_time_s = static_cast<float>(
-        ((state_ == "done" ? done_stamp_ : last_stamp_) - command_stamp_).toSec());
+        ((state_ == PlannerState::kDone ? done_stamp_ : last_stamp_) - command_stamp_).toSec());
   std::ostringstream m;
   m << message_;
-  if (state_ == "flying") m << "; waypoint " << progress_ << " of " << path_.size() - 1;
+  if (state_ == PlannerState::kFlying)
+    m << "; waypoint " << progress_ << " of " << path_.size() - 1;
   if (rejected_poses_ > 0) m << "; rejected poses " << rejected_poses_;
+  if (rejected_maps_ > 0) m << "; rejected maps " << rejected_maps_;
+  if (failed_steps_ > 0) m << "; failed planning steps " << failed_steps_;
   s.message = m.str();
   status_pub_.publish(s);
 }

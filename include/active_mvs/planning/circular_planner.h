@@ -11,14 +11,10 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "active_mvs/planning/view_pose.h"
+
 namespace active_mvs {
 namespace planning {
-
-/// A position and heading of the vehicle (body yaw about world z, ENU).
-struct ViewPose {
-  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
-  double yaw_rad = 0.0;
-};
 
 class CircularPlanner {
  public:

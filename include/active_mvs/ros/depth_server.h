@@ -7,18 +7,26 @@
 /// Publishes:  `depth/depth_map` (DepthMap), `depth/cloud` (PointCloud2, world frame, for
 ///             viewing), `depth/ack` (std_msgs/UInt32: the id of each keyframe once its
 ///             arrival has been fully processed, for the simulator's lockstep mode).
+///
+/// Mode `ground_truth` (`scripts/mission --depth ground_truth`): instead of REMODE, each
+/// keyframe's depth map is the simulator's true depth (`ground_truth/depth`, 32FC1, the left
+/// camera, matched by stamp), every in-range pixel converged with a small fixed variance
+/// (depth::groundTruthDepth), so that planning is measured apart from MVS errors.
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <string>
 
 #include <ros/ros.h>
+#include <sensor_msgs/Image.h>
 
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/ViewTargets.h"
 #include "active_mvs/depth/depth_estimator.h"
+#include "active_mvs/depth/ground_truth_depth.h"
 
 namespace active_mvs {
 
@@ -27,6 +35,10 @@ class DepthServer {
  public:
   struct Config {
     depth::DepthEstimator::Config estimator;
+    std::string mode = "remode";  ///< "remode" or "ground_truth"
+    depth::GroundTruthDepthConfig ground_truth;
+    /// Ground-truth mode: keyframes wait at most this many true depth maps for theirs.
+    int ground_truth_buffer = 30;
     std::string world_frame = "world";
     int cloud_stride_px = 4;     ///< depth/cloud keeps every n-th pixel in x and y
     double warn_period_s = 5.0;  ///< throttle of the bad-input warnings
@@ -46,11 +58,18 @@ class DepthServer {
   void posesCallback(const KeyframePosesConstPtr& msg);
   void viewTargetsCallback(const ViewTargetsConstPtr& msg);
   void publish(const depth::DepthResult& result);
+  void trueDepthCallback(const sensor_msgs::ImageConstPtr& msg);
+  /// Ground-truth mode: publishes every waiting keyframe whose true depth has arrived.
+  void matchTrueDepth();
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
   std::unique_ptr<depth::DepthEstimator> estimator_;
-  ros::Subscriber keyframe_sub_, poses_sub_, targets_sub_;
+  ros::Subscriber keyframe_sub_, poses_sub_, targets_sub_, true_depth_sub_;
+  bool ground_truth_mode_ = false;
+  std::deque<sensor_msgs::ImageConstPtr> true_depths_;
+  std::deque<KeyframeConstPtr> waiting_keyframes_;
+  std::uint64_t unmatched_keyframes_ = 0;
   ros::Publisher depth_pub_, cloud_pub_, ack_pub_;
   std::uint64_t bad_keyframes_ = 0;
   std::uint64_t bad_pose_updates_ = 0;

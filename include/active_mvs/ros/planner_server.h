@@ -1,24 +1,45 @@
 /// \file
-/// PlannerServer: planner_node. So far the paper's "Circular" baseline
-/// (planning::CircularPlanner): once the pipeline runs, it sends the rings around the
-/// exploration box as one command/trajectory, follows the vehicle along it on slam/pose and
-/// says "done" on planner/status at the end. The paper's planner (GTSP coverage, inspection,
-/// CMA-ES) comes later under mode "ours".
+/// PlannerServer: planner_node. Two modes (PlannerMode):
+/// - `circular`: the paper's Circular baseline (planning::CircularPlanner): once the
+///   pipeline runs, it sends the rings around the exploration box as one
+///   command/trajectory, follows the vehicle along it on slam/pose and says "done" at the end.
+/// - `ours`: the paper's planner, part 1 (planning::ExplorationPlanner, docs/planner.md): a
+///   turn on the spot to see around the start, then the online loop of Algorithm 1 on the
+///   latest octomap/binary: GTSP coverage tour of the frontier clusters, q_NBV, an OMPL path
+///   to it, re-planned every theta_time of flight and globally when q_NBV is reached, its
+///   cluster seen or the path blocked; done when no reachable, viewable frontier cluster is
+///   left, then hover or return to the start.
 ///
-/// Subscribes: `slam/pose` (PoseStamped, T_world_camera).
+/// Subscribes: `slam/pose` (PoseStamped, T_world_camera), `octomap/binary` (Octomap, ours).
 /// Publishes:  `command/trajectory` (MultiDOFJointTrajectory), `planner/status`
-///             (MissionStatus, latched: waiting / flying / done / failed).
+///             (MissionStatus, latched: the STATE_ constants), `planner/markers` (MarkerArray:
+///             clusters, views, the tour, the path; ours).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <geometry_msgs/PoseStamped.h>
 #include <ros/ros.h>
 
+#include "active_mvs/Octomap.h"
 #include "active_mvs/planning/circular_planner.h"
+#include "active_mvs/planning/exploration_planner.h"
+#include "active_mvs/volumetric/volumetric_map.h"
 
 namespace active_mvs {
+
+/// The planners planner_node runs.
+enum class PlannerMode { kCircular, kOurs };
+/// "circular", "ours".
+const char* toString(PlannerMode mode);
+/// The mode named `name`; false (and *why lists the known names) for any other.
+bool plannerModeFromString(const std::string& name, PlannerMode* mode, std::string* why);
+
+/// The planner's state on planner/status (the MissionStatus STATE_ constants).
+enum class PlannerState { kWaiting, kFlying, kExploring, kInspecting, kDone, kFailed };
+const char* toString(PlannerState state);
 
 class PlannerServer {
  public:
@@ -33,6 +54,21 @@ class PlannerServer {
     double status_rate_hz = 1.0;
     std::string world_frame = "world";
     planning::CircularPlanner::Config circular;
+
+    // Mode `ours`.
+    planning::ExplorationPlanner::Config exploration;
+    /// The volumetric map the planner decodes octomap/binary into (the volumetric node's
+    /// resolution and sensor model; the box is box_min/max).
+    volumetric::VolumetricMap::Config map;
+    /// Frontier clusters for planning are no wider than this (overrides the map's).
+    double cluster_extent_m = 8.0;
+    double loop_period_s = 0.5;  ///< sim s between checks of the loop
+    double map_period_s = 1.0;   ///< decode octomap/binary at most this often (sim s)
+    int initial_turn_steps = 4;  ///< quarter turns on the spot before exploring (0: none)
+    bool return_home = false;    ///< after done, fly back to the start (else hover)
+    /// Done only after this many consecutive global steps found nothing to explore, at least
+    /// loop_period_s apart (one map update can hide a frontier for a moment).
+    int done_confirmations = 2;
     bool isValid(std::string* why) const;
   };
 
@@ -41,17 +77,31 @@ class PlannerServer {
 
  private:
   void poseCallback(const geometry_msgs::PoseStampedConstPtr& msg);
+  void octomapCallback(const OctomapConstPtr& msg);
   void statusTimer(const ros::TimerEvent&);
+  void loopTimer(const ros::TimerEvent&);
   void publishStatus();
-  bool planAndSend(const Eigen::Vector3d& p_W);
+  bool planAndSend(const Eigen::Vector3d& p_W);  // circular
+  void circularProgress(const Eigen::Vector3d& p_W, const ros::Time& stamp);
+
+  // Mode ours.
+  bool updateMap();
+  void runLoop();
+  void globalStep(planning::ReplanReason reason);
+  void sendWaypoints(const std::vector<planning::ViewPose>& waypoints);
+  void hover();
+  void finish(const std::string& why);
+  void setState(PlannerState state, const std::string& message);
+  void publishMarkers(const planning::GlobalPlan& plan);
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
-  ros::Subscriber pose_sub_;
-  ros::Publisher trajectory_pub_, status_pub_;
-  ros::Timer status_timer_;
+  PlannerMode mode_ = PlannerMode::kCircular;
+  ros::Subscriber pose_sub_, octomap_sub_;
+  ros::Publisher trajectory_pub_, status_pub_, markers_pub_;
+  ros::Timer status_timer_, loop_timer_;
 
-  std::string state_ = "waiting";
+  PlannerState state_ = PlannerState::kWaiting;
   std::string message_;
   std::vector<planning::ViewPose> path_;
   double path_length_m_ = 0.0;
@@ -59,7 +109,25 @@ class PlannerServer {
   bool have_first_pose_ = false;
   ros::Time first_pose_stamp_, command_stamp_, last_stamp_, done_stamp_;
   Eigen::Vector3d last_p_W_ = Eigen::Vector3d::Zero();
+  double last_yaw_rad_ = 0.0;
   std::uint64_t rejected_poses_ = 0;
+
+  // Mode ours.
+  std::unique_ptr<planning::ExplorationPlanner> explorer_;
+  std::unique_ptr<volumetric::VolumetricMap> map_;
+  OctomapConstPtr pending_map_;
+  ros::Time map_decoded_at_;
+  bool map_ready_ = false;
+  std::uint64_t rejected_maps_ = 0;
+  Eigen::Vector3d start_p_W_ = Eigen::Vector3d::Zero();
+  double start_yaw_rad_ = 0.0;
+  ros::Time turn_end_;
+  bool turning_ = false;
+  int nothing_left_count_ = 0;
+  std::uint64_t global_steps_ = 0, path_replans_ = 0, failed_steps_ = 0;
+  double flown_m_ = 0.0;
+  bool have_flown_p_ = false;
+  Eigen::Vector3d flown_last_p_W_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace active_mvs

@@ -1,0 +1,144 @@
+/// \file
+/// The exploring half of the paper's planner (PAPER.md V.A and the loop of Algorithm 1):
+/// frontier clusters of the volumetric map, views sampled per cluster, a GTSP coverage tour
+/// of the clusters from q_curr (travel-time costs), q_NBV = the tour's first view, and a
+/// collision-free path to it. ExplorationPlanner also keeps the loop's state: when to
+/// re-plan the path (every theta_time of flight, the slot where part 2's local inspection
+/// path goes) and when to re-plan globally (q_NBV reached, its cluster seen, the path
+/// blocked), and which frontier regions have been given up on.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "active_mvs/planning/path_planner.h"
+#include "active_mvs/planning/view_pose.h"
+#include "active_mvs/planning/view_sampling.h"
+#include "active_mvs/volumetric/volumetric_map.h"
+
+namespace active_mvs {
+namespace planning {
+
+/// How a global planning step ended.
+enum class GlobalPlanStatus {
+  kPlanned,     ///< q_NBV and a path to it
+  kNoFrontier,  ///< no frontier cluster (of the minimum size, not given up on) is left
+  kNoView,      ///< clusters remain, but none can be seen from feasible free space
+  kNoPath,      ///< views exist, but no collision-free path reaches any tried one
+  kInvalid,     ///< the current configuration is not finite
+};
+const char* toString(GlobalPlanStatus status);
+
+/// Why the loop wants a new plan.
+enum class ReplanReason {
+  kNone,
+  kNoPlan,       ///< nothing planned yet, or the last attempt failed
+  kReached,      ///< q_NBV reached
+  kTargetSeen,   ///< the target cluster is no longer (mostly) frontier
+  kPathBlocked,  ///< the rest of the path crosses occupied or unknown space now
+  kPeriodic,     ///< theta_time of flight since the last plan: re-plan the path to q_NBV
+};
+const char* toString(ReplanReason reason);
+
+/// What one global step produced (the markers and the benchmark read the parts).
+struct GlobalPlan {
+  GlobalPlanStatus status = GlobalPlanStatus::kInvalid;
+  std::string message;
+  ViewPose q_nbv;
+  int target_cluster = -1;                            ///< index into clusters
+  std::vector<volumetric::FrontierCluster> clusters;  ///< considered (size, give-ups filtered)
+  std::vector<std::vector<ClusterView>> views;        ///< per cluster (may be empty)
+  std::vector<ViewPose> tour;                         ///< q_curr, then one view per cluster
+  std::vector<Eigen::Vector3d> path_W;                ///< q_curr -> q_NBV
+  std::vector<ViewPose> waypoints;                    ///< path_W sampled, with yaw
+  std::size_t clusters_total = 0;                     ///< from the map
+  std::size_t clusters_given_up = 0;                  ///< ignored: visited too often
+  double tour_time_s = 0.0;                           ///< GTSP cost of the tour
+  struct Timing {
+    double clusters_s = 0.0, sampling_s = 0.0, gtsp_s = 0.0, path_s = 0.0, total_s = 0.0;
+  } timing;
+};
+
+class ExplorationPlanner {
+ public:
+  struct Config {
+    ViewSampler::Config sampling;
+    PathPlanner::Config paths;
+    MotionLimits motion;
+    std::size_t min_cluster_voxels = 15;  ///< smaller clusters are ignored (noise)
+    double gtsp_time_s = 0.05;            ///< GTSP budget per global step
+    int max_path_attempts = 4;            ///< tour views tried in order for a path
+    /// A region is given up on after max_visits arrivals at views of clusters whose
+    /// centroids lie within visit_radius_m of each other while it stayed frontier
+    /// (a frontier that the sensor cannot clear: sky seen by MVS, a gap under an eave).
+    double visit_radius_m = 2.0;
+    int max_visits = 2;
+    /// The loop: re-plan the path to q_NBV after theta_time_s of flight (PAPER.md's
+    /// theta_time); q_NBV counts as reached within reach_tolerance_m and
+    /// reach_tolerance_yaw_rad; its cluster counts as seen when less than seen_share of
+    /// its voxels are still frontier.
+    double theta_time_s = 10.0;
+    double reach_tolerance_m = 0.6;
+    double reach_tolerance_yaw_rad = 0.35;
+    double seen_share = 0.3;
+    std::uint64_t seed = 1;
+    bool isValid(std::string* why) const;
+  };
+
+  /// Throws std::invalid_argument naming a bad field.
+  explicit ExplorationPlanner(const Config& config);
+  const Config& config() const { return config_; }
+  const PathPlanner& pathPlanner() const { return paths_; }
+  const ViewSampler& sampler() const { return sampler_; }
+
+  /// Algorithm 1 lines 1-4 on the current map from q_curr. On kPlanned the plan becomes
+  /// the loop's current one (stamped now_s); otherwise the loop has no plan.
+  GlobalPlan planGlobal(const volumetric::VolumetricMap& map, const ViewPose& q_curr, double now_s);
+
+  /// Re-plans only the path from q_curr to the current q_NBV (the local slot). False (and
+  /// the loop drops its plan) when no path is found.
+  bool replanPath(const volumetric::VolumetricMap& map, const ViewPose& q_curr, double now_s,
+                  std::string* why);
+
+  /// What the loop should do now (kNone: keep flying the current path).
+  ReplanReason check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
+                     double now_s) const;
+
+  /// Records that q_NBV was reached (its region counts one visit) and drops the plan.
+  void noteReached();
+  /// Drops the current plan (e.g. after a failure).
+  void dropPlan() { has_plan_ = false; }
+
+  bool hasPlan() const { return has_plan_; }
+  const GlobalPlan& currentPlan() const { return plan_; }
+  /// Share of the voxels that are still frontier voxels (free, with an unknown 6-neighbour).
+  static double frontierShare(const volumetric::VolumetricMap& map,
+                              const std::vector<Eigen::Vector3d>& voxels_W);
+  /// How many regions have been given up on.
+  std::size_t regionsGivenUp() const;
+
+ private:
+  bool givenUp(const Eigen::Vector3d& centroid_W) const;
+  void visit(const Eigen::Vector3d& centroid_W);
+  bool pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr, const ViewPose& goal,
+              std::vector<Eigen::Vector3d>* path_W, std::string* why) const;
+
+  Config config_;
+  ViewSampler sampler_;
+  PathPlanner paths_;
+  std::uint64_t steps_ = 0;
+  bool has_plan_ = false;
+  GlobalPlan plan_;
+  double plan_time_s_ = 0.0;
+  struct Region {
+    Eigen::Vector3d centroid_W;
+    int visits = 0;
+  };
+  std::vector<Region> regions_;
+};
+
+}  // namespace planning
+}  // namespace active_mvs

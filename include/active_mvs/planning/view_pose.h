@@ -1,0 +1,51 @@
+/// \file
+/// A configuration q = (x, y, z, yaw) of the vehicle (PAPER.md V.A: the camera's pitch is the
+/// rig's, fixed) and the travel time between two of them under the motion limits.
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace active_mvs {
+namespace planning {
+
+/// A position and heading of the vehicle (body yaw about world z, ENU).
+struct ViewPose {
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+  double yaw_rad = 0.0;
+};
+
+/// The paper's speed limits (section VI: 0.5 m/s, 0.25 rad/s). The simulator's reference
+/// generator moves along a polyline in (x, y, z, k yaw) with k = max_speed / max_yaw_rate at
+/// <= max_speed, so a 90 degree turn takes as long as k pi / 2 = 3.1 m of flight; travel
+/// times here use the same metric, so the planner's costs are the times the vehicle flies.
+struct MotionLimits {
+  double max_speed_m_s = 0.5;
+  double max_yaw_rate_rad_s = 0.25;
+  /// k = max_speed / max_yaw_rate, metres of flight per radian of yaw.
+  double yawScale() const { return max_speed_m_s / max_yaw_rate_rad_s; }
+  bool isValid(std::string* why) const;
+};
+
+/// a - b wrapped to (-pi, pi].
+double angleDifference(double a_rad, double b_rad);
+
+/// Time to move from a to b in a straight line while turning (the 4-D metric above), s.
+double travelTime(const ViewPose& a, const ViewPose& b, const MotionLimits& limits);
+
+/// Sum of travelTime over consecutive poses, s.
+double travelTime(const std::vector<ViewPose>& path, const MotionLimits& limits);
+
+/// Length of the polyline through the positions, m.
+double pathLength(const std::vector<ViewPose>& path);
+double pathLength(const std::vector<Eigen::Vector3d>& path_W);
+
+/// Yaw (about world z) that looks from from_W toward to_W horizontally; fallback_rad when
+/// to_W is (nearly) straight above or below.
+double yawToward(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W, double fallback_rad);
+
+}  // namespace planning
+}  // namespace active_mvs

@@ -1,0 +1,317 @@
+#include "active_mvs/planning/exploration_planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "active_mvs/planning/gtsp.h"
+
+namespace active_mvs {
+namespace planning {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+const char* toString(GlobalPlanStatus status) {
+  switch (status) {
+    case GlobalPlanStatus::kPlanned:
+      return "planned";
+    case GlobalPlanStatus::kNoFrontier:
+      return "no_frontier";
+    case GlobalPlanStatus::kNoView:
+      return "no_view";
+    case GlobalPlanStatus::kNoPath:
+      return "no_path";
+    case GlobalPlanStatus::kInvalid:
+      return "invalid";
+  }
+  return "?";
+}
+
+const char* toString(ReplanReason reason) {
+  switch (reason) {
+    case ReplanReason::kNone:
+      return "none";
+    case ReplanReason::kNoPlan:
+      return "no_plan";
+    case ReplanReason::kReached:
+      return "reached";
+    case ReplanReason::kTargetSeen:
+      return "target_seen";
+    case ReplanReason::kPathBlocked:
+      return "path_blocked";
+    case ReplanReason::kPeriodic:
+      return "periodic";
+  }
+  return "?";
+}
+
+bool ExplorationPlanner::Config::isValid(std::string* why) const {
+  std::ostringstream err;
+  std::string sub;
+  if (!sampling.isValid(&sub))
+    err << "sampling/" << sub;
+  else if (!paths.isValid(&sub))
+    err << "paths/" << sub;
+  else if (!motion.isValid(&sub))
+    err << "motion/" << sub;
+  else if (min_cluster_voxels < 1)
+    err << "min_cluster_voxels must be >= 1";
+  else if (!(gtsp_time_s > 0.0 && gtsp_time_s <= 10.0))
+    err << "gtsp_time_s must be in (0, 10]";
+  else if (max_path_attempts < 1)
+    err << "max_path_attempts must be >= 1";
+  else if (!(visit_radius_m >= 0.0 && std::isfinite(visit_radius_m)))
+    err << "visit_radius_m must be >= 0";
+  else if (max_visits < 1)
+    err << "max_visits must be >= 1";
+  else if (!(theta_time_s > 0.0 && std::isfinite(theta_time_s)))
+    err << "theta_time_s must be > 0";
+  else if (!(reach_tolerance_m > 0.0 && std::isfinite(reach_tolerance_m)))
+    err << "reach_tolerance_m must be > 0";
+  else if (!(reach_tolerance_yaw_rad > 0.0 && reach_tolerance_yaw_rad <= M_PI))
+    err << "reach_tolerance_yaw must be in (0, 180] degrees";
+  else if (!(seen_share >= 0.0 && seen_share < 1.0))
+    err << "seen_share must be in [0, 1)";
+  if (err.tellp() == 0) return true;
+  if (why != nullptr) *why = err.str();
+  return false;
+}
+
+ExplorationPlanner::ExplorationPlanner(const Config& config)
+    : config_(config), sampler_(config.sampling), paths_(config.paths) {
+  std::string why;
+  if (!config_.isValid(&why)) throw std::invalid_argument("ExplorationPlanner: " + why);
+}
+
+double ExplorationPlanner::frontierShare(const volumetric::VolumetricMap& map,
+                                         const std::vector<Eigen::Vector3d>& voxels_W) {
+  if (voxels_W.empty()) return 0.0;
+  const double res = map.config().resolution_m;
+  const volumetric::BoundingBox& box = map.config().bbox;
+  static const Eigen::Vector3d kSteps[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                            {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
+  std::size_t still = 0;
+  for (const Eigen::Vector3d& v : voxels_W) {
+    if (map.state(v) != volumetric::VoxelState::kFree) continue;
+    for (const Eigen::Vector3d& s : kSteps) {
+      const Eigen::Vector3d n = v + s * res;
+      if (box.contains(n) && map.state(n) == volumetric::VoxelState::kUnknown) {
+        ++still;
+        break;
+      }
+    }
+  }
+  return static_cast<double>(still) / static_cast<double>(voxels_W.size());
+}
+
+bool ExplorationPlanner::givenUp(const Eigen::Vector3d& centroid_W) const {
+  for (const Region& r : regions_) {
+    if (r.visits >= config_.max_visits &&
+        (r.centroid_W - centroid_W).norm() <= config_.visit_radius_m)
+      return true;
+  }
+  return false;
+}
+
+void ExplorationPlanner::visit(const Eigen::Vector3d& centroid_W) {
+  for (Region& r : regions_) {
+    if ((r.centroid_W - centroid_W).norm() <= config_.visit_radius_m) {
+      ++r.visits;
+      return;
+    }
+  }
+  regions_.push_back({centroid_W, 1});
+}
+
+std::size_t ExplorationPlanner::regionsGivenUp() const {
+  return static_cast<std::size_t>(
+      std::count_if(regions_.begin(), regions_.end(),
+                    [this](const Region& r) { return r.visits >= config_.max_visits; }));
+}
+
+bool ExplorationPlanner::pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
+                                const ViewPose& goal, std::vector<Eigen::Vector3d>* path_W,
+                                std::string* why) const {
+  return paths_.plan(map, q_curr.p_W, goal.p_W, path_W, why, config_.seed);
+}
+
+GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
+                                          const ViewPose& q_curr, double now_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  has_plan_ = false;
+  GlobalPlan plan;
+  if (!q_curr.p_W.allFinite() || !std::isfinite(q_curr.yaw_rad)) {
+    plan.status = GlobalPlanStatus::kInvalid;
+    plan.message = "the current configuration is not finite";
+    return plan;
+  }
+  const std::uint64_t step = steps_++;
+  // Line 1: frontier clusters, small ones and given-up regions dropped.
+  auto t = std::chrono::steady_clock::now();
+  std::vector<volumetric::FrontierCluster> all = map.frontierClusters();
+  plan.clusters_total = all.size();
+  for (auto& c : all) {
+    if (c.voxels_W.size() < config_.min_cluster_voxels) continue;
+    if (givenUp(c.centroid_W)) {
+      ++plan.clusters_given_up;
+      continue;
+    }
+    plan.clusters.push_back(std::move(c));
+  }
+  plan.timing.clusters_s = secondsSince(t);
+  auto finish = [&](GlobalPlanStatus status, const std::string& message) {
+    plan.status = status;
+    plan.message = message;
+    plan.timing.total_s = secondsSince(t0);
+    return plan;
+  };
+  if (plan.clusters.empty()) {
+    std::ostringstream m;
+    m << "no frontier cluster left (" << plan.clusters_total << " in the map, "
+      << plan.clusters_given_up << " given up)";
+    return finish(GlobalPlanStatus::kNoFrontier, m.str());
+  }
+  // Line 2: views per cluster.
+  t = std::chrono::steady_clock::now();
+  plan.views.resize(plan.clusters.size());
+  std::vector<int> with_views;
+  for (std::size_t i = 0; i < plan.clusters.size(); ++i) {
+    plan.views[i] =
+        sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
+    if (!plan.views[i].empty()) with_views.push_back(static_cast<int>(i));
+  }
+  plan.timing.sampling_s = secondsSince(t);
+  if (with_views.empty()) {
+    std::ostringstream m;
+    m << "none of " << plan.clusters.size() << " frontier clusters can be seen from free space";
+    return finish(GlobalPlanStatus::kNoView, m.str());
+  }
+  // Line 3: GTSP over the view sets, an open path from q_curr (node 0).
+  t = std::chrono::steady_clock::now();
+  std::vector<ViewPose> nodes{q_curr};
+  std::vector<int> node_cluster{-1};
+  GtspProblem problem;
+  for (int ci : with_views) {
+    std::vector<int> set;
+    for (const ClusterView& v : plan.views[static_cast<std::size_t>(ci)]) {
+      set.push_back(static_cast<int>(nodes.size()));
+      nodes.push_back(v.q);
+      node_cluster.push_back(ci);
+    }
+    problem.clusters.push_back(std::move(set));
+  }
+  problem.num_nodes = static_cast<int>(nodes.size());
+  problem.start_node = 0;
+  const std::size_t n = nodes.size();
+  problem.cost_matrix.assign(n * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j)
+      if (i != j) problem.cost_matrix[i * n + j] = travelTime(nodes[i], nodes[j], config_.motion);
+  GtspSolver::Config solver_config;
+  const GtspResult result =
+      GtspSolver(solver_config).solveFor(problem, config_.gtsp_time_s, config_.seed + step);
+  plan.timing.gtsp_s = secondsSince(t);
+  if (!result.ok() || result.tour.size() < 2) {
+    return finish(GlobalPlanStatus::kNoView,
+                  std::string("GTSP failed: ") + toString(result.status) + " " + result.message);
+  }
+  plan.tour_time_s = result.cost;
+  for (int node : result.tour) plan.tour.push_back(nodes[static_cast<std::size_t>(node)]);
+  // Line 4: a path to the first view of the tour; if none, the next ones.
+  t = std::chrono::steady_clock::now();
+  std::string last_why;
+  const int attempts =
+      std::min<int>(config_.max_path_attempts, static_cast<int>(result.tour.size()) - 1);
+  for (int k = 1; k <= attempts; ++k) {
+    const int node = result.tour[static_cast<std::size_t>(k)];
+    const ViewPose& goal = nodes[static_cast<std::size_t>(node)];
+    std::vector<Eigen::Vector3d> path;
+    if (pathTo(map, q_curr, goal, &path, &last_why)) {
+      plan.q_nbv = goal;
+      plan.target_cluster = node_cluster[static_cast<std::size_t>(node)];
+      plan.path_W = std::move(path);
+      plan.waypoints = paths_.toWaypoints(plan.path_W, q_curr.yaw_rad, goal.yaw_rad);
+      plan.timing.path_s = secondsSince(t);
+      std::ostringstream m;
+      m << "q_NBV (" << goal.p_W.transpose() << ") for cluster of "
+        << plan.clusters[static_cast<std::size_t>(plan.target_cluster)].voxels_W.size()
+        << " voxels, " << with_views.size() << " of " << plan.clusters.size()
+        << " clusters viewable, tour " << plan.tour_time_s << " s";
+      if (k > 1) m << " (tour view " << k << ": earlier ones unreachable)";
+      plan_ = plan;
+      has_plan_ = true;
+      plan_time_s_ = now_s;
+      return finish(GlobalPlanStatus::kPlanned, m.str());
+    }
+    visit(plan.clusters[static_cast<std::size_t>(node_cluster[static_cast<std::size_t>(node)])]
+              .centroid_W);
+  }
+  plan.timing.path_s = secondsSince(t);
+  return finish(GlobalPlanStatus::kNoPath, "no collision-free path to the first " +
+                                               std::to_string(attempts) +
+                                               " views of the tour: " + last_why);
+}
+
+bool ExplorationPlanner::replanPath(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
+                                    double now_s, std::string* why) {
+  if (!has_plan_) {
+    if (why != nullptr) *why = "no current plan";
+    return false;
+  }
+  std::vector<Eigen::Vector3d> path;
+  if (!pathTo(map, q_curr, plan_.q_nbv, &path, why)) {
+    has_plan_ = false;
+    return false;
+  }
+  plan_.path_W = std::move(path);
+  plan_.waypoints = paths_.toWaypoints(plan_.path_W, q_curr.yaw_rad, plan_.q_nbv.yaw_rad);
+  plan_time_s_ = now_s;
+  return true;
+}
+
+ReplanReason ExplorationPlanner::check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
+                                       double now_s) const {
+  if (!has_plan_) return ReplanReason::kNoPlan;
+  if ((q_curr.p_W - plan_.q_nbv.p_W).norm() < config_.reach_tolerance_m &&
+      std::abs(angleDifference(q_curr.yaw_rad, plan_.q_nbv.yaw_rad)) <
+          config_.reach_tolerance_yaw_rad)
+    return ReplanReason::kReached;
+  if (plan_.target_cluster >= 0 &&
+      frontierShare(map, plan_.clusters[static_cast<std::size_t>(plan_.target_cluster)].voxels_W) <
+          config_.seen_share)
+    return ReplanReason::kTargetSeen;
+  // The rest of the path: from the vertex nearest the vehicle on.
+  std::size_t nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < plan_.path_W.size(); ++i) {
+    const double d = (plan_.path_W[i] - q_curr.p_W).norm();
+    if (d < best) {
+      best = d;
+      nearest = i;
+    }
+  }
+  std::vector<Eigen::Vector3d> rest{q_curr.p_W};
+  rest.insert(rest.end(), plan_.path_W.begin() + static_cast<std::ptrdiff_t>(nearest) + 1,
+              plan_.path_W.end());
+  if (!paths_.isPathFree(map, rest, 0)) return ReplanReason::kPathBlocked;
+  if (now_s - plan_time_s_ >= config_.theta_time_s) return ReplanReason::kPeriodic;
+  return ReplanReason::kNone;
+}
+
+void ExplorationPlanner::noteReached() {
+  if (has_plan_ && plan_.target_cluster >= 0)
+    visit(plan_.clusters[static_cast<std::size_t>(plan_.target_cluster)].centroid_W);
+  has_plan_ = false;
+}
+
+}  // namespace planning
+}  // namespace active_mvs

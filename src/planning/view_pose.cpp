@@ -1,0 +1,56 @@
+#include "active_mvs/planning/view_pose.h"
+
+#include <sstream>
+
+namespace active_mvs {
+namespace planning {
+
+bool MotionLimits::isValid(std::string* why) const {
+  std::ostringstream err;
+  if (!(max_speed_m_s > 0.0 && std::isfinite(max_speed_m_s)))
+    err << "max_speed_m_s must be > 0";
+  else if (!(max_yaw_rate_rad_s > 0.0 && std::isfinite(max_yaw_rate_rad_s)))
+    err << "max_yaw_rate_rad_s must be > 0";
+  if (err.tellp() == 0) return true;
+  if (why != nullptr) *why = err.str();
+  return false;
+}
+
+double angleDifference(double a_rad, double b_rad) {
+  double d = std::remainder(a_rad - b_rad, 2.0 * M_PI);
+  if (d <= -M_PI) d += 2.0 * M_PI;
+  return d;
+}
+
+double travelTime(const ViewPose& a, const ViewPose& b, const MotionLimits& limits) {
+  const double d = (b.p_W - a.p_W).norm();
+  const double turn = limits.yawScale() * std::abs(angleDifference(b.yaw_rad, a.yaw_rad));
+  return std::sqrt(d * d + turn * turn) / limits.max_speed_m_s;
+}
+
+double travelTime(const std::vector<ViewPose>& path, const MotionLimits& limits) {
+  double t = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) t += travelTime(path[i - 1], path[i], limits);
+  return t;
+}
+
+double pathLength(const std::vector<ViewPose>& path) {
+  double l = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) l += (path[i].p_W - path[i - 1].p_W).norm();
+  return l;
+}
+
+double pathLength(const std::vector<Eigen::Vector3d>& path_W) {
+  double l = 0.0;
+  for (std::size_t i = 1; i < path_W.size(); ++i) l += (path_W[i] - path_W[i - 1]).norm();
+  return l;
+}
+
+double yawToward(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W, double fallback_rad) {
+  const Eigen::Vector2d d = (to_W - from_W).head<2>();
+  if (d.norm() < 1e-6) return fallback_rad;
+  return std::atan2(d.y(), d.x());
+}
+
+}  // namespace planning
+}  // namespace active_mvs

@@ -1,0 +1,226 @@
+// Unit tests of the exploring half of the paper's planner on synthetic box worlds: view
+// sampling, the GTSP tour, collision-free paths and the online loop.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "active_mvs/planning/exploration_planner.h"
+#include "box_world.h"
+
+namespace active_mvs {
+namespace planning {
+namespace {
+
+using test::BoxWorld;
+
+ExplorationPlanner::Config smallConfig() {
+  ExplorationPlanner::Config c;
+  c.sampling.camera = test::smallViewCamera();
+  c.sampling.clearance.radius_m = 0.6;
+  c.sampling.clearance.min_altitude_m = 0.8;
+  c.sampling.min_distance_m = 1.5;
+  c.sampling.max_distance_m = 5.0;
+  c.paths.clearance = c.sampling.clearance;
+  c.paths.planning_time_s = 0.2;
+  c.min_cluster_voxels = 10;
+  return c;
+}
+
+// A map of the block world after looking around once from the start.
+struct BlockFixture : ::testing::Test {
+  BlockFixture() : world(test::blockWorld()), map(test::blockMapConfig()), config(smallConfig()) {
+    test::lookAround(world, config.sampling.camera, start.p_W, &map);
+  }
+  BoxWorld world;
+  volumetric::VolumetricMap map;
+  ExplorationPlanner::Config config;
+  ViewPose start{Eigen::Vector3d(0, -6, 1.5), M_PI / 2};
+};
+
+TEST(ViewPose, TravelTimeUsesTheYawScale) {
+  MotionLimits limits;
+  const ViewPose a{Eigen::Vector3d::Zero(), 0.0};
+  // 3 m straight: 6 s at 0.5 m/s.
+  EXPECT_NEAR(travelTime(a, {Eigen::Vector3d(3, 0, 0), 0.0}, limits), 6.0, 1e-12);
+  // A 90 degree turn on the spot: k pi / 2 = 3.14 m of flight, 2 pi s (= pi/2 / 0.25 rad/s).
+  EXPECT_NEAR(travelTime(a, {Eigen::Vector3d::Zero(), M_PI / 2}, limits), 2.0 * M_PI, 1e-12);
+  // The shorter way round.
+  EXPECT_NEAR(travelTime({Eigen::Vector3d::Zero(), 3.0}, {Eigen::Vector3d::Zero(), -3.0}, limits),
+              (2.0 * M_PI - 6.0) / 0.25, 1e-9);
+  EXPECT_NEAR(angleDifference(0.1, 2 * M_PI), 0.1, 1e-12);
+}
+
+TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
+  ViewSampler sampler(config.sampling);
+  const auto clusters = map.frontierClusters();
+  ASSERT_FALSE(clusters.empty());
+  std::size_t views_total = 0;
+  for (std::size_t i = 0; i < clusters.size(); ++i) {
+    const auto views = sampler.sample(map, clusters[i], 17 + i);
+    for (const ClusterView& v : views) {
+      ++views_total;
+      EXPECT_TRUE(config.sampling.clearance.isFree(map, v.q.p_W));
+      EXPECT_FALSE(world.inside(v.q.p_W, 0.5));
+      // Re-count over all voxels of the cluster: a real share of it is seen.
+      const std::size_t seen = countSeen(map, config.sampling.camera, v.q, clusters[i].voxels_W);
+      EXPECT_GT(static_cast<double>(seen), 0.15 * clusters[i].voxels_W.size());
+      EXPECT_GT(v.seen_fraction, config.sampling.min_seen_fraction);
+    }
+    // Deterministic for a seed.
+    const auto again = sampler.sample(map, clusters[i], 17 + i);
+    ASSERT_EQ(again.size(), views.size());
+    for (std::size_t k = 0; k < views.size(); ++k) EXPECT_EQ(again[k].q.p_W, views[k].q.p_W);
+  }
+  EXPECT_GT(views_total, 0u);
+}
+
+TEST_F(BlockFixture, ViewsOfAClusterBehindAWallAreRejected) {
+  // A hand-made cluster inside unknown space behind the block (y > 1.5): no free view can see
+  // it without looking through unknown or occupied space.
+  volumetric::FrontierCluster hidden;
+  for (double x = -1.0; x <= 1.0; x += 0.2) hidden.voxels_W.emplace_back(x, 2.5, 1.5);
+  hidden.centroid_W = Eigen::Vector3d(0, 2.5, 1.5);
+  hidden.normal_W = Eigen::Vector3d(0, 1, 0);
+  ViewSampler sampler(config.sampling);
+  for (const ClusterView& v : sampler.sample(map, hidden, 3)) {
+    EXPECT_LE(v.seen_fraction, config.sampling.min_seen_fraction);  // never returned
+  }
+  EXPECT_TRUE(sampler.sample(map, hidden, 3).empty());
+}
+
+TEST_F(BlockFixture, TourStartsAtTheCurrentConfigurationAndPathIsFree) {
+  ExplorationPlanner planner(config);
+  const GlobalPlan plan = planner.planGlobal(map, start, 0.0);
+  ASSERT_EQ(plan.status, GlobalPlanStatus::kPlanned) << plan.message;
+  ASSERT_GE(plan.tour.size(), 2u);
+  EXPECT_EQ(plan.tour.front().p_W, start.p_W);
+  EXPECT_EQ(plan.q_nbv.p_W, plan.tour[1].p_W);
+  ASSERT_GE(plan.path_W.size(), 2u);
+  EXPECT_EQ(plan.path_W.front(), start.p_W);
+  EXPECT_EQ(plan.path_W.back(), plan.q_nbv.p_W);
+  EXPECT_TRUE(planner.pathPlanner().isPathFree(map, plan.path_W));
+  // Waypoints start at q_curr with its yaw and end at q_NBV with its yaw.
+  ASSERT_GE(plan.waypoints.size(), 2u);
+  EXPECT_EQ(plan.waypoints.front().p_W, start.p_W);
+  EXPECT_NEAR(plan.waypoints.back().yaw_rad, plan.q_nbv.yaw_rad, 1e-12);
+  EXPECT_TRUE(planner.hasPlan());
+  EXPECT_EQ(planner.check(map, start, 1.0), ReplanReason::kNone);
+  EXPECT_EQ(planner.check(map, start, config.theta_time_s + 0.1), ReplanReason::kPeriodic);
+  EXPECT_EQ(planner.check(map, plan.q_nbv, 1.0), ReplanReason::kReached);
+}
+
+TEST(PathPlanner, GoesAroundAWallAndNeverThroughUnknownSpace) {
+  // A wall across x in [-3, 3] at y = 0, seen from both sides so that the space around its
+  // ends is known free; a path from y = -3 to y = 3 must go around an end.
+  BoxWorld world;
+  world.boxes.emplace_back(Eigen::Vector3d(-30, -30, -1), Eigen::Vector3d(30, 30, 0));
+  world.boxes.emplace_back(Eigen::Vector3d(-3, -0.2, 0), Eigen::Vector3d(3, 0.2, 6));
+  volumetric::VolumetricMap map(test::blockMapConfig());
+  const ViewCamera vc = test::smallViewCamera();
+  for (const Eigen::Vector3d& p :
+       {Eigen::Vector3d(0, -4, 2), Eigen::Vector3d(0, 4, 2), Eigen::Vector3d(-5, 0, 2),
+        Eigen::Vector3d(5, 0, 2), Eigen::Vector3d(-5, -4, 2), Eigen::Vector3d(5, 4, 2)})
+    test::lookAround(world, vc, p, &map, 12);
+  PathPlanner::Config pc;
+  pc.clearance.radius_m = 0.6;
+  pc.clearance.min_altitude_m = 0.8;
+  pc.planning_time_s = 0.5;
+  PathPlanner planner(pc);
+  std::vector<Eigen::Vector3d> path;
+  std::string why;
+  const Eigen::Vector3d a(0, -3, 2), b(0, 3, 2);
+  ASSERT_TRUE(planner.plan(map, a, b, &path, &why)) << why;
+  ASSERT_GE(path.size(), 3u);  // not the straight line through the wall
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const Eigen::Vector3d& p = path[i - 1];
+    const Eigen::Vector3d& q = path[i];
+    for (int k = 0; k <= 50; ++k) {
+      const Eigen::Vector3d s = p + (q - p) * (k / 50.0);
+      EXPECT_FALSE(world.inside(s, 0.55)) << s.transpose();
+      if ((s - a).norm() > pc.start_relax_radius_m) {
+        EXPECT_FALSE(map.isSphereInCollision(s, 0.55, /*unknown_is_occupied=*/true))
+            << s.transpose();
+      }
+    }
+  }
+  // A goal inside unknown space (above the box top, never seen) is refused.
+  EXPECT_FALSE(planner.plan(map, a, Eigen::Vector3d(0, 7.5, 5.8), &path, &why));
+  // A goal in the wall is refused.
+  EXPECT_FALSE(planner.plan(map, a, Eigen::Vector3d(0, 0, 2), &path, &why));
+  EXPECT_NE(why.find("goal"), std::string::npos) << why;
+}
+
+TEST(PathPlanner, WaypointsTurnTheYawAsTheyFly) {
+  PathPlanner planner(PathPlanner::Config{});
+  const std::vector<Eigen::Vector3d> path{Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(4, 0, 1)};
+  const auto w = planner.toWaypoints(path, 0.0, M_PI / 2);
+  ASSERT_EQ(w.size(), 5u);  // every 1 m
+  EXPECT_NEAR(w[2].yaw_rad, M_PI / 4, 1e-9);
+  EXPECT_NEAR(w.back().yaw_rad, M_PI / 2, 1e-12);
+  // The shorter way round: from 170 to -170 degrees turns by +20.
+  const auto v = planner.toWaypoints(path, 170.0 * M_PI / 180, -170.0 * M_PI / 180);
+  EXPECT_NEAR(v[2].yaw_rad, M_PI, 1e-9);
+}
+
+// The loop on the block world: fly every path (observing at each waypoint) until the planner
+// says no frontier is left; it must end, with the box explored and the block's faces seen.
+TEST_F(BlockFixture, LoopEndsWhenNoFrontierIsLeft) {
+  ExplorationPlanner planner(config);
+  ViewPose q = start;
+  double t = 0.0;
+  int steps = 0;
+  GlobalPlanStatus last = GlobalPlanStatus::kInvalid;
+  double flown = 0.0;
+  for (; steps < 60; ++steps) {
+    const GlobalPlan plan = planner.planGlobal(map, q, t);
+    last = plan.status;
+    if (plan.status != GlobalPlanStatus::kPlanned) break;
+    for (const ViewPose& w : plan.waypoints) {
+      flown += (w.p_W - q.p_W).norm();
+      q = w;
+      test::observe(world, config.sampling.camera, q, &map);
+      EXPECT_FALSE(world.inside(q.p_W, 0.5)) << q.p_W.transpose();
+    }
+    t += travelTime(plan.waypoints, config.motion);
+    planner.noteReached();
+  }
+  EXPECT_TRUE(last == GlobalPlanStatus::kNoFrontier || last == GlobalPlanStatus::kNoView)
+      << toString(last) << " after " << steps << " steps";
+  EXPECT_LT(steps, 60);
+  EXPECT_GT(map.exploredFraction(), 0.6);
+  // All four sides of the block were seen: occupied voxels on each face.
+  const auto occupied = map.occupiedVoxels(true);
+  int faces[4] = {0, 0, 0, 0};
+  for (const auto& p : occupied) {
+    if (p.z() < 0.5) continue;
+    if (std::abs(p.x() + 2.1) < 0.25) ++faces[0];
+    if (std::abs(p.x() - 2.1) < 0.25) ++faces[1];
+    if (std::abs(p.y() + 1.6) < 0.25) ++faces[2];
+    if (std::abs(p.y() - 1.6) < 0.25) ++faces[3];
+  }
+  for (int f = 0; f < 4; ++f) EXPECT_GT(faces[f], 20) << "face " << f;
+  RecordProperty("steps", steps);
+  RecordProperty("flown_m", static_cast<int>(flown));
+}
+
+TEST(ExplorationPlanner, EmptyAndInvalidInputsEndCleanly) {
+  ExplorationPlanner planner(smallConfig());
+  volumetric::VolumetricMap empty(test::blockMapConfig());
+  // All unknown: no frontier.
+  GlobalPlan plan = planner.planGlobal(empty, {Eigen::Vector3d(0, 0, 2), 0.0}, 0.0);
+  EXPECT_EQ(plan.status, GlobalPlanStatus::kNoFrontier) << plan.message;
+  EXPECT_FALSE(planner.hasPlan());
+  EXPECT_EQ(planner.check(empty, {Eigen::Vector3d(0, 0, 2), 0.0}, 0.0), ReplanReason::kNoPlan);
+  plan = planner.planGlobal(empty, {Eigen::Vector3d(NAN, 0, 2), 0.0}, 0.0);
+  EXPECT_EQ(plan.status, GlobalPlanStatus::kInvalid);
+  ExplorationPlanner::Config bad = smallConfig();
+  bad.gtsp_time_s = 0.0;
+  std::string why;
+  EXPECT_FALSE(bad.isValid(&why));
+  EXPECT_NE(why.find("gtsp_time_s"), std::string::npos);
+  EXPECT_THROW(ExplorationPlanner{bad}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace planning
+}  // namespace active_mvs
