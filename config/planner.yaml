@@ -37,6 +37,7 @@ ours:
   paths:                   # OMPL RRT-Connect in the box, map as validity checker
     start_relax_radius_m: 2.5  # around the vehicle only occupied space blocks: above and below a
                                # camera of +-32 degrees vertical view, the first 2 m stay unknown
+    vehicle_radius_m: 0.4      # there, occupied voxels within the rotor tips (0.32 m) + a little block
     check_step_m: 0.2      # = the map's resolution
     planning_time_s: 0.08
     waypoint_spacing_m: 1.0

@@ -28,6 +28,10 @@
     <arg name="lockstep" value="$(arg lockstep)"/>
     <arg name="image_width_px" value="$(arg image_width_px)"/>
     <arg name="image_height_px" value="$(arg image_height_px)"/>
+    <!-- slam_node sees every image (else which frames become keyframes depends on the load) -->
+    <arg name="max_images_ahead" value="2"/>
+    <!-- True depth is instant: the volumetric map is the last to finish a keyframe. -->
+    <arg name="ack_topic" value="$(eval 'volumetric/ack' if depth == 'ground_truth' else 'depth/ack')"/>
   </include>
   <node pkg="active_mvs" type="slam_node" name="slam_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/slam.yaml"/>
@@ -48,6 +52,8 @@
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
     <!-- True depth maps: a pixel without depth saw nothing within range, so its ray is free. -->
     <param if="$(eval depth == 'ground_truth')" name="free_no_depth_range_m" value="20.0"/>
+    <!-- ... and every pixel has depth: every 2nd pixel is still < 0.1 m apart at 20 m. -->
+    <param if="$(eval depth == 'ground_truth')" name="pixel_stride" value="2"/>
   </node>
   <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/planner.yaml"/>

@@ -10,6 +10,10 @@
   <arg name="image_width_px" default="752"/>
   <arg name="image_height_px" default="480"/>
   <arg name="namespace" default="/"/>
+  <!-- Lockstep: render only while fewer than this many images await slam/pose (0: off), and
+       the topic whose acks open the keyframe gate (the node that finishes a keyframe last). -->
+  <arg name="max_images_ahead" default="0"/>
+  <arg name="ack_topic" default="depth/ack"/>
   <param name="/use_sim_time" value="true"/>
   <group ns="$(arg namespace)">
     <param name="robot_description" textfile="$(arg urdf)"/>
@@ -22,6 +26,8 @@
       <param name="lockstep/enabled" value="$(arg lockstep)"/>
       <param name="image_width_px" value="$(arg image_width_px)"/>
       <param name="image_height_px" value="$(arg image_height_px)"/>
+      <param name="lockstep/max_images_ahead" value="$(arg max_images_ahead)"/>
+      <remap from="depth/ack" to="$(arg ack_topic)"/>
     </node>
   </group>
 </launch>

@@ -228,6 +228,11 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   for (int node : result.tour) plan.tour.push_back(nodes[static_cast<std::size_t>(node)]);
   // Line 4: a path to the first view of the tour; if none, the next ones.
   t = std::chrono::steady_clock::now();
+  if (!paths_.isFree(map, q_curr.p_W, q_curr.p_W)) {
+    plan.timing.path_s = secondsSince(t);
+    return finish(GlobalPlanStatus::kNoPath,
+                  "the vehicle is in collision with occupied space in the map: no path from it");
+  }
   std::string last_why;
   const int attempts =
       std::min<int>(config_.max_path_attempts, static_cast<int>(result.tour.size()) - 1);

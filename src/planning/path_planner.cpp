@@ -41,6 +41,8 @@ bool PathPlanner::Config::isValid(std::string* why) const {
     err << "clearance/" << sub;
   else if (!(start_relax_radius_m >= 0.0 && std::isfinite(start_relax_radius_m)))
     err << "start_relax_radius_m must be >= 0";
+  else if (!(vehicle_radius_m > 0.0 && vehicle_radius_m <= clearance.radius_m))
+    err << "vehicle_radius_m must be in (0, clearance/radius_m]";
   else if (!(check_step_m > 0.0 && check_step_m <= 1.0))
     err << "check_step_m must be in (0, 1]";
   else if (!(planning_time_s > 0.0 && planning_time_s <= 10.0))
@@ -63,10 +65,11 @@ bool PathPlanner::isFree(const volumetric::VolumetricMap& map, const Eigen::Vect
                          const Eigen::Vector3d& relax_centre_W) const {
   if (config_.clearance.isFree(map, p_W)) return true;
   if ((p_W - relax_centre_W).norm() > config_.start_relax_radius_m) return false;
-  // Near the vehicle: only occupied voxels block, and the box still bounds.
+  // Near the vehicle: only occupied voxels within the vehicle's radius block, and the box
+  // still bounds.
   const volumetric::BoundingBox& box = map.config().bbox;
   if (!box.contains(p_W)) return false;
-  return !map.isSphereInCollision(p_W, config_.clearance.radius_m, /*unknown_is_occupied=*/false);
+  return !map.isSphereInCollision(p_W, config_.vehicle_radius_m, /*unknown_is_occupied=*/false);
 }
 
 bool PathPlanner::isSegmentFree(const volumetric::VolumetricMap& map, const Eigen::Vector3d& a_W,
@@ -98,7 +101,8 @@ bool PathPlanner::plan(const volumetric::VolumetricMap& map, const Eigen::Vector
     return false;
   };
   if (!start_W.allFinite() || !goal_W.allFinite()) return fail("non-finite start or goal");
-  if (!isFree(map, start_W, start_W)) return fail("the start is blocked by occupied space");
+  if (!isFree(map, start_W, start_W))
+    return fail("the start is blocked: occupied space within the vehicle's radius");
   if (!config_.clearance.isFree(map, goal_W))
     return fail("the goal is not in known free space with the clearance");
   path_W->clear();

@@ -178,6 +178,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/sampling/max_views_per_cluster", &e.sampling.max_views_per_cluster);
     ros_params::read(p, "ours/sampling/max_checked_voxels", &e.sampling.max_checked_voxels);
     ros_params::read(p, "ours/paths/start_relax_radius_m", &e.paths.start_relax_radius_m);
+    ros_params::read(p, "ours/paths/vehicle_radius_m", &e.paths.vehicle_radius_m);
     ros_params::read(p, "ours/paths/check_step_m", &e.paths.check_step_m);
     ros_params::read(p, "ours/paths/planning_time_s", &e.paths.planning_time_s);
     ros_params::read(p, "ours/paths/waypoint_spacing_m", &e.paths.waypoint_spacing_m);
@@ -378,7 +379,8 @@ void PlannerServer::hover() { sendWaypoints({planning::ViewPose{last_p_W_, last_
 void PlannerServer::finish(const std::string& why) {
   done_stamp_ = last_stamp_;
   std::ostringstream m;
-  m << why << "; " << global_steps_ << " global steps, " << path_replans_ << " path re-plans, "
+  m << why << "; explored " << map_->exploredFraction() << " of the box, " << global_steps_
+    << " global steps, " << path_replans_ << " path re-plans, "
     << explorer_->regionsGivenUp() << " regions given up";
   if (config_.return_home) {
     std::vector<Eigen::Vector3d> path;

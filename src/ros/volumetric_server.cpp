@@ -10,6 +10,7 @@
 #include <sensor_msgs/image_encodings.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <visualization_msgs/MarkerArray.h>
+#include <std_msgs/UInt32.h>
 
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
@@ -232,6 +233,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("octomap/occupied", 1);
   frontiers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("octomap/frontiers", 1);
   save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
+  ack_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/ack", 100);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);
   surfels_sub_ = nh_.subscribe("surfel/surfels", 2, &VolumetricServer::surfelsCallback, this);
@@ -296,6 +298,11 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
                     << map_->numFrontiers() << " frontier voxels");
   }
   publish(msg->header.stamp);
+  // For a lockstep gate on the last node to finish a keyframe (ground-truth depth
+  // missions): only integrated maps acknowledge, so a bad id never opens the gate.
+  std_msgs::UInt32 ack;
+  ack.data = msg->keyframe_id;
+  ack_pub_.publish(ack);
 }
 
 void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {

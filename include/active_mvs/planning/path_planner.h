@@ -23,9 +23,12 @@ class PathPlanner {
  public:
   struct Config {
     Clearance clearance;
-    /// The vehicle is where it is: within this of the start only occupied voxels block
-    /// (the space behind a vehicle that has not looked back yet is unknown, not occupied).
+    /// The vehicle is where it is: within this of the start only occupied voxels within
+    /// vehicle_radius_m block (the space above, below and behind a vehicle that has not
+    /// looked there is unknown, not occupied; and a vehicle that drifted closer to a surface
+    /// than the clearance must still be able to leave).
     double start_relax_radius_m = 2.5;
+    double vehicle_radius_m = 0.4;  ///< rotor tips 0.32 m (URDF) plus a little
     double check_step_m = 0.2;        ///< spacing of the collision checks along a segment
     double planning_time_s = 0.08;    ///< RRT-Connect budget per query
     double simplify_time_s = 0.02;    ///< shortcutting budget

@@ -8,7 +8,9 @@
 ///             `surfel/surfels` (PointCloud2 with x y z ...: the latest is kept).
 /// Publishes:  `octomap/binary` (Octomap, latched, after every change), `octomap/occupied`
 ///             (PointCloud2 of occupied voxel centres, when subscribed), `octomap/frontiers`
-///             (MarkerArray, one CUBE_LIST per frontier cluster, when subscribed).
+///             (MarkerArray, one CUBE_LIST per frontier cluster, when subscribed),
+///             `volumetric/ack` (std_msgs/UInt32, the keyframe id of each integrated depth
+///             map: the lockstep gate of ground-truth depth missions).
 /// Services:   `octomap/save` (SaveModel: writes the map as an OctoMap .bt file).
 #pragma once
 
@@ -78,7 +80,7 @@ class VolumetricServer {
   Config config_;
   std::unique_ptr<volumetric::VolumetricMap> map_;
   ros::Subscriber depth_sub_, poses_sub_, surfels_sub_;
-  ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_;
+  ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_, ack_pub_;
   ros::ServiceServer save_srv_;
 
   common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
