@@ -19,7 +19,18 @@ add_executable(eval_model src/eval/eval_model_main.cpp)
 target_link_libraries(eval_model active_mvs_eval)
 add_executable(poisson_mesh src/eval/poisson_mesh_main.cpp)
 target_link_libraries(poisson_mesh active_mvs_eval)
-install(TARGETS active_mvs_eval eval_model poisson_mesh
+# Benchmark (scripts/bench eval): the metrics on the church and capitol ground truths (exported
+# through the sim module's renderer when it has one) and on built meshes (bench/eval.cpp).
+add_executable(bench_eval bench/eval.cpp)
+string(FIND "${AMVS_SIM_SOURCES}" "renderer.cpp" amvs_eval_sim_renderer)
+if(amvs_eval_sim_renderer GREATER -1)
+  target_link_libraries(bench_eval active_mvs_eval active_mvs_sim)
+  target_compile_definitions(bench_eval PRIVATE AMVS_HAVE_SIM_RENDERER
+    AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
+else()
+  target_link_libraries(bench_eval active_mvs_eval)
+endif()
+install(TARGETS active_mvs_eval eval_model poisson_mesh bench_eval
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
