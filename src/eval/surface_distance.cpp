@@ -1,7 +1,11 @@
 #include "active_mvs/eval/surface_distance.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 namespace active_mvs {
@@ -54,130 +58,330 @@ Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
   return a + v * ab + w * ac;
 }
 
-SurfaceDistance::Key SurfaceDistance::key(int x, int y, int z) const {
-  constexpr std::int64_t kOffset = 1 << 20;
-  constexpr std::int64_t kMask = (1 << 21) - 1;
-  return (((x + kOffset) & kMask) << 42) | (((y + kOffset) & kMask) << 21) |
-         ((z + kOffset) & kMask);
+namespace {
+
+constexpr int kBins = 16;              ///< centroid bins per axis for the surface area heuristic
+constexpr std::uint32_t kMaxLeaf = 8;  ///< most primitives in a leaf
+/// Below this depth nodes are halved at the median (so no tree is deeper than this plus 32:
+/// the query's fixed stack).
+constexpr int kSahDepth = 96;
+constexpr int kMaxDepth = kSahDepth + 40;
+/// Boxes closer than the best distance + this are searched: covers the rounding of the box
+/// and triangle distances, so that pruning never skips a primitive the brute force picks.
+constexpr double kSlackM = 1e-6;
+
+double halfArea(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  const Eigen::Vector3d e = (hi - lo).cwiseMax(0.0);
+  return e.x() * e.y() + e.y() * e.z() + e.z() * e.x();
 }
 
-Eigen::Vector3i SurfaceDistance::cellOf(const Eigen::Vector3d& p) const {
-  return Eigen::Vector3i(static_cast<int>(std::floor(p.x() / cell_m_)),
-                         static_cast<int>(std::floor(p.y() / cell_m_)),
-                         static_cast<int>(std::floor(p.z() / cell_m_)));
+double boxDistance2(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                    const Eigen::Vector3d& hi) {
+  return (lo - p).cwiseMax(p - hi).cwiseMax(0.0).squaredNorm();
 }
 
-double SurfaceDistance::primitiveDistance(std::uint32_t i, const Eigen::Vector3d& p) const {
-  if (!is_mesh_) return (points_[i] - p).norm();
-  const auto& t = triangles_[i];
-  return (closestPointOnTriangle(p, points_[t[0]], points_[t[1]], points_[t[2]]) - p).norm();
+/// The pruning bound for a best squared distance d2.
+double bound2For(double d2) {
+  const double d = std::sqrt(d2) + kSlackM;
+  return d * d;
+}
+
+}  // namespace
+
+void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::Vector3d> hi) {
+  nodes_.clear();
+  const std::size_t n = lo.size();
+  if (n == 0) return;
+  std::vector<Eigen::Vector3d> centre(n);
+  for (std::size_t i = 0; i < n; ++i) centre[i] = 0.5 * (lo[i] + hi[i]);
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  nodes_.reserve(2 * (n / 2 + 1));
+
+  struct Task {
+    std::uint32_t begin, end;
+    int depth;
+    std::int64_t parent;  ///< -1 for the root; else the node whose second child this is, or
+    bool second;          ///< not (the first child is always the node right after its parent)
+  };
+  std::vector<Task> tasks{{0u, static_cast<std::uint32_t>(n), 0, -1, false}};
+  struct Bin {
+    Eigen::Vector3d lo, hi;
+    std::uint32_t count = 0;
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  while (!tasks.empty()) {
+    const Task task = tasks.back();
+    tasks.pop_back();
+    const auto index = static_cast<std::uint32_t>(nodes_.size());
+    if (task.second) nodes_[static_cast<std::size_t>(task.parent)].first = index;
+    Node node;
+    node.lo.setConstant(inf);
+    node.hi.setConstant(-inf);
+    Eigen::Vector3d c_lo = node.lo, c_hi = node.hi;
+    for (std::uint32_t k = task.begin; k < task.end; ++k) {
+      const std::uint32_t i = order[k];
+      node.lo = node.lo.cwiseMin(lo[i]);
+      node.hi = node.hi.cwiseMax(hi[i]);
+      c_lo = c_lo.cwiseMin(centre[i]);
+      c_hi = c_hi.cwiseMax(centre[i]);
+    }
+    const std::uint32_t count = task.end - task.begin;
+    auto makeLeaf = [&]() {
+      node.first = task.begin;
+      node.count = count;
+      nodes_.push_back(node);
+    };
+    if (count <= 2) {
+      makeLeaf();
+      continue;
+    }
+    // Binned surface area heuristic over the centroids, on every axis.
+    const double node_area = halfArea(node.lo, node.hi);
+    double best_cost = inf;
+    int best_axis = -1, best_split = 0;
+    for (int axis = 0; axis < 3 && task.depth < kSahDepth; ++axis) {
+      const double extent = c_hi[axis] - c_lo[axis];
+      if (!(extent > 0.0)) continue;
+      const double scale = kBins / extent;
+      std::array<Bin, kBins> bins;
+      for (Bin& b : bins) {
+        b.lo.setConstant(inf);
+        b.hi.setConstant(-inf);
+      }
+      for (std::uint32_t k = task.begin; k < task.end; ++k) {
+        const std::uint32_t i = order[k];
+        const int b = std::min(kBins - 1, static_cast<int>((centre[i][axis] - c_lo[axis]) * scale));
+        bins[b].lo = bins[b].lo.cwiseMin(lo[i]);
+        bins[b].hi = bins[b].hi.cwiseMax(hi[i]);
+        ++bins[b].count;
+      }
+      // right_cost[s]: area x count of bins s..kBins-1.
+      std::array<double, kBins> right_cost{};
+      Eigen::Vector3d r_lo = Eigen::Vector3d::Constant(inf), r_hi = -r_lo;
+      std::uint32_t r_count = 0;
+      for (int b = kBins - 1; b > 0; --b) {
+        r_lo = r_lo.cwiseMin(bins[b].lo);
+        r_hi = r_hi.cwiseMax(bins[b].hi);
+        r_count += bins[b].count;
+        right_cost[b] = r_count > 0 ? halfArea(r_lo, r_hi) * r_count : 0.0;
+      }
+      Eigen::Vector3d l_lo = Eigen::Vector3d::Constant(inf), l_hi = -l_lo;
+      std::uint32_t l_count = 0;
+      for (int s = 1; s < kBins; ++s) {
+        l_lo = l_lo.cwiseMin(bins[s - 1].lo);
+        l_hi = l_hi.cwiseMax(bins[s - 1].hi);
+        l_count += bins[s - 1].count;
+        if (l_count == 0 || l_count == count) continue;
+        const double cost = halfArea(l_lo, l_hi) * l_count + right_cost[s];
+        if (cost < best_cost) {
+          best_cost = cost;
+          best_axis = axis;
+          best_split = s;
+        }
+      }
+    }
+    // Leaf when splitting does not pay (traversal cost: one primitive test per node area).
+    if (count <= kMaxLeaf && task.depth < kSahDepth &&
+        (best_axis < 0 || node_area + best_cost >= node_area * count)) {
+      makeLeaf();
+      continue;
+    }
+    std::uint32_t mid = task.begin;
+    if (best_axis >= 0) {
+      const double scale = kBins / (c_hi[best_axis] - c_lo[best_axis]);
+      const auto it = std::partition(
+          order.begin() + task.begin, order.begin() + task.end, [&](std::uint32_t i) {
+            return std::min(kBins - 1, static_cast<int>((centre[i][best_axis] - c_lo[best_axis]) *
+                                                        scale)) < best_split;
+          });
+      mid = static_cast<std::uint32_t>(it - order.begin());
+    }
+    if (mid == task.begin || mid == task.end) {
+      // All centroids in one bin or at one point: halves by index along the longest axis.
+      int axis = 0;
+      (c_hi - c_lo).maxCoeff(&axis);
+      mid = task.begin + count / 2;
+      std::nth_element(
+          order.begin() + task.begin, order.begin() + mid, order.begin() + task.end,
+          [&](std::uint32_t a, std::uint32_t b) { return centre[a][axis] < centre[b][axis]; });
+    }
+    node.count = 0;
+    nodes_.push_back(node);
+    tasks.push_back({mid, task.end, task.depth + 1, index, true});
+    tasks.push_back({task.begin, mid, task.depth + 1, index, false});
+  }
+  // The primitives in leaf order.
+  if (is_mesh_) {
+    std::vector<Triangle> sorted(n);
+    for (std::size_t k = 0; k < n; ++k) sorted[k] = triangles_[order[k]];
+    triangles_.swap(sorted);
+  } else {
+    std::vector<Eigen::Vector3d> sorted(n);
+    for (std::size_t k = 0; k < n; ++k) sorted[k] = points_[order[k]];
+    points_.swap(sorted);
+  }
+}
+
+double SurfaceDistance::primitiveDistance2(std::uint32_t i, const Eigen::Vector3d& p) const {
+  if (!is_mesh_) return (points_[i] - p).squaredNorm();
+  const Triangle& t = triangles_[i];
+  return (closestPointOnTriangle(p, t.a, t.b, t.c) - p).squaredNorm();
 }
 
 SurfaceDistance SurfaceDistance::fromPoints(const std::vector<Eigen::Vector3f>& points,
-                                            double cell_m) {
+                                            double /*cell_m*/) {
   SurfaceDistance d;
-  d.cell_m_ = cell_m > 0.0 ? cell_m : 0.25;
   d.is_mesh_ = false;
-  bool first = true;
   for (const Eigen::Vector3f& pf : points) {
     const Eigen::Vector3d p = pf.cast<double>();
-    if (!p.allFinite()) continue;
-    const Eigen::Vector3i c = d.cellOf(p);
-    d.grid_[d.key(c.x(), c.y(), c.z())].push_back(static_cast<std::uint32_t>(d.points_.size()));
-    d.points_.push_back(p);
-    d.min_cell_ = first ? c : Eigen::Vector3i(d.min_cell_.cwiseMin(c));
-    d.max_cell_ = first ? c : Eigen::Vector3i(d.max_cell_.cwiseMax(c));
-    first = false;
+    if (p.allFinite()) d.points_.push_back(p);
   }
+  d.build(d.points_, d.points_);
   return d;
 }
 
 SurfaceDistance SurfaceDistance::fromMesh(
     const std::vector<Eigen::Vector3f>& positions,
-    const std::vector<std::array<std::uint32_t, 3>>& triangles, double cell_m) {
+    const std::vector<std::array<std::uint32_t, 3>>& triangles, double /*cell_m*/) {
   SurfaceDistance d;
-  d.cell_m_ = cell_m > 0.0 ? cell_m : 0.25;
   d.is_mesh_ = true;
-  d.points_.reserve(positions.size());
-  for (const Eigen::Vector3f& p : positions) d.points_.push_back(p.cast<double>());
-  // A cell holds a triangle when the triangle comes within the cell's circumscribed
-  // sphere: a superset of the cells the triangle intersects.
-  const double reach = 0.5 * std::sqrt(3.0) * d.cell_m_ * (1.0 + 1e-9);
-  bool first = true;
+  std::vector<Eigen::Vector3d> lo, hi;
   for (const auto& t : triangles) {
     if (t[0] >= positions.size() || t[1] >= positions.size() || t[2] >= positions.size()) continue;
-    const Eigen::Vector3d& a = d.points_[t[0]];
-    const Eigen::Vector3d& b = d.points_[t[1]];
-    const Eigen::Vector3d& c = d.points_[t[2]];
-    if (!a.allFinite() || !b.allFinite() || !c.allFinite()) continue;
-    const auto index = static_cast<std::uint32_t>(d.triangles_.size());
-    d.triangles_.push_back(t);
-    const Eigen::Vector3i lo = d.cellOf(a.cwiseMin(b).cwiseMin(c));
-    const Eigen::Vector3i hi = d.cellOf(a.cwiseMax(b).cwiseMax(c));
-    for (int x = lo.x(); x <= hi.x(); ++x) {
-      for (int y = lo.y(); y <= hi.y(); ++y) {
-        for (int z = lo.z(); z <= hi.z(); ++z) {
-          const Eigen::Vector3d centre = (Eigen::Vector3d(x, y, z).array() + 0.5) * d.cell_m_;
-          if ((closestPointOnTriangle(centre, a, b, c) - centre).norm() > reach) continue;
-          d.grid_[d.key(x, y, z)].push_back(index);
+    const Triangle tri{positions[t[0]].cast<double>(), positions[t[1]].cast<double>(),
+                       positions[t[2]].cast<double>()};
+    if (!tri.a.allFinite() || !tri.b.allFinite() || !tri.c.allFinite()) continue;
+    d.triangles_.push_back(tri);
+    lo.push_back(tri.a.cwiseMin(tri.b).cwiseMin(tri.c));
+    hi.push_back(tri.a.cwiseMax(tri.b).cwiseMax(tri.c));
+  }
+  d.build(std::move(lo), std::move(hi));
+  return d;
+}
+
+double SurfaceDistance::nearest2(const Eigen::Vector3d& p, double limit2,
+                                 std::uint32_t* hint) const {
+  const double inf = std::numeric_limits<double>::infinity();
+  double best2 = inf, bound2 = limit2;
+  // A primitive near the previous query's nearest one gives a tight bound from the start.
+  if (*hint < primitiveCount()) {
+    best2 = primitiveDistance2(*hint, p);
+    bound2 = std::min(bound2, bound2For(best2));
+  }
+  const Node* nodes = nodes_.data();
+  if (boxDistance2(p, nodes[0].lo, nodes[0].hi) > bound2) return best2;
+  // Nodes still to search, with their box distances; nearest-first descent.
+  std::uint32_t stack_node[kMaxDepth];
+  double stack_d2[kMaxDepth];
+  int top = 0;
+  std::uint32_t n = 0;
+  while (true) {
+    const Node& node = nodes[n];
+    if (node.count == 0) {
+      const std::uint32_t a = n + 1, b = node.first;
+      const double da = boxDistance2(p, nodes[a].lo, nodes[a].hi);
+      const double db = boxDistance2(p, nodes[b].lo, nodes[b].hi);
+      const bool a_first = da <= db;
+      const std::uint32_t near = a_first ? a : b, far = a_first ? b : a;
+      const double d_near = a_first ? da : db, d_far = a_first ? db : da;
+      if (d_near <= bound2) {
+        if (d_far <= bound2) {
+          stack_node[top] = far;
+          stack_d2[top] = d_far;
+          ++top;
+        }
+        n = near;
+        continue;
+      }
+    } else {
+      for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
+        const double d2 = primitiveDistance2(i, p);
+        if (d2 < best2) {
+          best2 = d2;
+          *hint = i;
+          bound2 = std::min(bound2, bound2For(d2));
         }
       }
     }
-    d.min_cell_ = first ? lo : Eigen::Vector3i(d.min_cell_.cwiseMin(lo));
-    d.max_cell_ = first ? hi : Eigen::Vector3i(d.max_cell_.cwiseMax(hi));
-    first = false;
+    // Next: the nearest-pushed node that may still hold something closer.
+    bool found = false;
+    while (top > 0) {
+      --top;
+      if (stack_d2[top] <= bound2) {
+        n = stack_node[top];
+        found = true;
+        break;
+      }
+    }
+    if (!found) break;
   }
-  return d;
+  return best2;
 }
 
 double SurfaceDistance::distance(const Eigen::Vector3d& p, double max_m) const {
   const double inf = std::numeric_limits<double>::infinity();
-  if (empty() || !p.allFinite()) return inf;
-  const Eigen::Vector3i c = cellOf(p);
-  // Beyond this shell radius no cell of the grid is left.
-  const int last = std::max({std::abs(c.x() - min_cell_.x()), std::abs(c.x() - max_cell_.x()),
-                             std::abs(c.y() - min_cell_.y()), std::abs(c.y() - max_cell_.y()),
-                             std::abs(c.z() - min_cell_.z()), std::abs(c.z() - max_cell_.z())});
-  double best = inf;
-  auto visit = [&](int x, int y, int z) {
-    const auto it = grid_.find(key(x, y, z));
-    if (it == grid_.end()) return;
-    for (std::uint32_t i : it->second) best = std::min(best, primitiveDistance(i, p));
-  };
-  for (int r = 0; r <= last; ++r) {
-    // After shell r, anything unsearched is at least r cells away.
-    if ((r - 1) * cell_m_ > max_m) break;
-    const int x0 = std::max(c.x() - r, min_cell_.x()), x1 = std::min(c.x() + r, max_cell_.x());
-    const int y0 = std::max(c.y() - r, min_cell_.y()), y1 = std::min(c.y() + r, max_cell_.y());
-    for (int x = x0; x <= x1; ++x) {
-      for (int y = y0; y <= y1; ++y) {
-        if (std::abs(x - c.x()) == r || std::abs(y - c.y()) == r) {
-          const int z0 = std::max(c.z() - r, min_cell_.z()),
-                    z1 = std::min(c.z() + r, max_cell_.z());
-          for (int z = z0; z <= z1; ++z) visit(x, y, z);
-        } else {
-          if (c.z() - r >= min_cell_.z()) visit(x, y, c.z() - r);
-          if (r > 0 && c.z() + r <= max_cell_.z()) visit(x, y, c.z() + r);
-        }
-      }
-    }
-    if (best <= r * cell_m_) break;
-  }
-  return best <= max_m ? best : inf;
+  if (empty() || !p.allFinite() || !(max_m >= 0.0)) return inf;
+  std::uint32_t hint = std::numeric_limits<std::uint32_t>::max();
+  const double limit2 = std::isfinite(max_m) ? bound2For(max_m * max_m) : inf;
+  const double d = std::sqrt(nearest2(p, limit2, &hint));
+  return d <= max_m ? d : inf;
 }
 
 std::vector<double> SurfaceDistance::distances(const std::vector<Eigen::Vector3f>& points_W,
-                                               double max_m, int num_threads) const {
-  std::vector<double> out(points_W.size(), std::numeric_limits<double>::infinity());
-  const int n = std::max(1, num_threads);
-  auto work = [&](int k) {
-    for (std::size_t i = static_cast<std::size_t>(k); i < points_W.size();
-         i += static_cast<std::size_t>(n))
-      out[i] = distance(points_W[i].cast<double>(), max_m);
+                                               double max_m, int num_threads,
+                                               const Progress& progress,
+                                               double progress_interval_s) const {
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::size_t total = points_W.size();
+  std::vector<double> out(total, inf);
+  if (empty() || !(max_m >= 0.0)) {
+    if (progress) progress(total, total);
+    return out;
+  }
+  const double limit2 = std::isfinite(max_m) ? bound2For(max_m * max_m) : inf;
+  // Chunks of consecutive points (neighbours in the input are usually neighbours in space:
+  // each thread starts its search at the nearest primitive of its previous point).
+  constexpr std::size_t kChunk = 2048;
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex mutex;
+  std::condition_variable finished;
+  int running = std::max(1, num_threads);
+  auto work = [&]() {
+    std::uint32_t hint = std::numeric_limits<std::uint32_t>::max();
+    while (true) {
+      const std::size_t begin = next.fetch_add(kChunk);
+      if (begin >= total) break;
+      const std::size_t end = std::min(total, begin + kChunk);
+      for (std::size_t i = begin; i < end; ++i) {
+        const Eigen::Vector3d p = points_W[i].cast<double>();
+        if (!p.allFinite()) continue;
+        const double d = std::sqrt(nearest2(p, limit2, &hint));
+        out[i] = d <= max_m ? d : inf;
+      }
+      done.fetch_add(end - begin);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    if (--running == 0) finished.notify_all();
   };
+  const int n = running;
   std::vector<std::thread> threads;
-  for (int k = 1; k < n; ++k) threads.emplace_back(work, k);
-  work(0);
+  if (!progress) {
+    for (int k = 1; k < n; ++k) threads.emplace_back(work);
+    work();
+  } else {
+    // The calling thread reports while n workers search.
+    for (int k = 0; k < n; ++k) threads.emplace_back(work);
+    const auto interval = std::chrono::duration<double>(std::max(0.05, progress_interval_s));
+    std::unique_lock<std::mutex> lock(mutex);
+    while (!finished.wait_for(lock, interval, [&] { return running == 0; })) {
+      lock.unlock();
+      progress(std::min(done.load(), total), total);
+      lock.lock();
+    }
+    lock.unlock();
+    progress(total, total);
+  }
   for (std::thread& t : threads) t.join();
   return out;
 }

@@ -1,12 +1,13 @@
 /// \file
 /// Nearest distances from points to a surface (triangles) or to a point set, through a
-/// uniform hash grid: what the accuracy and completeness metrics need (DESIGN.md, Metrics).
+/// bounding-volume hierarchy: what the accuracy and completeness metrics need (DESIGN.md,
+/// Metrics).
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <limits>
-#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -18,42 +19,66 @@ namespace eval {
 Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                                        const Eigen::Vector3d& b, const Eigen::Vector3d& c);
 
-/// Exact nearest distance to a set of triangles or points. Each primitive is stored in the
-/// grid cells it touches; a query searches shells of cells around the query's cell until no
-/// unsearched cell can hold anything closer.
+/// Exact nearest distance to a set of triangles or points. The primitives sit in the leaves
+/// of a binary tree of axis-aligned boxes (built by the surface area heuristic over binned
+/// centroids); a query descends nearest box first and skips every box that is no closer
+/// than the best primitive so far (or than max_m). A query costs about the logarithm of the
+/// primitive count near the surface, and stays cheap far from it, whatever the size of the
+/// triangles. The distance is the minimum over all primitives of |closestPointOnTriangle(p,
+/// ...) - p| (or |point - p|), bit for bit the brute-force value.
 class SurfaceDistance {
  public:
-  /// The surface of a mesh; triangles with an index out of range are ignored.
+  /// Called now and then by distances(): points done, of total.
+  using Progress = std::function<void(std::size_t done, std::size_t total)>;
+
+  /// The surface of a mesh; triangles with an index out of range or a non-finite vertex are
+  /// ignored. cell_m is not used (the tree needs no cell size; kept for callers).
   static SurfaceDistance fromMesh(const std::vector<Eigen::Vector3f>& positions,
                                   const std::vector<std::array<std::uint32_t, 3>>& triangles,
-                                  double cell_m);
-  /// A point set (distances to the nearest point).
-  static SurfaceDistance fromPoints(const std::vector<Eigen::Vector3f>& points, double cell_m);
+                                  double cell_m = 0.0);
+  /// A point set (distances to the nearest point); non-finite points are ignored. cell_m is
+  /// not used.
+  static SurfaceDistance fromPoints(const std::vector<Eigen::Vector3f>& points,
+                                    double cell_m = 0.0);
 
   /// Distance (m) from p_W to the nearest primitive, or +infinity if none is within max_m.
   double distance(const Eigen::Vector3d& p_W,
                   double max_m = std::numeric_limits<double>::infinity()) const;
 
-  /// distance() for many points, on num_threads threads.
+  /// distance() for many points, on num_threads threads. progress (if set) is called from
+  /// the calling thread about every progress_interval_s seconds, and once at the end.
   std::vector<double> distances(const std::vector<Eigen::Vector3f>& points_W, double max_m,
-                                int num_threads = 2) const;
+                                int num_threads = 2, const Progress& progress = Progress(),
+                                double progress_interval_s = 5.0) const;
 
   std::size_t primitiveCount() const { return is_mesh_ ? triangles_.size() : points_.size(); }
   bool empty() const { return primitiveCount() == 0; }
-  double cellSize() const { return cell_m_; }
+  /// Nodes of the tree (for tests and benchmarks).
+  std::size_t nodeCount() const { return nodes_.size(); }
 
  private:
-  using Key = std::int64_t;
-  Key key(int x, int y, int z) const;
-  Eigen::Vector3i cellOf(const Eigen::Vector3d& p) const;
-  double primitiveDistance(std::uint32_t i, const Eigen::Vector3d& p) const;
+  /// A node: its box; an inner node's children are this + 1 and `second`, a leaf holds
+  /// primitives [first, first + count) of the reordered arrays.
+  struct Node {
+    Eigen::Vector3d lo, hi;
+    std::uint32_t first = 0;  ///< leaf: first primitive; inner: index of the second child
+    std::uint32_t count = 0;  ///< leaf: primitive count (> 0); inner: 0
+  };
+  struct Triangle {
+    Eigen::Vector3d a, b, c;
+  };
+  /// Builds the tree over the primitives whose boxes are given (reorders the primitives).
+  void build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::Vector3d> hi);
+  /// The smallest squared distance from p to a primitive among the boxes within limit2 of p
+  /// (+infinity if there is none); the search starts from primitive *hint (if valid), and
+  /// *hint becomes the nearest primitive found.
+  double nearest2(const Eigen::Vector3d& p, double limit2, std::uint32_t* hint) const;
+  double primitiveDistance2(std::uint32_t i, const Eigen::Vector3d& p) const;
 
-  double cell_m_ = 0.25;
   bool is_mesh_ = false;
-  std::vector<Eigen::Vector3d> points_;                       ///< points, or mesh vertices
-  std::vector<std::array<std::uint32_t, 3>> triangles_;       ///< mesh only
-  std::unordered_map<Key, std::vector<std::uint32_t>> grid_;  ///< cell -> primitives
-  Eigen::Vector3i min_cell_ = Eigen::Vector3i::Zero(), max_cell_ = Eigen::Vector3i::Zero();
+  std::vector<Eigen::Vector3d> points_;  ///< points (point set only), in tree order
+  std::vector<Triangle> triangles_;      ///< mesh only, in tree order
+  std::vector<Node> nodes_;              ///< nodes_[0] is the root
 };
 
 }  // namespace eval
