@@ -1,7 +1,7 @@
 // bench_eval: the cost of the reconstruction metrics (eval::evaluateModel, what eval_model
 // runs) on ground truths and models built here, deterministically.
 //   bench_eval [--cases church,capitol,dome,box,outliers] [--dir DIR] [--repeats N]
-//              [--threads N] [--write-only]
+//              [--threads N] [--write-only] [--profile]
 // Cases (truth; model):
 //   church, capitol  the scene's ground truth (scene_tool export-gt at 5 cm, cached in DIR/gt);
 //                    a model mesh made from the truth's triangles (see makeModel)
@@ -16,6 +16,9 @@
 // samples -> model triangles for the completeness) are exercised as a Poisson mesh of a mission
 // would. Each case writes DIR/gt/CASE/{target_mesh,target_points}.ply and DIR/models/CASE.ply so
 // that `eval_model DIR/models/CASE.ply DIR/gt/CASE` evaluates the same thing.
+// --profile: instead of the metrics, the time of each part: building the truth's search
+// structure, the accuracy queries (every model vertex to the truth), building the model's,
+// the completeness queries (every truth sample to the model's triangles).
 // Writes DIR/CASE_metrics.json (as eval_model --json). Prints each case's time (median of the
 // repeats) and metrics; last line:
 //   eval: capitol_s=... dome_s=... church_s=... box_s=... outliers_s=... threads=N
@@ -31,8 +34,11 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "active_mvs/common/ply.h"
 #include "active_mvs/eval/metrics.h"
+#include "active_mvs/eval/surface_distance.h"
 #ifdef AMVS_HAVE_SIM_RENDERER
 #include "active_mvs/sim/scene.h"
 #endif
@@ -262,7 +268,7 @@ int main(int argc, char** argv) {
   std::string dir = "/tmp/amvs_bench_eval";
   int repeats = 1;
   int threads = 2;
-  bool write_only = false;
+  bool write_only = false, profile = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -279,10 +285,12 @@ int main(int argc, char** argv) {
       threads = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--write-only") {
       write_only = true;
+    } else if (a == "--profile") {
+      profile = true;
     } else {
       std::fprintf(stderr,
                    "usage: bench_eval [--cases church,capitol,dome,box,outliers] [--dir DIR] "
-                   "[--repeats N] [--threads N] [--write-only]\n");
+                   "[--repeats N] [--threads N] [--write-only] [--profile]\n");
       return 2;
     }
   }
@@ -307,6 +315,31 @@ int main(int argc, char** argv) {
     if (write_only) continue;
     am::eval::EvalConfig config;
     config.num_threads = threads;
+    if (profile) {
+      namespace ev = am::eval;
+      const double max_m = config.max_distance_m;
+      const double t0 = nowS();
+      const ev::SurfaceDistance to_truth =
+          ev::SurfaceDistance::fromMesh(c.gt_mesh.positions, c.gt_mesh.triangles, config.cell_m);
+      const double t1 = nowS();
+      const std::vector<double> acc = to_truth.distances(c.model.positions, max_m, threads);
+      const double t2 = nowS();
+      const ev::SurfaceDistance to_model =
+          ev::SurfaceDistance::fromMesh(c.model.positions, c.model.triangles, config.cell_m);
+      const double t3 = nowS();
+      const std::vector<double> comp = to_model.distances(c.gt_points.positions, max_m, threads);
+      const double t4 = nowS();
+      std::size_t acc_far = 0, comp_far = 0;
+      for (double d : acc) acc_far += d > 1.0;
+      for (double d : comp) comp_far += d > 1.0;
+      std::printf(
+          "%s profile: truth build %.2f s, accuracy %.2f s (%zu points, %zu farther than 1 m), "
+          "model build %.2f s, completeness %.2f s (%zu points, %zu farther than 1 m)\n",
+          name.c_str(), t1 - t0, t2 - t1, acc.size(), acc_far, t3 - t2, t4 - t3, comp.size(),
+          comp_far);
+      std::fflush(stdout);
+      continue;
+    }
     std::vector<double> times;
     am::eval::ModelMetrics m;
     for (int r = 0; r < repeats; ++r) {

@@ -30,6 +30,8 @@ bool EvalConfig::isValid(std::string* why) const {
     err << "crop_margin_m must be finite and ground_band_m >= 0";
   else if (num_threads < 1 || num_threads > 64)
     err << "num_threads must be in [1, 64]";
+  else if (!(progress_interval_s > 0.0 && std::isfinite(progress_interval_s)))
+    err << "progress_interval_s must be > 0";
   if (err.tellp() == 0) return true;
   if (why != nullptr) *why = err.str();
   return false;
@@ -93,8 +95,17 @@ bool evaluateModel(const common::PlyData& model, const common::PlyData& gt_mesh,
     for (double& x : d) x = std::min(x, config.max_distance_m);
     return d;
   };
+  auto reporter = [&](const std::string& part) {
+    SurfaceDistance::Progress report;
+    if (config.progress)
+      report = [&config, part](std::size_t done, std::size_t total) {
+        config.progress(part, done, total);
+      };
+    return report;
+  };
   std::vector<double> acc =
-      capped(to_truth.distances(model_points, config.max_distance_m, config.num_threads));
+      capped(to_truth.distances(model_points, config.max_distance_m, config.num_threads,
+                                reporter("accuracy"), config.progress_interval_s));
   std::size_t cropped = 0;
   if (config.crop_margin_m >= 0.0) {
     Eigen::AlignedBox3f box;
@@ -121,7 +132,8 @@ bool evaluateModel(const common::PlyData& model, const common::PlyData& gt_mesh,
   if (acc.empty())
     return fail("no model point is on the target (all cropped as outside or ground)");
   const std::vector<double> comp =
-      capped(to_model.distances(gt_points.positions, config.max_distance_m, config.num_threads));
+      capped(to_model.distances(gt_points.positions, config.max_distance_m, config.num_threads,
+                                reporter("completeness"), config.progress_interval_s));
 
   ModelMetrics m;
   m.model_points = acc.size();

@@ -5,6 +5,8 @@
 /// precision / recall / F-score per threshold of Tanks and Temples (Knapitsch et al. 2017).
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,7 +17,9 @@ namespace eval {
 
 struct EvalConfig {
   std::vector<double> thresholds_m{0.05, 0.10, 0.15};  ///< completeness thresholds (paper)
-  double cell_m = 0.2;                                 ///< grid cell of the distance queries
+  /// Not used any more (the distance queries search a bounding-volume hierarchy, which needs
+  /// no cell size); kept so that callers that set it compile.
+  double cell_m = 0.2;
   double max_distance_m = 10.0;  ///< distances are searched up to this; farther = this value
   /// > 0: a model mesh is sampled by area at this spacing for the accuracy (its vertices
   /// are used as they are when 0 or when the model has no triangles).
@@ -28,6 +32,11 @@ struct EvalConfig {
   /// crop_margin_m < 0: no cropping.
   double crop_margin_m = 2.0;
   double ground_band_m = 0.15;
+  /// If set, called from the calling thread about every progress_interval_s while the
+  /// distances are searched, and at the end of each part: the part ("accuracy": model points
+  /// to the truth, "completeness": truth samples to the model), points done, of total.
+  std::function<void(const std::string& part, std::size_t done, std::size_t total)> progress;
+  double progress_interval_s = 5.0;
   bool isValid(std::string* why = nullptr) const;
 };
 
