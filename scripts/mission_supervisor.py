@@ -343,11 +343,18 @@ def main():
         log("\n".join(l for l in (r.stdout + r.stderr).splitlines()
                       if not l.startswith("Vertex pair")))
         model = mesh_ply if r.returncode == 0 else surfel_ply
-        r = subprocess.run([os.path.join(BIN, "eval_model"), model, gt_dir, "--json",
-                            os.path.join(out, "metrics_model.json")],
-                           capture_output=True, text=True)
-        log((r.stdout + r.stderr).strip().splitlines()[-1] if (r.stdout + r.stderr).strip() else "eval_model: no output")
-        if r.returncode == 0:
+        # eval_model's progress lines (stderr, every 30 s) go to the log as they come; its
+        # last stdout line is the metrics.
+        ev = subprocess.Popen([os.path.join(BIN, "eval_model"), model, gt_dir, "--json",
+                               os.path.join(out, "metrics_model.json"), "--progress", "30"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for line in ev.stderr:
+            if line.strip():
+                log(line.rstrip())
+        ev_out = ev.stdout.read().strip()
+        ev.wait()
+        log(ev_out.splitlines()[-1] if ev_out else "eval_model: no output")
+        if ev.returncode == 0:
             with open(os.path.join(out, "metrics_model.json")) as f:
                 result["model"] = json.load(f)
             result["model"]["evaluated"] = os.path.basename(model)

@@ -92,10 +92,18 @@ void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::
   nodes_.clear();
   const std::size_t n = lo.size();
   if (n == 0) return;
-  std::vector<Eigen::Vector3d> centre(n);
-  for (std::size_t i = 0; i < n; ++i) centre[i] = 0.5 * (lo[i] + hi[i]);
-  std::vector<std::uint32_t> order(n);
-  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+  // The primitives' boxes, centres and indices side by side, partitioned in place.
+  struct Prim {
+    Eigen::Vector3d lo, hi, centre;
+    std::uint32_t index;
+  };
+  std::vector<Prim> prims(n);
+  for (std::size_t i = 0; i < n; ++i)
+    prims[i] = {lo[i], hi[i], 0.5 * (lo[i] + hi[i]), static_cast<std::uint32_t>(i)};
+  lo.clear();
+  lo.shrink_to_fit();
+  hi.clear();
+  hi.shrink_to_fit();
   nodes_.reserve(2 * (n / 2 + 1));
 
   struct Task {
@@ -107,104 +115,111 @@ void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::
   std::vector<Task> tasks{{0u, static_cast<std::uint32_t>(n), 0, -1, false}};
   struct Bin {
     Eigen::Vector3d lo, hi;
-    std::uint32_t count = 0;
+    std::uint32_t count;
   };
   const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d empty_lo = Eigen::Vector3d::Constant(inf), empty_hi = -empty_lo;
   while (!tasks.empty()) {
     const Task task = tasks.back();
     tasks.pop_back();
     const auto index = static_cast<std::uint32_t>(nodes_.size());
     if (task.second) nodes_[static_cast<std::size_t>(task.parent)].first = index;
     Node node;
-    node.lo.setConstant(inf);
-    node.hi.setConstant(-inf);
-    Eigen::Vector3d c_lo = node.lo, c_hi = node.hi;
+    node.lo = empty_lo;
+    node.hi = empty_hi;
+    Eigen::Vector3d c_lo = empty_lo, c_hi = empty_hi;
     for (std::uint32_t k = task.begin; k < task.end; ++k) {
-      const std::uint32_t i = order[k];
-      node.lo = node.lo.cwiseMin(lo[i]);
-      node.hi = node.hi.cwiseMax(hi[i]);
-      c_lo = c_lo.cwiseMin(centre[i]);
-      c_hi = c_hi.cwiseMax(centre[i]);
+      const Prim& q = prims[k];
+      node.lo = node.lo.cwiseMin(q.lo);
+      node.hi = node.hi.cwiseMax(q.hi);
+      c_lo = c_lo.cwiseMin(q.centre);
+      c_hi = c_hi.cwiseMax(q.centre);
     }
     const std::uint32_t count = task.end - task.begin;
-    auto makeLeaf = [&]() {
+    if (count <= 2) {
       node.first = task.begin;
       node.count = count;
       nodes_.push_back(node);
-    };
-    if (count <= 2) {
-      makeLeaf();
       continue;
     }
-    // Binned surface area heuristic over the centroids, on every axis.
+    // Binned surface area heuristic over the centroids, all three axes in one pass.
     const double node_area = halfArea(node.lo, node.hi);
     double best_cost = inf;
     int best_axis = -1, best_split = 0;
-    for (int axis = 0; axis < 3 && task.depth < kSahDepth; ++axis) {
+    Eigen::Vector3d scale = Eigen::Vector3d::Zero();
+    for (int axis = 0; axis < 3; ++axis) {
       const double extent = c_hi[axis] - c_lo[axis];
-      if (!(extent > 0.0)) continue;
-      const double scale = kBins / extent;
-      std::array<Bin, kBins> bins;
-      for (Bin& b : bins) {
-        b.lo.setConstant(inf);
-        b.hi.setConstant(-inf);
-      }
+      if (extent > 0.0) scale[axis] = kBins / extent;
+    }
+    auto binOf = [&](const Prim& q, int axis) {
+      return std::min(kBins - 1, static_cast<int>((q.centre[axis] - c_lo[axis]) * scale[axis]));
+    };
+    if (task.depth < kSahDepth && scale.maxCoeff() > 0.0) {
+      std::array<std::array<Bin, kBins>, 3> bins;
+      for (auto& axis_bins : bins)
+        for (Bin& bin : axis_bins) bin = {empty_lo, empty_hi, 0u};
       for (std::uint32_t k = task.begin; k < task.end; ++k) {
-        const std::uint32_t i = order[k];
-        const int b = std::min(kBins - 1, static_cast<int>((centre[i][axis] - c_lo[axis]) * scale));
-        bins[b].lo = bins[b].lo.cwiseMin(lo[i]);
-        bins[b].hi = bins[b].hi.cwiseMax(hi[i]);
-        ++bins[b].count;
+        const Prim& q = prims[k];
+        for (int axis = 0; axis < 3; ++axis) {
+          Bin& bin = bins[axis][binOf(q, axis)];
+          bin.lo = bin.lo.cwiseMin(q.lo);
+          bin.hi = bin.hi.cwiseMax(q.hi);
+          ++bin.count;
+        }
       }
-      // right_cost[s]: area x count of bins s..kBins-1.
-      std::array<double, kBins> right_cost{};
-      Eigen::Vector3d r_lo = Eigen::Vector3d::Constant(inf), r_hi = -r_lo;
-      std::uint32_t r_count = 0;
-      for (int b = kBins - 1; b > 0; --b) {
-        r_lo = r_lo.cwiseMin(bins[b].lo);
-        r_hi = r_hi.cwiseMax(bins[b].hi);
-        r_count += bins[b].count;
-        right_cost[b] = r_count > 0 ? halfArea(r_lo, r_hi) * r_count : 0.0;
-      }
-      Eigen::Vector3d l_lo = Eigen::Vector3d::Constant(inf), l_hi = -l_lo;
-      std::uint32_t l_count = 0;
-      for (int s = 1; s < kBins; ++s) {
-        l_lo = l_lo.cwiseMin(bins[s - 1].lo);
-        l_hi = l_hi.cwiseMax(bins[s - 1].hi);
-        l_count += bins[s - 1].count;
-        if (l_count == 0 || l_count == count) continue;
-        const double cost = halfArea(l_lo, l_hi) * l_count + right_cost[s];
-        if (cost < best_cost) {
-          best_cost = cost;
-          best_axis = axis;
-          best_split = s;
+      for (int axis = 0; axis < 3; ++axis) {
+        if (!(scale[axis] > 0.0)) continue;
+        const std::array<Bin, kBins>& axis_bins = bins[axis];
+        // right_cost[s]: area x count of bins s..kBins-1.
+        std::array<double, kBins> right_cost{};
+        Eigen::Vector3d r_lo = empty_lo, r_hi = empty_hi;
+        std::uint32_t r_count = 0;
+        for (int b = kBins - 1; b > 0; --b) {
+          r_lo = r_lo.cwiseMin(axis_bins[b].lo);
+          r_hi = r_hi.cwiseMax(axis_bins[b].hi);
+          r_count += axis_bins[b].count;
+          right_cost[b] = r_count > 0 ? halfArea(r_lo, r_hi) * r_count : 0.0;
+        }
+        Eigen::Vector3d l_lo = empty_lo, l_hi = empty_hi;
+        std::uint32_t l_count = 0;
+        for (int split = 1; split < kBins; ++split) {
+          l_lo = l_lo.cwiseMin(axis_bins[split - 1].lo);
+          l_hi = l_hi.cwiseMax(axis_bins[split - 1].hi);
+          l_count += axis_bins[split - 1].count;
+          if (l_count == 0 || l_count == count) continue;
+          const double cost = halfArea(l_lo, l_hi) * l_count + right_cost[split];
+          if (cost < best_cost) {
+            best_cost = cost;
+            best_axis = axis;
+            best_split = split;
+          }
         }
       }
     }
-    // Leaf when splitting does not pay (traversal cost: one primitive test per node area).
+    // A leaf when splitting does not pay (one primitive test costs one node visit).
     if (count <= kMaxLeaf && task.depth < kSahDepth &&
         (best_axis < 0 || node_area + best_cost >= node_area * count)) {
-      makeLeaf();
+      node.first = task.begin;
+      node.count = count;
+      nodes_.push_back(node);
       continue;
     }
     std::uint32_t mid = task.begin;
     if (best_axis >= 0) {
-      const double scale = kBins / (c_hi[best_axis] - c_lo[best_axis]);
-      const auto it = std::partition(
-          order.begin() + task.begin, order.begin() + task.end, [&](std::uint32_t i) {
-            return std::min(kBins - 1, static_cast<int>((centre[i][best_axis] - c_lo[best_axis]) *
-                                                        scale)) < best_split;
-          });
-      mid = static_cast<std::uint32_t>(it - order.begin());
+      const auto it =
+          std::partition(prims.begin() + task.begin, prims.begin() + task.end,
+                         [&](const Prim& q) { return binOf(q, best_axis) < best_split; });
+      mid = static_cast<std::uint32_t>(it - prims.begin());
     }
     if (mid == task.begin || mid == task.end) {
-      // All centroids in one bin or at one point: halves by index along the longest axis.
+      // Deep, or all centroids in one bin or at one point: halves at the median of the
+      // longest axis.
       int axis = 0;
       (c_hi - c_lo).maxCoeff(&axis);
       mid = task.begin + count / 2;
       std::nth_element(
-          order.begin() + task.begin, order.begin() + mid, order.begin() + task.end,
-          [&](std::uint32_t a, std::uint32_t b) { return centre[a][axis] < centre[b][axis]; });
+          prims.begin() + task.begin, prims.begin() + mid, prims.begin() + task.end,
+          [axis](const Prim& x, const Prim& y) { return x.centre[axis] < y.centre[axis]; });
     }
     node.count = 0;
     nodes_.push_back(node);
@@ -214,11 +229,11 @@ void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::
   // The primitives in leaf order.
   if (is_mesh_) {
     std::vector<Triangle> sorted(n);
-    for (std::size_t k = 0; k < n; ++k) sorted[k] = triangles_[order[k]];
+    for (std::size_t k = 0; k < n; ++k) sorted[k] = triangles_[prims[k].index];
     triangles_.swap(sorted);
   } else {
     std::vector<Eigen::Vector3d> sorted(n);
-    for (std::size_t k = 0; k < n; ++k) sorted[k] = points_[order[k]];
+    for (std::size_t k = 0; k < n; ++k) sorted[k] = points_[prims[k].index];
     points_.swap(sorted);
   }
 }

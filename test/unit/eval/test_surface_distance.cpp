@@ -54,7 +54,7 @@ TEST(ClosestPointOnTriangle, FaceEdgeVertexAndDegenerateCases) {
   EXPECT_TRUE(closestPointOnTriangle({3, 3, 3}, a, a, a).isApprox(a));
 }
 
-TEST(SurfaceDistance, GridSearchEqualsBruteForceForMeshesAndPoints) {
+TEST(SurfaceDistance, SearchEqualsBruteForceForMeshesAndPoints) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(-3.f, 3.f), small(-0.4f, 0.4f);
   std::vector<Eigen::Vector3f> positions;
