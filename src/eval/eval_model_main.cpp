@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
         last_part = part;
         part_start = now;
       }
+      if (done == 0 && total > 0) return;  // the start of a part
       const double part_s = std::chrono::duration<double>(now - part_start).count();
       const double all_s = std::chrono::duration<double>(now - start).count();
       char line[200];

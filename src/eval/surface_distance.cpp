@@ -385,7 +385,8 @@ std::vector<double> SurfaceDistance::distances(const std::vector<Eigen::Vector3f
     for (int k = 1; k < n; ++k) threads.emplace_back(work);
     work();
   } else {
-    // The calling thread reports while n workers search.
+    // The calling thread reports (from 0) while n workers search.
+    progress(0, total);
     for (int k = 0; k < n; ++k) threads.emplace_back(work);
     const auto interval = std::chrono::duration<double>(std::max(0.05, progress_interval_s));
     std::unique_lock<std::mutex> lock(mutex);

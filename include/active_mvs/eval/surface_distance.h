@@ -46,7 +46,7 @@ class SurfaceDistance {
                   double max_m = std::numeric_limits<double>::infinity()) const;
 
   /// distance() for many points, on num_threads threads. progress (if set) is called from
-  /// the calling thread about every progress_interval_s seconds, and once at the end.
+  /// the calling thread at the start, about every progress_interval_s seconds, and at the end.
   std::vector<double> distances(const std::vector<Eigen::Vector3f>& points_W, double max_m,
                                 int num_threads = 2, const Progress& progress = Progress(),
                                 double progress_interval_s = 5.0) const;
