@@ -25,7 +25,8 @@ Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
 /// than the best primitive so far (or than max_m). A query costs about the logarithm of the
 /// primitive count near the surface, and stays cheap far from it, whatever the size of the
 /// triangles. The distance is the minimum over all primitives of |closestPointOnTriangle(p,
-/// ...) - p| (or |point - p|), bit for bit the brute-force value.
+/// ...) - p| (or |point - p|), bit for bit the brute-force value: boxes within 1 um of the
+/// best distance are still searched, which covers the rounding of box and triangle distances.
 class SurfaceDistance {
  public:
   /// Called now and then by distances(): points done, of total.
@@ -57,7 +58,7 @@ class SurfaceDistance {
   std::size_t nodeCount() const { return nodes_.size(); }
 
  private:
-  /// A node: its box; an inner node's children are this + 1 and `second`, a leaf holds
+  /// A node: its box; an inner node's children are this + 1 and `first`, a leaf holds
   /// primitives [first, first + count) of the reordered arrays.
   struct Node {
     Eigen::Vector3d lo, hi;
