@@ -25,8 +25,8 @@ ours:
     radius_m: 0.7          # rotor tips 0.32 m (URDF) + 0.38 m (about two 0.2 m voxels) for tracking error
     min_altitude_m: 1.0    # above the box floor (the ground)
   sampling:                # views of a frontier cluster (PAPER.md V.A, GlobalSampling)
-    min_distance_m: 2.5    # horizontal distance to the cluster centroid
-    max_distance_m: 9.0    # half the sensing range: frontiers are cleared well inside it
+    min_distance_m: 3.0    # horizontal distance to the cluster centroid
+    max_distance_m: 14.0   # the sensing range (20 m) less the cluster's extent and a margin
     height_spread_m: 3.0   # +- around the centroid's height
     cone_half_angle_deg: 70.0  # most candidates on the side the frontier faces away from
     cone_share: 0.75
@@ -46,16 +46,21 @@ ours:
     max_yaw_rate_rad_s: 0.25
   cluster_extent_m: 8.0    # frontier clusters for planning: no wider than this (the volumetric
                            # node draws 4 m ones); 8 m is what one view at 9 m covers
-  min_cluster_voxels: 15   # smaller frontier clusters are ignored (0.6 m^2 of frontier)
+  min_cluster_voxels: 30   # smaller frontier clusters are ignored (1.2 m^2 of frontier)
   gtsp_time_s: 0.05        # GTSP budget per global step
   max_path_attempts: 4     # tour views tried in order for a collision-free path
   visit_radius_m: 2.0      # a region reached max_visits times and still frontier is given up
   max_visits: 2
+  max_observations: 3      # a frontier voxel in view from 3 distinct configurations and still
+                           # frontier is exhausted (MVS gives no depth on the sky)
+  observe_min_move_m: 1.0  # configurations count as distinct this far apart ...
+  observe_min_turn_deg: 30.0  # ... or turned this much
   theta_time_s: 10.0       # re-plan the path to q_NBV after this much flight (PAPER.md theta_time)
   reach_tolerance_m: 0.6
   reach_tolerance_yaw_deg: 20.0
   seen_share: 0.3          # the target cluster counts as seen below this share still frontier
   seed: 1
+  num_threads: 2           # view sampling (the views do not depend on it)
   loop_period_s: 0.5       # sim s between checks of the loop
   map_period_s: 1.0        # decode octomap/binary at most this often (sim s)
   initial_turn_steps: 4    # a full turn on the spot first (0: none)

@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "active_mvs/planning/gtsp.h"
 
@@ -81,6 +82,14 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
     err << "reach_tolerance_yaw must be in (0, 180] degrees";
   else if (!(seen_share >= 0.0 && seen_share < 1.0))
     err << "seen_share must be in [0, 1)";
+  else if (max_observations < 0)
+    err << "max_observations must be >= 0";
+  else if (!(observe_min_move_m >= 0.0 && std::isfinite(observe_min_move_m)))
+    err << "observe_min_move_m must be >= 0";
+  else if (!(observe_min_turn_rad >= 0.0 && observe_min_turn_rad <= M_PI))
+    err << "observe_min_turn must be in [0, 180] degrees";
+  else if (num_threads < 1 || num_threads > 64)
+    err << "num_threads must be in [1, 64]";
   if (err.tellp() == 0) return true;
   if (why != nullptr) *why = err.str();
   return false;
@@ -111,6 +120,49 @@ double ExplorationPlanner::frontierShare(const volumetric::VolumetricMap& map,
     }
   }
   return static_cast<double>(still) / static_cast<double>(voxels_W.size());
+}
+
+std::uint64_t ExplorationPlanner::voxelKey(const volumetric::VolumetricMap& map,
+                                           const Eigen::Vector3d& p_W) const {
+  const double inv = 1.0 / map.config().resolution_m;
+  // 21 bits per axis: +-1 M voxels (+-200 km at 0.2 m), far beyond any box.
+  auto axis = [inv](double v) {
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + (1 << 20)) &
+           0x1fffffULL;
+  };
+  return (axis(p_W.x()) << 42) | (axis(p_W.y()) << 21) | axis(p_W.z());
+}
+
+bool ExplorationPlanner::exhausted(const volumetric::VolumetricMap& map,
+                                   const Eigen::Vector3d& p_W) const {
+  if (config_.max_observations <= 0) return false;
+  const auto it = observations_.find(voxelKey(map, p_W));
+  return it != observations_.end() && it->second >= config_.max_observations;
+}
+
+std::size_t ExplorationPlanner::exhaustedVoxels() const {
+  if (config_.max_observations <= 0) return 0;
+  return static_cast<std::size_t>(
+      std::count_if(observations_.begin(), observations_.end(),
+                    [this](const auto& kv) { return kv.second >= config_.max_observations; }));
+}
+
+std::size_t ExplorationPlanner::observe(const volumetric::VolumetricMap& map, const ViewPose& q) {
+  if (config_.max_observations <= 0 || !q.p_W.allFinite() || !std::isfinite(q.yaw_rad)) return 0;
+  if (have_observer_ && (q.p_W - last_observer_.p_W).norm() < config_.observe_min_move_m &&
+      std::abs(angleDifference(q.yaw_rad, last_observer_.yaw_rad)) < config_.observe_min_turn_rad)
+    return 0;
+  have_observer_ = true;
+  last_observer_ = q;
+  const ViewCamera& camera = config_.sampling.camera;
+  std::size_t counted = 0;
+  for (const Eigen::Vector3d& v : map.frontierVoxels()) {
+    if (!camera.inFrustum(q, v)) continue;
+    if (!map.isSegmentFree(q.p_W, v, /*unknown_blocks=*/true)) continue;
+    ++observations_[voxelKey(map, v)];
+    ++counted;
+  }
+  return counted;
 }
 
 bool ExplorationPlanner::givenUp(const Eigen::Vector3d& centroid_W) const {
@@ -160,6 +212,22 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   std::vector<volumetric::FrontierCluster> all = map.frontierClusters();
   plan.clusters_total = all.size();
   for (auto& c : all) {
+    if (config_.max_observations > 0) {
+      // Exhausted voxels no longer count; the cluster keeps the rest.
+      std::vector<Eigen::Vector3d> kept;
+      kept.reserve(c.voxels_W.size());
+      for (const Eigen::Vector3d& v : c.voxels_W)
+        if (!exhausted(map, v)) kept.push_back(v);
+      if (kept.size() != c.voxels_W.size()) {
+        plan.voxels_exhausted += c.voxels_W.size() - kept.size();
+        c.voxels_W = std::move(kept);
+        if (!c.voxels_W.empty()) {
+          Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+          for (const Eigen::Vector3d& v : c.voxels_W) sum += v;
+          c.centroid_W = sum / static_cast<double>(c.voxels_W.size());
+        }
+      }
+    }
     if (c.voxels_W.size() < config_.min_cluster_voxels) continue;
     if (givenUp(c.centroid_W)) {
       ++plan.clusters_given_up;
@@ -177,18 +245,30 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   if (plan.clusters.empty()) {
     std::ostringstream m;
     m << "no frontier cluster left (" << plan.clusters_total << " in the map, "
-      << plan.clusters_given_up << " given up)";
+      << plan.clusters_given_up << " given up, " << plan.voxels_exhausted
+      << " frontier voxels exhausted)";
     return finish(GlobalPlanStatus::kNoFrontier, m.str());
   }
   // Line 2: views per cluster.
   t = std::chrono::steady_clock::now();
   plan.views.resize(plan.clusters.size());
-  std::vector<int> with_views;
-  for (std::size_t i = 0; i < plan.clusters.size(); ++i) {
-    plan.views[i] =
-        sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
-    if (!plan.views[i].empty()) with_views.push_back(static_cast<int>(i));
+  {
+    // Cluster i on thread i % n, each with its own seed: the same views for any n.
+    const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(config_.num_threads),
+                                                std::max<std::size_t>(1, plan.clusters.size()));
+    auto work = [&](std::size_t first) {
+      for (std::size_t i = first; i < plan.clusters.size(); i += n)
+        plan.views[i] =
+            sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
+    };
+    std::vector<std::thread> threads;
+    for (std::size_t t = 1; t < n; ++t) threads.emplace_back(work, t);
+    work(0);
+    for (std::thread& th : threads) th.join();
   }
+  std::vector<int> with_views;
+  for (std::size_t i = 0; i < plan.clusters.size(); ++i)
+    if (!plan.views[i].empty()) with_views.push_back(static_cast<int>(i));
   plan.timing.sampling_s = secondsSince(t);
   if (with_views.empty()) {
     std::ostringstream m;

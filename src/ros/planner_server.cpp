@@ -193,10 +193,14 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
     ros_params::read(p, "ours/visit_radius_m", &e.visit_radius_m);
     ros_params::read(p, "ours/max_visits", &e.max_visits);
+    ros_params::read(p, "ours/max_observations", &e.max_observations);
+    ros_params::read(p, "ours/observe_min_move_m", &e.observe_min_move_m);
+    ros_params::readAngleDeg(p, "ours/observe_min_turn_deg", &e.observe_min_turn_rad);
     ros_params::read(p, "ours/theta_time_s", &e.theta_time_s);
     ros_params::read(p, "ours/reach_tolerance_m", &e.reach_tolerance_m);
     ros_params::readAngleDeg(p, "ours/reach_tolerance_yaw_deg", &e.reach_tolerance_yaw_rad);
     ros_params::read(p, "ours/seen_share", &e.seen_share);
+    ros_params::read(p, "ours/num_threads", &e.num_threads);
     int seed = static_cast<int>(e.seed);
     ros_params::read(p, "ours/seed", &seed);
     e.seed = static_cast<std::uint64_t>(seed);
@@ -349,6 +353,7 @@ bool PlannerServer::updateMap() {
   } else {
     map_ready_ = true;
     map_decoded_at_ = now;
+    map_fresh_ = true;
   }
   pending_map_.reset();
   return map_ready_;
@@ -380,8 +385,8 @@ void PlannerServer::finish(const std::string& why) {
   done_stamp_ = last_stamp_;
   std::ostringstream m;
   m << why << "; explored " << map_->exploredFraction() << " of the box, " << global_steps_
-    << " global steps, " << path_replans_ << " path re-plans, "
-    << explorer_->regionsGivenUp() << " regions given up";
+    << " global steps, " << path_replans_ << " path re-plans, " << explorer_->exhaustedVoxels()
+    << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up";
   if (config_.return_home) {
     std::vector<Eigen::Vector3d> path;
     std::string reason;
@@ -431,6 +436,11 @@ void PlannerServer::runLoop() {
     return;
   }
   const planning::ViewPose q{last_p_W_, last_yaw_rad_};
+  if (map_fresh_) {
+    // Frontier voxels in view that a few distinct looks did not clear stop counting.
+    explorer_->observe(*map_, q);
+    map_fresh_ = false;
+  }
   if (!config_.map.bbox.contains(q.p_W)) {
     hover();
     setState(PlannerState::kExploring, "the vehicle is outside the exploration box: hovering");

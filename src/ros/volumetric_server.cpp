@@ -9,8 +9,8 @@
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
-#include <visualization_msgs/MarkerArray.h>
 #include <std_msgs/UInt32.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"

@@ -702,25 +702,23 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
   for (std::size_t i = 0; i < m.grid.size(); ++i) {
     if (m.grid[i] & kFrontierBit) fr.push_back(i);
   }
-  std::unordered_map<std::size_t, std::size_t> pos;
-  pos.reserve(fr.size() * 2);
-  for (std::size_t j = 0; j < fr.size(); ++j) pos.emplace(fr[j], j);
-  std::vector<bool> assigned(fr.size(), false);
+  // Assigned frontier voxels, by grid index (a bit per box voxel: 2 MB for the church box,
+  // cheaper than hashing every neighbour lookup).
+  std::vector<bool> assigned(m.grid.size(), false);
   const double radius = 0.5 * m.config.max_cluster_extent_m;
   const double r2 = radius * radius;
   std::vector<FrontierCluster> clusters;
   std::vector<std::size_t> queue;
   for (std::size_t s = 0; s < fr.size(); ++s) {
-    if (assigned[s]) continue;
+    if (assigned[fr[s]]) continue;
     const Key seed_k = m.gridKey(fr[s]);
     const Eigen::Vector3d seed = m.centre(seed_k);
-    queue.assign(1, s);
-    assigned[s] = true;
+    queue.assign(1, fr[s]);
+    assigned[fr[s]] = true;
     FrontierCluster c;
     Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
     for (std::size_t q = 0; q < queue.size(); ++q) {
-      const std::size_t j = queue[q];
-      const Key k = m.gridKey(fr[j]);
+      const Key k = m.gridKey(queue[q]);
       const Eigen::Vector3d p = m.centre(k);
       c.voxels_W.push_back(p);
       c.extent_m = std::max(c.extent_m, (p - seed).norm());
@@ -741,12 +739,10 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
             const Key nk = k + Key(dx, dy, dz);
             if ((dx == 0 && dy == 0 && dz == 0) || !m.inGrid(nk)) continue;
             const std::size_t gi = m.gridIndex(nk);
-            if (!(m.grid[gi] & kFrontierBit)) continue;
-            const std::size_t nj = pos.at(gi);
-            if (assigned[nj]) continue;
+            if (!(m.grid[gi] & kFrontierBit) || assigned[gi]) continue;
             if ((m.centre(nk) - seed).squaredNorm() > r2) continue;
-            assigned[nj] = true;
-            queue.push_back(nj);
+            assigned[gi] = true;
+            queue.push_back(gi);
           }
         }
       }

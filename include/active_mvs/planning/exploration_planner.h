@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -56,6 +57,7 @@ struct GlobalPlan {
   std::vector<ViewPose> waypoints;                    ///< path_W sampled, with yaw
   std::size_t clusters_total = 0;                     ///< from the map
   std::size_t clusters_given_up = 0;                  ///< ignored: visited too often
+  std::size_t voxels_exhausted = 0;                   ///< frontier voxels dropped as unclearable
   double tour_time_s = 0.0;                           ///< GTSP cost of the tour
   struct Timing {
     double clusters_s = 0.0, sampling_s = 0.0, gtsp_s = 0.0, path_s = 0.0, total_s = 0.0;
@@ -68,7 +70,7 @@ class ExplorationPlanner {
     ViewSampler::Config sampling;
     PathPlanner::Config paths;
     MotionLimits motion;
-    std::size_t min_cluster_voxels = 15;  ///< smaller clusters are ignored (noise)
+    std::size_t min_cluster_voxels = 30;  ///< smaller clusters are ignored (noise)
     double gtsp_time_s = 0.05;            ///< GTSP budget per global step
     int max_path_attempts = 4;            ///< tour views tried in order for a path
     /// A region is given up on after max_visits arrivals at views of clusters whose
@@ -76,6 +78,14 @@ class ExplorationPlanner {
     /// (a frontier that the sensor cannot clear: sky seen by MVS, a gap under an eave).
     double visit_radius_m = 2.0;
     int max_visits = 2;
+    /// A frontier voxel that was in view (frustum, range, clear line of sight) from
+    /// max_observations distinct configurations and is still frontier is exhausted: the
+    /// sensor cannot clear it (the sky in MVS depth maps, which have no depth there) and it
+    /// no longer counts. Configurations count as distinct when observe_min_move_m or
+    /// observe_min_turn_rad apart. 0 turns this off.
+    int max_observations = 3;
+    double observe_min_move_m = 1.0;
+    double observe_min_turn_rad = 0.5;
     /// The loop: re-plan the path to q_NBV after theta_time_s of flight (PAPER.md's
     /// theta_time); q_NBV counts as reached within reach_tolerance_m and
     /// reach_tolerance_yaw_rad; its cluster counts as seen when less than seen_share of
@@ -85,6 +95,9 @@ class ExplorationPlanner {
     double reach_tolerance_yaw_rad = 0.35;
     double seen_share = 0.3;
     std::uint64_t seed = 1;
+    /// Threads for the view sampling (clusters are independent; the result does not
+    /// depend on the count).
+    int num_threads = 2;
     bool isValid(std::string* why) const;
   };
 
@@ -106,6 +119,14 @@ class ExplorationPlanner {
   /// What the loop should do now (kNone: keep flying the current path).
   ReplanReason check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
                      double now_s) const;
+
+  /// Counts one observation of every frontier voxel in view from q (the camera there, with
+  /// a clear line of sight), if q is distinct enough from the last observing configuration.
+  /// Returns the number of voxels counted (0 when skipped).
+  std::size_t observe(const volumetric::VolumetricMap& map, const ViewPose& q);
+  /// Frontier voxels exhausted so far (observed max_observations times, still frontier when
+  /// last seen).
+  std::size_t exhaustedVoxels() const;
 
   /// Records that q_NBV was reached (its region counts one visit) and drops the plan.
   void noteReached();
@@ -138,6 +159,12 @@ class ExplorationPlanner {
     int visits = 0;
   };
   std::vector<Region> regions_;
+  /// Observations per frontier voxel (key: voxel indices packed), and the last observer.
+  std::unordered_map<std::uint64_t, int> observations_;
+  bool have_observer_ = false;
+  ViewPose last_observer_;
+  std::uint64_t voxelKey(const volumetric::VolumetricMap& map, const Eigen::Vector3d& p_W) const;
+  bool exhausted(const volumetric::VolumetricMap& map, const Eigen::Vector3d& p_W) const;
 };
 
 }  // namespace planning

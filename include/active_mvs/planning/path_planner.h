@@ -28,7 +28,7 @@ class PathPlanner {
     /// looked there is unknown, not occupied; and a vehicle that drifted closer to a surface
     /// than the clearance must still be able to leave).
     double start_relax_radius_m = 2.5;
-    double vehicle_radius_m = 0.4;  ///< rotor tips 0.32 m (URDF) plus a little
+    double vehicle_radius_m = 0.4;    ///< rotor tips 0.32 m (URDF) plus a little
     double check_step_m = 0.2;        ///< spacing of the collision checks along a segment
     double planning_time_s = 0.08;    ///< RRT-Connect budget per query
     double simplify_time_s = 0.02;    ///< shortcutting budget

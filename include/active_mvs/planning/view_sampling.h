@@ -67,8 +67,8 @@ class ViewSampler {
     /// Candidate positions: at a horizontal distance in [min, max] from the cluster centroid,
     /// on the side the frontier faces away from (its normal points into the unknown), at a
     /// height within +- height_spread_m of the centroid's.
-    double min_distance_m = 2.5;
-    double max_distance_m = 9.0;
+    double min_distance_m = 3.0;
+    double max_distance_m = 14.0;
     double height_spread_m = 3.0;
     /// Half-angle of the cone around the direction opposite to the cluster normal from
     /// which most candidates come; the rest come from all around.

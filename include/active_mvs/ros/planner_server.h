@@ -118,6 +118,7 @@ class PlannerServer {
   OctomapConstPtr pending_map_;
   ros::Time map_decoded_at_;
   bool map_ready_ = false;
+  bool map_fresh_ = false;  ///< decoded since the last observation
   std::uint64_t rejected_maps_ = 0;
   Eigen::Vector3d start_p_W_ = Eigen::Vector3d::Zero();
   double start_yaw_rad_ = 0.0;

@@ -109,6 +109,20 @@ TEST_F(BlockFixture, TourStartsAtTheCurrentConfigurationAndPathIsFree) {
   EXPECT_EQ(planner.check(map, plan.q_nbv, 1.0), ReplanReason::kReached);
 }
 
+TEST_F(BlockFixture, ViewsDoNotDependOnTheThreadCount) {
+  ExplorationPlanner::Config one = config, two = config;
+  one.num_threads = 1;
+  two.num_threads = 2;
+  ExplorationPlanner a(one), b(two);
+  const GlobalPlan pa = a.planGlobal(map, start, 0.0), pb = b.planGlobal(map, start, 0.0);
+  ASSERT_EQ(pa.views.size(), pb.views.size());
+  for (std::size_t i = 0; i < pa.views.size(); ++i) {
+    ASSERT_EQ(pa.views[i].size(), pb.views[i].size());
+    for (std::size_t k = 0; k < pa.views[i].size(); ++k)
+      EXPECT_EQ(pa.views[i][k].q.p_W, pb.views[i][k].q.p_W);
+  }
+}
+
 TEST(PathPlanner, GoesAroundAWallAndNeverThroughUnknownSpace) {
   // A wall across x in [-3, 3] at y = 0, seen from both sides so that the space around its
   // ends is known free; a path from y = -3 to y = 3 must go around an end.
@@ -201,6 +215,49 @@ TEST_F(BlockFixture, LoopEndsWhenNoFrontierIsLeft) {
   for (int f = 0; f < 4; ++f) EXPECT_GT(faces[f], 20) << "face " << f;
   RecordProperty("steps", steps);
   RecordProperty("flown_m", static_cast<int>(flown));
+}
+
+// As with MVS depth maps: no depth on the sky, and no free ray for it, so the frontier toward
+// the sky can never be cleared. Observing it from distinct configurations exhausts it.
+TEST(ExplorationPlanner, FrontiersThatStayInViewAreExhausted) {
+  const BoxWorld world = test::blockWorld();
+  volumetric::VolumetricMap::Config mc = test::blockMapConfig();
+  mc.free_no_depth_range_m = 0.0;
+  volumetric::VolumetricMap map(mc);
+  ExplorationPlanner::Config config = smallConfig();
+  config.max_observations = 3;
+  ExplorationPlanner planner(config);
+  const Eigen::Vector3d p(0, -6, 1.5);
+  test::lookAround(world, config.sampling.camera, p, &map);
+  const std::size_t frontiers = map.numFrontiers();
+  ASSERT_GT(frontiers, 0u);
+  // Hovering in place counts once.
+  EXPECT_GT(planner.observe(map, {p, M_PI / 2}), 0u);
+  EXPECT_EQ(planner.observe(map, {p, M_PI / 2}), 0u);
+  EXPECT_EQ(planner.observe(map, {p + Eigen::Vector3d(0.3, 0, 0), M_PI / 2 + 0.1}), 0u);
+  EXPECT_EQ(planner.exhaustedVoxels(), 0u);
+  // Two more distinct looks (turned by 40 degrees each; nothing new is integrated, as when
+  // MVS gives no depth there): what stayed in view all three times is exhausted.
+  EXPECT_GT(planner.observe(map, {p, M_PI / 2 + 0.7}), 0u);
+  EXPECT_GT(planner.observe(map, {p, M_PI / 2 + 1.4}), 0u);
+  const std::size_t exhausted = planner.exhaustedVoxels();
+  EXPECT_GT(exhausted, 0u);
+  EXPECT_LT(exhausted, frontiers);
+  const GlobalPlan plan = planner.planGlobal(map, {p, M_PI / 2}, 0.0);
+  EXPECT_GT(plan.voxels_exhausted, 0u);
+  for (const auto& c : plan.clusters)
+    for (const auto& v : c.voxels_W) {
+      // No exhausted voxel is left in a cluster: the planner never aims at them again.
+      EXPECT_FALSE(config.sampling.camera.inFrustum({p, M_PI / 2}, v) &&
+                   config.sampling.camera.inFrustum({p, M_PI / 2 + 0.7}, v) &&
+                   config.sampling.camera.inFrustum({p, M_PI / 2 + 1.4}, v) &&
+                   map.isSegmentFree(p, v, true));
+    }
+  // Off: nothing is ever exhausted.
+  config.max_observations = 0;
+  ExplorationPlanner off(config);
+  EXPECT_EQ(off.observe(map, {p, 0.0}), 0u);
+  EXPECT_EQ(off.exhaustedVoxels(), 0u);
 }
 
 TEST(ExplorationPlanner, EmptyAndInvalidInputsEndCleanly) {
