@@ -280,7 +280,23 @@ def main():
         watcher = Watcher()
         last_print = 0.0
         limit = wall0 + 60.0 * args.timeout_min
+        # SIGINT (Ctrl-C) or SIGTERM ends the flight but not the mission: the model, the map
+        # and the metrics so far are still saved and evaluated, with the cause. A second
+        # signal aborts at once.
+        stop = {"signal": None}
+
+        def on_signal(signum, _frame):
+            if stop["signal"] is not None:
+                raise KeyboardInterrupt
+            stop["signal"] = signal.Signals(signum).name
+            log("%s: ending the flight, saving what was built (again to abort)" % stop["signal"])
+
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
         while time.time() < limit:
+            if stop["signal"] is not None:
+                end_reason = "interrupted by %s" % stop["signal"]
+                break
             if launch.poll() is not None:
                 end_reason = "roslaunch exited (%d): a required node died, see roslaunch.log" % launch.returncode
                 break
