@@ -63,6 +63,11 @@ ours:
   num_threads: 2           # view sampling (the views do not depend on it)
   loop_period_s: 0.5       # sim s between checks of the loop
   map_period_s: 1.0        # decode octomap/binary at most this often (sim s)
-  initial_turn_steps: 4    # a full turn on the spot first (0: none)
+  initial_turn_steps: 8     # the look-around first: waypoints once around a circle (0: none)
+  initial_circle_radius_m: 1.0  # ... of this radius, looking outward: MVS needs baselines,
+                                # a turn on the spot gives none (and within the 2.5 m around
+                                # the vehicle only occupied space blocks)
+  min_explored_fraction: 0.01   # "nothing left" below this known share of the box: look again
+  max_look_arounds: 3           # ... at most this often in all, then failed
   return_home: false       # when done: false hovers, true flies back to the start
   done_confirmations: 2    # consecutive "nothing left" steps before done

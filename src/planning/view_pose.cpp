@@ -46,6 +46,18 @@ double pathLength(const std::vector<Eigen::Vector3d>& path_W) {
   return l;
 }
 
+std::vector<ViewPose> lookAroundCircle(const Eigen::Vector3d& centre_W, double yaw_rad,
+                                       double radius_m, int steps) {
+  std::vector<ViewPose> out{{centre_W, yaw_rad}};
+  if (steps < 1) return out;
+  for (int k = 0; k <= steps; ++k) {
+    const double a = yaw_rad + 2.0 * M_PI * k / steps;  // outward direction = heading
+    out.push_back({centre_W + radius_m * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0), a});
+  }
+  out.push_back({centre_W, yaw_rad + 2.0 * M_PI});
+  return out;
+}
+
 double yawToward(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W, double fallback_rad) {
   const Eigen::Vector2d d = (to_W - from_W).head<2>();
   if (d.norm() < 1e-6) return fallback_rad;

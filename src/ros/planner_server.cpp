@@ -125,8 +125,14 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "ours/loop_period_s must be in (0, 60]";
   else if (!(map_period_s >= 0.0 && map_period_s <= 600.0))
     err << "ours/map_period_s must be in [0, 600]";
-  else if (initial_turn_steps < 0 || initial_turn_steps > 16)
-    err << "ours/initial_turn_steps must be in [0, 16]";
+  else if (initial_turn_steps < 0 || initial_turn_steps > 64)
+    err << "ours/initial_turn_steps must be in [0, 64]";
+  else if (!(initial_circle_radius_m >= 0.0 && initial_circle_radius_m <= 5.0))
+    err << "ours/initial_circle_radius_m must be in [0, 5]";
+  else if (!(min_explored_fraction >= 0.0 && min_explored_fraction < 1.0))
+    err << "ours/min_explored_fraction must be in [0, 1)";
+  else if (max_look_arounds < 1)
+    err << "ours/max_look_arounds must be >= 1";
   else if (done_confirmations < 1)
     err << "ours/done_confirmations must be >= 1";
   if (err.tellp() == 0) return true;
@@ -208,6 +214,9 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/loop_period_s", &c.loop_period_s);
     ros_params::read(p, "ours/map_period_s", &c.map_period_s);
     ros_params::read(p, "ours/initial_turn_steps", &c.initial_turn_steps);
+    ros_params::read(p, "ours/initial_circle_radius_m", &c.initial_circle_radius_m);
+    ros_params::read(p, "ours/min_explored_fraction", &c.min_explored_fraction);
+    ros_params::read(p, "ours/max_look_arounds", &c.max_look_arounds);
     ros_params::read(p, "ours/return_home", &c.return_home);
     ros_params::read(p, "ours/done_confirmations", &c.done_confirmations);
     // The volumetric node's map settings (mission.launch loads config/volumetric.yaml here).
@@ -403,6 +412,22 @@ void PlannerServer::finish(const std::string& why) {
   setState(PlannerState::kDone, m.str());
 }
 
+void PlannerServer::startLookAround(const ros::Time& now, const std::string& why) {
+  ++look_arounds_;
+  const std::vector<planning::ViewPose> circle = planning::lookAroundCircle(
+      last_p_W_, last_yaw_rad_, config_.initial_circle_radius_m, config_.initial_turn_steps);
+  double s = 0.0;
+  if (config_.initial_turn_steps > 0) {
+    sendWaypoints(circle);
+    s = planning::travelTime(circle, config_.exploration.motion);
+  }
+  // Until the reference is through (the generator's stops add a little) and the last
+  // keyframes are in the map.
+  turn_end_ = now + ros::Duration(1.3 * s + 3.0);
+  turning_ = true;
+  setState(PlannerState::kExploring, why);
+}
+
 void PlannerServer::runLoop() {
   if (state_ == PlannerState::kDone || state_ == PlannerState::kFailed || !have_first_pose_) return;
   const ros::Time now = last_stamp_;
@@ -411,18 +436,9 @@ void PlannerServer::runLoop() {
     start_p_W_ = last_p_W_;
     start_yaw_rad_ = last_yaw_rad_;
     command_stamp_ = now;
-    // Look around first: the space behind the vehicle is unknown, and views must be in known
-    // free space.
-    std::vector<planning::ViewPose> turn{{last_p_W_, last_yaw_rad_}};
-    for (int k = 1; k <= config_.initial_turn_steps; ++k)
-      turn.push_back({last_p_W_, last_yaw_rad_ + 2.0 * M_PI * k / config_.initial_turn_steps});
-    const double turn_s = config_.initial_turn_steps > 0
-                              ? 2.0 * M_PI / config_.exploration.motion.max_yaw_rate_rad_s
-                              : 0.0;
-    if (config_.initial_turn_steps > 0) sendWaypoints(turn);
-    turn_end_ = now + ros::Duration(turn_s + 1.0);
-    turning_ = true;
-    setState(PlannerState::kExploring, "looking around the start");
+    // Look around first: the space around the vehicle is unknown, views must be in known
+    // free space, and MVS needs baselines.
+    startLookAround(now, "looking around the start");
     return;
   }
   if (turning_) {
@@ -482,6 +498,22 @@ void PlannerServer::globalStep(planning::ReplanReason reason) {
     case planning::GlobalPlanStatus::kNoFrontier:
     case planning::GlobalPlanStatus::kNoView:
       hover();
+      if (map_->exploredFraction() < config_.min_explored_fraction) {
+        // Nothing mapped yet (MVS depth maps come late, or not at all without a baseline):
+        // not done, look around again.
+        nothing_left_count_ = 0;
+        if (look_arounds_ >= config_.max_look_arounds) {
+          std::ostringstream m;
+          m << "the map holds " << 100.0 * map_->exploredFraction() << " % of the box after "
+            << look_arounds_ << " look-arounds: the depth maps build no map";
+          failed_steps_++;
+          setState(PlannerState::kFailed, m.str());
+          return;
+        }
+        startLookAround(last_stamp_, "only " + std::to_string(100.0 * map_->exploredFraction()) +
+                                         " % of the box known: looking around again");
+        return;
+      }
       if (++nothing_left_count_ >= config_.done_confirmations) {
         finish(std::string("exploration complete: ") + plan.message);
       } else {

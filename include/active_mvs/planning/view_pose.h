@@ -43,6 +43,14 @@ double travelTime(const std::vector<ViewPose>& path, const MotionLimits& limits)
 double pathLength(const std::vector<ViewPose>& path);
 double pathLength(const std::vector<Eigen::Vector3d>& path_W);
 
+/// The look-around that starts an exploration: `steps` waypoints on a horizontal circle of
+/// radius_m around centre_W, the camera looking outward, once around from the heading
+/// yaw_rad, then back to the centre with that heading. The outward look while moving along
+/// the circle gives stereo baselines across the view (MVS needs translation, a turn on the
+/// spot gives none); radius 0 is a turn on the spot. The first waypoint is centre_W.
+std::vector<ViewPose> lookAroundCircle(const Eigen::Vector3d& centre_W, double yaw_rad,
+                                       double radius_m, int steps);
+
 /// Yaw (about world z) that looks from from_W toward to_W horizontally; fallback_rad when
 /// to_W is (nearly) straight above or below.
 double yawToward(const Eigen::Vector3d& from_W, const Eigen::Vector3d& to_W, double fallback_rad);

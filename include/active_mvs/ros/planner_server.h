@@ -64,8 +64,14 @@ class PlannerServer {
     double cluster_extent_m = 8.0;
     double loop_period_s = 0.5;  ///< sim s between checks of the loop
     double map_period_s = 1.0;   ///< decode octomap/binary at most this often (sim s)
-    int initial_turn_steps = 4;  ///< quarter turns on the spot before exploring (0: none)
-    bool return_home = false;    ///< after done, fly back to the start (else hover)
+    int initial_turn_steps = 8;  ///< waypoints of the look-around before exploring (0: none)
+    /// Radius of the look-around circle (planning::lookAroundCircle): MVS needs baselines.
+    double initial_circle_radius_m = 1.0;
+    /// Done only once this share of the box is known; before, "nothing left" repeats the
+    /// look-around (at most max_look_arounds times in all; then failed).
+    double min_explored_fraction = 0.01;
+    int max_look_arounds = 3;
+    bool return_home = false;  ///< after done, fly back to the start (else hover)
     /// Done only after this many consecutive global steps found nothing to explore, at least
     /// loop_period_s apart (one map update can hide a frontier for a moment).
     int done_confirmations = 2;
@@ -124,6 +130,8 @@ class PlannerServer {
   double start_yaw_rad_ = 0.0;
   ros::Time turn_end_;
   bool turning_ = false;
+  int look_arounds_ = 0;
+  void startLookAround(const ros::Time& now, const std::string& why);
   int nothing_left_count_ = 0;
   std::uint64_t global_steps_ = 0, path_replans_ = 0, failed_steps_ = 0;
   double flown_m_ = 0.0;

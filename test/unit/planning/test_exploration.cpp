@@ -50,6 +50,24 @@ TEST(ViewPose, TravelTimeUsesTheYawScale) {
   EXPECT_NEAR(angleDifference(0.1, 2 * M_PI), 0.1, 1e-12);
 }
 
+TEST(ViewPose, LookAroundCircleLooksOutwardOnceAround) {
+  const Eigen::Vector3d c(1, 2, 3);
+  const auto w = lookAroundCircle(c, 0.3, 1.0, 8);
+  ASSERT_EQ(w.size(), 11u);  // centre, 9 on the circle (first = last), centre
+  EXPECT_EQ(w.front().p_W, c);
+  EXPECT_EQ(w.back().p_W, c);
+  for (std::size_t i = 1; i + 1 < w.size(); ++i) {
+    const Eigen::Vector3d r = w[i].p_W - c;
+    EXPECT_NEAR(r.norm(), 1.0, 1e-12);
+    EXPECT_NEAR(r.z(), 0.0, 1e-12);
+    // Outward: the heading is the radial direction.
+    EXPECT_NEAR(angleDifference(std::atan2(r.y(), r.x()), w[i].yaw_rad), 0.0, 1e-9);
+  }
+  EXPECT_NEAR(w.back().yaw_rad - w.front().yaw_rad, 2.0 * M_PI, 1e-12);
+  // Radius 0: a turn on the spot.
+  for (const ViewPose& v : lookAroundCircle(c, 0.0, 0.0, 4)) EXPECT_EQ(v.p_W, c);
+}
+
 TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
   ViewSampler sampler(config.sampling);
   const auto clusters = map.frontierClusters();
