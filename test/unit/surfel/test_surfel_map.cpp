@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -330,32 +331,118 @@ TEST(SurfelMap, BadFramesAreRejectedAndBadPixelsSkipped) {
   });
 }
 
+namespace {
+
+// A view from 6 m of a wall of width_m in the plane y = 20, centred on x = x_m, seen once:
+// every surfel it creates weighs 1 (no noise: variance 0, so sigma_max - 0).
+s::DepthFrame stripView(double x_m, double width_m, std::uint32_t id) {
+  s::SyntheticRect r;
+  r.origin_W = Eigen::Vector3d(x_m - 0.5 * width_m, 20, 0);
+  r.axis_u_W = Eigen::Vector3d(width_m, 0, 0);
+  r.axis_v_W = Eigen::Vector3d(0, 0, 8);
+  const c::Transform T = s::lookAt(Eigen::Vector3d(x_m, 14, 4), Eigen::Vector3d(x_m, 20, 4));
+  return s::renderSyntheticFrame(smallCamera(), T, {r}, s::SyntheticNoise(), id, id);
+}
+
+struct WeightCount {
+  std::size_t light = 0, heavy = 0;  // weight 1 / weight 2
+};
+
+WeightCount countByWeight(const s::SurfelMap& map) {
+  WeightCount n;
+  map.forEach([&n](const s::Surfel& sf) {
+    if (std::abs(sf.weight - 1.f) < 1e-4f) ++n.light;
+    if (std::abs(sf.weight - 2.f) < 1e-4f) ++n.heavy;
+  });
+  return n;
+}
+
+// Light strip A, the wall twice (heavy), light strip C: the light surfels are both older
+// and newer than the heavy ones, and lie on both sides of them in storage, so only "lightest
+// first" evicts light surfels alone.
+const std::vector<s::DepthFrame>& evictionHistory() {
+  static const std::vector<s::DepthFrame> frames = {stripView(100, 4, 0), wallView(0.0, 1),
+                                                    wallView(0.0, 2), stripView(200, 4, 3)};
+  return frames;
+}
+
+}  // namespace
+
 TEST(SurfelMap, MemoryCapEvictsInactiveLightSurfelsFirst) {
   s::SurfelMap::Config cfg;
-  cfg.max_surfels = 6000;
   cfg.inactive_frames = 0;
   cfg.min_weight = 0.0;  // nothing removed by the weight rule
+  std::string why;
+  // Without a cap: the counts of each class and of the frame that will need room.
+  s::SurfelMap probe(cfg);
+  std::vector<std::size_t> created;
+  for (const s::DepthFrame& f : evictionHistory()) {
+    const s::FuseStats st = probe.fuse(f, &why);
+    ASSERT_TRUE(st.accepted) << why;
+    created.push_back(st.created);
+  }
+  const WeightCount before = countByWeight(probe);
+  ASSERT_EQ(before.light + before.heavy, probe.size());  // two weight classes, nothing else
+  ASSERT_EQ(before.light, created[0] + created[3]);
+  ASSERT_EQ(before.heavy, created[1]);
+  const s::DepthFrame big = stripView(300, 20, 4);  // fills the image: the most new surfels
+  const std::size_t n_big = s::SurfelMap(cfg).fuse(big, &why).created;
+  // Room for the big frame costs more surfels than either light strip holds, fewer than both.
+  const std::size_t needed = created[0] + created[3] / 2;
+  ASSERT_GT(needed, std::max(created[0], created[3]));
+  ASSERT_GT(n_big, needed);  // the history itself fits under the cap
+
+  cfg.max_surfels = probe.size() + n_big - needed;
+  s::SurfelMap map(cfg);
+  for (const s::DepthFrame& f : evictionHistory()) {
+    const s::FuseStats st = map.fuse(f, &why);
+    ASSERT_TRUE(st.accepted) << why;
+    ASSERT_EQ(st.evicted, 0u);
+  }
+  const s::FuseStats st = map.fuse(big, &why);
+  ASSERT_TRUE(st.accepted) << why;
+  EXPECT_EQ(st.evicted, needed);
+  EXPECT_EQ(st.created, n_big);
+  EXPECT_EQ(st.dropped_cap, 0u);
+  EXPECT_EQ(map.size(), cfg.max_surfels);
+  const WeightCount after = countByWeight(map);
+  EXPECT_EQ(after.heavy, before.heavy);  // every heavy surfel survives
+  EXPECT_EQ(after.light, before.light - needed + n_big);
+  std::size_t wall_left = 0;
+  map.forEach([&wall_left](const s::Surfel& sf) { wall_left += sf.p_W.y() < 1.f; });
+  EXPECT_EQ(wall_left, before.heavy);
+}
+
+TEST(SurfelMap, MemoryCapDropsNewSurfelsWhenTooFewAreInactive) {
+  s::SurfelMap::Config cfg;
+  cfg.inactive_frames = 0;
+  cfg.min_weight = 0.0;
+  cfg.max_surfels = 2500;
   s::SurfelMap map(cfg);
   std::string why;
-  ASSERT_TRUE(map.fuse(wallView(0.0, 0), &why).accepted);
-  const std::size_t n0 = map.size();
-  ASSERT_LT(n0, 6000u);
-  s::SyntheticRect far;
-  far.origin_W = Eigen::Vector3d(90, 20, 0);
-  far.axis_u_W = Eigen::Vector3d(20, 0, 0);
-  far.axis_v_W = Eigen::Vector3d(0, 0, 8);
-  const c::Transform T = s::lookAt(Eigen::Vector3d(100, 14, 4), Eigen::Vector3d(100, 20, 4));
-  const s::FuseStats st =
-      map.fuse(s::renderSyntheticFrame(smallCamera(), T, {far}, s::SyntheticNoise(), 1, 1), &why);
-  ASSERT_TRUE(st.accepted);
-  EXPECT_LE(map.size(), 6000u);
-  EXPECT_GT(st.evicted, 0u);
-  EXPECT_EQ(st.dropped_cap, 0u);
-  EXPECT_EQ(map.size(), n0 - st.evicted + st.created);
-  // A third frame of the near wall: everything left is now inactive or just created.
-  const s::FuseStats st2 = map.fuse(wallView(0.0, 2), &why);
-  EXPECT_LE(map.size(), 6000u);
-  EXPECT_TRUE(st2.accepted);
+  const s::FuseStats first = map.fuse(stripView(100, 4, 0), &why);
+  ASSERT_TRUE(first.accepted) << why;
+  ASSERT_LT(first.created, cfg.max_surfels);
+  EXPECT_EQ(first.dropped_cap, 0u);
+  // A full view: more new surfels than the cap, so even evicting every inactive one leaves
+  // some of them out.
+  const s::FuseStats st = map.fuse(stripView(300, 20, 1), &why);
+  ASSERT_TRUE(st.accepted) << why;
+  ASSERT_EQ(st.fused, 0u);
+  ASSERT_GT(st.measurements, cfg.max_surfels);
+  EXPECT_EQ(st.evicted, first.created);
+  EXPECT_EQ(st.created, cfg.max_surfels);
+  EXPECT_EQ(st.dropped_cap, st.measurements - cfg.max_surfels);
+  EXPECT_EQ(map.size(), cfg.max_surfels);
+  // The next view of the same strip: everything fuses (the surfels are active now, none can
+  // be evicted), and the part of it that had no room is dropped again.
+  const s::FuseStats again = map.fuse(stripView(300, 20, 2), &why);
+  ASSERT_TRUE(again.accepted) << why;
+  EXPECT_EQ(again.evicted, 0u);
+  EXPECT_EQ(again.created, 0u);
+  EXPECT_GT(again.dropped_cap, 0u);
+  EXPECT_EQ(again.fused + again.dropped_cap, again.measurements);
+  EXPECT_EQ(map.size(), cfg.max_surfels);
 }
 
 TEST(SurfelMap, RevisitAfterCullingAndCompactionFusesIntoTheOldSurfels) {
