@@ -83,6 +83,75 @@ TEST(DepthEstimator, WaitsThenProcessesAndBoundsPending) {
   EXPECT_EQ(est.pendingCount(), 0u);
 }
 
+namespace {
+
+std::vector<std::uint32_t> ids(const std::vector<d::DepthResult>& results) {
+  std::vector<std::uint32_t> out;
+  for (const auto& r : results) out.push_back(r.keyframe_id);
+  return out;
+}
+
+}  // namespace
+
+TEST(DepthEstimator, TooManyPendingProcessesTheOldestEarlyAndCountsIt) {
+  d::DepthEstimator::Config cfg = smallConfig();
+  cfg.wait_keyframes = 5;
+  cfg.max_pending = 2;
+  d::DepthEstimator est(cfg);
+  std::string why;
+  for (std::uint32_t i = 0; i < 4; ++i) ASSERT_TRUE(est.addKeyframe(keyframe(i, i), &why));
+  // Four pending, at most two may wait: 0 and 1 go now, before 5 keyframes followed them.
+  EXPECT_EQ(ids(est.processReady()), std::vector<std::uint32_t>({0, 1}));
+  EXPECT_EQ(est.counters().dropped_references, 2u);
+  EXPECT_EQ(est.pendingCount(), 2u);
+  EXPECT_TRUE(est.processReady().empty());  // two pending: within the bound
+  ASSERT_TRUE(est.addKeyframe(keyframe(4, 4.0), &why));
+  EXPECT_EQ(ids(est.processReady()), std::vector<std::uint32_t>({2}));
+  EXPECT_EQ(est.counters().dropped_references, 3u);
+  EXPECT_EQ(est.counters().processed_references, 3u);
+  // flush() is the end of a flight, not an early finalisation: not counted.
+  EXPECT_EQ(ids(est.flush()), std::vector<std::uint32_t>({3, 4}));
+  EXPECT_EQ(est.counters().dropped_references, 3u);
+  EXPECT_EQ(est.counters().processed_references, 5u);
+}
+
+TEST(DepthEstimator, TooManyPendingDoesNotCountReferencesThatHadWaited) {
+  d::DepthEstimator est(smallConfig());  // wait 2, at most 3 pending
+  std::string why;
+  for (std::uint32_t i = 0; i < 4; ++i) ASSERT_TRUE(est.addKeyframe(keyframe(i, i), &why));
+  // 0 and 1 have 3 and 2 followers: ready anyway, so none of them is dropped early.
+  EXPECT_EQ(ids(est.processReady()), std::vector<std::uint32_t>({0, 1}));
+  EXPECT_EQ(est.counters().dropped_references, 0u);
+  EXPECT_EQ(est.pendingCount(), 2u);
+}
+
+TEST(DepthEstimator, MaxKeyframesDropsTheOldestProcessedKeyframesOnly) {
+  d::DepthEstimator::Config cfg = smallConfig();
+  cfg.max_keyframes = 2;
+  d::DepthEstimator est(cfg);
+  std::string why;
+  for (std::uint32_t i = 0; i < 3; ++i) ASSERT_TRUE(est.addKeyframe(keyframe(i, i), &why));
+  // Three held over a bound of two: all are pending references, none may go.
+  EXPECT_EQ(est.keyframeCount(), 3u);
+  EXPECT_EQ(ids(est.processReady()), std::vector<std::uint32_t>({0}));
+  // 0 is processed: it is the oldest one not pending, and goes.
+  EXPECT_EQ(est.keyframeCount(), 2u);
+  EXPECT_FALSE(est.hasKeyframe(0));
+  EXPECT_TRUE(est.hasKeyframe(1));
+  EXPECT_TRUE(est.hasKeyframe(2));
+  ASSERT_TRUE(est.addKeyframe(keyframe(3, 3.0), &why));
+  EXPECT_EQ(est.keyframeCount(), 3u);
+  const auto out = est.processReady();
+  ASSERT_EQ(ids(out), std::vector<std::uint32_t>({1}));
+  // Its covisible neighbour 0 was dropped: only 2 (which names 1) is left as a source.
+  EXPECT_EQ(out[0].source_ids, std::vector<std::uint32_t>({2}));
+  EXPECT_EQ(est.keyframeCount(), 2u);
+  EXPECT_FALSE(est.hasKeyframe(1));
+  EXPECT_TRUE(est.hasKeyframe(2));
+  EXPECT_TRUE(est.hasKeyframe(3));
+  EXPECT_EQ(est.counters().dropped_references, 0u);
+}
+
 TEST(DepthEstimator, ZeroBaselineSourcesAreRejected) {
   d::DepthEstimator est(smallConfig());
   std::string why;
