@@ -165,18 +165,31 @@ TEST(Cmaes, BadInputGivesClearErrors) {
 TEST(Cmaes, OneDimensionAndRestarts) {
   const CmaesResult r = Cmaes(budget(2000)).solve(problem(sphere, 1, 5.0, 1.0), kFar, 7);
   EXPECT_EQ(r.status, CmaesStatus::kTargetReached);
-  // Multimodal Rastrigin 3-D with IPOP: restarts happen and populations grow.
+  EXPECT_LT(r.f_best, 1e-8);
+  EXPECT_EQ(r.restarts, 0);
+  EXPECT_EQ(r.final_population_size, 4);  // 4 + floor(3 ln 1)
+  // Multimodal Rastrigin 3-D (local minima about 1 apart in f, the global one 0 at the
+  // origin). Without restarts this seed ends in a neighbouring basin ...
   auto rastrigin = [](const Eigen::VectorXd& x) {
     return 10.0 * x.size() + (x.array().square() - 10.0 * (2.0 * M_PI * x.array()).cos()).sum();
   };
-  Cmaes::Config cfg = budget(30000, 1e-6);
-  cfg.max_restarts = 6;
   CmaesProblem p = problem(rastrigin, 3, 3.0, 2.0);
   p.lower = Eigen::VectorXd::Constant(3, -5.12);
   p.upper = Eigen::VectorXd::Constant(3, 5.12);
+  Cmaes::Config cfg = budget(30000, 1e-6);
+  const CmaesResult one = Cmaes(cfg).solve(p, kFar, 8);
+  EXPECT_EQ(one.status, CmaesStatus::kConverged) << toString(one.status);
+  EXPECT_EQ(one.restarts, 0);
+  EXPECT_EQ(one.final_population_size, 7);  // 4 + floor(3 ln 3)
+  EXPECT_GT(one.f_best, 0.5);
+  // ... and IPOP restarts, each doubling the population, find the global one.
+  cfg.max_restarts = 6;
   const CmaesResult ip = Cmaes(cfg).solve(p, kFar, 8);
-  EXPECT_TRUE(ip.ok());
-  EXPECT_LT(ip.f_best, 1.5);  // the global basin or a neighbour
+  EXPECT_EQ(ip.status, CmaesStatus::kTargetReached) << toString(ip.status);
+  EXPECT_LT(ip.f_best, 1e-6);
+  EXPECT_LT(ip.x_best.norm(), 1e-3);
+  EXPECT_GE(ip.restarts, 1);
+  EXPECT_EQ(ip.final_population_size, 7 << ip.restarts);
 }
 
 }  // namespace
