@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <numeric>
+#include <tuple>
 
 #include "active_mvs/planning/gtsp.h"
 #include "active_mvs/planning/gtsp_io.h"
@@ -86,6 +87,79 @@ GtspSolver::Config iterations(int64_t k) {
 }
 
 const auto kFar = std::chrono::steady_clock::now() + std::chrono::hours(1);
+
+// Costs written out by hand, so that the solver's answers are checked against numbers that
+// do not come from tourCost.
+GtspProblem handProblem(int num_nodes, const std::vector<std::vector<int>>& clusters,
+                        const std::vector<std::tuple<int, int, double>>& edges) {
+  GtspProblem p;
+  p.num_nodes = num_nodes;
+  p.clusters = clusters;
+  p.cost_matrix.assign(static_cast<size_t>(num_nodes) * num_nodes, 10.0);  // every other edge
+  for (int i = 0; i < num_nodes; ++i) p.cost_matrix[i * num_nodes + i] = 0.0;
+  for (const auto& [from, to, c] : edges) p.cost_matrix[from * num_nodes + to] = c;
+  return p;
+}
+
+/// The default solver (small instances enumerated exactly), with an iteration limit in case
+/// it searches.
+GtspSolver::Config exactOrLns() {
+  GtspSolver::Config c;
+  c.max_iterations = 300;
+  return c;
+}
+
+TEST(Gtsp, ClosedTourHasTheHandComputedCost) {
+  // Clusters {0, 1}, {2}, {3, 4}. The cycle 1 -> 2 -> 4 -> 1 costs 1 + 2 + 3 = 6; the decoy
+  // 0 -> 2 -> 3 -> 0 costs 1 + 1 + 5 = 7; every other edge 10, so every other tour >= 12.
+  const GtspProblem p = handProblem(
+      5, {{0, 1}, {2}, {3, 4}}, {{1, 2, 1}, {2, 4, 2}, {4, 1, 3}, {0, 2, 1}, {2, 3, 1}, {3, 0, 5}});
+  EXPECT_EQ(tourCost(p, {1, 2, 4}), 6.0);
+  EXPECT_EQ(tourCost(p, {0, 2, 3}), 7.0);
+  EXPECT_EQ(tourCost(p, {1, 4, 2}), 30.0);  // the other direction: all 10s
+  for (const GtspSolver::Config& cfg : {exactOrLns(), iterations(300)}) {
+    const GtspResult r = GtspSolver(cfg).solve(p, kFar, 5);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.tour, std::vector<int>({1, 2, 4})) << toString(r.status);
+    EXPECT_EQ(r.cost, 6.0) << toString(r.status);
+  }
+}
+
+TEST(Gtsp, OpenPathHasTheHandComputedCost) {
+  // Start 5 and end 6 in no cluster; clusters {0, 1}, {2}, {3, 4}.
+  // 5 -> 0 -> 3 -> 2 -> 6 costs 1 + 1 + 1 + 1 = 4; 5 -> 1 -> 2 -> 4 -> 6 costs
+  // 0.5 + 0.5 + 0.5 + 5 = 6.5; every other path uses a 10.
+  GtspProblem p = handProblem(7, {{0, 1}, {2}, {3, 4}},
+                              {{5, 0, 1},
+                               {0, 3, 1},
+                               {3, 2, 1},
+                               {2, 6, 1},
+                               {5, 1, 0.5},
+                               {1, 2, 0.5},
+                               {2, 4, 0.5},
+                               {4, 6, 5}});
+  p.start_node = 5;
+  p.end_node = 6;
+  EXPECT_EQ(tourCost(p, {5, 0, 3, 2, 6}), 4.0);
+  EXPECT_EQ(tourCost(p, {5, 1, 2, 4, 6}), 6.5);
+  for (const GtspSolver::Config& cfg : {exactOrLns(), iterations(300)}) {
+    const GtspResult r = GtspSolver(cfg).solve(p, kFar, 5);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.tour, std::vector<int>({5, 0, 3, 2, 6})) << toString(r.status);
+    EXPECT_EQ(r.cost, 4.0) << toString(r.status);
+  }
+  // Without a fixed end the path stops at its last cluster (no edge back to the start):
+  // 5 -> 1 -> 2 -> 4 costs 0.5 + 0.5 + 0.5 = 1.5.
+  p.end_node = -1;
+  EXPECT_EQ(tourCost(p, {5, 1, 2, 4}), 1.5);
+  EXPECT_EQ(tourCost(p, {5, 0, 3, 2}), 3.0);
+  for (const GtspSolver::Config& cfg : {exactOrLns(), iterations(300)}) {
+    const GtspResult r = GtspSolver(cfg).solve(p, kFar, 5);
+    ASSERT_TRUE(r.ok()) << r.message;
+    EXPECT_EQ(r.tour, std::vector<int>({5, 1, 2, 4})) << toString(r.status);
+    EXPECT_EQ(r.cost, 1.5) << toString(r.status);
+  }
+}
 
 TEST(Gtsp, ClosedTourMatchesBruteForce) {
   for (int trial = 0; trial < 12; ++trial) {
@@ -296,8 +370,9 @@ TEST(Gtsp, TinyInstancesHaveDefinedResults) {
 }
 
 TEST(Gtsp, Solves39rat195ToOptimality) {
-  const std::string path = std::string(AMVS_SOURCE_DIR) + "/../shared/data/gtsp/39rat195.gtsp";
-  if (!std::ifstream(path)) GTEST_SKIP() << "no " << path;
+  // A copy of the GTSPLIB instance is kept under test/, so that every clone runs this.
+  const std::string path = std::string(AMVS_SOURCE_DIR) + "/test/unit/planning/data/39rat195.gtsp";
+  ASSERT_TRUE(std::ifstream(path).good()) << "no " << path;
   GtspInstance inst;
   std::string error;
   ASSERT_TRUE(readGtsplib(path, &inst, &error)) << error;

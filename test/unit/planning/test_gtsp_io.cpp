@@ -112,8 +112,9 @@ TEST(GtspIo, MalformedFilesGiveTheLine) {
 }
 
 TEST(GtspIo, Reads39rat195) {
-  const std::string path = std::string(AMVS_SOURCE_DIR) + "/../shared/data/gtsp/39rat195.gtsp";
-  if (!std::ifstream(path)) GTEST_SKIP() << "no " << path;
+  // A copy of the GTSPLIB instance is kept under test/, so that every clone runs this.
+  const std::string path = std::string(AMVS_SOURCE_DIR) + "/test/unit/planning/data/39rat195.gtsp";
+  ASSERT_TRUE(std::ifstream(path).good()) << "no " << path;
   GtspInstance inst;
   std::string error;
   ASSERT_TRUE(readGtsplib(path, &inst, &error)) << error;
