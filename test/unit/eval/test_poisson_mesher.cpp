@@ -1,5 +1,9 @@
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -67,6 +71,35 @@ TEST(PoissonMesher, TrimsTheSurfaceItInventsWhereThereIsNoData) {
   EXPECT_LT(lowest(closed), -0.5f);
   EXPECT_GT(lowest(trimmed), -0.35f);
   EXPECT_LT(trimmed.triangles.size(), closed.triangles.size());
+  // Every vertex kept lies within trim_distance_m of an input point (brute force).
+  const float trim = 0.3f;
+  std::size_t far = 0;
+  for (const Eigen::Vector3f& v : trimmed.positions) {
+    float best = std::numeric_limits<float>::infinity();
+    for (const Eigen::Vector3f& p : points) best = std::min(best, (v - p).squaredNorm());
+    far += !(std::sqrt(best) <= trim);
+  }
+  EXPECT_EQ(far, 0u) << "of " << trimmed.positions.size() << " vertices";
+  // After compaction: every index is valid and every vertex is used by a triangle.
+  for (const common::PlyData* m : {&trimmed, &closed}) {
+    std::vector<int> uses(m->positions.size(), 0);
+    bool in_range = true;
+    for (const auto& t : m->triangles) {
+      for (std::uint32_t i : t) {
+        in_range = in_range && i < m->positions.size();
+        if (i < m->positions.size()) ++uses[i];
+      }
+    }
+    EXPECT_TRUE(in_range);
+    EXPECT_EQ(std::count(uses.begin(), uses.end(), 0), 0) << "unused vertices";
+  }
+  // A trim so tight that no triangle keeps all three vertices: a failure, not an empty mesh.
+  config.trim_distance_m = 1e-6;
+  common::PlyData none;
+  none.comments.push_back("untouched");
+  EXPECT_FALSE(PoissonMesher(config).mesh(points, normals, &none, &why));
+  EXPECT_NE(why.find("no triangle left"), std::string::npos) << why;
+  EXPECT_EQ(none.comments, std::vector<std::string>({"untouched"}));  // output unchanged
 }
 
 TEST(PoissonMesher, BadInputIsRefused) {
