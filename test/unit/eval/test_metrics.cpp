@@ -115,6 +115,45 @@ TEST(Metrics, TheGroundAndFarPointsAreCroppedBeforeTheAccuracy) {
   EXPECT_GT(m.accuracy_mean_m, 0.3);
 }
 
+TEST(Metrics, CroppingAtItsBoundaries) {
+  // The truth: the 4 x 4 m wall x in [0, 4], y = 0, z in [0, 4]; its box grown by the 2 m
+  // margin is x in [-2, 6], y in [-2, 2], z in [-2, 6]; the ground is z = 0, band 0.15 m.
+  common::PlyData wall;
+  wall.positions = {{0, 0, 0}, {4, 0, 0}, {4, 0, 4}, {0, 0, 4}};
+  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  common::PlyData wall_points;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j)
+      wall_points.positions.emplace_back(0.05f + 0.1f * i, 0.f, 0.05f + 0.1f * j);
+  common::PlyData model;
+  model.positions = {
+      // Kept, with their distances to the wall:
+      {2.f, -1.99f, 2.f},   // inside the margin in front: 1.99
+      {2.f, 1.99f, 2.f},    // ... behind: 1.99
+      {5.99f, 0.f, 2.f},    // ... beside: 1.99
+      {2.f, 0.1f, 0.05f},   // ground, in the band, near the wall: 0.1
+      {2.f, 1.0f, 0.16f},   // just above the band: 1.0
+      {2.f, 0.05f, -0.1f},  // just below the ground, near the wall's foot: sqrt(0.0125)
+      // Cropped:
+      {2.f, -2.01f, 2.f},  // outside the margin in front
+      {6.01f, 0.f, 2.f},   // ... beside
+      {2.f, 0.f, -2.01f},  // ... below
+      {2.f, 0.2f, 0.05f},  // ground, in the band, 0.2 m from the wall
+      {2.f, 1.0f, 0.14f},  // ground, in the band, 1 m from the wall
+  };
+  ModelMetrics m;
+  std::string why;
+  ASSERT_TRUE(evaluateModel(model, wall, wall_points, EvalConfig(), &m, &why)) << why;
+  EXPECT_EQ(m.model_points, 6u);
+  EXPECT_EQ(m.cropped_points, 5u);
+  EXPECT_NEAR(m.accuracy_mean_m, (3 * 1.99 + 0.1 + 1.0 + std::sqrt(0.0125)) / 6.0, 1e-5);
+  // Everything cropped is an error, not a perfect (empty) accuracy.
+  common::PlyData away;
+  away.positions = {{2.f, -2.5f, 2.f}, {9.f, 0.f, 2.f}, {2.f, 3.f, 0.05f}};
+  EXPECT_FALSE(evaluateModel(away, wall, wall_points, EvalConfig(), &m, &why));
+  EXPECT_NE(why.find("all cropped"), std::string::npos) << why;
+}
+
 TEST(Metrics, BadInputIsRefusedWithAReason) {
   ModelMetrics m;
   std::string why;
