@@ -20,4 +20,9 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_surfel_node.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_surfel_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/surfel_node.test"
     DEPENDENCIES surfel_node surfel_node_test)
+  # The same test binary against a node with publish_period_s and publish_min_weight set.
+  catkin_run_tests_target("rostest" "test_integration_surfel_node_throttled.test"
+    "rostest-test_integration_surfel_node_throttled.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_surfel_node_throttled.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/surfel_node_throttled.test"
+    DEPENDENCIES surfel_node surfel_node_test)
 endif()
