@@ -5,16 +5,20 @@
 // (the map must be re-initialised from them).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
@@ -26,6 +30,7 @@
 #include "active_mvs/SaveModel.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/volumetric_server.h"
+#include "bus_info.h"
 
 namespace c = active_mvs::common;
 
@@ -128,12 +133,26 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
   ros::NodeHandle nh;
   active_mvs::OctomapConstPtr last;
   int maps = 0;
+  std::vector<ros::Time> stamps;  // of every map received
   visualization_msgs::MarkerArrayConstPtr markers;
   ros::Subscriber map_sub = nh.subscribe<active_mvs::Octomap>(
       "octomap/binary", 10, [&](const active_mvs::OctomapConstPtr& m) {
         last = m;
         ++maps;
+        stamps.push_back(m->header.stamp);
       });
+  // The node's log: the loop closure message tells that the poses were handled.
+  std::vector<std::string> log;
+  ros::Subscriber log_sub =
+      nh.subscribe<rosgraph_msgs::Log>("/rosout", 100, [&](const rosgraph_msgs::LogConstPtr& m) {
+        if (m->name == "/volumetric_node") log.push_back(m->msg);
+      });
+  auto logged = [&](const std::string& text) {
+    for (const std::string& l : log) {
+      if (l.find(text) != std::string::npos) return true;
+    }
+    return false;
+  };
   ros::Subscriber marker_sub = nh.subscribe<visualization_msgs::MarkerArray>(
       "octomap/frontiers", 10,
       [&](const visualization_msgs::MarkerArrayConstPtr& m) { markers = m; });
@@ -147,8 +166,14 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
                marker_sub.getNumPublishers() > 0 && maps > 0;
       },
       20.0));
-  ros::WallDuration(0.3).sleep();  // let the node see the marker subscription
-  ros::spinOnce();
+  // The node publishes markers only to subscribers it knows of, and logs to /rosout: wait
+  // until its side of both connections exists.
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return active_mvs_test::publisherConnectedToMe("/volumetric_node", "/octomap/frontiers") &&
+               active_mvs_test::publisherConnectedToMe("/volumetric_node", "/rosout");
+      },
+      20.0));
 
   // The latched empty map first.
   ASSERT_TRUE(last);
@@ -216,48 +241,64 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     srv.request.path = "/nonexistent_dir/x.bt";
     ASSERT_TRUE(ros::service::call("octomap/save", srv));
     EXPECT_FALSE(srv.response.success);
+    srv.request.path = "";
+    ASSERT_TRUE(ros::service::call("octomap/save", srv));
+    EXPECT_FALSE(srv.response.success);
+    EXPECT_EQ(srv.response.message, "empty path");
   }
 
-  // Malformed depth maps: none may change the map; the node must stay alive.
+  // Malformed depth maps: none may change the map; the node must stay alive. Each one carries
+  // a stamp of its own (the node stamps its map with the depth map's stamp), and a good map
+  // follows them: the node handles the depth maps in order, so by the time the good map's
+  // octomap arrives, a wrongly accepted one has shown as a map with its tag.
   const int before_bad = maps;
+  std::vector<ros::Time> tags;
+  auto tagged = [&](active_mvs::DepthMap m) {
+    m.header.stamp = ros::Time(500.0 + static_cast<double>(tags.size()));
+    tags.push_back(m.header.stamp);
+    return m;
+  };
   {
     active_mvs::DepthMap m = depthMsg(10, views[0], wallDepth(views[0], 5.1));
     cv::Mat small(60, 80, CV_32FC1, cv::Scalar(3.0));
     m.depth = *cv_bridge::CvImage(m.header, "32FC1", small).toImageMsg();  // size mismatch
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     m = depthMsg(11, views[0], wallDepth(views[0], 3.1));
     m.pose.position.x = std::numeric_limits<double>::quiet_NaN();  // NaN pose
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     m = depthMsg(12, views[0], wallDepth(views[0], 3.1));
     m.depth = sensor_msgs::Image();  // empty
     m.depth.encoding = "32FC1";
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     m = depthMsg(13, views[0], wallDepth(views[0], 3.1));
     m.depth.data.resize(m.depth.data.size() / 2);  // truncated
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     m = depthMsg(14, views[0], wallDepth(views[0], 3.1));
     m.depth.encoding = "16UC1";
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     m = depthMsg(15, views[0],
                  cv::Mat(kCam.height(), kCam.width(), CV_32FC1,
                          cv::Scalar(std::numeric_limits<float>::quiet_NaN())));  // no depth
-    depth_pub.publish(m);
+    depth_pub.publish(tagged(m));
     active_mvs::KeyframePoses bad_poses;
     bad_poses.loop_closure = true;
     bad_poses.ids = {1, 2};
     bad_poses.poses.resize(1);
     poses_pub.publish(bad_poses);
+    // Its tag shows if it re-initialises the map (before the next cloud on this topic).
     sensor_msgs::PointCloud2 bad_cloud = wallSurfels(6.1, ros::Time(200.0));
+    tags.push_back(bad_cloud.header.stamp);
     bad_cloud.data.resize(7);
     surfel_pub.publish(bad_cloud);
   }
-  waitFor([] { return false; }, 1.0);
-  EXPECT_EQ(maps, before_bad) << "a malformed input changed the map";
   {
-    const int before = maps;
     const c::Transform T = lookingAlongY({0.5, 1.0, 2.5});
-    depth_pub.publish(depthMsg(20, T, wallDepth(T, 5.1)));
-    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "node dead after bad input";
+    const active_mvs::DepthMap good = depthMsg(20, T, wallDepth(T, 5.1));
+    depth_pub.publish(good);
+    ASSERT_TRUE(
+        waitFor([&] { return !stamps.empty() && stamps.back() == good.header.stamp; }, 10.0))
+        << "node dead after bad input";
+    EXPECT_EQ(maps, before_bad + 1) << "a malformed input changed the map";
     auto tree = readTree(*last);
     EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 2);  // the map was kept
     EXPECT_EQ(stateAt(*tree, 0.0, 3.05, 2.0), 1);
@@ -273,7 +314,8 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     poses.ids = {0, 1, 2};
     for (const auto& T : views) poses.poses.push_back(active_mvs::ros_conv::poseFromTransform(T));
     poses_pub.publish(poses);
-    waitFor([] { return false; }, 0.5);  // different topics: make sure the poses come first
+    // Different topics: the poses must be handled before the cloud comes.
+    ASSERT_TRUE(waitFor([&] { return logged("volumetric_node: loop closure ("); }, 10.0));
     EXPECT_EQ(maps, before) << "a loop closure alone must not change the map";
     surfel_pub.publish(wallSurfels(6.1, ros::Time(100.0)));
     ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "no re-initialisation";
@@ -294,6 +336,13 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     surfel_pub.publish(wallSurfels(7.1, ros::Time(102.0)));
     waitFor([] { return false; }, 0.5);
     EXPECT_EQ(maps, before) << "a third cloud re-initialised the map";
+  }
+  // The malformed loop closure (ids and poses of different lengths) was rejected, and no
+  // map ever carried the stamp of a malformed input.
+  EXPECT_TRUE(logged("volumetric_node: rejected keyframe poses: 2 ids, 1 poses"));
+  for (const ros::Time& t : stamps) {
+    EXPECT_EQ(std::count(tags.begin(), tags.end(), t), 0)
+        << "a map from a malformed input, stamp " << t;
   }
 }
 
