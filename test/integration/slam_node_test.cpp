@@ -1,7 +1,14 @@
 // rostest of slam_node (ground-truth mode): keyframes at the frame interval, their pose =
 // odometry x camera mount, covisible predecessors listed; a frame with a non-finite pose
-// is skipped.
+// is skipped. Waits on the node's output only (no sleeps): the callbacks run in an
+// AsyncSpinner thread and hand over under a lock.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <string>
 #include <vector>
 
 #include <geometry_msgs/PoseStamped.h>
@@ -18,14 +25,40 @@
 
 namespace c = active_mvs::common;
 
+namespace {
+
+// What the spinner thread receives, read by the test thread under the lock.
+struct Received {
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::vector<active_mvs::KeyframeConstPtr> keyframes;
+  std::vector<ros::Time> pose_stamps;  // in arrival order
+
+  // Waits (wall time) until done() holds, with the lock held while it is evaluated.
+  template <typename F>
+  bool waitFor(const F& done, double timeout_s) {
+    std::unique_lock<std::mutex> lock(mutex);
+    return changed.wait_for(lock, std::chrono::duration<double>(timeout_s), done);
+  }
+};
+
+}  // namespace
+
 TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
   ros::NodeHandle nh;
-  std::vector<active_mvs::KeyframeConstPtr> keyframes;
-  int poses = 0;
+  Received rx;
   ros::Subscriber kf_sub = nh.subscribe<active_mvs::Keyframe>(
-      "slam/keyframe", 20, [&](const active_mvs::KeyframeConstPtr& m) { keyframes.push_back(m); });
+      "slam/keyframe", 50, [&](const active_mvs::KeyframeConstPtr& m) {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        rx.keyframes.push_back(m);
+        rx.changed.notify_all();
+      });
   ros::Subscriber pose_sub = nh.subscribe<geometry_msgs::PoseStamped>(
-      "slam/pose", 50, [&](const geometry_msgs::PoseStampedConstPtr&) { ++poses; });
+      "slam/pose", 100, [&](const geometry_msgs::PoseStampedConstPtr& m) {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        rx.pose_stamps.push_back(m->header.stamp);
+        rx.changed.notify_all();
+      });
   ros::Publisher image_pub = nh.advertise<sensor_msgs::Image>("stereo/left/image_raw", 50);
   ros::Publisher info_pub = nh.advertise<sensor_msgs::CameraInfo>("stereo/left/camera_info", 50);
   ros::Publisher odom_pub = nh.advertise<nav_msgs::Odometry>("ground_truth/odometry", 50);
@@ -50,25 +83,22 @@ TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
   const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
   while (ros::ok() &&
          (image_pub.getNumSubscribers() == 0 || odom_pub.getNumSubscribers() == 0 ||
-          info_pub.getNumSubscribers() == 0 || kf_sub.getNumPublishers() == 0) &&
+          info_pub.getNumSubscribers() == 0 || kf_sub.getNumPublishers() == 0 ||
+          pose_sub.getNumPublishers() == 0) &&
          ros::WallTime::now() < connect_deadline) {
     ros::WallDuration(0.05).sleep();
   }
-  ros::WallDuration(1.0).sleep();  // let the node's tf listener receive the static mount
 
   const c::PinholeCamera cam = c::PinholeCamera::fromHorizontalFov(64, 40, M_PI / 2);
-  std::vector<c::Transform> T_W_B;
-  for (int i = 0; i < 13; ++i) {
-    const ros::Time stamp(1.0 + 0.1 * i);
-    c::Transform T = c::Transform::Identity();
-    T.translation() = Eigen::Vector3d(0.3 * i, 0.0, 2.0);
-    T_W_B.push_back(T);
+  std::map<ros::Time, c::Transform> T_W_B;  // of every frame sent, by stamp
+  auto sendFrame = [&](const ros::Time& stamp, const c::Transform& T, bool broken_odometry) {
+    T_W_B[stamp] = T;
     nav_msgs::Odometry odom;
     odom.header.stamp = stamp;
     odom.header.frame_id = "world";
     odom.child_frame_id = "base_link";
     odom.pose.pose = active_mvs::ros_conv::poseFromTransform(T);
-    if (i == 6) odom.pose.pose.position.y = std::nan("");  // a broken ground truth: skipped
+    if (broken_odometry) odom.pose.pose.position.y = std::nan("");
     std_msgs::Header h;
     h.stamp = stamp;
     h.frame_id = "camera_left_optical";
@@ -80,32 +110,75 @@ TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
     img.encoding = "mono8";
     img.step = img.width;
     img.data.resize(img.step * img.height);
-    for (std::size_t k = 0; k < img.data.size(); ++k) img.data[k] = (k * 37 + i * 11) % 251;
+    const int seed = static_cast<int>(stamp.toNSec() / 1000000);
+    for (std::size_t k = 0; k < img.data.size(); ++k) img.data[k] = (k * 37 + seed * 11) % 251;
     odom_pub.publish(odom);
     info_pub.publish(info);
-    ros::WallDuration(0.02).sleep();
     image_pub.publish(img);
-    ros::WallDuration(0.05).sleep();
+  };
+  auto hasPose = [&](const ros::Time& stamp) {
+    return std::find(rx.pose_stamps.begin(), rx.pose_stamps.end(), stamp) != rx.pose_stamps.end();
+  };
+
+  // Warm-up frames until one has a pose: then the node holds camera_info and the static
+  // camera mount (it publishes a pose only after both). The node skips an image that comes
+  // before them; a warm-up frame that it takes late is just one more frame below.
+  c::Transform T_warm = c::Transform::Identity();
+  T_warm.translation() = Eigen::Vector3d(-1.0, 0.0, 2.0);
+  bool warm = false;
+  for (int k = 0; k < 40 && !warm && ros::ok(); ++k) {
+    const ros::Time stamp(0.5 + 0.01 * k);
+    sendFrame(stamp, T_warm, false);
+    warm = rx.waitFor([&] { return hasPose(stamp); }, 0.5);
   }
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(5.0);
-  while (ros::ok() && keyframes.size() < 4 && ros::WallTime::now() < deadline) {
-    ros::spinOnce();
-    ros::WallDuration(0.02).sleep();
+  ASSERT_TRUE(warm) << "slam_node never published a pose (camera_info or the mount missing)";
+
+  // 13 frames; the odometry of frame 6 is broken: skipped. The next frame goes once the
+  // node has answered this one (its publisher queues are short: a burst could lose poses).
+  for (int i = 0; i < 13; ++i) {
+    c::Transform T = c::Transform::Identity();
+    T.translation() = Eigen::Vector3d(0.3 * i, 0.0, 2.0);
+    const ros::Time stamp(1.0 + 0.1 * i);
+    sendFrame(stamp, T, i == 6);
+    if (i != 6) {
+      ASSERT_TRUE(rx.waitFor([&] { return hasPose(stamp); }, 20.0)) << "no pose of frame " << i;
+    }
   }
-  ros::WallDuration(0.3).sleep();
-  ros::spinOnce();
-  // 12 valid frames (frame 6 skipped), a keyframe every 3rd: frames 0, 3, 7, 10.
-  ASSERT_EQ(keyframes.size(), 4u);
-  EXPECT_EQ(poses, 12);
-  const int frame_of[4] = {0, 3, 7, 10};
+  std::vector<ros::Time> pose_stamps;
+  {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    pose_stamps = rx.pose_stamps;
+  }
+  // A pose for every frame taken, in order: the warm-up ones, then 12 (frame 6 skipped).
+  std::size_t warm_up = 0;
+  while (warm_up < pose_stamps.size() && pose_stamps[warm_up] < ros::Time(1.0)) ++warm_up;
+  ASSERT_GE(warm_up, 1u);
+  std::string received;
+  for (const ros::Time& t : pose_stamps) received += " " + std::to_string(t.toSec());
+  ASSERT_EQ(pose_stamps.size(), warm_up + 12) << "poses at" << received;
+  for (int i = 0, j = 0; i < 13; ++i) {
+    if (i == 6) continue;
+    EXPECT_EQ(pose_stamps[warm_up + j++], ros::Time(1.0 + 0.1 * i)) << "frame " << i;
+  }
+  // A keyframe every 3rd frame taken, the first one included.
+  const std::size_t expected = (pose_stamps.size() + 2) / 3;
+  ASSERT_TRUE(rx.waitFor([&] { return rx.keyframes.size() >= expected; }, 10.0));
+  std::vector<active_mvs::KeyframeConstPtr> keyframes;
+  {
+    std::lock_guard<std::mutex> lock(rx.mutex);
+    keyframes = rx.keyframes;
+  }
+  ASSERT_EQ(keyframes.size(), expected);
   for (std::size_t k = 0; k < keyframes.size(); ++k) {
     EXPECT_EQ(keyframes[k]->id, k);
+    const ros::Time stamp = pose_stamps[3 * k];
+    EXPECT_EQ(keyframes[k]->header.stamp, stamp);
     c::Transform T;
     std::string why;
     ASSERT_TRUE(active_mvs::ros_conv::transformFromPose(keyframes[k]->pose, &T, &why)) << why;
-    const c::Transform expected = T_W_B[frame_of[k]] * T_B_C;
-    EXPECT_LT((T.translation() - expected.translation()).norm(), 1e-6);
-    EXPECT_LT(c::rotationAngle(T.linear(), expected.linear()), 1e-6);
+    const c::Transform expected_T = T_W_B.at(stamp) * T_B_C;
+    EXPECT_LT((T.translation() - expected_T.translation()).norm(), 1e-6);
+    EXPECT_LT(c::rotationAngle(T.linear(), expected_T.linear()), 1e-6);
     EXPECT_EQ(keyframes[k]->image.width, 64u);
     if (k > 0) {
       ASSERT_FALSE(keyframes[k]->covisible_ids.empty());
