@@ -270,6 +270,41 @@ TEST(LockstepGate, WaitsForSlamOnImagesWhenAsked) {
   EXPECT_EQ(gate.imagesAhead(), 0u);
 }
 
+TEST(LockstepGate, TimeoutOverrideReleasesOnceAndTheGateGoesOn) {
+  // What mav_simulator does when lockstep/timeout_s passes without an acknowledgement.
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 1;
+  config.max_images_ahead = 1;
+  LockstepGate gate(config);
+  gate.keyframePublished(0);
+  gate.keyframeAcknowledged(0);
+  gate.keyframePublished(1);
+  gate.keyframePublished(2);
+  gate.imagePublished(100);
+  EXPECT_FALSE(gate.mayAdvance());
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.releaseAll();
+  EXPECT_EQ(gate.pending(), 0u);
+  EXPECT_EQ(gate.imagesAhead(), 0u);
+  EXPECT_TRUE(gate.mayAdvance());
+  EXPECT_TRUE(gate.mayRenderImage());
+  // An acknowledged id stays acknowledged.
+  gate.keyframePublished(0);
+  EXPECT_EQ(gate.pending(), 0u);
+  // The override is not lockstep switched off: new keyframes and images hold it again.
+  gate.keyframePublished(3);
+  EXPECT_TRUE(gate.mayAdvance());
+  gate.keyframePublished(4);
+  EXPECT_FALSE(gate.mayAdvance());
+  gate.imagePublished(200);
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.keyframeAcknowledged(4);
+  gate.imageProcessed(200);
+  EXPECT_TRUE(gate.mayAdvance());
+  EXPECT_TRUE(gate.mayRenderImage());
+}
+
 }  // namespace
 }  // namespace sim
 }  // namespace active_mvs
