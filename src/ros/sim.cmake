@@ -32,4 +32,9 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_simulator_determinism.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator_determinism.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator_determinism.test"
     DEPENDENCIES mav_simulator_node)
+  # lockstep/timeout_s: the gate overridden after the timeout, once per pause.
+  catkin_run_tests_target("rostest" "test_integration_simulator_lockstep.test"
+    "rostest-test_integration_simulator_lockstep.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator_lockstep.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator_lockstep.test"
+    DEPENDENCIES mav_simulator_node)
 endif()
