@@ -5,7 +5,11 @@ depth, odometry and tf; that a trajectory outside the bounding box is rejected (
 vehicle holds); that a short trajectory arrives at its goal within the speed limit; and
 that lockstep pauses sim time while keyframes are not acknowledged on depth/ack; and that
 flying into the house is reported as a collision (mission failed) without passing the wall;
-and that a missing or malformed scene or URDF stops the node with exit code 1."""
+and that a missing or malformed scene or URDF stops the node with exit code 1.
+
+The flight checks share one simulator and build on each other (hover at the start, fly to
+the goal, pause, collide), so they are the steps of one test, in that order, not tests that
+would depend on running in name order."""
 import math
 import os
 import struct
@@ -41,6 +45,14 @@ def wait_for(predicate, timeout_s, step_s=0.02):
             return True
         time.sleep(step_s)
     return predicate()
+
+
+def counter(message, name):
+    """The integer `name=N` of a sim/status message."""
+    for field in message.split():
+        if field.startswith(name + "="):
+            return int(field[len(name) + 1:])
+    raise AssertionError("no %s in %r" % (name, message))
 
 
 def trajectory(points):
@@ -82,7 +94,14 @@ class SimulatorTest(unittest.TestCase):
         p = self.odometry[-1].pose.pose.position
         return (p.x, p.y, p.z)
 
-    def test_1_sensors(self):
+    def test_flight_steps_in_order(self):
+        self.check_sensors()
+        self.check_rejects_a_trajectory_outside_the_box()
+        self.check_flies_to_the_goal()
+        self.check_lockstep_pauses_sim_time()
+        self.check_collision_fails_the_mission()
+
+    def check_sensors(self):
         topics = ["stereo/left/image_raw", "stereo/right/image_raw", "stereo/left/camera_info",
                   "stereo/right/camera_info", "ground_truth/depth"]
         self.assertTrue(wait_for(lambda: all(t in self.last for t in topics) and self.odometry, 40.0),
@@ -124,7 +143,7 @@ class SimulatorTest(unittest.TestCase):
         self.assertAlmostEqual(math.asin(-zz), math.radians(5.0), places=2)
         self.assertAlmostEqual(zx, 0.0, places=2)
 
-    def test_2_rejects_a_trajectory_outside_the_box(self):
+    def check_rejects_a_trajectory_outside_the_box(self):
         self.assertTrue(wait_for(lambda: self.traj_pub.get_num_connections() > 0, 10.0))
         self.traj_pub.publish(trajectory([(0.0, -5.0, 2.0, 1.57), (100.0, -5.0, 2.0, 1.57)]))
         self.assertTrue(wait_for(lambda: self.statuses and
@@ -135,7 +154,7 @@ class SimulatorTest(unittest.TestCase):
         self.assertTrue(wait_for(lambda: (self.odometry[-1].header.stamp - t0).to_sec() > 1.0, 20.0))
         self.assertLess(math.dist(self.position(), START), 0.05)
 
-    def test_3_flies_to_the_goal(self):
+    def check_flies_to_the_goal(self):
         n0 = len(self.odometry)
         self.traj_pub.publish(trajectory([GOAL + (math.pi / 2,)]))
 
@@ -152,24 +171,36 @@ class SimulatorTest(unittest.TestCase):
                         self.statuses[-1].state)
         self.assertIn("trajectories_accepted=1", self.statuses[-1].message)
 
-    def test_4_lockstep_pauses_sim_time(self):
+    def check_lockstep_pauses_sim_time(self):
         self.assertTrue(wait_for(lambda: self.keyframe_pub.get_num_connections() > 0 and
                                  self.ack_pub.get_num_connections() > 0, 10.0))
+        n0 = len(self.statuses)
         for i in (0, 1):
             kf = Keyframe(id=i)
             kf.pose.orientation.w = 1.0
             self.keyframe_pub.publish(kf)
-        self.assertTrue(wait_for(lambda: self.statuses[-1].state == "paused", 10.0),
+        self.assertTrue(wait_for(lambda: any(s.state == "paused" for s in self.statuses[n0:]), 10.0),
                         self.statuses[-1].state)
-        time.sleep(0.3)
-        paused_at = self.clock[0]
-        time.sleep(1.0)
-        self.assertEqual(self.clock[0], paused_at, "sim time went on while 2 keyframes were pending")
+        paused = next(s for s in self.statuses[n0:] if s.state == "paused")
+        self.assertEqual(counter(paused.message, "lockstep_pending"), 2)
+        paused_at = paused.header.stamp  # the sim time of the tick it stopped after
+        # The clock of that tick has come: the simulator is in its wait now.
+        self.assertTrue(wait_for(lambda: self.clock[0] is not None and self.clock[0] >= paused_at,
+                                 10.0))
         self.ack_pub.publish(UInt32(data=1))
         self.assertTrue(wait_for(lambda: (self.clock[0] - paused_at).to_sec() > 0.5, 20.0),
                         "sim time did not resume after depth/ack")
+        self.assertTrue(wait_for(lambda: self.statuses[-1].header.stamp > paused_at, 10.0))
+        # What the simulator reported itself: no status after the pause while the keyframes
+        # were pending (it would have one had it stepped on), and one wait for the pause.
+        later = [s for s in self.statuses[n0:] if s.header.stamp > paused_at]
+        self.assertTrue(later)
+        for s in later:
+            self.assertEqual(counter(s.message, "lockstep_pending"), 0, s.message)
+            self.assertEqual(counter(s.message, "lockstep_waits"),
+                             counter(paused.message, "lockstep_waits"), s.message)
 
-    def test_5_collision_fails_the_mission(self):
+    def check_collision_fails_the_mission(self):
         # Through the house front (y = -2): the vehicle stops at the wall, the mission fails.
         self.traj_pub.publish(trajectory([(0.5, 1.0, 2.0, math.pi / 2)]))
         self.assertTrue(wait_for(lambda: self.statuses[-1].state == "failed", 45.0),
@@ -180,7 +211,7 @@ class SimulatorTest(unittest.TestCase):
         max_y = max(o.pose.pose.position.y for o in self.odometry)
         self.assertLess(max_y, -2.0 - 0.25, "the vehicle went into the wall")
 
-    def test_6_bad_scene_or_vehicle_exits_non_zero(self):
+    def test_bad_scene_or_vehicle_exits_non_zero(self):
         node = roslib.packages.find_node("active_mvs", "mav_simulator_node")[0]
         urdf = rospy.get_param("/mav_simulator/urdf")
         with tempfile.TemporaryDirectory() as tmp:
