@@ -144,4 +144,8 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(pipeline_monitor_test active_mvs_ros)
   add_dependencies(pipeline_monitor_test pipeline_monitor_node)
   add_rostest(test/integration/pipeline_monitor_py.test DEPENDENCIES pipeline_monitor_node)
+  # Failure paths: each node's invalid-parameter exit, the exit codes of the eval tools.
+  add_rostest(test/integration/node_failures.test
+              DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node
+                           pipeline_monitor_node poisson_mesh eval_model)
 endif()
