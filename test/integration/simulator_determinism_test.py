@@ -4,7 +4,9 @@ two runs of mav_simulator in lockstep mode. The test plays the SLAM node: it ans
 image with slam/pose (lockstep/max_images_ahead = 1, so the simulator never renders ahead
 of it) and sends the trajectory before it answers the image at 0.5 s; in lockstep the simulator
 serves commands only right before an image tick the gate has let it step onto, so the
-command takes effect at the 0.6 s tick in both runs however the processes are scheduled; a seeded random force
+command takes effect at the 0.6 s tick in both runs however the processes are scheduled, once
+the simulator has received it: the test answers the 0.5 s image only when the simulator's
+own statistics (getBusStats) count the command as received. A seeded random force
 disturbance is on, so the seed matters."""
 import math
 import os
@@ -13,7 +15,9 @@ import sys
 import threading
 import time
 import unittest
+import xmlrpc.client
 
+import rosgraph
 import rospkg
 import roslib.packages
 import rospy
@@ -27,9 +31,27 @@ END_S = 6.0
 COMMAND_AT_S = 0.5
 
 
+def messages_received(node, topic):
+    """How many messages of `topic` the node `node` has read off its connections, as its own
+    slave API reports them (getBusStats). roscpp reads every connection in one thread and
+    queues a message's callback right after counting it, so a message published after this
+    count went up reaches the node's callback queues after the one counted."""
+    uri = rosgraph.Master(rospy.get_name()).lookupNode(node)
+    reply = xmlrpc.client.ServerProxy(uri).getBusStats(rospy.get_name())
+    # The slave API says [code, message, [publications, subscriptions, services]]; roscpp
+    # answers [publications, subscriptions] (it fills the reply with the stats themselves).
+    stats = reply[2] if len(reply) == 3 and reply[0] == 1 else reply
+    total = 0
+    for name, connections in stats[1]:  # subscriptions: [topic, [[id, bytes, messages, ...]]]
+        if name == topic:
+            total += sum(c[2] for c in connections)
+    return total
+
+
 class Recorder:
     def __init__(self):
         self.lock = threading.Lock()
+        self.simulator = None  # the node name of the run
         self.reset()
         self.odometry_sub = rospy.Subscriber("ground_truth/odometry", Odometry, self.on_odometry,
                                              queue_size=2000)
@@ -74,8 +96,13 @@ class Recorder:
             t.rotation.z, t.rotation.w = math.sin(0.5 * 1.2), math.cos(0.5 * 1.2)
             traj = MultiDOFJointTrajectory()
             traj.points.append(MultiDOFJointTrajectoryPoint(transforms=[t]))
+            before = messages_received(self.simulator, "/command/trajectory")
             self.traj_pub.publish(traj)
-            time.sleep(0.5)  # the simulator is waiting for our slam/pose: let the command land
+            # The simulator waits for our slam/pose: answer once it has the command.
+            deadline = time.time() + 20.0
+            while (time.time() < deadline and not rospy.is_shutdown()
+                   and messages_received(self.simulator, "/command/trajectory") <= before):
+                time.sleep(0.005)
         with self.lock:
             self.images += 1
         self.pose_pub.publish(PoseStamped(header=msg.header))
@@ -86,6 +113,7 @@ class DeterminismTest(unittest.TestCase):
         pkg = rospkg.RosPack().get_path("active_mvs")
         node = roslib.packages.find_node("active_mvs", "mav_simulator_node")[0]
         recorder.reset()
+        recorder.simulator = "/determinism_sim_%d" % run
         args = [node, "__name:=determinism_sim_%d" % run,
                 "_scene:=" + os.path.join(pkg, "scenes", "small.yaml"),
                 "_urdf:=" + os.path.join(pkg, "urdf", "hexacopter.urdf"),
