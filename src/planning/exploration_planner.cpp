@@ -104,21 +104,8 @@ ExplorationPlanner::ExplorationPlanner(const Config& config)
 double ExplorationPlanner::frontierShare(const volumetric::VolumetricMap& map,
                                          const std::vector<Eigen::Vector3d>& voxels_W) {
   if (voxels_W.empty()) return 0.0;
-  const double res = map.config().resolution_m;
-  const volumetric::BoundingBox& box = map.config().bbox;
-  static const Eigen::Vector3d kSteps[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
-                                            {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
-  std::size_t still = 0;
-  for (const Eigen::Vector3d& v : voxels_W) {
-    if (map.state(v) != volumetric::VoxelState::kFree) continue;
-    for (const Eigen::Vector3d& s : kSteps) {
-      const Eigen::Vector3d n = v + s * res;
-      if (box.contains(n) && map.state(n) == volumetric::VoxelState::kUnknown) {
-        ++still;
-        break;
-      }
-    }
-  }
+  const auto still = std::count_if(voxels_W.begin(), voxels_W.end(),
+                                   [&map](const Eigen::Vector3d& v) { return map.isFrontier(v); });
   return static_cast<double>(still) / static_cast<double>(voxels_W.size());
 }
 
@@ -275,6 +262,11 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
     m << "none of " << plan.clusters.size() << " frontier clusters can be seen from free space";
     return finish(GlobalPlanStatus::kNoView, m.str());
   }
+  // No path can leave a vehicle in collision: say so before solving a tour for nothing.
+  if (!paths_.isFree(map, q_curr.p_W, q_curr.p_W)) {
+    return finish(GlobalPlanStatus::kNoPath,
+                  "the vehicle is in collision with occupied space in the map: no path from it");
+  }
   // Line 3: GTSP over the view sets, an open path from q_curr (node 0).
   t = std::chrono::steady_clock::now();
   std::vector<ViewPose> nodes{q_curr};
@@ -308,11 +300,6 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   for (int node : result.tour) plan.tour.push_back(nodes[static_cast<std::size_t>(node)]);
   // Line 4: a path to the first view of the tour; if none, the next ones.
   t = std::chrono::steady_clock::now();
-  if (!paths_.isFree(map, q_curr.p_W, q_curr.p_W)) {
-    plan.timing.path_s = secondsSince(t);
-    return finish(GlobalPlanStatus::kNoPath,
-                  "the vehicle is in collision with occupied space in the map: no path from it");
-  }
   std::string last_why;
   const int attempts =
       std::min<int>(config_.max_path_attempts, static_cast<int>(result.tour.size()) - 1);

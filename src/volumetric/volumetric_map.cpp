@@ -588,6 +588,13 @@ VoxelState VolumetricMap::state(const Eigen::Vector3d& p_W) const {
   return impl_->stateOf(keyOf(p_W, impl_->inv_res, kKeyBase));
 }
 
+bool VolumetricMap::isFrontier(const Eigen::Vector3d& p_W) const {
+  const Impl& m = *impl_;
+  if (!m.inExtent(p_W)) return false;
+  const Key k = keyOf(p_W, m.inv_res, kKeyBase);
+  return m.inGrid(k) && (m.grid[m.gridIndex(k)] & kFrontierBit) != 0;
+}
+
 StateCounts VolumetricMap::countInBox(const BoundingBox& box) const {
   const Impl& m = *impl_;
   StateCounts c;

@@ -135,7 +135,7 @@ class ExplorationPlanner {
 
   bool hasPlan() const { return has_plan_; }
   const GlobalPlan& currentPlan() const { return plan_; }
-  /// Share of the voxels that are still frontier voxels (free, with an unknown 6-neighbour).
+  /// Share of the voxels that are still frontier voxels (VolumetricMap::isFrontier).
   static double frontierShare(const volumetric::VolumetricMap& map,
                               const std::vector<Eigen::Vector3d>& voxels_W);
   /// How many regions have been given up on.

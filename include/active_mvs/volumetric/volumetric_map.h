@@ -159,6 +159,8 @@ class VolumetricMap {
 
   /// Number of frontier voxels: free box voxels with an unknown 6-neighbour in the box.
   std::size_t numFrontiers() const;
+  /// True if the voxel holding p_W is a frontier voxel (false outside the box).
+  bool isFrontier(const Eigen::Vector3d& p_W) const;
   /// Centres of all frontier voxels (box-grid order).
   std::vector<Eigen::Vector3d> frontierVoxels() const;
   /// Frontier clusters (see Config::max_cluster_extent_m), deterministic order (seeds in

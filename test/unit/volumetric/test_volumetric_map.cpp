@@ -148,7 +148,25 @@ TEST_F(WallFixture, FrontiersAreFreeVoxelsNextToUnknown) {
       }
     }
     ASSERT_TRUE(next_to_unknown) << p.transpose();
+    ASSERT_TRUE(map.isFrontier(p)) << p.transpose();
   }
+  // isFrontier is false for free voxels that are not frontiers, unknown and occupied ones,
+  // and outside the box; its count over the box equals numFrontiers.
+  std::size_t counted = 0, free_not_frontier = 0;
+  for (double x = box.min_W.x() + 0.5 * r; x < box.max_W.x(); x += r)
+    for (double y = box.min_W.y() + 0.5 * r; y < box.max_W.y(); y += r)
+      for (double z = box.min_W.z() + 0.5 * r; z < box.max_W.z(); z += r) {
+        const Eigen::Vector3d p(x, y, z);
+        if (map.isFrontier(p)) {
+          ++counted;
+          ASSERT_EQ(map.state(p), v::VoxelState::kFree);
+        } else if (map.state(p) == v::VoxelState::kFree) {
+          ++free_not_frontier;
+        }
+      }
+  EXPECT_EQ(counted, map.numFrontiers());
+  EXPECT_GT(free_not_frontier, 0u);
+  EXPECT_FALSE(map.isFrontier(box.max_W + Eigen::Vector3d::Constant(1.0)));
   // The incremental frontiers equal a full recomputation (through a serialisation round
   // trip, which rebuilds them from scratch).
   const c::Transform T2 = lookingAlongY(Eigen::Vector3d(-2.0, 1.0, 1.0));
