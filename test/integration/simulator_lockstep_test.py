@@ -4,6 +4,7 @@ acknowledges pause sim time (max_keyframes_behind 1); after timeout_s of wall ti
 simulator goes on, counts the override in sim/status, and never stepped while they were
 pending before it (its own status stream says so: every status after the pause carries the
 override). The override is one-shot: the next unacknowledged keyframes pause it again."""
+import functools
 import sys
 import threading
 import time
@@ -14,25 +15,14 @@ import rostest
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
+import status_wait
+from status_wait import counter
 from active_mvs.msg import Keyframe, MissionStatus
 
 TIMEOUT_S = 1.5  # lockstep/timeout_s in simulator_lockstep.test
 
-
-def wait_for(predicate, timeout_s, step_s=0.01):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline and not rospy.is_shutdown():
-        if predicate():
-            return True
-        time.sleep(step_s)
-    return predicate()
-
-
-def counter(message, name):
-    for field in message.split():
-        if field.startswith(name + "="):
-            return int(field[len(name) + 1:])
-    raise AssertionError("no %s in %r" % (name, message))
+# Polled every 10 ms: the pause and its override are timed against TIMEOUT_S.
+wait_for = functools.partial(status_wait.wait_for, step_s=0.01)
 
 
 class LockstepTimeoutTest(unittest.TestCase):

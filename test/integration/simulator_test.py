@@ -16,7 +16,6 @@ import struct
 import subprocess
 import sys
 import tempfile
-import time
 import unittest
 
 import roslib.packages
@@ -31,28 +30,12 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import UInt32
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from status_wait import counter, wait_for
 from active_mvs.msg import Keyframe, MissionStatus
 
 WIDTH, HEIGHT = 376, 240
 START = (0.0, -6.0, 1.5)  # scenes/small.yaml start_pose
 GOAL = (0.5, -5.0, 2.0)
-
-
-def wait_for(predicate, timeout_s, step_s=0.02):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline and not rospy.is_shutdown():
-        if predicate():
-            return True
-        time.sleep(step_s)
-    return predicate()
-
-
-def counter(message, name):
-    """The integer `name=N` of a sim/status message."""
-    for field in message.split():
-        if field.startswith(name + "="):
-            return int(field[len(name) + 1:])
-    raise AssertionError("no %s in %r" % (name, message))
 
 
 def trajectory(points):
