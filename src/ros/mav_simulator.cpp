@@ -346,9 +346,13 @@ void MavSimulatorServer::slamPoseCallback(const geometry_msgs::PoseStampedConstP
   gate_.imageProcessed(msg->header.stamp.toNSec());
 }
 
+namespace {
+constexpr double kResendAfterS = 5.0;  // wall s without a pose for the images ahead
+}  // namespace
+
 bool MavSimulatorServer::waitForPipeline(bool need_image) {
   const ros::WallTime start = ros::WallTime::now();
-  ros::WallTime last_log = start;
+  ros::WallTime last_log = start, last_resend = start;
   ++lockstep_waits_;
   publishStatus(simTime());
   while (ros::ok()) {
@@ -364,6 +368,20 @@ bool MavSimulatorServer::waitForPipeline(bool need_image) {
                       << " overrides; the run is no longer deterministic)");
       gate_.releaseAll();
       return true;
+    }
+    if (need_image && !gate_.mayRenderImage() && last_left_ &&
+        (now - last_resend).toSec() > kResendAfterS) {
+      // No pose for the images ahead: slam_node lost them (or their odometry). Its pose for
+      // the last one releases all of them.
+      last_resend = now;
+      ++images_resent_;
+      ROS_WARN_STREAM("mav_simulator: lockstep: no slam/pose for " << gate_.imagesAhead()
+                      << " images for " << kResendAfterS << " s: sending the last one (t="
+                      << last_left_->header.stamp.toSec() << " s) and its odometry again ("
+                      << images_resent_ << " so far)");
+      odometry_pub_.publish(last_image_odometry_);
+      left_info_pub_.publish(last_left_info_);
+      left_pub_.publish(last_left_);
     }
     if ((now - last_log).toSec() > 5.0) {
       last_log = now;
@@ -400,6 +418,7 @@ void MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
   odom.twist.twist.angular.y = s.omega_B.y();
   odom.twist.twist.angular.z = s.omega_B.z();
   odometry_pub_.publish(odom);
+  last_image_odometry_ = odom;  // the image tick's is the last one before its image
   tf_broadcaster_.sendTransform(
       transformMsg(T_W_B, stamp, config_.world_frame, config_.body_frame));
 }
@@ -431,9 +450,11 @@ void MavSimulatorServer::publishImages(const ros::Time& stamp) {
   left_header.frame_id = config_.left_frame;
   right_header.frame_id = config_.right_frame;
   left_header.seq = right_header.seq = static_cast<uint32_t>(images_published_);
-  left_pub_.publish(cv_bridge::CvImage(left_header, encoding, frame.left).toImageMsg());
+  last_left_ = cv_bridge::CvImage(left_header, encoding, frame.left).toImageMsg();
+  left_pub_.publish(last_left_);
   right_pub_.publish(cv_bridge::CvImage(right_header, encoding, frame.right).toImageMsg());
-  left_info_pub_.publish(ros_conv::cameraInfoFromCamera(camera_, left_header));
+  last_left_info_ = ros_conv::cameraInfoFromCamera(camera_, left_header);
+  left_info_pub_.publish(last_left_info_);
   // Rectified stereo convention (sensor_msgs/CameraInfo): the right P carries -fx * baseline.
   sensor_msgs::CameraInfo right_info = ros_conv::cameraInfoFromCamera(camera_, right_header);
   right_info.P[3] = -camera_.fx() * model_.baselineM();
@@ -468,7 +489,7 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
       << " trajectories_accepted=" << sim_->acceptedTrajectories()
       << " trajectories_rejected=" << rejected_trajectories_
       << " lockstep_pending=" << gate_.pending() << " lockstep_waits=" << lockstep_waits_
-      << " lockstep_overrides=" << lockstep_overrides_;
+      << " lockstep_overrides=" << lockstep_overrides_ << " images_resent=" << images_resent_;
   if (!last_rejection_.empty()) msg << " last_rejection=\"" << last_rejection_ << "\"";
   status.message = msg.str();
   status_pub_.publish(status);
@@ -480,7 +501,13 @@ bool MavSimulatorServer::waitForSubscribers() {
   ros::WallTime last_log = ros::WallTime::now();
   while (ros::ok()) {
     ros::spinOnce();
-    if (left_pub_.getNumSubscribers() > 0 && (!need_pose || slam_pose_sub_.getNumPublishers() > 0))
+    // With poses awaited, slam_node's inputs must be connected too: an image whose odometry
+    // or camera_info was published before slam_node's subscription connected never gets a
+    // pose, and the gate would wait for it for ever.
+    if (left_pub_.getNumSubscribers() > 0 &&
+        (!need_pose || (slam_pose_sub_.getNumPublishers() > 0 &&
+                        odometry_pub_.getNumSubscribers() > 0 &&
+                        left_info_pub_.getNumSubscribers() > 0)))
       return true;
     const ros::WallTime now = ros::WallTime::now();
     if ((now - last_log).toSec() > 5.0) {
@@ -488,7 +515,9 @@ bool MavSimulatorServer::waitForSubscribers() {
       ROS_INFO_STREAM(
           "mav_simulator: lockstep: sim time starts when stereo/left/image_raw has a "
           "subscriber"
-          << (need_pose ? " and slam/pose a publisher" : ""));
+          << (need_pose ? ", slam/pose a publisher, and ground_truth/odometry and "
+                          "stereo/left/camera_info subscribers"
+                        : ""));
     }
     ros::WallDuration(0.005).sleep();
   }

@@ -67,10 +67,14 @@ SlamServer::SlamServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_priv
   info_sub_ = nh_.subscribe("stereo/left/camera_info", 5, &SlamServer::cameraInfoCallback, this);
   odom_sub_ = nh_.subscribe("ground_truth/odometry", 200, &SlamServer::odometryCallback, this);
   image_sub_ = nh_.subscribe("stereo/left/image_raw", 20, &SlamServer::imageCallback, this);
+  retry_timer_ = nh_.createWallTimer(ros::WallDuration(0.05), [this](const ros::WallTimerEvent&) {
+    if (!queue_.empty()) processQueue();
+  });
 }
 
 void SlamServer::cameraInfoCallback(const sensor_msgs::CameraInfoConstPtr& msg) {
   camera_info_ = msg;
+  processQueue();
 }
 
 void SlamServer::odometryCallback(const nav_msgs::OdometryConstPtr& msg) {
@@ -84,8 +88,8 @@ void SlamServer::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
   while (static_cast<int>(queue_.size()) > config_.max_queued_images) {
     ++rejected_;
     ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "slam_node: dropped an image with no "
-                             "ground-truth odometry ("
+                             "slam_node: dropped an image still waiting for its "
+                             "ground-truth odometry, camera_info or camera mount transform ("
                                  << rejected_ << " so far)");
     queue_.pop_front();
   }
@@ -134,7 +138,10 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   } else {
     return after ? reject("no ground-truth odometry at the image time") : 0;
   }
-  if (!camera_info_) return reject("no camera_info yet");
+  if (!camera_info_) {
+    ROS_INFO_STREAM_THROTTLE(config_.warn_period_s, "slam_node: waiting for camera_info");
+    return 0;
+  }
   common::PinholeCamera camera;
   if (!ros_conv::cameraFromCameraInfo(*camera_info_, &camera, &why)) return reject(why);
   if (static_cast<int>(msg->width) != camera.width() ||
@@ -150,8 +157,15 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
     p.position.z = tf.transform.translation.z;
     p.orientation = tf.transform.rotation;
     if (!ros_conv::transformFromPose(p, &T_B_C, &why)) return reject(why);
+    mount_seen_ = true;
   } catch (const tf2::TransformException& e) {
-    return reject(std::string("no camera mount transform: ") + e.what());
+    // Before the first mount transform arrives, wait; after it, a frame without one is bad input.
+    if (mount_seen_) return reject(std::string("no camera mount transform: ") + e.what());
+    ROS_INFO_STREAM_THROTTLE(config_.warn_period_s,
+                             "slam_node: waiting for the camera mount transform ("
+                                 << odom->child_frame_id << " -> " << msg->header.frame_id
+                                 << "): " << e.what());
+    return 0;
   }
   const common::Transform T_W_C = T_W_B * T_B_C;
   geometry_msgs::PoseStamped pose;

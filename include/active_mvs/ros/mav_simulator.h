@@ -129,6 +129,13 @@ class MavSimulatorServer {
   uint64_t images_published_ = 0;
   uint32_t rejected_trajectories_ = 0;
   uint32_t lockstep_overrides_ = 0;
+  /// The last image's left image, camera_info and the odometry of its tick: sent again when
+  /// the gate has waited kResendAfterS for its pose (an image that slam_node lost, e.g. one
+  /// published before its subscriptions had connected, would stop the mission for ever).
+  sensor_msgs::ImageConstPtr last_left_;
+  sensor_msgs::CameraInfo last_left_info_;
+  nav_msgs::Odometry last_image_odometry_;
+  uint32_t images_resent_ = 0;
   uint64_t lockstep_waits_ = 0;
   bool collision_reported_ = false;
   std::string last_rejection_;

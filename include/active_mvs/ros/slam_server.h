@@ -47,9 +47,12 @@ class SlamServer {
   void imageCallback(const sensor_msgs::ImageConstPtr& msg);
   void cameraInfoCallback(const sensor_msgs::CameraInfoConstPtr& msg);
   void odometryCallback(const nav_msgs::OdometryConstPtr& msg);
-  /// Handles queued images whose odometry has arrived.
+  /// Handles queued images whose odometry, camera_info and mount transform have arrived.
   void processQueue();
-  /// Returns 1 (done or rejected) or 0 (odometry not there yet: keep it queued).
+  /// Returns 1 (done or rejected) or 0 (odometry, camera_info or the camera mount transform
+  /// not there yet: keep it queued). At start-up the first images can come before the first
+  /// odometry, camera_info or static transform; in lockstep the simulator waits for their
+  /// poses, so dropping them would stop the mission.
   int processImage(const sensor_msgs::ImageConstPtr& msg);
 
   ros::NodeHandle nh_, nh_private_;
@@ -58,11 +61,13 @@ class SlamServer {
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
   ros::Subscriber image_sub_, info_sub_, odom_sub_;
+  ros::WallTimer retry_timer_;  ///< retries the queue (the static transform has no callback)
   ros::Publisher pose_pub_, keyframe_pub_;
   sensor_msgs::CameraInfoConstPtr camera_info_;
   std::deque<nav_msgs::OdometryConstPtr> odometry_;
   std::deque<sensor_msgs::ImageConstPtr> queue_;
   std::uint64_t rejected_ = 0;
+  bool mount_seen_ = false;  ///< a camera mount transform was found once
 };
 
 }  // namespace active_mvs
