@@ -47,8 +47,16 @@ ours:
   cluster_extent_m: 8.0    # frontier clusters for planning: no wider than this (the volumetric
                            # node draws 4 m ones); 8 m is what one view at 9 m covers
   min_cluster_voxels: 30   # smaller frontier clusters are ignored (1.2 m^2 of frontier)
+  surface_distance_m: 0.6  # surface frontiers (PAPER.md [23]): a cluster counts if >= min_surface_voxels
+  min_surface_voxels: 3    # of its voxels have an occupied voxel within 0.6 m (3 voxels): the edge
+                           # of a seen surface or its shadow; frontier in empty air far from every
+                           # surface cannot hide the structure, which stands on the seen ground
+                           # (0 m: every frontier counts, the whole box is explored)
   gtsp_time_s: 0.05        # GTSP budget per global step
   max_path_attempts: 4     # tour views tried in order for a collision-free path
+  max_shared_views: 4      # a view also joins (at most this many) sets of other clusters it sees
+                           # (> min_seen_fraction): one stop can cover neighbouring clusters
+  shared_checked_voxels: 12  # frontier voxels ray cast per (view, other cluster) pair
   visit_radius_m: 2.0      # a region reached max_visits times and still frontier is given up
   max_visits: 2
   max_observations: 3      # a frontier voxel in view from 3 distinct configurations and still

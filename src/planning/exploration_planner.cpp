@@ -19,6 +19,21 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+/// Runs f(i) for i in [0, count), index i on thread i % threads: the work of an index does not
+/// depend on the thread count.
+template <typename F>
+void forEachIndex(std::size_t count, int threads, F&& f) {
+  const std::size_t n =
+      std::min<std::size_t>(static_cast<std::size_t>(std::max(1, threads)), std::max<std::size_t>(1, count));
+  auto work = [&](std::size_t first) {
+    for (std::size_t i = first; i < count; i += n) f(i);
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < n; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (std::thread& th : pool) th.join();
+}
+
 }  // namespace
 
 const char* toString(GlobalPlanStatus status) {
@@ -70,6 +85,14 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
     err << "gtsp_time_s must be in (0, 10]";
   else if (max_path_attempts < 1)
     err << "max_path_attempts must be >= 1";
+  else if (max_shared_views < 0 || max_shared_views > 64)
+    err << "max_shared_views must be in [0, 64]";
+  else if (shared_checked_voxels < 1)
+    err << "shared_checked_voxels must be >= 1";
+  else if (!(surface_distance_m >= 0.0 && surface_distance_m <= 10.0))
+    err << "surface_distance_m must be in [0, 10]";
+  else if (min_surface_voxels < 1)
+    err << "min_surface_voxels must be >= 1";
   else if (!(visit_radius_m >= 0.0 && std::isfinite(visit_radius_m)))
     err << "visit_radius_m must be >= 0";
   else if (max_visits < 1)
@@ -177,6 +200,57 @@ std::size_t ExplorationPlanner::regionsGivenUp() const {
                     [this](const Region& r) { return r.visits >= config_.max_visits; }));
 }
 
+bool ExplorationPlanner::nearSurface(const volumetric::VolumetricMap& map,
+                                     const volumetric::FrontierCluster& cluster) const {
+  if (config_.surface_distance_m <= 0.0) return true;
+  constexpr std::size_t kMaxChecked = 64;
+  std::size_t near = 0;
+  for (const Eigen::Vector3d& v : subsample(cluster.voxels_W, kMaxChecked)) {
+    if (map.isSphereInCollision(v, config_.surface_distance_m, /*unknown_is_occupied=*/false) &&
+        ++near >= config_.min_surface_voxels)
+      return true;
+  }
+  return false;
+}
+
+std::size_t ExplorationPlanner::shareViews(const volumetric::VolumetricMap& map,
+                                           GlobalPlan* plan) const {
+  if (config_.max_shared_views <= 0) return 0;
+  const std::size_t n = plan->clusters.size();
+  const ViewCamera& camera = config_.sampling.camera;
+  const double min_seen = config_.sampling.min_seen_fraction;
+  std::vector<std::vector<ClusterView>> extra(n);
+  forEachIndex(n, config_.num_threads, [&](std::size_t j) {
+    const volumetric::FrontierCluster& cj = plan->clusters[j];
+    const std::vector<Eigen::Vector3d> checked =
+        subsample(cj.voxels_W, static_cast<std::size_t>(config_.shared_checked_voxels));
+    if (checked.empty()) return;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i == j) continue;
+      for (const ClusterView& v : plan->views[i]) {
+        // Cheap tests first: the cluster's centroid within range and in the frustum.
+        if ((v.q.p_W - cj.centroid_W).norm() > camera.range_m) continue;
+        if (!camera.inFrustum(v.q, cj.centroid_W)) continue;
+        const double seen = static_cast<double>(countSeen(map, camera, v.q, checked)) /
+                            static_cast<double>(checked.size());
+        if (seen > min_seen) extra[j].push_back({v.q, seen});
+      }
+    }
+    std::stable_sort(extra[j].begin(), extra[j].end(),
+                     [](const ClusterView& a, const ClusterView& b) {
+                       return a.seen_fraction > b.seen_fraction;
+                     });
+    if (extra[j].size() > static_cast<std::size_t>(config_.max_shared_views))
+      extra[j].resize(static_cast<std::size_t>(config_.max_shared_views));
+  });
+  std::size_t added = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    added += extra[j].size();
+    plan->views[j].insert(plan->views[j].end(), extra[j].begin(), extra[j].end());
+  }
+  return added;
+}
+
 bool ExplorationPlanner::pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
                                 const ViewPose& goal, std::vector<Eigen::Vector3d>* path_W,
                                 std::string* why) const {
@@ -220,6 +294,10 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
       ++plan.clusters_given_up;
       continue;
     }
+    if (!nearSurface(map, c)) {
+      ++plan.clusters_off_surface;
+      continue;
+    }
     plan.clusters.push_back(std::move(c));
   }
   plan.timing.clusters_s = secondsSince(t);
@@ -232,31 +310,25 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   if (plan.clusters.empty()) {
     std::ostringstream m;
     m << "no frontier cluster left (" << plan.clusters_total << " in the map, "
-      << plan.clusters_given_up << " given up, " << plan.voxels_exhausted
-      << " frontier voxels exhausted)";
+      << plan.clusters_given_up << " given up, " << plan.clusters_off_surface
+      << " far from every surface, " << plan.voxels_exhausted << " frontier voxels exhausted)";
     return finish(GlobalPlanStatus::kNoFrontier, m.str());
   }
   // Line 2: views per cluster.
   t = std::chrono::steady_clock::now();
   plan.views.resize(plan.clusters.size());
-  {
-    // Cluster i on thread i % n, each with its own seed: the same views for any n.
-    const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(config_.num_threads),
-                                                std::max<std::size_t>(1, plan.clusters.size()));
-    auto work = [&](std::size_t first) {
-      for (std::size_t i = first; i < plan.clusters.size(); i += n)
-        plan.views[i] =
-            sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
-    };
-    std::vector<std::thread> threads;
-    for (std::size_t t = 1; t < n; ++t) threads.emplace_back(work, t);
-    work(0);
-    for (std::thread& th : threads) th.join();
-  }
+  // Each cluster with its own seed: the same views for any thread count.
+  forEachIndex(plan.clusters.size(), config_.num_threads, [&](std::size_t i) {
+    plan.views[i] =
+        sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
+  });
+  plan.timing.sampling_s = secondsSince(t);
+  t = std::chrono::steady_clock::now();
+  plan.views_shared = shareViews(map, &plan);
+  plan.timing.sharing_s = secondsSince(t);
   std::vector<int> with_views;
   for (std::size_t i = 0; i < plan.clusters.size(); ++i)
     if (!plan.views[i].empty()) with_views.push_back(static_cast<int>(i));
-  plan.timing.sampling_s = secondsSince(t);
   if (with_views.empty()) {
     std::ostringstream m;
     m << "none of " << plan.clusters.size() << " frontier clusters can be seen from free space";

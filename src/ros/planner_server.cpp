@@ -195,8 +195,16 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     if (min_cluster_voxels < 1)
       throw std::invalid_argument("parameter ~ours/min_cluster_voxels must be >= 1");
     e.min_cluster_voxels = static_cast<std::size_t>(min_cluster_voxels);
+    int min_surface_voxels = static_cast<int>(e.min_surface_voxels);
+    ros_params::read(p, "ours/min_surface_voxels", &min_surface_voxels);
+    if (min_surface_voxels < 1)
+      throw std::invalid_argument("parameter ~ours/min_surface_voxels must be >= 1");
+    e.min_surface_voxels = static_cast<std::size_t>(min_surface_voxels);
     ros_params::read(p, "ours/gtsp_time_s", &e.gtsp_time_s);
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
+    ros_params::read(p, "ours/max_shared_views", &e.max_shared_views);
+    ros_params::read(p, "ours/surface_distance_m", &e.surface_distance_m);
+    ros_params::read(p, "ours/shared_checked_voxels", &e.shared_checked_voxels);
     ros_params::read(p, "ours/visit_radius_m", &e.visit_radius_m);
     ros_params::read(p, "ours/max_visits", &e.max_visits);
     ros_params::read(p, "ours/max_observations", &e.max_observations);

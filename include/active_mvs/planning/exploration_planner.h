@@ -57,10 +57,13 @@ struct GlobalPlan {
   std::vector<ViewPose> waypoints;                    ///< path_W sampled, with yaw
   std::size_t clusters_total = 0;                     ///< from the map
   std::size_t clusters_given_up = 0;                  ///< ignored: visited too often
+  std::size_t clusters_off_surface = 0;  ///< ignored: no surface near (Config::surface_distance_m)
   std::size_t voxels_exhausted = 0;                   ///< frontier voxels dropped as unclearable
+  std::size_t views_shared = 0;  ///< views added to other clusters' sets (Config::max_shared_views)
   double tour_time_s = 0.0;                           ///< GTSP cost of the tour
   struct Timing {
-    double clusters_s = 0.0, sampling_s = 0.0, gtsp_s = 0.0, path_s = 0.0, total_s = 0.0;
+    double clusters_s = 0.0, sampling_s = 0.0, sharing_s = 0.0, gtsp_s = 0.0, path_s = 0.0,
+           total_s = 0.0;
   } timing;
 };
 
@@ -71,8 +74,25 @@ class ExplorationPlanner {
     PathPlanner::Config paths;
     MotionLimits motion;
     std::size_t min_cluster_voxels = 30;  ///< smaller clusters are ignored (noise)
+    /// Surface frontiers (after Song and Jo's surface-based exploration, PAPER.md [23]): a
+    /// cluster counts only if at least min_surface_voxels of its voxels (of up to 64 checked,
+    /// evenly spread) have an occupied voxel within surface_distance_m: the edge of a seen
+    /// surface (the structure's or the ground's), or the shadow a surface casts. A frontier
+    /// far from every surface borders empty air: the structure stands on the ground, so
+    /// whatever of it is still unseen is reached by the frontiers along the surfaces seen
+    /// so far (the structure's and the ground's). 0 counts every frontier (plain frontier
+    /// exploration of the whole box).
+    double surface_distance_m = 0.6;
+    std::size_t min_surface_voxels = 3;
     double gtsp_time_s = 0.05;            ///< GTSP budget per global step
     int max_path_attempts = 4;            ///< tour views tried in order for a path
+    /// A view covers every cluster of which it sees more than the sampler's
+    /// min_seen_fraction, not only the one it was sampled for: it joins those clusters' view
+    /// sets too (at most max_shared_views per cluster, the best seen first), so that the tour
+    /// can cover neighbouring clusters with one view instead of a stop at each. 0 turns this
+    /// off. shared_checked_voxels: frontier voxels ray cast per (view, cluster) pair.
+    int max_shared_views = 4;
+    int shared_checked_voxels = 12;
     /// A region is given up on after max_visits arrivals at views of clusters whose
     /// centroids lie within visit_radius_m of each other while it stayed frontier
     /// (a frontier that the sensor cannot clear: sky seen by MVS, a gap under an eave).
@@ -143,6 +163,12 @@ class ExplorationPlanner {
 
  private:
   bool givenUp(const Eigen::Vector3d& centroid_W) const;
+  /// Config::surface_distance_m's test.
+  bool nearSurface(const volumetric::VolumetricMap& map,
+                   const volumetric::FrontierCluster& cluster) const;
+  /// Adds to each cluster's view set the views of other clusters that see it
+  /// (Config::max_shared_views); returns how many were added.
+  std::size_t shareViews(const volumetric::VolumetricMap& map, GlobalPlan* plan) const;
   void visit(const Eigen::Vector3d& centroid_W);
   bool pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr, const ViewPose& goal,
               std::vector<Eigen::Vector3d>* path_W, std::string* why) const;

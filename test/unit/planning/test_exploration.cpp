@@ -235,6 +235,68 @@ TEST_F(BlockFixture, LoopEndsWhenNoFrontierIsLeft) {
   RecordProperty("flown_m", static_cast<int>(flown));
 }
 
+TEST_F(BlockFixture, SharedViewsJoinTheSetsOfTheClustersTheySee) {
+  ExplorationPlanner planner(config);
+  const GlobalPlan plan = planner.planGlobal(map, start, 0.0);
+  ASSERT_EQ(plan.status, GlobalPlanStatus::kPlanned) << plan.message;
+  EXPECT_GT(plan.views_shared, 0u);
+  // Every view in a cluster's set, its own or shared, sees more than the minimum share of it.
+  for (std::size_t j = 0; j < plan.clusters.size(); ++j) {
+    EXPECT_LE(plan.views[j].size(), static_cast<std::size_t>(config.sampling.max_views_per_cluster +
+                                                             config.max_shared_views));
+    for (const ClusterView& v : plan.views[j]) {
+      const auto checked = subsample(plan.clusters[j].voxels_W,
+                                     static_cast<std::size_t>(config.shared_checked_voxels));
+      const double seen = static_cast<double>(countSeen(map, config.sampling.camera, v.q, checked)) /
+                          static_cast<double>(checked.size());
+      EXPECT_GT(seen, 0.5 * config.sampling.min_seen_fraction) << "cluster " << j;
+    }
+  }
+  // Off: only own views. The sets with shared views are supersets, so the tour is no longer
+  // (the instance is small enough for the solver's optimum).
+  ExplorationPlanner::Config off = config;
+  off.max_shared_views = 0;
+  ExplorationPlanner alone(off);
+  const GlobalPlan own = alone.planGlobal(map, start, 0.0);
+  EXPECT_EQ(own.views_shared, 0u);
+  EXPECT_GE(own.tour_time_s, plan.tour_time_s - 1e-9);
+}
+
+TEST(ExplorationPlanner, FrontierFarFromEverySurfaceIsIgnored) {
+  // Only empty air in view: a camera high in the box looking up at nothing frees a cone,
+  // whose end is frontier with no surface near it.
+  volumetric::VolumetricMap map(test::blockMapConfig());
+  const BoxWorld air;  // no boxes at all
+  ExplorationPlanner::Config config = smallConfig();
+  const ViewPose q{Eigen::Vector3d(0, 0, 3), 0.0};
+  test::lookAround(air, config.sampling.camera, q.p_W, &map);
+  ASSERT_GT(map.numFrontiers(), 0u);
+  ASSERT_EQ(map.occupiedVoxels(true).size(), 0u);
+  ExplorationPlanner surface(config);
+  GlobalPlan plan = surface.planGlobal(map, q, 0.0);
+  EXPECT_EQ(plan.status, GlobalPlanStatus::kNoFrontier) << plan.message;
+  EXPECT_GT(plan.clusters_off_surface, 0u);
+  EXPECT_NE(plan.message.find("far from every surface"), std::string::npos) << plan.message;
+  // surface_distance_m = 0: plain frontier exploration, the air counts.
+  config.surface_distance_m = 0.0;
+  ExplorationPlanner all(config);
+  plan = all.planGlobal(map, q, 0.0);
+  EXPECT_FALSE(plan.clusters.empty());
+  EXPECT_EQ(plan.clusters_off_surface, 0u);
+  // With the block and the ground in view, what is kept lies along their surfaces.
+  const BoxWorld world = test::blockWorld();
+  volumetric::VolumetricMap seen(test::blockMapConfig());
+  test::lookAround(world, config.sampling.camera, Eigen::Vector3d(0, -6, 1.5), &seen);
+  ExplorationPlanner kept(smallConfig());
+  plan = kept.planGlobal(seen, {Eigen::Vector3d(0, -6, 1.5), M_PI / 2}, 0.0);
+  ASSERT_FALSE(plan.clusters.empty()) << plan.message;
+  for (const auto& c : plan.clusters) {
+    std::size_t near = 0;
+    for (const auto& v : c.voxels_W) near += seen.isSphereInCollision(v, 0.6, false);
+    EXPECT_GE(near, 3u);
+  }
+}
+
 // As with MVS depth maps: no depth on the sky, and no free ray for it, so the frontier toward
 // the sky can never be cleared. Observing it from distinct configurations exhausts it.
 TEST(ExplorationPlanner, FrontiersThatStayInViewAreExhausted) {

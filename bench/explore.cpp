@@ -1,0 +1,288 @@
+// Closed-loop benchmark of the paper's planner, part 1 (scripts/bench explore [SCENE]
+// [MAX_SIM_MIN] [WIDTH_PX]): the exploration loop of planner_node mode `ours` flown without
+// ROS, with true depth. A kinematic vehicle follows the planner's waypoints under the motion
+// limits (the simulator's 4-D reference metric); every keyframe period the scene's true depth
+// map at the camera's pose is integrated into the volumetric map (as the volumetric node does
+// with --depth ground_truth: rays of pixels without depth are freed to the range), then the
+// loop runs as planner_node's does: look around, observe, check, re-plan the path or plan
+// globally, done after the same confirmations. What it measures is the planner's own share of
+// a mission: path length, flight time, the known share of the box, and how much of the
+// target's visible surface was in view (at most 20 m away, facing the camera, not occluded),
+// which bounds the model's completeness from above. Last line:
+// `explore: end=... flight_min=... path_m=... explored=... target_seen=... target_seen3=...
+// global_steps=... plan_s=... wall_s=...`.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "active_mvs/planning/exploration_planner.h"
+#include "active_mvs/sim/renderer.h"
+#include "active_mvs/sim/scene.h"
+
+namespace c = active_mvs::common;
+namespace p = active_mvs::planning;
+namespace s = active_mvs::sim;
+namespace v = active_mvs::volumetric;
+
+namespace {
+
+constexpr double kDt = 0.1;               // s, vehicle integration step
+constexpr double kKeyframePeriod = 1.0;   // s: a keyframe every 10 frames at 10 Hz (mission)
+constexpr double kSeenRange = 20.0;       // m: the depth maps' and the map's range
+constexpr double kSeenMinCos = 0.26;      // surface within 75 degrees of facing the camera
+constexpr double kTargetSpacing = 0.25;   // m, target sample spacing for the coverage count
+constexpr int kDoneConfirmations = 2;     // config/planner.yaml ours/done_confirmations
+constexpr int kMaxLookArounds = 3;
+constexpr double kMinExplored = 0.01;
+
+double seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double medianOf(std::vector<double> x) {
+  if (x.empty()) return 0.0;
+  std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
+  return x[x.size() / 2];
+}
+
+/// The vehicle: moves along its waypoints in (x, y, z, k yaw) at the speed limit.
+struct Vehicle {
+  p::ViewPose q;
+  std::vector<p::ViewPose> waypoints;
+  std::size_t next = 0;
+  double path_m = 0.0;
+
+  void command(const std::vector<p::ViewPose>& w) {
+    waypoints = w;
+    next = w.size() > 1 ? 1 : 0;  // the first waypoint is where planning started
+  }
+  bool idle() const { return next >= waypoints.size(); }
+  void step(double dt, const p::MotionLimits& limits) {
+    double budget = limits.max_speed_m_s * dt;  // metres in the 4-D metric
+    const double k = limits.yawScale();
+    while (budget > 1e-9 && !idle()) {
+      const p::ViewPose& w = waypoints[next];
+      const Eigen::Vector3d d = w.p_W - q.p_W;
+      const double dyaw = p::angleDifference(w.yaw_rad, q.yaw_rad);
+      const double dist = std::sqrt(d.squaredNorm() + k * k * dyaw * dyaw);
+      if (dist <= budget) {
+        path_m += d.norm();
+        q = w;
+        ++next;
+        budget -= dist;
+      } else {
+        const double f = budget / dist;
+        path_m += f * d.norm();
+        q.p_W += f * d;
+        q.yaw_rad += f * dyaw;
+        budget = 0.0;
+      }
+    }
+  }
+};
+
+/// Where the frontier is: counts of frontier voxels by height band (a sixth of the box each)
+/// and by horizontal distance outside the target's box (diagnostic: the planner does not
+/// know the target box).
+void printFrontierHistogram(const v::VolumetricMap& map, const s::AlignedBox& target) {
+  const auto& box = map.config().bbox;
+  const double band = (box.max_W.z() - box.min_W.z()) / 6.0;
+  int z_hist[6] = {0}, d_hist[4] = {0};
+  for (const Eigen::Vector3d& f : map.frontierVoxels()) {
+    const int zi = std::min(5, std::max(0, static_cast<int>((f.z() - box.min_W.z()) / band)));
+    ++z_hist[zi];
+    const double dx = std::max({target.min_W.x() - f.x(), 0.0, f.x() - target.max_W.x()});
+    const double dy = std::max({target.min_W.y() - f.y(), 0.0, f.y() - target.max_W.y()});
+    const double d = std::hypot(dx, dy);
+    ++d_hist[d <= 0.0 ? 0 : d < 4.0 ? 1 : d < 8.0 ? 2 : 3];
+  }
+  std::fprintf(stderr, "  frontier by height band of %.0f m:", band);
+  for (int n : z_hist) std::fprintf(stderr, " %d", n);
+  std::fprintf(stderr, "; outside the target box by 0 / <4 / <8 / >=8 m: %d %d %d %d\n",
+               d_hist[0], d_hist[1], d_hist[2], d_hist[3]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string scene_name = argc > 1 ? argv[1] : "church";
+  const double max_sim_min = argc > 2 ? std::atof(argv[2]) : 40.0;
+  const int width = argc > 3 ? std::max(64, std::atoi(argv[3])) : 376;
+  const auto t_wall = std::chrono::steady_clock::now();
+  s::Scene scene;
+  std::string why;
+  const std::string path = std::string(AMVS_SOURCE_DIR) + "/scenes/" + scene_name + ".yaml";
+  if (!s::loadScene(path, &scene, &why)) {
+    std::fprintf(stderr, "bench explore: %s\n", why.c_str());
+    return 1;
+  }
+  p::ExplorationPlanner::Config pc;  // the defaults are config/planner.yaml's
+  const c::PinholeCamera full = pc.sampling.camera.camera;
+  const c::PinholeCamera cam = full.scaled(static_cast<double>(width) / full.width());
+  auto renderer = s::Renderer::create(cam, scene, s::Renderer::Config{}, &why);
+  if (!renderer) {
+    std::fprintf(stderr, "bench explore: renderer: %s\n", why.c_str());
+    return 1;
+  }
+  v::VolumetricMap::Config mc;  // config/volumetric.yaml's, with the scene's box
+  mc.bbox.min_W = scene.bounding_box_W.min_W;
+  mc.bbox.max_W = scene.bounding_box_W.max_W;
+  mc.free_no_depth_range_m = mc.max_range_m;  // true depth: no depth = nothing in range
+  mc.max_cluster_extent_m = 8.0;              // config/planner.yaml ours/cluster_extent_m
+  v::VolumetricMap map(mc);
+  p::ExplorationPlanner planner(pc);
+
+  // The target's visible surface, sparsely, for the coverage count.
+  s::SurfaceSample target = s::sampleTargetSurface(scene, kTargetSpacing);
+  if (!s::filterVisibleSamples(scene, &target, &why)) {
+    std::fprintf(stderr, "bench explore: %s\n", why.c_str());
+    return 1;
+  }
+  std::vector<int> looks(target.points_W.size(), 0);
+  auto countLooks = [&](const c::Transform& T_W_C, const cv::Mat& depth) {
+    const c::Transform T_C_W = T_W_C.inverse();
+    const Eigen::Vector3d c_W = T_W_C.translation();
+    for (std::size_t i = 0; i < target.points_W.size(); ++i) {
+      const Eigen::Vector3d x = target.points_W[i].cast<double>();
+      const Eigen::Vector3d ray = x - c_W;
+      const double r = ray.norm();
+      if (r > kSeenRange || r < 0.3) continue;
+      if (-ray.dot(target.normals_W[i].cast<double>()) < kSeenMinCos * r) continue;
+      const Eigen::Vector3d x_C = T_C_W * x;
+      Eigen::Vector2d uv;
+      if (!cam.projectToImage(x_C, &uv)) continue;
+      const float d = depth.at<float>(static_cast<int>(uv.y()), static_cast<int>(uv.x()));
+      if (!std::isfinite(d) || std::abs(d - x_C.z()) > 0.05 + 0.01 * x_C.z()) continue;
+      ++looks[i];
+    }
+  };
+
+  Vehicle vehicle;
+  const Eigen::Vector3d start = scene.T_W_B_start.translation();
+  const Eigen::Vector3d fwd = scene.T_W_B_start.linear().col(0);
+  vehicle.q = {start, std::atan2(fwd.y(), fwd.x())};
+  const double turn_radius = 1.0, look_steps = 8;  // config/planner.yaml ours/initial_*
+  int look_arounds = 0, nothing_left = 0, global_steps = 0, path_replans = 0;
+  double look_end = 0.0;
+  auto lookAround = [&](double now) {
+    ++look_arounds;
+    const auto circle = p::lookAroundCircle(vehicle.q.p_W, vehicle.q.yaw_rad, turn_radius,
+                                            static_cast<int>(look_steps));
+    vehicle.command(circle);
+    look_end = now + p::travelTime(circle, pc.motion) + 3.0;
+  };
+  lookAround(0.0);
+  std::vector<double> plan_s;
+  std::string end = "timeout";
+  double render_s = 0.0, integrate_s = 0.0, last_report = -1e9;
+  const double max_t = max_sim_min * 60.0;
+  double t = 0.0, next_keyframe = 0.0;
+  // AMVS_EXPLORE_TRAJECTORY=FILE: the keyframe poses as CSV (t, x, y, z, yaw, path).
+  std::FILE* trajectory = nullptr;
+  if (const char* name = std::getenv("AMVS_EXPLORE_TRAJECTORY")) {
+    trajectory = std::fopen(name, "w");
+    if (trajectory != nullptr) std::fprintf(trajectory, "t_s,x_m,y_m,z_m,yaw_rad,path_m\n");
+  }
+  for (; t < max_t; t += kDt) {
+    vehicle.step(kDt, pc.motion);
+    if (t + 1e-9 < next_keyframe) continue;
+    next_keyframe += kKeyframePeriod;
+    const c::Transform T_W_C = pc.sampling.camera.cameraPose(vehicle.q);
+    if (trajectory != nullptr)
+      std::fprintf(trajectory, "%.1f,%.3f,%.3f,%.3f,%.4f,%.2f\n", t, vehicle.q.p_W.x(),
+                   vehicle.q.p_W.y(), vehicle.q.p_W.z(), vehicle.q.yaw_rad, vehicle.path_m);
+    auto t0 = std::chrono::steady_clock::now();
+    const s::RenderedView view = renderer->render(T_W_C, true);
+    render_s += seconds(t0);
+    t0 = std::chrono::steady_clock::now();
+    map.integrateDepth(view.depth_m, cam, T_W_C);
+    integrate_s += seconds(t0);
+    countLooks(T_W_C, view.depth_m);
+    if (map.isSphereInCollision(vehicle.q.p_W, 0.32, false)) {
+      end = "collision";
+      break;
+    }
+    if (t < look_end) continue;
+    planner.observe(map, vehicle.q);
+    const p::ReplanReason reason = planner.check(map, vehicle.q, t);
+    if (reason == p::ReplanReason::kNone) continue;
+    if (reason == p::ReplanReason::kPeriodic) {
+      if (planner.replanPath(map, vehicle.q, t, &why)) {
+        ++path_replans;
+        vehicle.command(planner.currentPlan().waypoints);
+        continue;
+      }
+    }
+    if (reason == p::ReplanReason::kReached) planner.noteReached();
+    const p::GlobalPlan plan = planner.planGlobal(map, vehicle.q, t);
+    ++global_steps;
+    plan_s.push_back(plan.timing.total_s);
+    if (t - last_report >= 60.0) {
+      last_report = t;
+      std::size_t seen = 0;
+      for (int n : looks) seen += n > 0;
+      std::fprintf(stderr,
+                   "t=%5.0f s path %5.0f m explored %.3f target seen %.3f: step %d (%s) %s, %zu "
+                   "clusters (%zu in map), %zu views shared, tour %.0f s, %.3f s (clusters %.3f sampling %.3f sharing %.3f gtsp %.3f path %.3f)\n",
+                   t, vehicle.path_m, map.exploredFraction(),
+                   static_cast<double>(seen) / looks.size(), global_steps, p::toString(reason),
+                   p::toString(plan.status), plan.clusters.size(), plan.clusters_total,
+                   plan.views_shared, plan.tour_time_s, plan.timing.total_s,
+                   plan.timing.clusters_s, plan.timing.sampling_s, plan.timing.sharing_s,
+                   plan.timing.gtsp_s, plan.timing.path_s);
+      printFrontierHistogram(map, scene.target_box_W);
+    }
+    if (plan.status == p::GlobalPlanStatus::kPlanned) {
+      nothing_left = 0;
+      vehicle.command(plan.waypoints);
+      continue;
+    }
+    vehicle.command({vehicle.q});  // hover
+    if (plan.status == p::GlobalPlanStatus::kNoFrontier ||
+        plan.status == p::GlobalPlanStatus::kNoView) {
+      if (map.exploredFraction() < kMinExplored) {
+        nothing_left = 0;
+        if (look_arounds >= kMaxLookArounds) {
+          end = "failed";
+          break;
+        }
+        lookAround(t);
+        continue;
+      }
+      if (++nothing_left >= kDoneConfirmations) {
+        std::fprintf(stderr, "done: %s\n", plan.message.c_str());
+        end = "done";
+        break;
+      }
+    }
+  }
+  std::size_t seen = 0, seen3 = 0;
+  for (int n : looks) {
+    seen += n > 0;
+    seen3 += n >= 3;
+  }
+  if (trajectory != nullptr) std::fclose(trajectory);
+  printFrontierHistogram(map, scene.target_box_W);
+  if (const char* dump = std::getenv("AMVS_EXPLORE_MAP")) {
+    std::FILE* f = std::fopen(dump, "wb");
+    const std::string bin = map.toBinary();
+    if (f != nullptr) {
+      std::fwrite(bin.data(), 1, bin.size(), f);
+      std::fclose(f);
+    }
+  }
+  std::fprintf(stderr, "render %.1f s, integrate %.1f s, %d path re-plans, %zu regions given up\n",
+               render_s, integrate_s, path_replans, planner.regionsGivenUp());
+  std::printf(
+      "explore: end=%s flight_min=%.2f path_m=%.1f explored=%.3f target_seen=%.3f "
+      "target_seen3=%.3f global_steps=%d plan_s=%.3f wall_s=%.0f\n",
+      end.c_str(), t / 60.0, vehicle.path_m, map.exploredFraction(),
+      static_cast<double>(seen) / std::max<std::size_t>(1, looks.size()),
+      static_cast<double>(seen3) / std::max<std::size_t>(1, looks.size()), global_steps,
+      medianOf(plan_s), seconds(t_wall));
+  return end == "done" ? 0 : 1;
+}
