@@ -137,6 +137,11 @@ if(CATKIN_ENABLE_TESTING)
   catkin_run_tests_target("pyunit" "check_layering" "rosunit-check_layering.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_check_layering.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-check_layering.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  # Python unit test of the mission supervisor's pieces (end conditions, exit codes, the
+  # Poisson fallback, metrics.json), with fake tools and no ROS graph.
+  catkin_run_tests_target("pyunit" "mission_supervisor" "rosunit-mission_supervisor.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_mission_supervisor.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission_supervisor.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 
   # Integration: the message contract in C++ and in Python.
   add_rostest_gtest(pipeline_monitor_test test/integration/pipeline_monitor.test

@@ -1,0 +1,711 @@
+#!/usr/bin/python3
+"""Unit test of scripts/mission_supervisor.py without ROS (no roscore, no build): the end
+condition and its priority, the signal latch, the exit codes, the saves through the services,
+the Poisson-failure fallback (fake poisson_mesh and eval_model executables), metrics.json of a
+finished and of an interrupted mission through main() (the ROS part replaced by a fake), and
+the argument errors (exit 2, nothing run).
+
+  /usr/bin/python3 test/unit/test_mission_supervisor.py      (make test runs it through rosunit)
+"""
+import contextlib
+import io
+import json
+import os
+import re
+import signal
+import stat
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import types
+import unittest
+from unittest import mock
+
+REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+SCRIPTS = os.path.join(REPO, "scripts")
+sys.path.insert(0, SCRIPTS)
+import mission_supervisor as ms  # noqa: E402
+
+ENDS = ("done", "failed")  # what the driver passes: MissionStatus.STATE_DONE, STATE_FAILED
+
+
+def status(state, message="", flight_time_s=0.0, path_length_m=0.0):
+    return types.SimpleNamespace(state=state, message=message, flight_time_s=flight_time_s,
+                                 path_length_m=path_length_m, keyframes=0, surfels=0,
+                                 explored_fraction=0.0)
+
+
+def logged(fn, *args, **kwargs):
+    """(fn's return value, what it printed)."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        value = fn(*args, **kwargs)
+    return value, buf.getvalue()
+
+
+def write_tool(bin_dir, name, script):
+    path = os.path.join(bin_dir, name)
+    with open(path, "w") as f:
+        f.write("#!/bin/sh\n" + script)
+    os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR)
+
+
+# Fake poisson_mesh: records its arguments, prints a line of its own and one of PCL's, writes
+# the mesh and exits with POISSON_RC.
+POISSON = """echo "$@" > "$(dirname "$0")/poisson_mesh.args"
+echo "Vertex pair 3 7 mended"
+echo "poisson_mesh: 10 triangles"
+[ {rc} -eq 0 ] && echo mesh > "$2"
+exit {rc}
+"""
+# Fake eval_model MODEL GT --json FILE --progress S: records its arguments, a progress line on
+# stderr, the metrics in FILE and a line on stdout.
+EVAL = """echo "$@" > "$(dirname "$0")/eval_model.args"
+echo "eval_model: completeness 1 of 2 points (50 %)" >&2
+[ {rc} -eq 0 ] || exit {rc}
+echo '{{"accuracy_mean_m": 0.125, "completeness_5cm_pct": 20.5, "completeness_10cm_pct": 40.25, "completeness_15cm_pct": 60.0}}' > "$4"
+echo "eval_model: accuracy 0.125 m"
+"""
+EVAL_METRICS = {"accuracy_mean_m": 0.125, "completeness_5cm_pct": 20.5,
+                "completeness_10cm_pct": 40.25, "completeness_15cm_pct": 60.0}
+
+
+def read(path):
+    with open(path) as f:
+        return f.read()
+
+
+class EndConditionTest(unittest.TestCase):
+    def end(self, planner=None, sim=None, rc=None, sig=None, now=0.0, limit=100.0):
+        return ms.end_condition(planner, sim, rc, sig, now, limit, ENDS)
+
+    def test_goes_on_while_nothing_holds(self):
+        self.assertIsNone(self.end())  # before the first status
+        self.assertIsNone(self.end(status("exploring"), status("flying"), now=99.999))
+        self.assertIsNone(self.end(status("waiting"), status("hovering")))
+        self.assertIsNone(self.end(status("inspecting"), status("paused", "paused by the user")))
+
+    def test_each_end(self):
+        self.assertEqual(self.end(status("done")), "planner done")
+        self.assertEqual(self.end(status("failed", "no path")), "planner failed")
+        self.assertEqual(self.end(sim=status("failed", "collision at (1.0, 2.0, 3.0)")),
+                         "collision: collision at (1.0, 2.0, 3.0)")
+        self.assertEqual(self.end(rc=1),
+                         "roslaunch exited (1): a required node died, see roslaunch.log")
+        self.assertEqual(self.end(rc=0),
+                         "roslaunch exited (0): a required node died, see roslaunch.log")
+        self.assertEqual(self.end(sig="SIGINT"), "interrupted by SIGINT")
+        self.assertEqual(self.end(sig="SIGTERM"), "interrupted by SIGTERM")
+        self.assertEqual(self.end(now=100.0), "timeout")
+        self.assertEqual(self.end(now=250.0), "timeout")
+
+    def test_planner_ends_only_in_the_states_given(self):
+        self.assertIsNone(ms.end_condition(status("done"), None, None, None, 0.0, 1.0, ()))
+        self.assertEqual(ms.end_condition(status("stuck"), None, None, None, 0.0, 1.0, ("stuck",)),
+                         "planner stuck")
+
+    def test_priority(self):
+        # timeout, then a signal, then the launch, then a collision, then the planner
+        everything = dict(planner=status("done"), sim=status("failed", "hit"), rc=1, sig="SIGTERM")
+        self.assertEqual(self.end(now=100.0, **everything), "timeout")
+        self.assertEqual(self.end(**everything), "interrupted by SIGTERM")
+        everything.pop("sig")
+        self.assertEqual(self.end(**everything),
+                         "roslaunch exited (1): a required node died, see roslaunch.log")
+        everything.pop("rc")
+        self.assertEqual(self.end(**everything), "collision: hit")
+        everything.pop("sim")
+        self.assertEqual(self.end(**everything), "planner done")
+
+    def test_the_states_are_the_messages(self):
+        # ENDS above and the "planner done" of exit_code are MissionStatus's constants.
+        text = read(os.path.join(REPO, "msg", "MissionStatus.msg"))
+        self.assertIn("string STATE_DONE=done\n", text)
+        self.assertIn("string STATE_FAILED=failed\n", text)
+
+
+class FollowMissionTest(unittest.TestCase):
+    """The loop with a fake clock: the end condition once a second, progress every 30 s."""
+
+    def run_loop(self, on_sleep=lambda watcher, t: None, rc=None, limit=1000.0):
+        watcher = types.SimpleNamespace(lock=threading.Lock(), planner=None, sim=None,
+                                        monitor=None)
+        launch = types.SimpleNamespace(poll=lambda: rc)
+        clock = {"t": 100.0}
+        sleeps = []
+
+        def sleep(s):
+            sleeps.append(s)
+            clock["t"] += s
+            on_sleep(watcher, clock["t"])
+
+        reason, out = logged(ms.follow_mission, watcher, launch, ms.SignalLatch(), 100.0, limit,
+                             ENDS, clock=lambda: clock["t"], sleep=sleep)
+        return reason, sleeps, out
+
+    def test_timeout(self):
+        reason, sleeps, out = self.run_loop(limit=165.0)
+        self.assertEqual(reason, "timeout")
+        self.assertEqual(sleeps, [1.0] * 65)
+        self.assertEqual(out.splitlines(), [
+            "mission:    0 s wall: sim - t=0 s, planner - ()",
+            "mission:   31 s wall: sim - t=0 s, planner - ()",
+            "mission:   62 s wall: sim - t=0 s, planner - ()"])
+
+    def test_planner_done(self):
+        def on_sleep(watcher, t):
+            watcher.sim = status("flying", flight_time_s=t - 100.0)
+            watcher.monitor = status("ok", "all nodes alive")
+            watcher.planner = status("done" if t >= 103.0 else "exploring", "tour of 4")
+
+        reason, sleeps, out = self.run_loop(on_sleep)
+        self.assertEqual(reason, "planner done")
+        self.assertEqual(len(sleeps), 3)
+        self.assertEqual(out, "mission:    0 s wall: sim - t=0 s, planner - ()\n")
+
+    def test_progress_line(self):
+        line = ms.progress_line(61.4, status("exploring", "tour of 4"),
+                                status("flying", flight_time_s=42.6), status("ok", "slow depth"))
+        self.assertEqual(line, "  61 s wall: sim flying t=43 s, planner exploring (tour of 4), "
+                               "monitor: slow depth")
+
+    def test_launch_died(self):
+        reason, sleeps, _ = self.run_loop(rc=-9)
+        self.assertEqual(reason, "roslaunch exited (-9): a required node died, see roslaunch.log")
+        self.assertEqual(sleeps, [])
+
+
+class SignalLatchTest(unittest.TestCase):
+    def test_first_signal_ends_the_flight_second_aborts(self):
+        latch = ms.SignalLatch()
+        self.assertIsNone(latch.signal)
+        _, out = logged(latch, signal.SIGINT, None)
+        self.assertEqual(latch.signal, "SIGINT")
+        self.assertEqual(out, "mission: SIGINT: ending the flight, saving what was built "
+                              "(again to abort)\n")
+        with self.assertRaises(KeyboardInterrupt):
+            latch(signal.SIGTERM, None)
+        self.assertEqual(latch.signal, "SIGINT")
+
+    def test_sigterm(self):
+        latch = ms.SignalLatch()
+        logged(latch, signal.SIGTERM, None)
+        self.assertEqual(latch.signal, "SIGTERM")
+        self.assertEqual(ms.end_condition(None, None, None, latch.signal, 0.0, 1.0, ENDS),
+                         "interrupted by SIGTERM")
+
+
+class ExitCodeTest(unittest.TestCase):
+    def test_zero_only_when_done_and_evaluated(self):
+        model = {"accuracy_mean_m": 0.1}
+        self.assertEqual(ms.exit_code({"end": "planner done", "model": model}), 0)
+        self.assertEqual(ms.exit_code({"end": "planner done"}), 1)
+        self.assertEqual(ms.exit_code({"end": "planner failed", "model": model}), 1)
+        self.assertEqual(ms.exit_code({"end": "interrupted by SIGINT", "model": model}), 1)
+        self.assertEqual(ms.exit_code({"end": "timeout", "model": model}), 1)
+        self.assertEqual(ms.exit_code({"end": "collision: hit", "model": model}), 1)
+        self.assertEqual(ms.exit_code({"end": "supervisor error: x", "model": model}), 1)
+
+
+class SaveTest(unittest.TestCase):
+    def test_both_saved_and_a_failure_recorded(self):
+        calls = []
+
+        def call(service, path, timeout_s):
+            calls.append((service, path, timeout_s))
+            if service == "octomap/save":
+                raise RuntimeError("timeout exceeded while waiting for service /octomap/save")
+            return types.SimpleNamespace(success=True, message="saved 12 surfels")
+
+        saved, out = logged(ms.save_model_and_map, "/r", call)
+        self.assertEqual(calls, [("surfel/save_model", "/r/model_surfels.ply", 20.0),
+                                 ("octomap/save", "/r/octomap.bt", 10.0)])
+        self.assertEqual(list(saved), ["save_model", "save_octomap"])
+        self.assertEqual(saved["save_model"], {"success": True, "message": "saved 12 surfels"})
+        self.assertEqual(saved["save_octomap"], {
+            "success": False,
+            "message": "timeout exceeded while waiting for service /octomap/save"})
+        self.assertEqual(out, "mission: save_model: {'success': True, 'message': "
+                              "'saved 12 surfels'}\n")
+
+
+class MeshAndEvaluateTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.bin = os.path.join(self.tmp.name, "bin")
+        self.out = os.path.join(self.tmp.name, "out")
+        os.makedirs(self.bin)
+        os.makedirs(self.out)
+        self.surfels = os.path.join(self.out, "model_surfels.ply")
+        self.mesh = os.path.join(self.out, "model_mesh.ply")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def run_tools(self, poisson_rc, eval_rc=0, surfels=True):
+        write_tool(self.bin, "poisson_mesh", POISSON.format(rc=poisson_rc))
+        write_tool(self.bin, "eval_model", EVAL.format(rc=eval_rc))
+        if surfels:
+            with open(self.surfels, "w") as f:
+                f.write("surfels")
+        return logged(ms.mesh_and_evaluate, self.out, "/gt/small", self.bin)
+
+    def args_of(self, tool):
+        path = os.path.join(self.bin, tool + ".args")
+        return read(path).split() if os.path.exists(path) else None
+
+    def test_mesh_evaluated(self):
+        model, out = self.run_tools(0)
+        self.assertEqual(model, dict(EVAL_METRICS, evaluated="model_mesh.ply"))
+        self.assertEqual(self.args_of("poisson_mesh"), [self.surfels, self.mesh])
+        self.assertEqual(self.args_of("eval_model"), [
+            self.mesh, "/gt/small", "--json", os.path.join(self.out, "metrics_model.json"),
+            "--progress", "30"])
+        self.assertEqual(out.splitlines(), [
+            "mission: poisson_mesh: 10 triangles",  # PCL's "Vertex pair" line is dropped
+            "mission: eval_model: completeness 1 of 2 points (50 %)",
+            "mission: eval_model: accuracy 0.125 m"])
+
+    def test_poisson_failure_evaluates_the_surfels(self):
+        model, _ = self.run_tools(1)
+        self.assertEqual(model, dict(EVAL_METRICS, evaluated="model_surfels.ply"))
+        self.assertEqual(self.args_of("eval_model")[0], self.surfels)
+        self.assertFalse(os.path.exists(self.mesh))
+
+    def test_evaluation_failure_is_no_model(self):
+        model, out = self.run_tools(0, eval_rc=3)
+        self.assertIsNone(model)
+        self.assertTrue(out.endswith("mission: eval_model: no output\n"), out)
+
+    def test_no_surfels_nothing_run(self):
+        model, out = self.run_tools(0, surfels=False)
+        self.assertIsNone(model)
+        self.assertEqual(out, "mission: no model was saved: nothing to evaluate\n")
+        self.assertIsNone(self.args_of("poisson_mesh"))
+        self.assertIsNone(self.args_of("eval_model"))
+
+
+class PiecesTest(unittest.TestCase):
+    def test_results_dir_and_latest(self):
+        with tempfile.TemporaryDirectory() as root:
+            args = ms.parse_args(["--scene", "small", "--planner", "ours", "--depth",
+                                  "ground_truth"])
+            out = ms.make_results_dir(args, root, "20261216-193000")
+            self.assertEqual(out, os.path.join(root, "results",
+                                               "small-ours-gtdepth-20261216-193000"))
+            self.assertTrue(os.path.isdir(out))
+            self.assertEqual(os.readlink(os.path.join(root, "results", "latest")), out)
+            args = ms.parse_args(["--results", os.path.join(root, "mine")])
+            self.assertEqual(ms.make_results_dir(args, root, "x"), os.path.join(root, "mine"))
+            self.assertEqual(os.readlink(os.path.join(root, "results", "latest")), out)
+
+    def test_launch_arguments(self):
+        self.assertEqual(ms.launch_arguments(ms.parse_args([])), [
+            "scene:=church", "planner:=circular", "headless:=true", "depth:=remode", "seed:=1"])
+        self.assertEqual(ms.launch_arguments(ms.parse_args(
+            ["--scene", "small", "--quick", "--seed", "7", "--headless", "false"])), [
+            "scene:=small", "planner:=circular", "headless:=false", "depth:=remode", "seed:=7",
+            "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"])
+
+    def test_status_dict(self):
+        self.assertIsNone(ms.status_dict(None))
+        msg = types.SimpleNamespace(state="done", flight_time_s=12.3456, path_length_m=7.891,
+                                    keyframes=5, surfels=1000, explored_fraction=0.123456,
+                                    message="no cluster left")
+        self.assertEqual(ms.status_dict(msg), {
+            "state": "done", "flight_time_s": 12.35, "path_length_m": 7.89, "keyframes": 5,
+            "surfels": 1000, "explored_fraction": 0.1235, "message": "no cluster left"})
+
+    def test_imports_without_ros(self):
+        code = ("import sys; sys.modules.update(dict.fromkeys(['rospy', 'rosgraph', 'active_mvs', "
+                "'nav_msgs', 'cv2'])); sys.path.insert(0, %r); import mission_supervisor as m; "
+                "print(m.end_condition(None, None, None, 'SIGINT', 0, 1, ()))" % SCRIPTS)
+        p = subprocess.run(["/usr/bin/python3", "-c", code], capture_output=True, text=True)
+        self.assertEqual((p.returncode, p.stdout), (0, "interrupted by SIGINT\n"), p.stderr)
+
+
+def tiny_ply(path):
+    """A binary PLY of two surfels, as common::writePly writes it."""
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\n"
+              "property float y\nproperty float z\nproperty uchar red\nend_header\n")
+    with open(path, "wb") as f:
+        f.write(header.encode() + struct.pack("<fffB", 0, 0, 1, 90) +
+                struct.pack("<fffB", 1, 1, 2, 200))
+
+
+class MainTest(unittest.TestCase):
+    """main() end to end with fake executables and the ROS part (supervise) replaced."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        t = self.tmp.name
+        self.root = os.path.join(t, "root")
+        self.bin = os.path.join(t, "bin")
+        self.path_bin = os.path.join(t, "path")
+        for d in (os.path.join(self.root, "scenes"), self.bin, self.path_bin):
+            os.makedirs(d)
+        for name in ("church", "small"):
+            with open(os.path.join(self.root, "scenes", name + ".yaml"), "w") as f:
+                f.write("name: %s\nbounding_box:\n  min: [-8, -8, 0]\n  max: [8, 8, 7]\n" % name)
+        write_tool(self.bin, "scene_tool", 'echo "$@" >> "$(dirname "$0")/scene_tool.args"\n'
+                   'mkdir -p "$3" && echo points > "$3/target_points.ply"\n')
+        write_tool(self.bin, "poisson_mesh", POISSON.format(rc=0))
+        write_tool(self.bin, "eval_model", EVAL.format(rc=0))
+        # roslaunch: records its arguments and exits (the fake supervise waits for it).
+        write_tool(self.path_bin, "roslaunch", 'echo "$@" > "%s/roslaunch.args"\necho launched\n'
+                   % t)
+        self.out = os.path.join(t, "out")
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def fake_supervise(self, end_reason, flight_time_s):
+        def supervise(launch, wall0, timeout_min, out, result):
+            launch.wait()
+            self.supervised = (timeout_min, out)
+            tiny_ply(os.path.join(out, "model_surfels.ply"))
+            result["save_model"] = {"success": True, "message": "saved 2 surfels"}
+            result["save_octomap"] = {"success": True, "message": "saved"}
+            result["end_status"] = {
+                "planner": {"state": "done", "message": "no cluster left"},
+                "sim": {"state": "hovering", "flight_time_s": flight_time_s,
+                        "path_length_m": 384.5},
+                "monitor": None}
+            return end_reason, {"planner_node": 2.5}, [(0.0, -6.0, 1.5), (1.0, -6.0, 1.5)]
+        return supervise
+
+    def run_main(self, argv, supervise):
+        env = {"PATH": self.path_bin + os.pathsep + os.environ.get("PATH", "")}
+        with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
+                mock.patch.object(ms, "supervise", supervise), mock.patch.dict(os.environ, env):
+            return logged(ms.main, argv)
+
+    def check_metrics(self, end, flight_time_min, collided):
+        metrics = json.loads(read(os.path.join(self.out, "metrics.json")))
+        self.assertRegex(metrics.pop("started_utc"), r"^\d{8}-\d{6}$")
+        wall = metrics.pop("wall_time_s")
+        self.assertTrue(0.0 <= wall < 60.0, wall)
+        self.assertEqual(metrics, {
+            "scene": "small", "planner": "ours", "quick": True, "depth": "remode", "seed": 3,
+            "save_model": {"success": True, "message": "saved 2 surfels"},
+            "save_octomap": {"success": True, "message": "saved"},
+            "end_status": {
+                "planner": {"state": "done", "message": "no cluster left"},
+                "sim": {"state": "hovering", "flight_time_s": flight_time_min * 60.0,
+                        "path_length_m": 384.5},
+                "monitor": None},
+            "end": end, "node_cpu_s": {"planner_node": 2.5},
+            "flight_time_min": flight_time_min, "path_length_m": 384.5, "collided": collided,
+            "model": dict(EVAL_METRICS, evaluated="model_mesh.ply")})
+        # The order of the file's entries is part of its format.
+        self.assertEqual(list(json.loads(read(os.path.join(self.out, "metrics.json")))), [
+            "scene", "planner", "quick", "depth", "seed", "started_utc", "save_model",
+            "save_octomap", "end_status", "end", "wall_time_s", "node_cpu_s", "flight_time_min",
+            "path_length_m", "collided", "model"])
+
+    def test_done_mission(self):
+        argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
+                "--timeout-min", "5", "--results", self.out]
+        rc, out = self.run_main(argv, self.fake_supervise("planner done", 750.0))
+        self.assertEqual(rc, 0, out)
+        self.check_metrics("planner done", 12.5, False)
+        self.assertEqual(self.supervised, (5.0, self.out))
+        gt = os.path.join(self.root, "results", "gt", "small")
+        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).split(), [
+            "export-gt", os.path.join(self.root, "scenes", "small.yaml"), gt, "0.05"])
+        launched = read(os.path.join(self.tmp.name, "roslaunch.args")).split()
+        self.assertEqual(launched[0], "-p")
+        self.assertEqual(launched[2:], [
+            "active_mvs", "mission.launch", "scene:=small", "planner:=ours", "headless:=true",
+            "depth:=remode", "seed:=3", "image_width_px:=376", "image_height_px:=240",
+            "keyframe_interval:=5"])
+        self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
+        self.assertEqual(self.args_of_eval()[:2], [os.path.join(self.out, "model_mesh.ply"), gt])
+        self.assertRegex(out.splitlines()[-1], "^" + re.escape(
+            "mission: small/ours: planner done; flight 12.50 min, path 384.5 m, wall ") +
+            r"\d+" + re.escape(" s; accuracy 0.125 m, completeness 5/10/15 cm 20.5 / 40.25 / "
+                               "60.0 %") + "$")
+        self.assertFalse(os.path.exists(os.path.join(self.root, "results", "latest")))
+        # The ground truth is exported once per scene.
+        os.remove(os.path.join(self.out, "metrics.json"))
+        rc, _ = self.run_main(argv, self.fake_supervise("planner done", 750.0))
+        self.assertEqual(rc, 0)
+        self.assertEqual(len(read(os.path.join(self.bin, "scene_tool.args")).splitlines()), 1)
+
+    def args_of_eval(self):
+        return read(os.path.join(self.bin, "eval_model.args")).split()
+
+    def test_interrupted_mission(self):
+        argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
+                "--results", self.out]
+        rc, out = self.run_main(argv, self.fake_supervise("interrupted by SIGINT", 120.0))
+        self.assertEqual(rc, 1, out)  # the model is evaluated, but the planner did not finish
+        self.check_metrics("interrupted by SIGINT", 2.0, False)
+
+    def test_collision(self):
+        argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
+                "--results", self.out]
+        rc, _ = self.run_main(argv, self.fake_supervise("collision: hit the tower", 60.0))
+        self.assertEqual(rc, 1)
+        self.check_metrics("collision: hit the tower", 1.0, True)
+
+    def nothing_run(self, argv):
+        def forbidden(*args, **kwargs):
+            raise AssertionError("ran something")
+        with mock.patch.object(ms.subprocess, "run", forbidden), \
+                mock.patch.object(ms.subprocess, "Popen", forbidden):
+            rc, out = self.run_main(argv, forbidden)
+        self.assertEqual(os.listdir(self.root), ["scenes"])  # no results, no ground truth
+        self.assertFalse(os.path.exists(self.out))
+        return rc, out
+
+    def test_unknown_scene(self):
+        rc, out = self.nothing_run(["--scene", "nosuch", "--results", self.out])
+        self.assertEqual(rc, 2)
+        self.assertEqual(out, "mission: no scene %s (scenes/*.yaml: church, small)\n"
+                         % os.path.join(self.root, "scenes", "nosuch.yaml"))
+
+    def test_unknown_planner(self):
+        rc, out = self.nothing_run(["--scene", "small", "--planner", "nbv", "--results", self.out])
+        self.assertEqual(rc, 2)
+        self.assertEqual(out, "mission: planner 'nbv' does not exist; planners: circular, ours "
+                              "(nbv and subcov are not written yet). Nothing was run.\n")
+
+    def test_bad_option_value(self):
+        with contextlib.redirect_stderr(io.StringIO()) as err:
+            with self.assertRaises(SystemExit) as cm:  # argparse's exit
+                self.run_main(["--depth", "lidar"], None)
+        self.assertEqual(cm.exception.code, 2)
+        self.assertIn("invalid choice: 'lidar'", err.getvalue())
+        self.assertEqual(os.listdir(self.root), ["scenes"])
+
+
+class FakeRos:
+    """Stand-ins for rospy, rosgraph and the messages, for supervise() and Watcher: the master
+    is up once the fake roslaunch has started, each subscriber gets its topic's message at once
+    (ground_truth/odometry: three poses), the save services write their file. send_signal:
+    raised at this process once the supervisor's handler is installed (as Ctrl-C would)."""
+
+    def __init__(self, planner_state, sim_state="hovering", sim_message="", send_signal=None):
+        self.calls = []
+        self.master_file = None  # the master is up once this file exists
+        self.status = {
+            "planner/status": status(planner_state, "no cluster left"),
+            "sim/status": status(sim_state, sim_message, flight_time_s=750.0, path_length_m=384.5),
+            "monitor/status": status("ok", "all nodes alive")}
+        self.send_signal = send_signal
+        self.finished = threading.Event()  # set when main() has returned: no signal after it
+
+    def modules(self):
+        rospy = types.ModuleType("rospy")
+        rospy.init_node = lambda name, **kw: self.calls.append(("init_node", name, kw))
+        rospy.Subscriber = self.subscriber
+        rospy.wait_for_service = lambda name, timeout: self.calls.append(("wait", name, timeout))
+        rospy.ServiceProxy = self.service
+        rosgraph = types.ModuleType("rosgraph")
+        rosgraph.Master = lambda name: types.SimpleNamespace(
+            is_online=lambda: os.path.exists(self.master_file))
+        pkg, msg, srv = (types.ModuleType(n) for n in ("active_mvs", "active_mvs.msg",
+                                                       "active_mvs.srv"))
+        msg.MissionStatus = types.SimpleNamespace(STATE_DONE="done", STATE_FAILED="failed")
+        srv.SaveModel = "SaveModel"
+        nav, nav_msg = types.ModuleType("nav_msgs"), types.ModuleType("nav_msgs.msg")
+        nav_msg.Odometry = "Odometry"
+        return {"rospy": rospy, "rosgraph": rosgraph, "active_mvs": pkg, "active_mvs.msg": msg,
+                "active_mvs.srv": srv, "nav_msgs": nav, "nav_msgs.msg": nav_msg}
+
+    def subscriber(self, topic, _type, cb, queue_size=None):
+        if topic == "ground_truth/odometry":
+            for x, y, z in ((0.0, -6.0, 1.5), (0.0, -6.0, 1.6), (1.0, -6.0, 1.5)):
+                p = types.SimpleNamespace(x=x, y=y, z=z)
+                cb(types.SimpleNamespace(pose=types.SimpleNamespace(
+                    pose=types.SimpleNamespace(position=p))))
+        else:
+            cb(self.status[topic])
+        if topic == "planner/status" and self.send_signal is not None:
+            threading.Thread(target=self.signal_when_handled, daemon=True).start()
+
+    def signal_when_handled(self):
+        while not isinstance(signal.getsignal(self.send_signal), ms.SignalLatch):
+            if self.finished.wait(0.01):
+                return
+        os.kill(os.getpid(), self.send_signal)
+
+    def service(self, name, _type):
+        def call(path):
+            self.calls.append(("call", name, path))
+            if name == "surfel/save_model":
+                tiny_ply(path)
+                return types.SimpleNamespace(success=True, message="saved 2 surfels")
+            with open(path, "w") as f:
+                f.write("octomap")
+            return types.SimpleNamespace(success=True, message="saved")
+        return call
+
+
+@contextlib.contextmanager
+def fake_modules(modules):
+    """modules in sys.modules for a while (what was imported meanwhile stays: mock.patch.dict
+    would drop numpy and cv2 again, and numpy warns when it is imported twice)."""
+    saved = {name: sys.modules.get(name) for name in modules}
+    sys.modules.update(modules)
+    try:
+        yield
+    finally:
+        for name, module in saved.items():
+            if module is None:
+                del sys.modules[name]
+            else:
+                sys.modules[name] = module
+
+
+# Fake roslaunch: records its arguments (then its "master" is up), runs until SIGINT (exit 0)
+# or, with FAKE_LAUNCH_RC, exits with it at once (a required node died).
+ROSLAUNCH = """#!/usr/bin/python3
+import os, signal, sys, time
+signal.signal(signal.SIGINT, lambda *a: sys.exit(0))
+with open(os.path.join(os.path.dirname(sys.argv[0]), "roslaunch.args"), "w") as f:
+    f.write(" ".join(sys.argv[1:]))
+print("launched", flush=True)
+if os.environ.get("FAKE_LAUNCH_RC"):
+    sys.exit(int(os.environ["FAKE_LAUNCH_RC"]))
+time.sleep(60)
+sys.exit(5)
+"""
+
+
+class MissionWithFakeRosTest(unittest.TestCase):
+    """main() with supervise() itself: the ROS modules faked, a fake roslaunch that runs until
+    the supervisor stops it, fake poisson_mesh / eval_model / scene_tool."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        t = self.tmp.name
+        self.root = os.path.join(t, "root")
+        self.bin = os.path.join(t, "bin")
+        self.path_bin = os.path.join(t, "path")
+        for d in (os.path.join(self.root, "scenes"), self.bin, self.path_bin):
+            os.makedirs(d)
+        with open(os.path.join(self.root, "scenes", "small.yaml"), "w") as f:
+            f.write("name: small\nbounding_box:\n  min: [-8, -8, 0]\n  max: [8, 8, 7]\n")
+        write_tool(self.bin, "scene_tool",
+                   'mkdir -p "$3" && echo points > "$3/target_points.ply"\n')
+        write_tool(self.bin, "poisson_mesh", POISSON.format(rc=0))
+        write_tool(self.bin, "eval_model", EVAL.format(rc=0))
+        path = os.path.join(self.path_bin, "roslaunch")
+        with open(path, "w") as f:
+            f.write(ROSLAUNCH)
+        os.chmod(path, 0o755)
+        self.out = os.path.join(t, "out")
+        self.handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def tearDown(self):
+        for s, h in self.handlers.items():  # supervise() installs its own
+            signal.signal(s, h)
+        self.tmp.cleanup()
+
+    def fly(self, ros, launch_rc="", master_up=True):
+        ros.master_file = os.path.join(self.path_bin, "roslaunch.args" if master_up else "none")
+        env = {"PATH": self.path_bin + os.pathsep + os.environ.get("PATH", ""),
+               "FAKE_LAUNCH_RC": launch_rc}
+        # A short limit, so that a broken end condition fails the test instead of hanging it.
+        argv = ["--scene", "small", "--planner", "ours", "--results", self.out,
+                "--timeout-min", "0.25"]
+        with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
+                fake_modules(ros.modules()), mock.patch.dict(os.environ, env):
+            try:
+                rc, out = logged(ms.main, argv)
+            finally:
+                ros.finished.set()
+        metrics = json.loads(read(os.path.join(self.out, "metrics.json")))
+        return rc, out, metrics
+
+    def check(self, metrics, end, collided, sim_state="hovering", sim_message=""):
+        self.assertEqual(metrics["end"], end)
+        self.assertEqual(metrics["collided"], collided)
+        self.assertEqual(metrics["node_cpu_s"], {})  # the fake roslaunch has no children
+        self.assertEqual(metrics["flight_time_min"], 12.5)
+        self.assertEqual(metrics["path_length_m"], 384.5)
+        self.assertEqual(metrics["save_model"], {"success": True, "message": "saved 2 surfels"})
+        self.assertEqual(metrics["save_octomap"], {"success": True, "message": "saved"})
+        self.assertEqual(metrics["end_status"]["sim"], {
+            "state": sim_state, "flight_time_s": 750.0, "path_length_m": 384.5, "keyframes": 0,
+            "surfels": 0, "explored_fraction": 0.0, "message": sim_message})
+        self.assertEqual(metrics["end_status"]["monitor"]["message"], "all nodes alive")
+        self.assertEqual(metrics["model"], dict(EVAL_METRICS, evaluated="model_mesh.ply"))
+
+    def test_done(self):
+        ros = FakeRos("done")
+        rc, out, metrics = self.fly(ros)
+        self.assertEqual(rc, 0, out)
+        self.check(metrics, "planner done", False)
+        self.assertEqual(metrics["end_status"]["planner"]["state"], "done")
+        self.assertIn("mission: end: planner done\n", out)
+        self.assertEqual(ros.calls, [
+            ("init_node", "mission_supervisor", {"anonymous": True, "disable_signals": True}),
+            ("wait", "surfel/save_model", 20.0),
+            ("call", "surfel/save_model", os.path.join(self.out, "model_surfels.ply")),
+            ("wait", "octomap/save", 10.0),
+            ("call", "octomap/save", os.path.join(self.out, "octomap.bt"))])
+        self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
+        self.assertEqual(read(os.path.join(self.out, "octomap.bt")), "octomap")
+
+    def test_planner_failed(self):
+        rc, out, metrics = self.fly(FakeRos("failed"))
+        self.assertEqual(rc, 1, out)  # evaluated, but the planner did not finish
+        self.check(metrics, "planner failed", False)
+
+    def test_interrupted_by_sigint(self):
+        rc, out, metrics = self.fly(FakeRos("exploring", send_signal=signal.SIGINT))
+        self.assertEqual(rc, 1, out)  # saved and evaluated, but the planner did not finish
+        self.check(metrics, "interrupted by SIGINT", False)
+        self.assertIn("mission: SIGINT: ending the flight, saving what was built (again to "
+                      "abort)\n", out)
+
+    def test_sigterm(self):
+        rc, _, metrics = self.fly(FakeRos("exploring", send_signal=signal.SIGTERM))
+        self.assertEqual(rc, 1)
+        self.assertEqual(metrics["end"], "interrupted by SIGTERM")
+
+    def test_collision(self):
+        rc, _, metrics = self.fly(FakeRos("done", "failed", "collision at (1.0, 2.0, 3.0)"))
+        self.assertEqual(rc, 1)
+        self.check(metrics, "collision: collision at (1.0, 2.0, 3.0)", True, "failed",
+                   "collision at (1.0, 2.0, 3.0)")
+
+    def test_required_node_died(self):
+        ros = FakeRos("exploring")
+        ms_supervise = ms.supervise
+
+        def supervise(launch, *args):
+            launch.wait()  # the fake roslaunch exits with FAKE_LAUNCH_RC at once
+            return ms_supervise(launch, *args)
+
+        with mock.patch.object(ms, "supervise", supervise):
+            rc, _, metrics = self.fly(ros, launch_rc="3")
+        self.assertEqual(rc, 1)
+        self.assertEqual(metrics["end"],
+                         "roslaunch exited (3): a required node died, see roslaunch.log")
+        # The services are still asked (they fail for real when the nodes are gone).
+        self.assertEqual(metrics["save_model"]["success"], True)
+
+    def test_master_never_up(self):
+        rc, out, metrics = self.fly(FakeRos("done"), launch_rc="1", master_up=False)
+        self.assertEqual(rc, 1)
+        metrics.pop("started_utc")
+        metrics.pop("wall_time_s")
+        self.assertEqual(metrics, {
+            "scene": "small", "planner": "ours", "quick": False, "depth": "remode", "seed": 1,
+            "end": "supervisor error: the ROS master did not come up (see roslaunch.log)",
+            "node_cpu_s": {}, "flight_time_min": 0.0, "path_length_m": 0.0, "collided": False})
+        self.assertIn("mission: no model was saved: nothing to evaluate\n", out)
+
+
+if __name__ == "__main__":
+    if any(a.startswith("--gtest_output=xml:") for a in sys.argv):
+        import rosunit  # make test: JUnit XML for catkin_test_results
+        rosunit.unitrun("active_mvs", "mission_supervisor", "__main__")
+    else:
+        unittest.main(verbosity=2)
