@@ -206,8 +206,7 @@ bool ExplorationPlanner::nearSurface(const volumetric::VolumetricMap& map,
   constexpr std::size_t kMaxChecked = 64;
   std::size_t near = 0;
   for (const Eigen::Vector3d& v : subsample(cluster.voxels_W, kMaxChecked)) {
-    if (map.isSphereInCollision(v, config_.surface_distance_m, /*unknown_is_occupied=*/false) &&
-        ++near >= config_.min_surface_voxels)
+    if (map.isOccupiedNear(v, config_.surface_distance_m) && ++near >= config_.min_surface_voxels)
       return true;
   }
   return false;

@@ -658,6 +658,32 @@ std::size_t VolumetricMap::countVisible(const Eigen::Vector3d& from_W,
   return n;
 }
 
+bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m) const {
+  const Impl& m = *impl_;
+  if (!(radius_m >= 0.0 && radius_m <= 50.0 * m.res)) return false;
+  if (!m.inExtent(p_W + Eigen::Vector3d::Constant(radius_m)) ||
+      !m.inExtent(p_W - Eigen::Vector3d::Constant(radius_m)))
+    return false;
+  const Key k = keyOf(p_W, m.inv_res, kKeyBase);
+  const int r = static_cast<int>(std::floor(radius_m * m.inv_res + 1e-9));
+  const int r2 = static_cast<int>(std::floor(radius_m * m.inv_res * radius_m * m.inv_res + 1e-9));
+  for (int dz = -r; dz <= r; ++dz) {
+    for (int dy = -r; dy <= r; ++dy) {
+      const int rem = r2 - dz * dz - dy * dy;
+      if (rem < 0) continue;
+      const int rx = static_cast<int>(std::floor(std::sqrt(static_cast<double>(rem)) + 1e-9));
+      for (int dx = -rx; dx <= rx; ++dx) {
+        const Key n = k + Key(dx, dy, dz);
+        const VoxelState s =
+            m.inGrid(n) ? static_cast<VoxelState>(m.grid[m.gridIndex(n)] & kStateMask)
+                        : m.treeState(n);
+        if (s == VoxelState::kOccupied) return true;
+      }
+    }
+  }
+  return false;
+}
+
 bool VolumetricMap::isSphereInCollision(const Eigen::Vector3d& centre_W, double radius_m,
                                         bool unknown_is_occupied) const {
   const Impl& m = *impl_;

@@ -157,6 +157,12 @@ class VolumetricMap {
   bool isSphereInCollision(const Eigen::Vector3d& centre_W, double radius_m,
                            bool unknown_is_occupied) const;
 
+  /// True if an occupied voxel's centre lies within radius_m of the centre of the voxel
+  /// holding p_W (a surface nearby; cheaper than isSphereInCollision: integer offsets, box
+  /// voxels read from the dense grid). False for a non-finite p_W, a radius < 0 or over 50
+  /// voxels, or p_W outside the octree's extent.
+  bool isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m) const;
+
   /// Number of frontier voxels: free box voxels with an unknown 6-neighbour in the box.
   std::size_t numFrontiers() const;
   /// True if the voxel holding p_W is a frontier voxel (false outside the box).

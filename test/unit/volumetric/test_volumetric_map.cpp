@@ -243,6 +243,15 @@ TEST_F(WallFixture, SegmentVisibilityAndSphereCollision) {
   EXPECT_FALSE(map.isSphereInCollision({0.0, 2.5, 2.0}, 0.5, true));
   EXPECT_TRUE(map.isSphereInCollision({0.0, 4.7, 2.0}, 0.5, false));  // touches the wall
   EXPECT_FALSE(map.isSphereInCollision({0.0, 4.3, 2.0}, 0.5, false));
+  // A surface near: occupied voxel centres within the radius of the point's voxel centre.
+  const Eigen::Vector3d wall = map.occupiedVoxels(true).front();
+  const Eigen::Vector3d before_wall = wall - Eigen::Vector3d(0.0, 0.6, 0.0);  // 3 voxels
+  EXPECT_TRUE(map.isOccupiedNear(before_wall, 0.6));
+  EXPECT_FALSE(map.isOccupiedNear(before_wall, 0.45));
+  EXPECT_TRUE(map.isOccupiedNear(wall, 0.0));
+  EXPECT_FALSE(map.isOccupiedNear({0.0, 2.5, 2.0}, 0.6));
+  EXPECT_FALSE(map.isOccupiedNear({std::nan(""), 2.5, 2.0}, 0.6));
+  EXPECT_FALSE(map.isOccupiedNear(before_wall, -1.0));
   EXPECT_TRUE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, true));
   EXPECT_FALSE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, false));
   // Garbage in: conservative answers, no hang.
