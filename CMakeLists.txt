@@ -91,8 +91,13 @@ include(src/planning/module.cmake OPTIONAL)
 include(src/eval/module.cmake OPTIONAL)
 
 # The ROS layer: conversions and the node servers.
+# The message formats (conversions, cloud_conversions, trajectory_conversions) use the plain
+# data types of the core modules (Surfel, ViewPose, Waypoint), never their functions: the
+# library links only active_mvs_common.
 add_library(active_mvs_ros
   src/ros/conversions.cpp
+  src/ros/cloud_conversions.cpp
+  src/ros/trajectory_conversions.cpp
   src/ros/pipeline_monitor.cpp
 )
 target_include_directories(active_mvs_ros PUBLIC include)
@@ -130,7 +135,9 @@ catkin_install_python(PROGRAMS scripts/check_layering.py
 if(CATKIN_ENABLE_TESTING)
   # Every launch file parses and names existing packages and nodes.
   roslaunch_add_file_check(launch)
-  catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp)
+  catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp
+                   test/unit/ros/test_cloud_conversions.cpp
+                   test/unit/ros/test_trajectory_conversions.cpp)
   target_link_libraries(test_ros_conversions active_mvs_ros gtest_main gtest)
 
   # Python unit test of the layering check itself (it must be able to fail).

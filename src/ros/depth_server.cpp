@@ -7,11 +7,11 @@
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_msgs/UInt32.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/common/image.h"
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
@@ -342,33 +342,18 @@ void DepthServer::publish(const depth::DepthResult& r) {
                   << r.tv_ms << " ms, post " << r.post_ms << " ms");
 
   if (cloud_pub_.getNumSubscribers() == 0) return;
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header = header;
-  sensor_msgs::PointCloud2Modifier mod(cloud);
-  mod.setPointCloud2Fields(
-      4, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
-      sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32);
-  std::vector<Eigen::Vector3f> pts;
+  std::vector<Eigen::Vector3d> points_W;
   std::vector<float> intensity;
   const int s = config_.cloud_stride_px;
   for (int y = 0; y < r.depth.depth_m.rows; y += s) {
     for (int x = 0; x < r.depth.depth_m.cols; x += s) {
       const float d = r.depth.depth_m.at<float>(y, x);
       if (!std::isfinite(d)) continue;
-      pts.push_back((r.T_W_C * r.camera.unproject(Eigen::Vector2d(x, y), d)).cast<float>());
+      points_W.push_back(r.T_W_C * r.camera.unproject(Eigen::Vector2d(x, y), d));
       intensity.push_back(r.image.at<uchar>(y, x));
     }
   }
-  mod.resize(pts.size());
-  sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z"),
-      ii(cloud, "intensity");
-  for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz, ++ii) {
-    *ix = pts[i].x();
-    *iy = pts[i].y();
-    *iz = pts[i].z();
-    *ii = intensity[i];
-  }
-  cloud_pub_.publish(cloud);
+  cloud_pub_.publish(ros_conv::cloudFromPoints(points_W, intensity, header));
 }
 
 }  // namespace active_mvs

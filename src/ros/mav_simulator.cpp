@@ -14,6 +14,7 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
+#include "active_mvs/ros/trajectory_conversions.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
 
@@ -40,52 +41,7 @@ geometry_msgs::TransformStamped transformMsg(const common::Transform& T, const r
   return msg;
 }
 
-double yawOfQuaternion(const Eigen::Quaterniond& q) {
-  const Eigen::Vector3d x = q * Eigen::Vector3d::UnitX();
-  return std::atan2(x.y(), x.x());
-}
-
 }  // namespace
-
-bool waypointsFromTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg,
-                             std::vector<sim::Waypoint>* waypoints, std::string* why) {
-  waypoints->clear();
-  if (msg.points.empty()) {
-    *why = "empty trajectory (no points)";
-    return false;
-  }
-  for (size_t i = 0; i < msg.points.size(); ++i) {
-    const trajectory_msgs::MultiDOFJointTrajectoryPoint& point = msg.points[i];
-    if (point.transforms.empty()) {
-      *why = "point " + std::to_string(i) + " has no transform";
-      return false;
-    }
-    const geometry_msgs::Transform& tf = point.transforms[0];
-    sim::Waypoint w;
-    w.p_W = Eigen::Vector3d(tf.translation.x, tf.translation.y, tf.translation.z);
-    const Eigen::Quaterniond q(tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z);
-    if (!w.p_W.allFinite()) {
-      *why = "point " + std::to_string(i) + " has a non-finite position";
-      return false;
-    }
-    if (!q.coeffs().allFinite() || q.norm() < 1e-6) {
-      *why = "point " + std::to_string(i) + " has a non-finite or zero quaternion";
-      return false;
-    }
-    w.yaw_rad = yawOfQuaternion(q.normalized());
-    if (!point.velocities.empty()) {
-      const geometry_msgs::Vector3& v = point.velocities[0].linear;
-      w.has_velocity = true;
-      w.v_W = Eigen::Vector3d(v.x, v.y, v.z);
-      if (!w.v_W.allFinite()) {
-        *why = "point " + std::to_string(i) + " has a non-finite velocity";
-        return false;
-      }
-    }
-    waypoints->push_back(w);
-  }
-  return true;
-}
 
 bool MavSimulatorServer::Config::isValid(std::string* why) const {
   std::ostringstream err;
@@ -315,7 +271,7 @@ void MavSimulatorServer::trajectoryCallback(
     const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
   std::vector<sim::Waypoint> waypoints;
   std::string why;
-  bool ok = waypointsFromTrajectory(*msg, &waypoints, &why);
+  bool ok = ros_conv::waypointsFromTrajectory(*msg, &waypoints, &why);
   if (ok) {
     ok = sim_->setTrajectory(waypoints, &why);  // holds position itself when it rejects
   } else {

@@ -11,6 +11,7 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
+#include "active_mvs/ros/trajectory_conversions.h"
 #include "active_mvs/ros/volumetric_server.h"
 
 namespace active_mvs {
@@ -41,28 +42,14 @@ double yawOfCamera(const common::Transform& T_W_C) {
   return std::atan2(z.y(), z.x());
 }
 
+// The command/trajectory message of path[first..] (ros_conv holds the format).
 trajectory_msgs::MultiDOFJointTrajectory trajectoryMsg(const std::vector<planning::ViewPose>& path,
                                                        std::size_t first, const std::string& frame,
                                                        const ros::Time& stamp) {
-  trajectory_msgs::MultiDOFJointTrajectory traj;
-  traj.header.stamp = stamp;
-  traj.header.frame_id = frame;
-  traj.joint_names.push_back("base_link");
-  for (std::size_t i = first; i < path.size(); ++i) {
-    trajectory_msgs::MultiDOFJointTrajectoryPoint point;
-    geometry_msgs::Transform t;
-    t.translation.x = path[i].p_W.x();
-    t.translation.y = path[i].p_W.y();
-    t.translation.z = path[i].p_W.z();
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(path[i].yaw_rad, Eigen::Vector3d::UnitZ()));
-    t.rotation.x = q.x();
-    t.rotation.y = q.y();
-    t.rotation.z = q.z();
-    t.rotation.w = q.w();
-    point.transforms.push_back(t);
-    traj.points.push_back(point);
-  }
-  return traj;
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = frame;
+  return ros_conv::trajectoryFromViewPoses(path, first, header);
 }
 
 geometry_msgs::Point point(const Eigen::Vector3d& p) {

@@ -17,7 +17,7 @@ install(TARGETS active_mvs_ros_sim mav_simulator_node bench_dynamics
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  # Trajectory message conversion (no roscore).
+  # The node's Config checks (no roscore); the trajectory format is tested with ros_conv.
   catkin_add_gtest(test_ros_mav_simulator test/unit/ros/test_mav_simulator.cpp)
   target_link_libraries(test_ros_mav_simulator active_mvs_ros_sim gtest_main gtest)
   # The node's contract on the small scene: images, camera_info, odometry, arrival, bad input.

@@ -1,15 +1,14 @@
 #include "active_mvs/ros/surfel_server.h"
 
 #include <cmath>
-#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/surfel/ply_io.h"
@@ -51,14 +50,6 @@ cv::Mat imageFrom(const sensor_msgs::Image& image, const char* name,
   }
   *why = err.str();
   return cv::Mat();
-}
-
-float packRgb(const std::array<std::uint8_t, 3>& rgb) {
-  const std::uint32_t v = (static_cast<std::uint32_t>(rgb[0]) << 16) |
-                          (static_cast<std::uint32_t>(rgb[1]) << 8) | rgb[2];
-  float f;
-  std::memcpy(&f, &v, sizeof(f));
-  return f;
 }
 
 }  // namespace
@@ -273,33 +264,16 @@ void SurfelServer::publish() {
   dirty_ = false;
   last_publish_ = ros::WallTime::now();
   ++published_;
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header.stamp = last_stamp_;
-  cloud.header.frame_id = config_.world_frame;
-  sensor_msgs::PointCloud2Modifier mod(cloud);
-  using PF = sensor_msgs::PointField;
-  mod.setPointCloud2Fields(9, "x", 1, PF::FLOAT32, "y", 1, PF::FLOAT32, "z", 1, PF::FLOAT32,
-                           "normal_x", 1, PF::FLOAT32, "normal_y", 1, PF::FLOAT32, "normal_z", 1,
-                           PF::FLOAT32, "rgb", 1, PF::FLOAT32, "radius", 1, PF::FLOAT32, "weight",
-                           1, PF::FLOAT32);
+  std_msgs::Header header;
+  header.stamp = last_stamp_;
+  header.frame_id = config_.world_frame;
   const float min_w = static_cast<float>(config_.publish_min_weight);
   std::size_t n = 0;
   map_->forEach([&n, min_w](const surfel::Surfel& s) { n += s.weight >= min_w; });
-  mod.resize(n);
-  // All fields are float32 and contiguous: write the records directly.
-  float* out = reinterpret_cast<float*>(cloud.data.data());
-  map_->forEach([&out, min_w](const surfel::Surfel& s) {
-    if (s.weight < min_w) return;
-    out[0] = s.p_W.x();
-    out[1] = s.p_W.y();
-    out[2] = s.p_W.z();
-    out[3] = s.n_W.x();
-    out[4] = s.n_W.y();
-    out[5] = s.n_W.z();
-    out[6] = packRgb(s.rgb);
-    out[7] = s.radius_m;
-    out[8] = s.weight;
-    out += 9;
+  sensor_msgs::PointCloud2 cloud = ros_conv::surfelCloud(n, header);
+  std::size_t i = 0;
+  map_->forEach([&cloud, &i, min_w](const surfel::Surfel& s) {
+    if (s.weight >= min_w) ros_conv::setSurfel(i++, s, &cloud);
   });
   cloud_pub_.publish(cloud);
 }

@@ -8,10 +8,10 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_msgs/UInt32.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
@@ -19,57 +19,20 @@ namespace active_mvs {
 
 namespace {
 
-// Reads the x y z (float32) of every point of a PointCloud2; false with the reason if the
-// fields are missing or the sizes are inconsistent. Non-finite points are dropped.
-bool pointsFromCloud(const sensor_msgs::PointCloud2& cloud, std::vector<Eigen::Vector3d>* points,
+// The finite positions of a surfel cloud (ros_conv reads the format); false with the reason
+// for a malformed cloud, an empty one or one without a finite point.
+bool surfelPositions(const sensor_msgs::PointCloud2& cloud, std::vector<Eigen::Vector3d>* points,
                      std::string* why) {
-  int offset[3] = {-1, -1, -1};
-  const char* names[3] = {"x", "y", "z"};
-  for (const auto& f : cloud.fields) {
-    for (int i = 0; i < 3; ++i) {
-      if (f.name != names[i]) continue;
-      if (f.datatype != sensor_msgs::PointField::FLOAT32 || f.count != 1) {
-        *why = std::string("field ") + names[i] + " is not one float32";
-        return false;
-      }
-      offset[i] = static_cast<int>(f.offset);
-    }
-  }
-  for (int i = 0; i < 3; ++i) {
-    if (offset[i] < 0) {
-      *why = std::string("no field ") + names[i];
-      return false;
-    }
-    if (static_cast<std::uint64_t>(offset[i]) + 4 > cloud.point_step) {
-      *why = "field offset beyond point_step";
-      return false;
-    }
-  }
-  const std::uint64_t w = cloud.width, h = cloud.height;
-  if (w * h == 0) {
+  std::vector<Eigen::Vector3d> all;
+  if (!ros_conv::pointsFromCloud(cloud, &all, why)) return false;
+  if (all.empty()) {
     *why = "empty cloud";
     return false;
   }
-  if (static_cast<std::uint64_t>(cloud.row_step) < w * cloud.point_step ||
-      cloud.data.size() < static_cast<std::uint64_t>(cloud.row_step) * h) {
-    *why = "data shorter than width x height x point_step";
-    return false;
-  }
-  if (cloud.is_bigendian) {
-    *why = "big-endian clouds are not supported";
-    return false;
-  }
   points->clear();
-  points->reserve(w * h);
-  for (std::uint64_t r = 0; r < h; ++r) {
-    for (std::uint64_t c = 0; c < w; ++c) {
-      const std::uint8_t* p = cloud.data.data() + r * cloud.row_step + c * cloud.point_step;
-      float v[3];
-      for (int i = 0; i < 3; ++i) std::memcpy(&v[i], p + offset[i], sizeof(float));
-      const Eigen::Vector3d q(v[0], v[1], v[2]);
-      if (q.allFinite()) points->push_back(q);
-    }
-  }
+  points->reserve(all.size());
+  for (const Eigen::Vector3d& p : all)
+    if (p.allFinite()) points->push_back(p);
   if (points->empty()) {
     *why = "no finite point";
     return false;
@@ -350,7 +313,7 @@ void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
 void VolumetricServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
   std::vector<Eigen::Vector3d> points;
   std::string why;
-  if (!pointsFromCloud(*msg, &points, &why)) {
+  if (!surfelPositions(*msg, &points, &why)) {
     ++rejected_surfel_msgs_;
     ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: rejected surfels: "
                                                         << why << " (" << rejected_surfel_msgs_
@@ -411,19 +374,7 @@ void VolumetricServer::publish(const ros::Time& stamp) {
   binary_pub_.publish(volumetric_ros::toOctomapMsg(*map_, header));
 
   if (config_.publish_occupied && occupied_pub_.getNumSubscribers() > 0) {
-    const std::vector<Eigen::Vector3d> pts = map_->occupiedVoxels(false);
-    sensor_msgs::PointCloud2 cloud;
-    cloud.header = header;
-    sensor_msgs::PointCloud2Modifier mod(cloud);
-    mod.setPointCloud2FieldsByString(1, "xyz");
-    mod.resize(pts.size());
-    sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z");
-    for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz) {
-      *ix = static_cast<float>(pts[i].x());
-      *iy = static_cast<float>(pts[i].y());
-      *iz = static_cast<float>(pts[i].z());
-    }
-    occupied_pub_.publish(cloud);
+    occupied_pub_.publish(ros_conv::cloudFromPoints(map_->occupiedVoxels(false), header));
   }
 
   if (config_.publish_frontiers && frontiers_pub_.getNumSubscribers() > 0) {

@@ -14,11 +14,11 @@
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/SaveModel.h"
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/surfel/synthetic_frames.h"
 
@@ -61,13 +61,14 @@ struct CloudPoint {
   float radius, weight;
 };
 
+// The surfels of a cloud, read with the format's reader (which must accept it).
 std::vector<CloudPoint> points(const sensor_msgs::PointCloud2& cloud) {
+  std::vector<active_mvs::surfel::Surfel> surfels;
+  std::string why;
+  EXPECT_TRUE(active_mvs::ros_conv::surfelsFromCloud(cloud, &surfels, &why)) << why;
   std::vector<CloudPoint> out;
-  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), nx(cloud, "normal_x"),
-      r(cloud, "radius"), w(cloud, "weight");
-  for (; x != x.end(); ++x, ++nx, ++r, ++w) {
-    out.push_back(
-        {Eigen::Vector3d(x[0], x[1], x[2]), Eigen::Vector3d(nx[0], nx[1], nx[2]), *r, *w});
+  for (const active_mvs::surfel::Surfel& sf : surfels) {
+    out.push_back({sf.p_W.cast<double>(), sf.n_W.cast<double>(), sf.radius_m, sf.weight});
   }
   return out;
 }

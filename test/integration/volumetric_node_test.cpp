@@ -21,13 +21,13 @@
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/Octomap.h"
 #include "active_mvs/SaveModel.h"
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/volumetric_server.h"
 #include "bus_info.h"
@@ -100,31 +100,20 @@ std::unique_ptr<octomap::OcTree> readTree(const active_mvs::Octomap& msg) {
 }
 
 sensor_msgs::PointCloud2 wallSurfels(double wall_y, const ros::Time& stamp) {
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header.stamp = stamp;
-  cloud.header.frame_id = "world";
-  sensor_msgs::PointCloud2Modifier mod(cloud);
-  mod.setPointCloud2Fields(
-      9, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
-      sensor_msgs::PointField::FLOAT32, "normal_x", 1, sensor_msgs::PointField::FLOAT32, "normal_y",
-      1, sensor_msgs::PointField::FLOAT32, "normal_z", 1, sensor_msgs::PointField::FLOAT32, "rgb",
-      1, sensor_msgs::PointField::FLOAT32, "radius", 1, sensor_msgs::PointField::FLOAT32, "weight",
-      1, sensor_msgs::PointField::FLOAT32);
-  std::vector<Eigen::Vector3f> pts;
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = "world";
+  std::vector<active_mvs::surfel::Surfel> surfels;
   for (double x = -3.5; x <= 3.5; x += 0.1) {
-    for (double z = 0.1; z <= 3.9; z += 0.1) pts.emplace_back(x, wall_y, z);
+    for (double z = 0.1; z <= 3.9; z += 0.1) {
+      active_mvs::surfel::Surfel s;
+      s.p_W = Eigen::Vector3f(x, wall_y, z);
+      s.n_W = Eigen::Vector3f(0.f, -1.f, 0.f);
+      s.weight = 0.5f;
+      surfels.push_back(s);
+    }
   }
-  mod.resize(pts.size());
-  sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z"),
-      inz(cloud, "normal_y"), iw(cloud, "weight");
-  for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz, ++inz, ++iw) {
-    *ix = pts[i].x();
-    *iy = pts[i].y();
-    *iz = pts[i].z();
-    *inz = -1.f;
-    *iw = 0.5f;
-  }
-  return cloud;
+  return active_mvs::ros_conv::cloudFromSurfels(surfels, header);
 }
 
 }  // namespace

@@ -32,13 +32,6 @@ class StereoRenderer;
 struct Scene;
 }  // namespace sim
 
-/// Converts a MultiDOFJointTrajectory (first transform of each point: position and yaw of
-/// the rotation; first velocity, if any, caps the speed there) to waypoints. False (reason
-/// in *why) for an empty trajectory, a point without transforms or a non-finite or zero
-/// quaternion. Bounds are checked later by VehicleSimulator::setTrajectory.
-bool waypointsFromTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg,
-                             std::vector<sim::Waypoint>* waypoints, std::string* why);
-
 /// The simulator node. Single-threaded: run() steps the physics and spins the callbacks.
 ///
 /// Subscribes: `command/trajectory`, `slam/keyframe` and `depth/ack` (std_msgs/UInt32,
