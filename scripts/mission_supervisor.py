@@ -319,6 +319,18 @@ def main():
             time.sleep(1.0)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
+        # The references depth_node still holds (waiting for later keyframes) become depth
+        # maps first; surfel_node and volumetric_node fuse them before the save calls below,
+        # which they answer after the messages already queued.
+        from std_srvs.srv import Trigger
+        try:
+            rospy.wait_for_service("depth/flush", timeout=10.0)
+            resp = rospy.ServiceProxy("depth/flush", Trigger)()
+            result["depth_flush"] = {"success": resp.success, "message": resp.message}
+            time.sleep(1.0)  # for the flushed maps to reach the subscribers
+        except Exception as e:  # keep going: the model so far is still saved
+            result["depth_flush"] = {"success": False, "message": str(e)}
+        log("depth/flush: %s" % result["depth_flush"])
         # Save the model while the nodes still run.
         from active_mvs.srv import SaveModel
         surfel_ply = os.path.join(out, "model_surfels.ply")

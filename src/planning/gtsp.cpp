@@ -49,6 +49,28 @@ struct Internal {
   double eps = 1e-9;            // improvement tolerance
 };
 
+// The bytes the buffers of `in` hold (capacities, not sizes).
+std::size_t scratchBytes(const Internal& in) {
+  const auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  return bytes(in.orig) + bytes(in.cluster_of) + bytes(in.cstart) + bytes(in.D) + bytes(in.DT) +
+         bytes(in.min_out) + bytes(in.min_in);
+}
+
+// This thread's instance buffers, reused from one solve to the next.
+Internal& threadScratch() {
+  thread_local Internal in;
+  return in;
+}
+
+// Frees the buffers of `in` on scope exit when they exceed the retained bound, so that a
+// thread does not keep the matrices of its largest instance for its whole life.
+struct ScratchBound {
+  Internal* in;
+  ~ScratchBound() {
+    if (scratchBytes(*in) > GtspSolver::kMaxRetainedScratchBytes) *in = Internal();
+  }
+};
+
 /// Builds the internal instance; false and *why on a NaN / -inf cost or a too large instance.
 bool buildInternal(const GtspProblem& p, int max_nodes, Internal* in, std::string* why) {
   const bool open = p.start_node >= 0;
@@ -712,6 +734,8 @@ bool GtspSolver::Config::isValid(std::string* why) const {
   return true;
 }
 
+std::size_t GtspSolver::retainedScratchBytes() { return scratchBytes(threadScratch()); }
+
 GtspResult GtspSolver::solveFor(const GtspProblem& problem, double budget_s, uint64_t seed) const {
   const auto now = Clock::now();
   const auto budget =
@@ -740,8 +764,10 @@ GtspResult GtspSolver::solve(const GtspProblem& problem, Clock::time_point deadl
     res.message = why;
     return res;
   }
-  // Reused per thread so repeated solves do not fault in fresh pages for the matrices.
-  thread_local Internal in;
+  // Reused per thread so repeated solves do not fault in fresh pages for the matrices; a
+  // solve that needs more than kMaxRetainedScratchBytes releases them when it returns.
+  Internal& in = threadScratch();
+  const ScratchBound bound{&in};
   if (!buildInternal(problem, config_.max_nodes, &in, &why)) {
     res.status = GtspStatus::kInvalidProblem;
     res.message = why;

@@ -1,6 +1,8 @@
 #include "active_mvs/ros/depth_server.h"
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <sstream>
 #include <stdexcept>
 
@@ -18,6 +20,13 @@
 namespace active_mvs {
 
 namespace {
+
+// Set by SIGINT / SIGTERM once flushOnShutdownSignal() installed the handler; polled by the
+// shutdown timer (a signal handler may only set a lock-free atomic flag).
+std::atomic<bool> g_shutdown_signal{false};
+void onShutdownSignal(int) { g_shutdown_signal = true; }
+constexpr double kShutdownPollPeriodS = 0.1;  // wall-clock poll of the flag
+constexpr double kShutdownSendWaitS = 0.5;    // after the last flushed depth map
 
 // Mono8 image of a Keyframe (mono8 / rgb8 / bgr8 / ...), or an empty Mat and the reason.
 cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
@@ -152,6 +161,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   depth_pub_ = nh_.advertise<DepthMap>("depth/depth_map", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("depth/cloud", 2);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("depth/ack", 100);
+  flush_srv_ = nh_.advertiseService("depth/flush", &DepthServer::flushService, this);
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);
   targets_sub_ = nh_.subscribe("planner/view_targets", 10, &DepthServer::viewTargetsCallback, this);
@@ -307,8 +317,35 @@ void DepthServer::viewTargetsCallback(const ViewTargetsConstPtr& msg) {
   estimator_->setViewTargets(targets);
 }
 
-void DepthServer::flush() {
-  for (const depth::DepthResult& r : estimator_->flush()) publish(r);
+std::size_t DepthServer::flush() {
+  const std::vector<depth::DepthResult> results = estimator_->flush();
+  for (const depth::DepthResult& r : results) publish(r);
+  return results.size();
+}
+
+bool DepthServer::flushService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  const std::size_t n = flush();
+  res.success = true;
+  res.message = "published " + std::to_string(n) + " pending depth maps";
+  ROS_INFO_STREAM("depth_node: depth/flush: " << res.message);
+  return true;
+}
+
+void DepthServer::flushOnShutdownSignal() {
+  std::signal(SIGINT, onShutdownSignal);
+  std::signal(SIGTERM, onShutdownSignal);
+  shutdown_timer_ = nh_.createWallTimer(ros::WallDuration(kShutdownPollPeriodS),
+                                        &DepthServer::shutdownTimer, this);
+}
+
+void DepthServer::shutdownTimer(const ros::WallTimerEvent&) {
+  if (!g_shutdown_signal) return;
+  shutdown_timer_.stop();
+  const std::size_t n = flush();
+  ROS_INFO_STREAM("depth_node: shutting down: published " << n << " pending depth maps");
+  // Give the transport a moment to send them before the connections close.
+  if (n > 0) ros::WallDuration(kShutdownSendWaitS).sleep();
+  ros::requestShutdown();
 }
 
 void DepthServer::publish(const depth::DepthResult& r) {

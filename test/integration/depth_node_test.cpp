@@ -1,6 +1,7 @@
 // rostest of depth_node: publishes keyframes of a synthetic textured block along an arc
 // (ground-truth poses, analytic renders with exact depth) plus malformed keyframes, waits
-// for each acknowledgement (lockstep), and checks the depth maps against the true depth.
+// for each acknowledgement (lockstep), and checks the depth maps against the true depth;
+// then depth/flush publishes the references still pending.
 #include <cmath>
 #include <map>
 
@@ -8,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <sensor_msgs/image_encodings.h>
+#include <std_srvs/Trigger.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/Keyframe.h"
@@ -119,6 +121,25 @@ TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
     EXPECT_GT(converged_close, 0.9 * converged) << "keyframe " << id;
     EXPECT_GT(close, 0.85 * filled) << "keyframe " << id;
   }
+
+  // The end of a mission: depth/flush publishes the references still waiting for later
+  // keyframes, and says how many.
+  std_srvs::Trigger flush;
+  ASSERT_TRUE(ros::service::waitForService("depth/flush", ros::Duration(10.0)));
+  ASSERT_TRUE(ros::service::call("depth/flush", flush));
+  EXPECT_TRUE(flush.response.success);
+  EXPECT_EQ(flush.response.message, "published 5 pending depth maps");
+  feeder.waitForMaps(static_cast<std::size_t>(n));
+  EXPECT_EQ(feeder.maps().size(), static_cast<std::size_t>(n));
+  for (int id = n - 5; id < n; ++id) {
+    ASSERT_EQ(feeder.maps().count(id), 1u) << "keyframe " << id << " not flushed";
+    const cv::Mat depth = cv_bridge::toCvCopy(feeder.maps().at(id)->depth)->image;
+    EXPECT_EQ(depth.cols, cam.width());
+    EXPECT_EQ(depth.rows, cam.height());
+  }
+  // Nothing left: a second flush publishes nothing.
+  ASSERT_TRUE(ros::service::call("depth/flush", flush));
+  EXPECT_EQ(flush.response.message, "published 0 pending depth maps");
 }
 
 int main(int argc, char** argv) {

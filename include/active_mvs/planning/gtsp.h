@@ -7,6 +7,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -141,6 +142,14 @@ class GtspSolver {
 
   /// Convenience: solve with a time budget in seconds from now.
   GtspResult solveFor(const GtspProblem& problem, double budget_s, uint64_t seed) const;
+
+  /// solve() keeps its instance buffers (the dense cost matrices) per thread, so that
+  /// repeated solves do not fault in fresh pages; a solve whose buffers exceed this many
+  /// bytes releases them when it returns (a 1000-node instance needs about 8 MB).
+  static constexpr std::size_t kMaxRetainedScratchBytes = std::size_t{64} << 20;
+  /// Bytes of instance buffers the calling thread keeps between solves (at most
+  /// kMaxRetainedScratchBytes).
+  static std::size_t retainedScratchBytes();
 
  private:
   Config config_;

@@ -7,6 +7,10 @@
 /// Publishes:  `depth/depth_map` (DepthMap), `depth/cloud` (PointCloud2, world frame, for
 ///             viewing), `depth/ack` (std_msgs/UInt32: the id of each keyframe once its
 ///             arrival has been fully processed, for the simulator's lockstep mode).
+/// Services:   `depth/flush` (std_srvs/Trigger): processes and publishes the references still
+///             waiting for later keyframes (the end of a mission: scripts/mission calls it
+///             before it saves the model). The same happens on SIGINT / SIGTERM once
+///             flushOnShutdownSignal() is set.
 ///
 /// Mode `ground_truth` (`scripts/mission --depth ground_truth`): instead of REMODE, each
 /// keyframe's depth map is the simulator's true depth (`ground_truth/depth`, 32FC1, the left
@@ -14,6 +18,7 @@
 /// (depth::groundTruthDepth), so that planning is measured apart from MVS errors.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <deque>
 #include <memory>
@@ -21,6 +26,7 @@
 
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
+#include <std_srvs/Trigger.h>
 
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/KeyframePoses.h"
@@ -48,8 +54,12 @@ class DepthServer {
   /// Loads and checks the parameters (logs the effective values); on an invalid value logs
   /// the field and throws std::invalid_argument.
   DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private);
-  /// Processes the references still pending (and publishes them).
-  void flush();
+  /// Processes the references still pending and publishes their depth maps; returns how
+  /// many it published.
+  std::size_t flush();
+  /// On SIGINT or SIGTERM: flush(), then ros::requestShutdown(). Installs the process's
+  /// signal handlers, so the node must be initialised with ros::init_options::NoSigintHandler.
+  void flushOnShutdownSignal();
 
   const Config& config() const { return config_; }
 
@@ -59,6 +69,9 @@ class DepthServer {
   void viewTargetsCallback(const ViewTargetsConstPtr& msg);
   void publish(const depth::DepthResult& result);
   void trueDepthCallback(const sensor_msgs::ImageConstPtr& msg);
+  bool flushService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  /// Polls the shutdown signal flag (set by the signal handler, which may do nothing else).
+  void shutdownTimer(const ros::WallTimerEvent& event);
   /// Ground-truth mode: publishes every waiting keyframe whose true depth has arrived.
   void matchTrueDepth();
 
@@ -66,6 +79,8 @@ class DepthServer {
   Config config_;
   std::unique_ptr<depth::DepthEstimator> estimator_;
   ros::Subscriber keyframe_sub_, poses_sub_, targets_sub_, true_depth_sub_;
+  ros::ServiceServer flush_srv_;
+  ros::WallTimer shutdown_timer_;
   bool ground_truth_mode_ = false;
   std::deque<sensor_msgs::ImageConstPtr> true_depths_;
   std::deque<KeyframeConstPtr> waiting_keyframes_;

@@ -277,6 +277,29 @@ TEST(Gtsp, StopsAtDeadlineAndTarget) {
   EXPECT_LT(t.time_s, 1.0);
 }
 
+TEST(Gtsp, ThreadKeepsOnlyBoundedScratchMemory) {
+  // A small solve keeps its buffers for the next one; a large one (two clusters of 2100
+  // nodes: a 4200^2 float matrix, about 70 MB) releases them when it returns.
+  const GtspProblem small = randomProblem(12, 3, 0, false, 1, 100, 21);
+  ASSERT_TRUE(GtspSolver(iterations(20)).solve(small, kFar, 1).ok());
+  const std::size_t kept = GtspSolver::retainedScratchBytes();
+  EXPECT_GT(kept, 0u);
+  EXPECT_LE(kept, GtspSolver::kMaxRetainedScratchBytes);
+  GtspProblem large;
+  const int half = 2100;
+  large.num_nodes = 2 * half;
+  large.clusters.resize(2);
+  for (int i = 0; i < large.num_nodes; ++i) large.clusters[i / half].push_back(i);
+  large.cost_function = [](int a, int b) { return 1.0 + std::abs(a - b) % 97; };
+  const GtspResult r = GtspSolver().solve(large, kFar, 1);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(r.status, GtspStatus::kExact);
+  EXPECT_LE(GtspSolver::retainedScratchBytes(), GtspSolver::kMaxRetainedScratchBytes);
+  // The buffers are still reused after a release.
+  ASSERT_TRUE(GtspSolver(iterations(20)).solve(small, kFar, 1).ok());
+  EXPECT_GT(GtspSolver::retainedScratchBytes(), 0u);
+}
+
 TEST(Gtsp, ForbiddenEdgesAvoidedOrReported) {
   GtspProblem p = randomProblem(6, 2, 0, false, 1, 10, 13);
   const int n = p.num_nodes;
