@@ -25,6 +25,22 @@ std::string upper(std::string s) {
   return s;
 }
 
+/// Splits a TYPE value into its problem type, upper-cased, and an optional note in
+/// parentheses after it, as GTSPLIB collections write them ("GTSP (M.~Hofmeister)"). False
+/// when anything else follows the type, or the type is none of GTSP, AGTSP, TSP, ATSP (a TSP
+/// or ATSP file is read as a GTSP through its GTSP_SETS, which the reader requires).
+bool parseType(const std::string& value, std::string* type, std::string* note) {
+  const std::string v = trim(value);
+  const size_t open = v.find('(');
+  *type = upper(trim(v.substr(0, open)));
+  note->clear();
+  if (open != std::string::npos) {
+    if (v.back() != ')') return false;
+    *note = trim(v.substr(open + 1, v.size() - open - 2));
+  }
+  return *type == "GTSP" || *type == "AGTSP" || *type == "TSP" || *type == "ATSP";
+}
+
 /// Token stream over the lines of the file that remembers each token's line.
 class Lexer {
  public:
@@ -125,9 +141,10 @@ bool parseGtsplib(std::istream& input, const std::string& source_name, GtspInsta
     if (key == "NAME") {
       out->name = value;
     } else if (key == "TYPE") {
-      out->type = upper(value);
-      if (out->type != "GTSP" && out->type != "AGTSP" && out->type != "TSP" && out->type != "ATSP")
-        return fail(here, "unsupported TYPE '" + value + "' (expected GTSP or AGTSP)");
+      if (!parseType(value, &out->type, &out->type_note))
+        return fail(here, "unsupported TYPE '" + value +
+                              "' (expected GTSP, AGTSP, TSP or ATSP, optionally followed by a "
+                              "note in parentheses)");
     } else if (key == "COMMENT") {
       out->comment = value;
     } else if (key == "DIMENSION") {

@@ -17,7 +17,10 @@ namespace planning {
 /// and its header fields.
 struct GtspInstance {
   std::string name;
-  std::string type;  ///< TYPE field (GTSP or AGTSP)
+  /// TYPE field, upper-cased: GTSP, AGTSP, or TSP / ATSP (then the clusters come from
+  /// GTSP_SETS all the same).
+  std::string type;
+  std::string type_note;  ///< a note in parentheses after the TYPE ("M.~Hofmeister"), or empty
   std::string comment;
   GtspProblem problem;  ///< num_nodes = DIMENSION, clusters = GTSP_SETS (0-based nodes)
 };

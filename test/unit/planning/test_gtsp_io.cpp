@@ -80,6 +80,54 @@ TEST(GtspIo, ParsesExplicitUpperDiagRowAndFullMatrix) {
   EXPECT_EQ(inst.problem.cost(1, 2), 3.0);
 }
 
+// The TYPE lines of the public GTSPLIB collections: a note in parentheses after the type,
+// and TSP in files that carry GTSP_SETS.
+TEST(GtspIo, AcceptsTypeNotesAndTspTypesWithSets) {
+  const std::string line = "TYPE : GTSP\n";
+  const struct {
+    const char* type_line;
+    const char* type;
+    const char* note;
+  } cases[] = {
+      {"TYPE : GTSP (M.~Hofmeister)\n", "GTSP", "M.~Hofmeister"},
+      {"TYPE: TSP (GTSP instance by Fischetti et al.)\n", "TSP",
+       "GTSP instance by Fischetti et al."},
+      {"TYPE : agtsp(asymmetric)\n", "AGTSP", "asymmetric"},
+      {"TYPE : ATSP\n", "ATSP", ""},
+      {"TYPE : GTSP ( )\n", "GTSP", ""},
+  };
+  for (const auto& c : cases) {
+    std::string text = kEuc;
+    text.replace(text.find(line), line.size(), c.type_line);
+    GtspInstance inst;
+    std::string error;
+    ASSERT_TRUE(parse(text, &inst, &error)) << c.type_line << error;
+    EXPECT_EQ(inst.type, c.type);
+    EXPECT_EQ(inst.type_note, c.note);
+    EXPECT_EQ(inst.problem.clusters.size(), 2u);
+    EXPECT_EQ(inst.problem.cost(0, 1), 5.0);
+  }
+  // Still rejected, on the TYPE line: another problem type, text outside parentheses, an
+  // unclosed note, a note without a type.
+  for (const char* bad_line : {"TYPE : CVRP (Augerat)\n", "TYPE : GTSP by hand\n",
+                               "TYPE : GTSP (unclosed\n", "TYPE : (GTSP)\n"}) {
+    std::string text = kEuc;
+    text.replace(text.find(line), line.size(), bad_line);
+    GtspInstance inst;
+    std::string error;
+    EXPECT_FALSE(parse(text, &inst, &error)) << bad_line;
+    EXPECT_NE(error.find("test.gtsp:2: unsupported TYPE"), std::string::npos) << error;
+  }
+  // A TSP file without GTSP_SETS is no GTSP instance.
+  std::string tsp = kEuc;
+  tsp.replace(tsp.find(line), line.size(), "TYPE : TSP (plain)\n");
+  tsp.replace(tsp.find("GTSP_SETS : 2\n"), 14, "");
+  GtspInstance inst;
+  std::string error;
+  EXPECT_FALSE(parse(tsp, &inst, &error));
+  EXPECT_NE(error.find("GTSP_SETS"), std::string::npos) << error;
+}
+
 TEST(GtspIo, MalformedFilesGiveTheLine) {
   GtspInstance inst;
   std::string error;
