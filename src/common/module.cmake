@@ -1,5 +1,7 @@
 # Module `common`: camera model, SE3 helpers, image utilities (and later the MVS
 # stereo-pair heuristics shared by depth and planning). No ROS.
+# Threads for common/parallel_for.h (the one parallel-for of the modules).
+find_package(Threads REQUIRED)
 add_library(active_mvs_common
   src/common/pinhole_camera.cpp
   src/common/se3.cpp
@@ -8,7 +10,7 @@ add_library(active_mvs_common
   src/common/ply.cpp
 )
 target_include_directories(active_mvs_common PUBLIC include)
-target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS})
+target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS} Threads::Threads)
 install(TARGETS active_mvs_common
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -21,6 +23,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_image.cpp
     test/unit/common/test_mvs_heuristics.cpp
     test/unit/common/test_ply.cpp
+    test/unit/common/test_parallel_for.cpp
   )
   target_link_libraries(test_common active_mvs_common gtest_main gtest)
 endif()

@@ -5,13 +5,12 @@
 #include <cmath>
 #include <ctime>
 #include <limits>
-#include <thread>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/image.h"
-#include "parallel_rows.h"
+#include "active_mvs/common/parallel_for.h"
 
 namespace active_mvs {
 namespace depth {
@@ -28,7 +27,7 @@ double processCpuMs() {
 }
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-using internal::parallelRows;
+using common::parallelFor;
 
 /// Intrinsics of one pyramid level (level 1 pixel i <-> level 0 pixel 2i, as cv::pyrDown).
 struct Intrinsics {
@@ -410,7 +409,7 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   cv::Mat mode(rows, cols, CV_8U, cv::Scalar(0));  // 0 none, 1 narrow, 2 wide
 
   // Pass A: each active pixel's search range and segment length.
-  parallelRows(rows, n_threads, [&](int y, int) {
+  parallelFor(rows, n_threads, [&](int y, int) {
     const uchar* st = state_.ptr<uchar>(y);
     const float* mu = mu_.ptr<float>(y);
     const float* s2 = sigma2_.ptr<float>(y);
@@ -436,7 +435,7 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   const int rows1 = gray_[1].rows, cols1 = gray_[1].cols;
   cv::Mat z_coarse(rows1, cols1, CV_32F, cv::Scalar(kNaN));
   std::vector<int> coarse_counts(n_threads, 0);
-  parallelRows(rows1, n_threads, [&](int i, int thread) {
+  parallelFor(rows1, n_threads, [&](int i, int thread) {
     std::vector<float> scores(kMaxSamples);
     float* zc = z_coarse.ptr<float>(i);
     for (int j = 0; j < cols1; ++j) {
@@ -478,7 +477,7 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   };
   std::vector<Counts> counts(n_threads);
   const float theta_var = static_cast<float>(config_.theta_var_m2);
-  parallelRows(rows, n_threads, [&](int y, int thread) {
+  parallelFor(rows, n_threads, [&](int y, int thread) {
     std::vector<float> scores(kMaxSamples);
     Counts& c = counts[thread];
     const uchar* md = mode.ptr<uchar>(y);

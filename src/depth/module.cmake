@@ -7,7 +7,6 @@
 if(NOT TARGET opencv_ximgproc)
   message(FATAL_ERROR "module depth needs OpenCV ximgproc (Debian: libopencv-contrib-dev)")
 endif()
-find_package(Threads REQUIRED)
 add_library(active_mvs_depth
   src/depth/depth_filter.cpp
   src/depth/synthetic_views.cpp

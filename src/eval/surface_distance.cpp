@@ -6,7 +6,8 @@
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
-#include <thread>
+
+#include "active_mvs/common/parallel_for.h"
 
 namespace active_mvs {
 namespace eval {
@@ -380,14 +381,13 @@ std::vector<double> SurfaceDistance::distances(const std::vector<Eigen::Vector3f
     if (--running == 0) finished.notify_all();
   };
   const int n = running;
-  std::vector<std::thread> threads;
   if (!progress) {
-    for (int k = 1; k < n; ++k) threads.emplace_back(work);
-    work();
-  } else {
-    // The calling thread reports (from 0) while n workers search.
+    common::runOnThreads(n, [&](int) { work(); });
+    return out;
+  }
+  // The calling thread (0) reports, from 0, while n workers search.
+  auto report = [&]() {
     progress(0, total);
-    for (int k = 0; k < n; ++k) threads.emplace_back(work);
     const auto interval = std::chrono::duration<double>(std::max(0.05, progress_interval_s));
     std::unique_lock<std::mutex> lock(mutex);
     while (!finished.wait_for(lock, interval, [&] { return running == 0; })) {
@@ -397,8 +397,13 @@ std::vector<double> SurfaceDistance::distances(const std::vector<Eigen::Vector3f
     }
     lock.unlock();
     progress(total, total);
-  }
-  for (std::thread& t : threads) t.join();
+  };
+  common::runOnThreads(n + 1, [&](int thread) {
+    if (thread == 0)
+      report();
+    else
+      work();
+  });
   return out;
 }
 

@@ -1,7 +1,7 @@
 # Module `surfel`: the surface model F of PAPER.md section IV.C-D (surfel initialisation and
 # fusion from depth maps, removal of inactive low-weight surfels, keyframe-anchored pose
 # updates, PLY export). No ROS; uses common only.
-# Threads::Threads: found by the depth fragment (catkin_lint rejects a second find_package).
+# Threads::Threads: found by the common fragment (catkin_lint rejects a second find_package).
 add_library(active_mvs_surfel
   src/surfel/surfel_map.cpp
   src/surfel/ply_io.cpp

@@ -6,48 +6,13 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
+
+#include "active_mvs/common/parallel_for.h"
 
 namespace active_mvs {
 namespace surfel {
 
 namespace {
-
-// Runs body(begin, end, thread) over [0, n) split into n_threads contiguous chunks (one
-// chunk, thread 0, when n < min_n: not worth the threads).
-template <typename Body>
-void parallelFor(std::size_t n, int n_threads, std::size_t min_n, const Body& body) {
-  if (n_threads <= 1 || n < min_n) {
-    body(std::size_t{0}, n, 0);
-    return;
-  }
-  std::vector<std::thread> threads;
-  threads.reserve(n_threads);
-  const std::size_t chunk = (n + n_threads - 1) / n_threads;
-  for (int t = 0; t < n_threads; ++t) {
-    const std::size_t b = std::min(n, t * chunk), e = std::min(n, b + chunk);
-    threads.emplace_back([&body, b, e, t]() { body(b, e, t); });
-  }
-  for (auto& th : threads) th.join();
-}
-
-// Runs body(k, thread) for k in [0, n), thread t taking k = t, t + n_threads, ... (busy and
-// idle items shared evenly).
-template <typename Body>
-void parallelInterleaved(std::size_t n, int n_threads, const Body& body) {
-  if (n_threads <= 1 || n < 2) {
-    for (std::size_t k = 0; k < n; ++k) body(k, 0);
-    return;
-  }
-  std::vector<std::thread> threads;
-  threads.reserve(n_threads);
-  for (int t = 0; t < n_threads; ++t) {
-    threads.emplace_back([&body, n, n_threads, t]() {
-      for (std::size_t k = t; k < n; k += n_threads) body(k, t);
-    });
-  }
-  for (auto& th : threads) th.join();
-}
 
 bool checkImage(const cv::Mat& m, int type, const common::PinholeCamera& cam, const char* name,
                 std::string* why) {
@@ -220,7 +185,7 @@ void SurfelMap::compact() {
   claim_.assign(w, -1);
   chunks_.assign((w + kChunk - 1) / kChunk, Chunk());
   const float min_w = config_.min_weight;
-  parallelInterleaved(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
+  common::parallelFor(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
     Chunk& ch = chunks_[k];
     const std::size_t b = k * kChunk, e = std::min(w, b + kChunk);
     for (std::size_t i = b; i < e; ++i) {
@@ -282,22 +247,22 @@ std::size_t SurfelMap::moveAnchored(const std::vector<std::uint8_t>& changed,
     t[k] = delta[k].translation().cast<float>();
   }
   std::vector<std::size_t> moved(config_.num_threads, 0);
-  parallelFor(storage_.size(), config_.num_threads, kMinParallel,
-              [&](std::size_t b, std::size_t e, int thread) {
-                for (std::size_t i = b; i < e; ++i) {
-                  if (!alive_[i]) continue;
-                  const std::uint32_t k = anchor_slot_[i];
-                  if (!changed[k]) continue;
-                  Surfel& s = storage_[i];
-                  s.p_W = R[k] * s.p_W + t[k];
-                  s.n_W = (R[k] * s.n_W).normalized();
-                  ++moved[thread];
-                }
-              });
+  common::parallelForRanges(storage_.size(), config_.num_threads, kMinParallel,
+                            [&](std::size_t b, std::size_t e, int thread) {
+                              for (std::size_t i = b; i < e; ++i) {
+                                if (!alive_[i]) continue;
+                                const std::uint32_t k = anchor_slot_[i];
+                                if (!changed[k]) continue;
+                                Surfel& s = storage_[i];
+                                s.p_W = R[k] * s.p_W + t[k];
+                                s.n_W = (R[k] * s.n_W).normalized();
+                                ++moved[thread];
+                              }
+                            });
   std::size_t n = 0;
   for (std::size_t m : moved) n += m;
   if (n > 0) {
-    parallelInterleaved(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
+    common::parallelFor(chunks_.size(), config_.num_threads, [&](std::size_t k, int) {
       Eigen::AlignedBox3f box;
       const std::size_t b = k * kChunk, e = std::min(storage_.size(), b + kChunk);
       for (std::size_t i = b; i < e; ++i) {
@@ -386,7 +351,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
     hcnt.create(H, W, CV_32F);
     smoothed.create(H, W, CV_32F);
     const float dmin = c.min_depth_m, dmax = c.max_depth_m;
-    parallelFor(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+    common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
       std::vector<double> vd(W + 2 * r_box + 1, 0.0);  // double: long rows of large depths
       std::vector<float> vc(W + 2 * r_box + 1, 0.f);
       for (std::size_t y = yb; y < ye; ++y) {
@@ -411,7 +376,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
         }
       }
     });
-    parallelFor(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+    common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
       std::vector<float> sd(W), sc(W);
       for (std::size_t y = yb; y < ye; ++y) {
         std::fill(sd.begin(), sd.end(), 0.f);
@@ -432,7 +397,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
     });
   }
   const cv::Mat& normal_depth = r_box > 0 ? smoothed : frame.depth_m;
-  parallelFor(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int thread) {
+  common::parallelForRanges(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int thread) {
     FuseStats& st = tstats[thread];
     for (std::size_t gy = yb; gy < ye; ++gy) {
       const int y = std::min(static_cast<int>(gy) * s + s / 2, cam.height() - 1);
@@ -564,7 +529,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   const bool parallel = storage_.size() >= kMinParallel;
   const std::size_t n_chunks = chunks_.size();
   for (int t = 0; t < (parallel ? nt : 1); ++t) cand_[t].assign(cells, noCandidate());
-  parallelInterleaved(n_chunks, parallel ? nt : 1, [&](std::size_t k, int thread) {
+  common::parallelFor(n_chunks, parallel ? nt : 1, [&](std::size_t k, int thread) {
     Chunk& ch = chunks_[k];
     if (ch.box.isEmpty()) return;
     const bool scan_removal = ch.min_light_frame != kNoFrame &&
@@ -632,7 +597,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   if (parallel) {
     for (int t = 1; t < nt; ++t) {
       const std::vector<Candidate>& other = cand_[t];
-      parallelFor(cells, nt, kMinParallel, [&](std::size_t b, std::size_t e, int) {
+      common::parallelForRanges(cells, nt, kMinParallel, [&](std::size_t b, std::size_t e, int) {
         for (std::size_t j = b; j < e; ++j) {
           if (other[j].score < cand[j].score) cand[j] = other[j];
         }
@@ -647,7 +612,7 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   std::vector<std::int32_t>& assoc = assoc_;
   assoc.assign(cells, -1);
   const float cos_normal = std::cos(c.fuse_normal_rad);
-  parallelFor(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+  common::parallelForRanges(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
     for (std::size_t gy = yb; gy < ye; ++gy) {
       for (int gx = 0; gx < gw; ++gx) {
         const std::size_t cell = gy * gw + gx;
