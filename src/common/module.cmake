@@ -24,6 +24,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_mvs_heuristics.cpp
     test/unit/common/test_ply.cpp
     test/unit/common/test_parallel_for.cpp
+    test/unit/common/test_validation.cpp
   )
   target_link_libraries(test_common active_mvs_common gtest_main gtest)
 endif()

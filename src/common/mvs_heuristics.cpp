@@ -3,24 +3,24 @@
 #include <algorithm>
 #include <cmath>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace common {
 
 bool MvsHeuristics::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
   if (!std::isfinite(alpha0_rad) || alpha0_rad <= 0.0 || alpha0_rad >= M_PI)
-    return fail("alpha0_rad must be in (0, pi)");
+    return common::invalid(why, "alpha0_rad must be in (0, pi)");
   if (!std::isfinite(sigma_prx_rad) || sigma_prx_rad <= 0.0)
-    return fail("sigma_prx_rad must be > 0");
+    return common::invalid(why, "sigma_prx_rad must be > 0");
   if (!std::isfinite(sigma_foc_rad) || sigma_foc_rad <= 0.0)
-    return fail("sigma_foc_rad must be > 0");
-  if (!std::isfinite(border_px) || border_px < 0.0) return fail("border_px must be >= 0");
-  if (!std::isfinite(min_depth_m) || min_depth_m <= 0.0) return fail("min_depth_m must be > 0");
+    return common::invalid(why, "sigma_foc_rad must be > 0");
+  if (!std::isfinite(border_px) || border_px < 0.0)
+    return common::invalid(why, "border_px must be >= 0");
+  if (!std::isfinite(min_depth_m) || min_depth_m <= 0.0)
+    return common::invalid(why, "min_depth_m must be > 0");
   if (!std::isfinite(min_facing_cos) || min_facing_cos < -1.0 || min_facing_cos > 1.0)
-    return fail("min_facing_cos must be in [-1, 1]");
+    return common::invalid(why, "min_facing_cos must be in [-1, 1]");
   return true;
 }
 

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace common {
 
@@ -28,8 +30,7 @@ bool PinholeCamera::isValid(std::string* why) const {
   } else {
     return true;
   }
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 Eigen::Matrix3d PinholeCamera::K() const {

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/validation.h"
 
 namespace active_mvs {
 namespace depth {
@@ -27,28 +28,28 @@ double msSince(const std::chrono::steady_clock::time_point& t0) {
 }  // namespace
 
 bool DepthEstimator::Config::isValid(std::string* why) const {
-  auto fail = [why](const std::string& msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
   std::string sub;
-  if (!filter.isValid(&sub)) return fail("filter." + sub);
-  if (!tv.isValid(&sub)) return fail("tv." + sub);
-  if (!post.isValid(&sub)) return fail("post." + sub);
-  if (!heuristics.isValid(&sub)) return fail("heuristics." + sub);
+  if (!filter.isValid(&sub)) return common::invalid(why, "filter." + sub);
+  if (!tv.isValid(&sub)) return common::invalid(why, "tv." + sub);
+  if (!post.isValid(&sub)) return common::invalid(why, "post." + sub);
+  if (!heuristics.isValid(&sub)) return common::invalid(why, "heuristics." + sub);
   if (post.theta_var_m2 != filter.theta_var_m2)
-    return fail("post.theta_var_m2 must equal filter.theta_var_m2");
-  if (!(tv_unconverged_weight >= 0.0)) return fail("tv_unconverged_weight must be >= 0");
-  if (num_sources < 1 || num_sources > 100) return fail("num_sources must be in [1, 100]");
-  if (wait_keyframes < 0) return fail("wait_keyframes must be >= 0");
-  if (max_pending < 1) return fail("max_pending must be >= 1");
-  if (max_keyframes < 2) return fail("max_keyframes must be >= 2");
+    return common::invalid(why, "post.theta_var_m2 must equal filter.theta_var_m2");
+  if (!(tv_unconverged_weight >= 0.0))
+    return common::invalid(why, "tv_unconverged_weight must be >= 0");
+  if (num_sources < 1 || num_sources > 100)
+    return common::invalid(why, "num_sources must be in [1, 100]");
+  if (wait_keyframes < 0) return common::invalid(why, "wait_keyframes must be >= 0");
+  if (max_pending < 1) return common::invalid(why, "max_pending must be >= 1");
+  if (max_keyframes < 2) return common::invalid(why, "max_keyframes must be >= 2");
   if (!(min_depth_m > 0.0) || !(max_depth_m > min_depth_m))
-    return fail("depth range needs 0 < min_depth_m < max_depth_m");
-  if (!(min_baseline_m >= 0.0)) return fail("min_baseline_m must be >= 0");
-  if (!(min_overlap >= 0.0 && min_overlap <= 1.0)) return fail("min_overlap must be in [0, 1]");
-  if (!(target_match_dist_m > 0.0)) return fail("target_match_dist_m must be > 0");
-  if (!(target_match_angle_rad > 0.0)) return fail("target_match_angle_rad must be > 0");
+    return common::invalid(why, "depth range needs 0 < min_depth_m < max_depth_m");
+  if (!(min_baseline_m >= 0.0)) return common::invalid(why, "min_baseline_m must be >= 0");
+  if (!(min_overlap >= 0.0 && min_overlap <= 1.0))
+    return common::invalid(why, "min_overlap must be in [0, 1]");
+  if (!(target_match_dist_m > 0.0)) return common::invalid(why, "target_match_dist_m must be > 0");
+  if (!(target_match_angle_rad > 0.0))
+    return common::invalid(why, "target_match_angle_rad must be > 0");
   return true;
 }
 

@@ -11,6 +11,7 @@
 
 #include "active_mvs/common/image.h"
 #include "active_mvs/common/parallel_for.h"
+#include "active_mvs/common/validation.h"
 
 namespace active_mvs {
 namespace depth {
@@ -286,27 +287,27 @@ bool bayesianUpdate(double x, double tau2, double range_m, PixelEstimate* est) {
 }
 
 bool DepthFilter::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
-  if (patch_half_px < 1 || patch_half_px > 5) return fail("patch_half_px must be in [1, 5]");
-  if (!(k_sigma > 0.0)) return fail("k_sigma must be > 0");
-  if (!(min_zncc > -1.0 && min_zncc < 1.0)) return fail("min_zncc must be in (-1, 1)");
+  if (patch_half_px < 1 || patch_half_px > 5)
+    return common::invalid(why, "patch_half_px must be in [1, 5]");
+  if (!(k_sigma > 0.0)) return common::invalid(why, "k_sigma must be > 0");
+  if (!(min_zncc > -1.0 && min_zncc < 1.0))
+    return common::invalid(why, "min_zncc must be in (-1, 1)");
   if (!(min_zncc_coarse > -1.0 && min_zncc_coarse < 1.0))
-    return fail("min_zncc_coarse must be in (-1, 1)");
-  if (!(ambiguity_margin >= 0.0)) return fail("ambiguity_margin must be >= 0");
-  if (!(min_patch_stddev >= 0.0)) return fail("min_patch_stddev must be >= 0");
-  if (coarse_threshold_px < 2) return fail("coarse_threshold_px must be >= 2");
-  if (fine_radius_px < 1) return fail("fine_radius_px must be >= 1");
-  if (!(a0 > 0.0) || !(b0 > 0.0)) return fail("a0 and b0 must be > 0");
-  if (!(theta_inlier > 0.0 && theta_inlier < 1.0)) return fail("theta_inlier must be in (0, 1)");
+    return common::invalid(why, "min_zncc_coarse must be in (-1, 1)");
+  if (!(ambiguity_margin >= 0.0)) return common::invalid(why, "ambiguity_margin must be >= 0");
+  if (!(min_patch_stddev >= 0.0)) return common::invalid(why, "min_patch_stddev must be >= 0");
+  if (coarse_threshold_px < 2) return common::invalid(why, "coarse_threshold_px must be >= 2");
+  if (fine_radius_px < 1) return common::invalid(why, "fine_radius_px must be >= 1");
+  if (!(a0 > 0.0) || !(b0 > 0.0)) return common::invalid(why, "a0 and b0 must be > 0");
+  if (!(theta_inlier > 0.0 && theta_inlier < 1.0))
+    return common::invalid(why, "theta_inlier must be in (0, 1)");
   if (!(theta_outlier >= 0.0 && theta_outlier < theta_inlier))
-    return fail("theta_outlier must be in [0, theta_inlier)");
-  if (!(theta_var_m2 > 0.0)) return fail("theta_var_m2 must be > 0");
-  if (!(min_source_depth_m > 0.0)) return fail("min_source_depth_m must be > 0");
-  if (!(first_sigma_scale >= 1.0)) return fail("first_sigma_scale must be >= 1");
-  if (num_threads < 1 || num_threads > 64) return fail("num_threads must be in [1, 64]");
+    return common::invalid(why, "theta_outlier must be in [0, theta_inlier)");
+  if (!(theta_var_m2 > 0.0)) return common::invalid(why, "theta_var_m2 must be > 0");
+  if (!(min_source_depth_m > 0.0)) return common::invalid(why, "min_source_depth_m must be > 0");
+  if (!(first_sigma_scale >= 1.0)) return common::invalid(why, "first_sigma_scale must be >= 1");
+  if (num_threads < 1 || num_threads > 64)
+    return common::invalid(why, "num_threads must be in [1, 64]");
   return true;
 }
 

@@ -4,6 +4,8 @@
 #include <limits>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace depth {
 
@@ -14,8 +16,7 @@ bool GroundTruthDepthConfig::isValid(std::string* why) const {
   else if (!(variance_m2 > 0.0 && std::isfinite(variance_m2)))
     err << "ground_truth/variance_m2 must be > 0";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 bool groundTruthDepth(const cv::Mat& depth_m, const GroundTruthDepthConfig& config,

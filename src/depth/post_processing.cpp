@@ -9,6 +9,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ximgproc.hpp>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace depth {
 
@@ -39,28 +41,25 @@ void rasterize(const SupportTriangle& t, int cols, int rows, const Fn& fn) {
 }  // namespace
 
 bool PostProcessor::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
   if (support_radius_px < 1 || support_radius_px > 10)
-    return fail("support_radius_px must be in [1, 10]");
+    return common::invalid(why, "support_radius_px must be in [1, 10]");
   const int n = (2 * support_radius_px + 1) * (2 * support_radius_px + 1) - 1;
-  if (min_support < 0 || min_support > n) return fail("min_support must be in [0, (2r+1)^2 - 1]");
-  if (!(support_rel_depth > 0.0)) return fail("support_rel_depth must be > 0");
-  if (!(wls_lambda > 0.0)) return fail("wls_lambda must be > 0");
-  if (!(wls_sigma_color > 0.0)) return fail("wls_sigma_color must be > 0");
-  if (grid_cell_px < 2) return fail("grid_cell_px must be >= 2");
+  if (min_support < 0 || min_support > n)
+    return common::invalid(why, "min_support must be in [0, (2r+1)^2 - 1]");
+  if (!(support_rel_depth > 0.0)) return common::invalid(why, "support_rel_depth must be > 0");
+  if (!(wls_lambda > 0.0)) return common::invalid(why, "wls_lambda must be > 0");
+  if (!(wls_sigma_color > 0.0)) return common::invalid(why, "wls_sigma_color must be > 0");
+  if (grid_cell_px < 2) return common::invalid(why, "grid_cell_px must be >= 2");
   if (!(min_cell_fraction > 0.0 && min_cell_fraction <= 1.0))
-    return fail("min_cell_fraction must be in (0, 1]");
-  if (!(max_edge_m > 0.0)) return fail("max_edge_m must be > 0");
+    return common::invalid(why, "min_cell_fraction must be in (0, 1]");
+  if (!(max_edge_m > 0.0)) return common::invalid(why, "max_edge_m must be > 0");
   if (!(plane_thr_m >= 0.0) || !(plane_thr_rel >= 0.0) || plane_thr_m + plane_thr_rel <= 0.0)
-    return fail("plane_thr_m and plane_thr_rel must be >= 0, not both 0");
+    return common::invalid(why, "plane_thr_m and plane_thr_rel must be >= 0, not both 0");
   if (!(min_planarity >= 0.0 && min_planarity <= 1.0))
-    return fail("min_planarity must be in [0, 1]");
-  if (!(sigma_max_m > 0.0)) return fail("sigma_max_m must be > 0");
+    return common::invalid(why, "min_planarity must be in [0, 1]");
+  if (!(sigma_max_m > 0.0)) return common::invalid(why, "sigma_max_m must be > 0");
   if (!(theta_var_m2 > 0.0) || std::sqrt(theta_var_m2) >= sigma_max_m)
-    return fail("theta_var_m2 must be > 0 with sqrt(theta_var_m2) < sigma_max_m");
+    return common::invalid(why, "theta_var_m2 must be > 0 with sqrt(theta_var_m2) < sigma_max_m");
   return true;
 }
 

@@ -4,20 +4,18 @@
 #include <vector>
 
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/validation.h"
 
 namespace active_mvs {
 namespace depth {
 
 bool TvRegularizer::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
-  if (!(lambda > 0.0)) return fail("lambda must be > 0");
-  if (!(huber_eps >= 0.0)) return fail("huber_eps must be >= 0");
-  if (iterations < 0 || iterations > 10000) return fail("iterations must be in [0, 10000]");
-  if (!(edge_alpha >= 0.0)) return fail("edge_alpha must be >= 0");
-  if (!(edge_beta > 0.0)) return fail("edge_beta must be > 0");
+  if (!(lambda > 0.0)) return common::invalid(why, "lambda must be > 0");
+  if (!(huber_eps >= 0.0)) return common::invalid(why, "huber_eps must be >= 0");
+  if (iterations < 0 || iterations > 10000)
+    return common::invalid(why, "iterations must be in [0, 10000]");
+  if (!(edge_alpha >= 0.0)) return common::invalid(why, "edge_alpha must be >= 0");
+  if (!(edge_beta > 0.0)) return common::invalid(why, "edge_beta must be > 0");
   return true;
 }
 

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/eval/surface_distance.h"
 
 namespace active_mvs {
@@ -33,8 +34,7 @@ bool EvalConfig::isValid(std::string* why) const {
   else if (!(progress_interval_s > 0.0 && std::isfinite(progress_interval_s)))
     err << "progress_interval_s must be > 0";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 std::vector<Eigen::Vector3f> sampleMesh(const common::PlyData& mesh, double spacing_m) {

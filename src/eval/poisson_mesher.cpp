@@ -8,6 +8,7 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/poisson.h>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/eval/surface_distance.h"
 
 namespace active_mvs {
@@ -26,8 +27,7 @@ bool PoissonMesher::Config::isValid(std::string* why) const {
   else if (!std::isfinite(trim_distance_m))
     err << "trim_distance_m must be finite";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 bool PoissonMesher::mesh(const std::vector<Eigen::Vector3f>& points_W,

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace planning {
 
@@ -23,8 +25,7 @@ bool CircularPlanner::Config::isValid(std::string* why) const {
   else if (!(min_radius_m > 0.0 && std::isfinite(min_radius_m)))
     err << "min_radius_m must be > 0";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 double CircularPlanner::pathLength(const std::vector<ViewPose>& path) {

@@ -14,6 +14,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/planning/rng.h"
 
 namespace active_mvs {
@@ -131,24 +132,23 @@ struct Strategy {
 }  // namespace
 
 bool CmaesProblem::isValid(std::string* why) const {
-  auto fail = [&](const std::string& msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (!objective) return fail("objective is empty");
+  if (!objective) return common::invalid(why, "objective is empty");
   const Eigen::Index n = x0.size();
-  if (n < 1) return fail("x0 is empty (dimension must be >= 1)");
-  if (!x0.allFinite()) return fail("x0 has a non-finite entry");
-  if (!(sigma0 > 0.0) || !std::isfinite(sigma0)) return fail("sigma0 must be finite and > 0");
+  if (n < 1) return common::invalid(why, "x0 is empty (dimension must be >= 1)");
+  if (!x0.allFinite()) return common::invalid(why, "x0 has a non-finite entry");
+  if (!(sigma0 > 0.0) || !std::isfinite(sigma0))
+    return common::invalid(why, "sigma0 must be finite and > 0");
   if (lower.size() == 0 && upper.size() == 0) return true;
   if (lower.size() != n || upper.size() != n)
-    return fail("lower and upper must both be empty or both have size " + std::to_string(n));
+    return common::invalid(
+        why, "lower and upper must both be empty or both have size " + std::to_string(n));
   for (Eigen::Index i = 0; i < n; ++i) {
     if (std::isnan(lower[i]) || std::isnan(upper[i]))
-      return fail("bound " + std::to_string(i) + " is NaN");
+      return common::invalid(why, "bound " + std::to_string(i) + " is NaN");
     if (lower[i] > upper[i])
-      return fail("inverted bounds at index " + std::to_string(i) + ": lower " +
-                  std::to_string(lower[i]) + " > upper " + std::to_string(upper[i]));
+      return common::invalid(why, "inverted bounds at index " + std::to_string(i) + ": lower " +
+                                      std::to_string(lower[i]) + " > upper " +
+                                      std::to_string(upper[i]));
   }
   return true;
 }
@@ -174,25 +174,23 @@ const char* toString(CmaesStatus status) {
 }
 
 bool Cmaes::Config::isValid(std::string* why) const {
-  auto fail = [&](const std::string& msg) {
-    if (why) *why = msg;
-    return false;
-  };
   if (population_size < 0 || population_size == 1)
-    return fail("population_size must be 0 (automatic) or >= 2");
-  if (max_evaluations < 0) return fail("max_evaluations must be >= 0 (0: no limit)");
-  if (std::isnan(target_value)) return fail("target_value must not be NaN");
-  if (max_restarts < 0) return fail("max_restarts must be >= 0");
+    return common::invalid(why, "population_size must be 0 (automatic) or >= 2");
+  if (max_evaluations < 0)
+    return common::invalid(why, "max_evaluations must be >= 0 (0: no limit)");
+  if (std::isnan(target_value)) return common::invalid(why, "target_value must not be NaN");
+  if (max_restarts < 0) return common::invalid(why, "max_restarts must be >= 0");
   if (!(restart_population_factor >= 1.0) || !std::isfinite(restart_population_factor))
-    return fail("restart_population_factor must be finite and >= 1");
-  if (!(tol_fun >= 0.0)) return fail("tol_fun must be >= 0");
-  if (!(tol_x >= 0.0)) return fail("tol_x must be >= 0");
-  if (!(tol_condition > 1.0)) return fail("tol_condition must be > 1");
-  if (!(tol_x_up > 0.0)) return fail("tol_x_up must be > 0");
+    return common::invalid(why, "restart_population_factor must be finite and >= 1");
+  if (!(tol_fun >= 0.0)) return common::invalid(why, "tol_fun must be >= 0");
+  if (!(tol_x >= 0.0)) return common::invalid(why, "tol_x must be >= 0");
+  if (!(tol_condition > 1.0)) return common::invalid(why, "tol_condition must be > 1");
+  if (!(tol_x_up > 0.0)) return common::invalid(why, "tol_x_up must be > 0");
   if (!(bound_penalty_weight >= 0.0) || !std::isfinite(bound_penalty_weight))
-    return fail("bound_penalty_weight must be finite and >= 0");
-  if (eigen_interval < 0) return fail("eigen_interval must be >= 0 (0: automatic)");
-  if (num_threads < 1 || num_threads > 256) return fail("num_threads must be in [1, 256]");
+    return common::invalid(why, "bound_penalty_weight must be finite and >= 0");
+  if (eigen_interval < 0) return common::invalid(why, "eigen_interval must be >= 0 (0: automatic)");
+  if (num_threads < 1 || num_threads > 256)
+    return common::invalid(why, "num_threads must be in [1, 256]");
   return true;
 }
 

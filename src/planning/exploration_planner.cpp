@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/planning/gtsp.h"
 
 namespace active_mvs {
@@ -91,8 +92,7 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
   else if (num_threads < 1 || num_threads > 64)
     err << "num_threads must be in [1, 64]";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 ExplorationPlanner::ExplorationPlanner(const Config& config)

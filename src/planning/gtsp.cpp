@@ -12,6 +12,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/planning/rng.h"
 
 namespace active_mvs {
@@ -658,31 +659,30 @@ double GtspProblem::cost(int from, int to) const {
 }
 
 bool GtspProblem::isValid(std::string* why) const {
-  auto fail = [&](const std::string& msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (num_nodes < 0) return fail("num_nodes must be >= 0");
+  if (num_nodes < 0) return common::invalid(why, "num_nodes must be >= 0");
   if (!cost_function &&
       cost_matrix.size() != static_cast<size_t>(num_nodes) * static_cast<size_t>(num_nodes))
-    return fail("cost_matrix has " + std::to_string(cost_matrix.size()) +
-                " entries; expected num_nodes^2 = " +
-                std::to_string(static_cast<size_t>(num_nodes) * num_nodes) +
-                " (or set cost_function)");
-  if (start_node >= num_nodes) return fail("start_node out of range");
-  if (end_node >= num_nodes) return fail("end_node out of range");
-  if (end_node >= 0 && start_node < 0) return fail("end_node needs a start_node");
-  if (start_node < 0 && clusters.empty()) return fail("a closed tour needs at least one cluster");
+    return common::invalid(why, "cost_matrix has " + std::to_string(cost_matrix.size()) +
+                                    " entries; expected num_nodes^2 = " +
+                                    std::to_string(static_cast<size_t>(num_nodes) * num_nodes) +
+                                    " (or set cost_function)");
+  if (start_node >= num_nodes) return common::invalid(why, "start_node out of range");
+  if (end_node >= num_nodes) return common::invalid(why, "end_node out of range");
+  if (end_node >= 0 && start_node < 0) return common::invalid(why, "end_node needs a start_node");
+  if (start_node < 0 && clusters.empty())
+    return common::invalid(why, "a closed tour needs at least one cluster");
   std::vector<int> owner(num_nodes, -1);
   for (size_t c = 0; c < clusters.size(); ++c) {
-    if (clusters[c].empty()) return fail("cluster " + std::to_string(c) + " is empty");
+    if (clusters[c].empty())
+      return common::invalid(why, "cluster " + std::to_string(c) + " is empty");
     for (int v : clusters[c]) {
       if (v < 0 || v >= num_nodes)
-        return fail("cluster " + std::to_string(c) + " has node " + std::to_string(v) +
-                    " outside [0, num_nodes)");
+        return common::invalid(why, "cluster " + std::to_string(c) + " has node " +
+                                        std::to_string(v) + " outside [0, num_nodes)");
       if (owner[v] >= 0)
-        return fail("node " + std::to_string(v) + " is in clusters " + std::to_string(owner[v]) +
-                    " and " + std::to_string(c) + "; clusters must be disjoint");
+        return common::invalid(why, "node " + std::to_string(v) + " is in clusters " +
+                                        std::to_string(owner[v]) + " and " + std::to_string(c) +
+                                        "; clusters must be disjoint");
       owner[v] = static_cast<int>(c);
     }
   }
@@ -710,27 +710,25 @@ const char* toString(GtspStatus status) {
 }
 
 bool GtspSolver::Config::isValid(std::string* why) const {
-  auto fail = [&](const std::string& msg) {
-    if (why) *why = msg;
-    return false;
-  };
-  if (max_iterations < 0) return fail("max_iterations must be >= 0 (0: no limit)");
-  if (std::isnan(target_cost)) return fail("target_cost must not be NaN");
+  if (max_iterations < 0) return common::invalid(why, "max_iterations must be >= 0 (0: no limit)");
+  if (std::isnan(target_cost)) return common::invalid(why, "target_cost must not be NaN");
   if (!(max_removal_fraction > 0.0 && max_removal_fraction <= 1.0))
-    return fail("max_removal_fraction must be in (0, 1]");
-  if (max_removal < 1) return fail("max_removal must be >= 1");
+    return common::invalid(why, "max_removal_fraction must be in (0, 1]");
+  if (max_removal < 1) return common::invalid(why, "max_removal must be >= 1");
   if (!(initial_temperature_fraction >= 0.0 && std::isfinite(initial_temperature_fraction)))
-    return fail("initial_temperature_fraction must be finite and >= 0");
+    return common::invalid(why, "initial_temperature_fraction must be finite and >= 0");
   if (!(final_temperature_ratio > 0.0 && final_temperature_ratio <= 1.0))
-    return fail("final_temperature_ratio must be in (0, 1]");
-  if (trial_iterations_per_cluster < 1) return fail("trial_iterations_per_cluster must be >= 1");
+    return common::invalid(why, "final_temperature_ratio must be in (0, 1]");
+  if (trial_iterations_per_cluster < 1)
+    return common::invalid(why, "trial_iterations_per_cluster must be >= 1");
   if (!(insertion_noise >= 0.0) || !std::isfinite(insertion_noise))
-    return fail("insertion_noise must be finite and >= 0");
-  if (min_trial_iterations < 1) return fail("min_trial_iterations must be >= 1");
-  if (cold_restart_period < 0) return fail("cold_restart_period must be >= 0 (0: never)");
-  if (max_nodes < 1) return fail("max_nodes must be >= 1");
+    return common::invalid(why, "insertion_noise must be finite and >= 0");
+  if (min_trial_iterations < 1) return common::invalid(why, "min_trial_iterations must be >= 1");
+  if (cold_restart_period < 0)
+    return common::invalid(why, "cold_restart_period must be >= 0 (0: never)");
+  if (max_nodes < 1) return common::invalid(why, "max_nodes must be >= 1");
   if (exact_max_clusters < 0 || exact_max_clusters > 9)
-    return fail("exact_max_clusters must be in [0, 9]");
+    return common::invalid(why, "exact_max_clusters must be in [0, 9]");
   return true;
 }
 

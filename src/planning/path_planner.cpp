@@ -14,6 +14,8 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace planning {
 
@@ -52,8 +54,7 @@ bool PathPlanner::Config::isValid(std::string* why) const {
   else if (!(waypoint_spacing_m > 0.05 && std::isfinite(waypoint_spacing_m)))
     err << "waypoint_spacing_m must be > 0.05";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 PathPlanner::PathPlanner(const Config& config) : config_(config) {

@@ -2,6 +2,8 @@
 
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace planning {
 
@@ -12,8 +14,7 @@ bool MotionLimits::isValid(std::string* why) const {
   else if (!(max_yaw_rate_rad_s > 0.0 && std::isfinite(max_yaw_rate_rad_s)))
     err << "max_yaw_rate_rad_s must be > 0";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 double angleDifference(double a_rad, double b_rad) {

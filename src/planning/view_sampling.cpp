@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/planning/rng.h"
 
 namespace active_mvs {
@@ -21,8 +22,7 @@ bool ViewCamera::isValid(std::string* why) const {
   else if (!(border_px >= 0.0 && 2 * border_px < std::min(camera.width(), camera.height())))
     err << "border_px must be >= 0 and leave an image";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 common::Transform ViewCamera::cameraPose(const ViewPose& q) const {
@@ -48,8 +48,7 @@ bool Clearance::isValid(std::string* why) const {
   else if (!(min_altitude_m >= 0.0 && std::isfinite(min_altitude_m)))
     err << "min_altitude_m must be >= 0";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 bool Clearance::isFree(const volumetric::VolumetricMap& map, const Eigen::Vector3d& p_W) const {
@@ -112,8 +111,7 @@ bool ViewSampler::Config::isValid(std::string* why) const {
   else if (max_checked_voxels < 1)
     err << "max_checked_voxels must be >= 1";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& map,

@@ -13,6 +13,7 @@
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
@@ -44,27 +45,14 @@ cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
 
 bool DepthServer::Config::isValid(std::string* why) const {
   if (!estimator.isValid(why)) return false;
-  if (mode != "remode" && mode != "ground_truth") {
-    *why = "mode must be \"remode\" or \"ground_truth\", got \"" + mode + "\"";
-    return false;
-  }
+  if (mode != "remode" && mode != "ground_truth")
+    return common::invalid(why,
+                           "mode must be \"remode\" or \"ground_truth\", got \"" + mode + "\"");
   if (!ground_truth.isValid(why)) return false;
-  if (ground_truth_buffer < 1) {
-    *why = "ground_truth/buffer must be >= 1";
-    return false;
-  }
-  if (world_frame.empty()) {
-    *why = "world_frame must not be empty";
-    return false;
-  }
-  if (cloud_stride_px < 1) {
-    *why = "cloud_stride_px must be >= 1";
-    return false;
-  }
-  if (!(warn_period_s >= 0.0)) {
-    *why = "warn_period_s must be >= 0";
-    return false;
-  }
+  if (ground_truth_buffer < 1) return common::invalid(why, "ground_truth/buffer must be >= 1");
+  if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
+  if (cloud_stride_px < 1) return common::invalid(why, "cloud_stride_px must be >= 1");
+  if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
   return true;
 }
 

@@ -12,6 +12,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/ros/trajectory_conversions.h"
@@ -84,8 +85,7 @@ bool MavSimulatorServer::Config::isValid(std::string* why) const {
   else if (world_frame.empty() || body_frame.empty() || left_frame.empty() || right_frame.empty())
     err << "frame names must not be empty";
   if (err.tellp() == 0) return true;
-  if (why) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 void MavSimulatorServer::loadConfig() {

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 
 namespace active_mvs {
@@ -31,10 +32,9 @@ bool imageMatchesCamera(const sensor_msgs::Image& image, const common::PinholeCa
 }  // namespace
 
 bool PipelineMonitorServer::Config::isValid(std::string* why) const {
-  if (!(publish_rate_hz > 0.0 && publish_rate_hz <= 1000.0)) {
-    *why = "publish_rate_hz must be in (0, 1000], got " + std::to_string(publish_rate_hz);
-    return false;
-  }
+  if (!(publish_rate_hz > 0.0 && publish_rate_hz <= 1000.0))
+    return common::invalid(
+        why, "publish_rate_hz must be in (0, 1000], got " + std::to_string(publish_rate_hz));
   return true;
 }
 

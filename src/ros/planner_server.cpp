@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/ros/trajectory_conversions.h"
@@ -123,8 +124,7 @@ bool PlannerServer::Config::isValid(std::string* why) const {
   else if (done_confirmations < 1)
     err << "ours/done_confirmations must be >= 1";
   if (err.tellp() == 0) return true;
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)

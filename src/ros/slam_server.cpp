@@ -6,33 +6,22 @@
 #include <geometry_msgs/PoseStamped.h>
 
 #include "active_mvs/Keyframe.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
 
 bool SlamServer::Config::isValid(std::string* why) const {
-  if (mode != "ground_truth") {
-    *why = "mode must be \"ground_truth\" (the visual mode is not there yet), got \"" + mode + "\"";
-    return false;
-  }
+  if (mode != "ground_truth")
+    return common::invalid(
+        why,
+        "mode must be \"ground_truth\" (the visual mode is not there yet), got \"" + mode + "\"");
   std::string sub;
-  if (!keyframer.isValid(&sub)) {
-    *why = "keyframer: " + sub;
-    return false;
-  }
-  if (world_frame.empty()) {
-    *why = "world_frame must not be empty";
-    return false;
-  }
-  if (!(max_odometry_dt_s > 0.0)) {
-    *why = "max_odometry_dt_s must be > 0";
-    return false;
-  }
-  if (max_queued_images < 1) {
-    *why = "max_queued_images must be >= 1";
-    return false;
-  }
+  if (!keyframer.isValid(&sub)) return common::invalid(why, "keyframer: " + sub);
+  if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
+  if (!(max_odometry_dt_s > 0.0)) return common::invalid(why, "max_odometry_dt_s must be > 0");
+  if (max_queued_images < 1) return common::invalid(why, "max_queued_images must be >= 1");
   return true;
 }
 

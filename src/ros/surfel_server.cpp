@@ -8,6 +8,7 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
@@ -56,22 +57,12 @@ cv::Mat imageFrom(const sensor_msgs::Image& image, const char* name,
 
 bool SurfelServer::Config::isValid(std::string* why) const {
   if (!map.isValid(why)) return false;
-  if (world_frame.empty()) {
-    *why = "world_frame must not be empty";
-    return false;
-  }
-  if (!(publish_period_s >= 0.0) || !std::isfinite(publish_period_s)) {
-    *why = "publish_period_s must be >= 0";
-    return false;
-  }
-  if (!(publish_min_weight >= 0.0) || !std::isfinite(publish_min_weight)) {
-    *why = "publish_min_weight must be >= 0";
-    return false;
-  }
-  if (!(warn_period_s >= 0.0)) {
-    *why = "warn_period_s must be >= 0";
-    return false;
-  }
+  if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
+  if (!(publish_period_s >= 0.0) || !std::isfinite(publish_period_s))
+    return common::invalid(why, "publish_period_s must be >= 0");
+  if (!(publish_min_weight >= 0.0) || !std::isfinite(publish_min_weight))
+    return common::invalid(why, "publish_min_weight must be >= 0");
+  if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
   return true;
 }
 

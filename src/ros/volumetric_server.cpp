@@ -11,6 +11,7 @@
 #include <std_msgs/UInt32.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
@@ -112,26 +113,12 @@ bool fromOctomapMsg(const Octomap& msg, volumetric::VolumetricMap* map, std::str
 
 bool VolumetricServer::Config::isValid(std::string* why) const {
   if (!map.isValid(why)) return false;
-  if (world_frame.empty()) {
-    *why = "world_frame must not be empty";
-    return false;
-  }
-  if (!(warn_period_s >= 0.0)) {
-    *why = "warn_period_s must be >= 0";
-    return false;
-  }
-  if (!(marker_alpha >= 0.0 && marker_alpha <= 1.0)) {
-    *why = "marker_alpha must be in [0, 1]";
-    return false;
-  }
-  if (reinit_clouds < 1) {
-    *why = "reinit_clouds must be >= 1";
-    return false;
-  }
-  if (log_every_n < 1) {
-    *why = "log_every_n must be >= 1";
-    return false;
-  }
+  if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
+  if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
+  if (!(marker_alpha >= 0.0 && marker_alpha <= 1.0))
+    return common::invalid(why, "marker_alpha must be in [0, 1]");
+  if (reinit_clouds < 1) return common::invalid(why, "reinit_clouds must be >= 1");
+  if (log_every_n < 1) return common::invalid(why, "log_every_n must be >= 1");
   return true;
 }
 

@@ -7,6 +7,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -30,8 +32,7 @@ bool GeometricController::Config::isValid(std::string* why) const {
   else if (!(std::isfinite(gravity_m_s2) && gravity_m_s2 > 0.0))
     err << "gravity_m_s2 must be > 0";
   if (err.str().empty()) return true;
-  if (why) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 GeometricController::GeometricController(const VehicleModel& model, const Config& config)

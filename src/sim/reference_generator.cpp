@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -24,8 +26,7 @@ bool ReferenceGenerator::Config::isValid(std::string* why) const {
   else if (!(stop_angle_rad > 0.0 && stop_angle_rad <= M_PI))
     err << "stop_angle_rad must be in (0, pi]";
   if (err.str().empty()) return true;
-  if (why) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 ReferenceGenerator::ReferenceGenerator(const Config& config) : config_(config) {}

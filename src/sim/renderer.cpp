@@ -15,6 +15,7 @@
 // stored depth is d = near / z, in a 32-bit float buffer, so z = near / d is exact to
 // float precision at every range (a 24-bit fixed buffer would lose millimetres at 50 m).
 #include "active_mvs/sim/renderer.h"
+#include "active_mvs/common/validation.h"
 
 #define GL_GLEXT_PROTOTYPES 1
 #include <GL/gl.h>
@@ -126,8 +127,7 @@ bool Renderer::Config::isValid(std::string* why) const {
   } else {
     return true;
   }
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 struct Renderer::Impl {
@@ -529,14 +529,9 @@ StereoRigConfig StereoRigConfig::forwardStereo(const common::PinholeCamera& came
 
 bool StereoRigConfig::isValid(std::string* why) const {
   std::string reason;
-  if (!camera.isValid(&reason)) {
-    if (why != nullptr) *why = "camera: " + reason;
-    return false;
-  }
-  if (!common::isValidTransform(T_B_CL) || !common::isValidTransform(T_B_CR)) {
-    if (why != nullptr) *why = "T_B_CL / T_B_CR must be finite rigid transforms";
-    return false;
-  }
+  if (!camera.isValid(&reason)) return common::invalid(why, "camera: " + reason);
+  if (!common::isValidTransform(T_B_CL) || !common::isValidTransform(T_B_CR))
+    return common::invalid(why, "T_B_CL / T_B_CR must be finite rigid transforms");
   return true;
 }
 

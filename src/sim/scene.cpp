@@ -7,6 +7,8 @@
 
 #include "scene_internal.h"
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -41,8 +43,7 @@ bool Mesh::isValid(std::string* why) const {
     }
     if (err.tellp() == 0) return true;
   }
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 bool AlignedBox::isValid(bool require_volume) const {
@@ -115,8 +116,7 @@ bool Scene::isValid(std::string* why) const {
       return true;
     }
   }
-  if (why != nullptr) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 TriangleSoup mergeMeshes(const Scene& scene, const std::vector<MeshRole>& roles) {

@@ -8,6 +8,8 @@
 
 #include <btBulletDynamicsCommon.h>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -20,19 +22,15 @@ common::Transform VehicleState::T_W_B() const {
 
 bool CollisionMesh::isValid(std::string* why) const {
   for (size_t i = 0; i < vertices_W.size(); ++i) {
-    if (!vertices_W[i].allFinite()) {
-      if (why) *why = "collision mesh vertex " + std::to_string(i) + " is not finite";
-      return false;
-    }
+    if (!vertices_W[i].allFinite())
+      return common::invalid(why, "collision mesh vertex " + std::to_string(i) + " is not finite");
   }
   const int n = static_cast<int>(vertices_W.size());
   for (size_t i = 0; i < triangles.size(); ++i) {
     const Eigen::Vector3i& t = triangles[i];
-    if (t.minCoeff() < 0 || t.maxCoeff() >= n) {
-      if (why)
-        *why = "collision mesh triangle " + std::to_string(i) + " has a vertex index out of range";
-      return false;
-    }
+    if (t.minCoeff() < 0 || t.maxCoeff() >= n)
+      return common::invalid(
+          why, "collision mesh triangle " + std::to_string(i) + " has a vertex index out of range");
   }
   return true;
 }
@@ -48,8 +46,7 @@ bool VehicleDynamics::Config::isValid(std::string* why) const {
   else if (!(std::isfinite(disturbance_force_stddev_N) && disturbance_force_stddev_N >= 0.0))
     err << "disturbance_force_stddev_N must be >= 0";
   if (err.str().empty()) return true;
-  if (why) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 /// Everything Bullet, in declaration order of construction.

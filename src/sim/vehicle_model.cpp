@@ -12,6 +12,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -106,8 +108,7 @@ bool VehicleModel::isValid(std::string* why) const {
     }
   }
   if (err.str().empty()) return true;
-  if (why) *why = err.str();
-  return false;
+  return common::invalid(why, err.str());
 }
 
 double VehicleModel::hoverRotorSpeed(double gravity_m_s2) const {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace sim {
 
@@ -17,24 +19,16 @@ double yawOf(const Eigen::Quaterniond& q_W_B) {
 bool VehicleSimulator::Config::isValid(std::string* why) const {
   std::string sub;
   if (!(std::isfinite(reference_smoothing_s) && reference_smoothing_s >= 0.0 &&
-        reference_smoothing_s <= 2.0)) {
-    if (why) *why = "reference_smoothing_s must be in [0, 2]";
-    return false;
-  }
-  if (!(std::isfinite(physics_rate_hz) && physics_rate_hz >= 200.0 && physics_rate_hz <= 10000.0)) {
-    if (why)
-      *why = "physics_rate_hz must be in [200, 10000], got " + std::to_string(physics_rate_hz);
-    return false;
-  }
-  if (!dynamics.isValid(&sub) || !controller.isValid(&sub) || !reference.isValid(&sub)) {
-    if (why) *why = sub;
-    return false;
-  }
+        reference_smoothing_s <= 2.0))
+    return common::invalid(why, "reference_smoothing_s must be in [0, 2]");
+  if (!(std::isfinite(physics_rate_hz) && physics_rate_hz >= 200.0 && physics_rate_hz <= 10000.0))
+    return common::invalid(
+        why, "physics_rate_hz must be in [200, 10000], got " + std::to_string(physics_rate_hz));
+  if (!dynamics.isValid(&sub) || !controller.isValid(&sub) || !reference.isValid(&sub))
+    return common::invalid(why, sub);
   if (!command_bounds_W.isEmpty() &&
-      !(command_bounds_W.min().allFinite() && command_bounds_W.max().allFinite())) {
-    if (why) *why = "command_bounds_W must be finite";
-    return false;
-  }
+      !(command_bounds_W.min().allFinite() && command_bounds_W.max().allFinite()))
+    return common::invalid(why, "command_bounds_W must be finite");
   return true;
 }
 
@@ -115,14 +109,10 @@ void VehicleSimulator::step() {
 }
 
 bool LockstepGate::Config::isValid(std::string* why) const {
-  if (max_keyframes_behind > 1000) {
-    if (why) *why = "lockstep max_keyframes_behind must be <= 1000";
-    return false;
-  }
-  if (max_images_ahead > 1000) {
-    if (why) *why = "lockstep max_images_ahead must be <= 1000";
-    return false;
-  }
+  if (max_keyframes_behind > 1000)
+    return common::invalid(why, "lockstep max_keyframes_behind must be <= 1000");
+  if (max_images_ahead > 1000)
+    return common::invalid(why, "lockstep max_images_ahead must be <= 1000");
   return true;
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace slam {
 
@@ -22,15 +24,12 @@ double viewOverlap(const common::Transform& T_W_A, const common::Transform& T_W_
 }
 
 bool GroundTruthKeyframer::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why != nullptr) *why = msg;
-    return false;
-  };
-  if (frame_interval < 1) return fail("frame_interval must be >= 1");
-  if (!(overlap_depth_m > 0.0)) return fail("overlap_depth_m must be > 0");
-  if (!(min_overlap > 0.0 && min_overlap <= 1.0)) return fail("min_overlap must be in (0, 1]");
-  if (max_covisible < 0) return fail("max_covisible must be >= 0");
-  if (max_history < 1) return fail("max_history must be >= 1");
+  if (frame_interval < 1) return common::invalid(why, "frame_interval must be >= 1");
+  if (!(overlap_depth_m > 0.0)) return common::invalid(why, "overlap_depth_m must be > 0");
+  if (!(min_overlap > 0.0 && min_overlap <= 1.0))
+    return common::invalid(why, "min_overlap must be in (0, 1]");
+  if (max_covisible < 0) return common::invalid(why, "max_covisible must be >= 0");
+  if (max_history < 1) return common::invalid(why, "max_history must be >= 1");
   return true;
 }
 

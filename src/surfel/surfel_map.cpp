@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "active_mvs/common/parallel_for.h"
+#include "active_mvs/common/validation.h"
 
 namespace active_mvs {
 namespace surfel {
@@ -54,35 +55,36 @@ SurfelMap::Candidate SurfelMap::noCandidate() {
 }
 
 bool SurfelMap::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    *why = msg;
-    return false;
-  };
-  if (!(sigma_max_m > 0.0) || !std::isfinite(sigma_max_m)) return fail("sigma_max_m must be > 0");
+  if (!(sigma_max_m > 0.0) || !std::isfinite(sigma_max_m))
+    return common::invalid(why, "sigma_max_m must be > 0");
   if (!(theta_var_m2 >= 0.0) || !std::isfinite(theta_var_m2))
-    return fail("theta_var_m2 must be >= 0");
-  if (stride_px < 1) return fail("stride_px must be >= 1");
-  if (normal_step_px < 1) return fail("normal_step_px must be >= 1");
+    return common::invalid(why, "theta_var_m2 must be >= 0");
+  if (stride_px < 1) return common::invalid(why, "stride_px must be >= 1");
+  if (normal_step_px < 1) return common::invalid(why, "normal_step_px must be >= 1");
   if (normal_smooth_px < 0 || normal_smooth_px > 32)
-    return fail("normal_smooth_px must be in [0, 32]");
-  if (!(max_depth_jump_rel > 0.0)) return fail("max_depth_jump_rel must be > 0");
+    return common::invalid(why, "normal_smooth_px must be in [0, 32]");
+  if (!(max_depth_jump_rel > 0.0)) return common::invalid(why, "max_depth_jump_rel must be > 0");
   if (!(min_depth_m > 0.0) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m))
-    return fail("need 0 < min_depth_m < max_depth_m < inf");
+    return common::invalid(why, "need 0 < min_depth_m < max_depth_m < inf");
   if (!(max_incidence_rad > 0.0 && max_incidence_rad < M_PI / 2))
-    return fail("max_incidence_rad must be in (0, pi/2)");
+    return common::invalid(why, "max_incidence_rad must be in (0, pi/2)");
   if (!(min_radius_cos > 0.0 && min_radius_cos <= 1.0))
-    return fail("min_radius_cos must be in (0, 1]");
+    return common::invalid(why, "min_radius_cos must be in (0, 1]");
   if (!(fuse_depth_rel >= 0.0) || !(fuse_depth_min_m >= 0.0) ||
       !(fuse_depth_rel > 0.0 || fuse_depth_min_m > 0.0))
-    return fail("fuse_depth_rel and fuse_depth_min_m must be >= 0, one of them > 0");
+    return common::invalid(why,
+                           "fuse_depth_rel and fuse_depth_min_m must be >= 0, one of them > 0");
   if (!(fuse_normal_rad > 0.0 && fuse_normal_rad <= M_PI))
-    return fail("fuse_normal_rad must be in (0, pi]");
-  if (!(max_weight > 0.0) || !std::isfinite(max_weight)) return fail("max_weight must be > 0");
-  if (inactive_frames < 0) return fail("inactive_frames must be >= 0");
-  if (!(min_weight >= 0.0) || !std::isfinite(min_weight)) return fail("min_weight must be >= 0");
+    return common::invalid(why, "fuse_normal_rad must be in (0, pi]");
+  if (!(max_weight > 0.0) || !std::isfinite(max_weight))
+    return common::invalid(why, "max_weight must be > 0");
+  if (inactive_frames < 0) return common::invalid(why, "inactive_frames must be >= 0");
+  if (!(min_weight >= 0.0) || !std::isfinite(min_weight))
+    return common::invalid(why, "min_weight must be >= 0");
   if (max_surfels < 1 || max_surfels > (std::size_t{1} << 31))
-    return fail("max_surfels must be in [1, 2^31]");
-  if (num_threads < 1 || num_threads > 64) return fail("num_threads must be in [1, 64]");
+    return common::invalid(why, "max_surfels must be in [1, 2^31]");
+  if (num_threads < 1 || num_threads > 64)
+    return common::invalid(why, "num_threads must be in [1, 64]");
   return true;
 }
 

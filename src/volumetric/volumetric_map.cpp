@@ -12,6 +12,8 @@
 
 #include <octomap/OcTree.h>
 
+#include "active_mvs/common/validation.h"
+
 namespace active_mvs {
 namespace volumetric {
 
@@ -171,62 +173,55 @@ const char* toString(VoxelState state) {
 }
 
 bool BoundingBox::isValid(std::string* why) const {
-  if (!min_W.allFinite() || !max_W.allFinite()) {
-    if (why) *why = "bbox corners must be finite";
-    return false;
-  }
-  if (!(min_W.array() < max_W.array()).all()) {
-    if (why) *why = "bbox min must be < max on every axis";
-    return false;
-  }
+  if (!min_W.allFinite() || !max_W.allFinite())
+    return common::invalid(why, "bbox corners must be finite");
+  if (!(min_W.array() < max_W.array()).all())
+    return common::invalid(why, "bbox min must be < max on every axis");
   return true;
 }
 
 bool VolumetricMap::Config::isValid(std::string* why) const {
-  auto fail = [why](const char* msg) {
-    if (why) *why = msg;
-    return false;
-  };
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) {
-    return fail("resolution_m must be > 0");
+    return common::invalid(why, "resolution_m must be > 0");
   }
-  if (!(prob_hit > 0.5 && prob_hit < 1.0)) return fail("prob_hit must be in (0.5, 1)");
-  if (!(prob_miss > 0.0 && prob_miss < 0.5)) return fail("prob_miss must be in (0, 0.5)");
+  if (!(prob_hit > 0.5 && prob_hit < 1.0))
+    return common::invalid(why, "prob_hit must be in (0.5, 1)");
+  if (!(prob_miss > 0.0 && prob_miss < 0.5))
+    return common::invalid(why, "prob_miss must be in (0, 0.5)");
   if (!(clamping_min > 0.0 && clamping_min < occupancy_threshold)) {
-    return fail("clamping_min must be in (0, occupancy_threshold)");
+    return common::invalid(why, "clamping_min must be in (0, occupancy_threshold)");
   }
   if (!(clamping_max > occupancy_threshold && clamping_max < 1.0)) {
-    return fail("clamping_max must be in (occupancy_threshold, 1)");
+    return common::invalid(why, "clamping_max must be in (occupancy_threshold, 1)");
   }
   if (!(occupancy_threshold > 0.0 && occupancy_threshold < 1.0)) {
-    return fail("occupancy_threshold must be in (0, 1)");
+    return common::invalid(why, "occupancy_threshold must be in (0, 1)");
   }
-  if (!(max_range_m > 0.0) || !std::isfinite(max_range_m)) return fail("max_range_m must be > 0");
+  if (!(max_range_m > 0.0) || !std::isfinite(max_range_m))
+    return common::invalid(why, "max_range_m must be > 0");
   std::string box_why;
-  if (!bbox.isValid(&box_why)) {
-    if (why) *why = box_why;
-    return false;
-  }
-  if (pixel_stride < 1) return fail("pixel_stride must be >= 1");
+  if (!bbox.isValid(&box_why)) return common::invalid(why, box_why);
+  if (pixel_stride < 1) return common::invalid(why, "pixel_stride must be >= 1");
   if (!(free_no_depth_range_m >= 0.0 && free_no_depth_range_m <= max_range_m)) {
-    return fail("free_no_depth_range_m must be in [0, max_range_m]");
+    return common::invalid(why, "free_no_depth_range_m must be in [0, max_range_m]");
   }
   if (!(max_cluster_extent_m > 0.0) || !std::isfinite(max_cluster_extent_m)) {
-    return fail("max_cluster_extent_m must be > 0");
+    return common::invalid(why, "max_cluster_extent_m must be > 0");
   }
-  if (min_cluster_voxels < 1) return fail("min_cluster_voxels must be >= 1");
+  if (min_cluster_voxels < 1) return common::invalid(why, "min_cluster_voxels must be >= 1");
   const Eigen::Vector3d cells = (bbox.max_W - bbox.min_W) / resolution_m + Eigen::Vector3d::Ones();
   if (cells.prod() > kMaxGridCells) {
-    return fail("bbox / resolution_m gives more than 512 M box voxels");
+    return common::invalid(why, "bbox / resolution_m gives more than 512 M box voxels");
   }
   // Keys must stay inside OctoMap's 16-bit key range.
   const double limit = (kKeyBase - 2) * resolution_m;
   if (bbox.min_W.cwiseAbs().maxCoeff() >= limit || bbox.max_W.cwiseAbs().maxCoeff() >= limit) {
-    return fail("bbox exceeds the octree's extent (2^15 voxels from the origin)");
+    return common::invalid(why, "bbox exceeds the octree's extent (2^15 voxels from the origin)");
   }
   const double side = 2.0 * std::ceil(max_range_m / resolution_m) + 5.0;
   if (side * side * side > kMaxRayBufferCells) {
-    return fail("max_range_m / resolution_m too large (ray buffer over 256 M voxels)");
+    return common::invalid(why,
+                           "max_range_m / resolution_m too large (ray buffer over 256 M voxels)");
   }
   return true;
 }

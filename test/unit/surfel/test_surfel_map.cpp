@@ -54,6 +54,7 @@ TEST(SurfelConfig, DefaultsAreValidAndBadValuesNamed) {
   cfg = s::SurfelMap::Config();
   cfg.sigma_max_m = std::nan("");
   EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_FALSE(cfg.isValid(nullptr));  // a null why is tolerated
   EXPECT_THROW(s::SurfelMap m(cfg), std::invalid_argument);
 }
 
