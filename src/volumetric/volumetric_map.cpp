@@ -403,6 +403,12 @@ struct VolumetricMap::Impl {
     }
   }
 
+  class RayScan;  // integrateDepth's ray ends and free voxels, marked in ray_buf
+
+  // integrateDepth's first stage: false and the reason for an input it cannot integrate.
+  bool checkDepthInput(const cv::Mat& depth_m, const common::PinholeCamera& camera,
+                       const common::Transform& T_W_C, std::string* why) const;
+
   // Rebuilds the box grid from the octree's leaves.
   void rebuildGrid() {
     std::fill(grid.begin(), grid.end(), 0);
@@ -437,137 +443,187 @@ VolumetricMap& VolumetricMap::operator=(VolumetricMap&&) noexcept = default;
 
 const VolumetricMap::Config& VolumetricMap::config() const { return impl_->config; }
 
-bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera,
-                                   const common::Transform& T_W_C, IntegrationStats* stats_out,
-                                   std::string* why) {
-  Impl& m = *impl_;
-  IntegrationStats stats;
-  auto fail = [why](const std::string& msg) {
-    if (why) *why = msg;
-    return false;
-  };
+// The rays of one depth map (PAPER.md IV.D: occupied at the measured depth, free along
+// the ray): their end voxels, one ray per distinct end, and the free voxels the rays cross.
+// Each voxel is taken once per map through flags in the map's ray buffer, a cube of
+// ray_side voxels centred on the camera's voxel, whose marked cells are cleared again by
+// clear() (and at the latest when the scan ends, so that no exit leaves marks behind).
+class VolumetricMap::Impl::RayScan {
+ public:
+  RayScan(Impl* m, const Eigen::Vector3d& o_W)
+      : m_(*m), o_W_(o_W), cube0_(keyOf(o_W, m->inv_res, kKeyBase) - Key::Constant(m->ray_half)) {
+    if (m_.ray_buf.empty()) {
+      m_.ray_buf.assign(static_cast<std::size_t>(m_.ray_side) * m_.ray_side * m_.ray_side, 0);
+    }
+  }
+  ~RayScan() { clear(); }
+  RayScan(const RayScan&) = delete;
+  RayScan& operator=(const RayScan&) = delete;
+
+  // Stage 2: the ray end of every pixel_stride-th pixel: a hit voxel at a valid depth
+  // within max_range_m, a free end at max_range_m beyond it, and (free_no_depth_range_m
+  // > 0) a free end at that range for a pixel without depth. Counts pixels in *stats.
+  void unproject(const cv::Mat& depth_m, const common::PinholeCamera& camera,
+                 const common::Transform& T_W_C, IntegrationStats* stats) {
+    const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
+    const Eigen::Vector3f t = o_W_.cast<float>();
+    const float fx_inv = static_cast<float>(1.0 / camera.fx());
+    const float fy_inv = static_cast<float>(1.0 / camera.fy());
+    const float cx = static_cast<float>(camera.cx()), cy = static_cast<float>(camera.cy());
+    const double max_range = m_.config.max_range_m;
+    const double no_depth_range = m_.config.free_no_depth_range_m;
+    const int stride = m_.config.pixel_stride;
+    for (int y = 0; y < depth_m.rows; y += stride) {
+      const float* row = depth_m.ptr<float>(y);
+      const float by = (static_cast<float>(y) - cy) * fy_inv;
+      for (int x = 0; x < depth_m.cols; x += stride) {
+        const float d = row[x];
+        const float bx = (static_cast<float>(x) - cx) * fx_inv;
+        if (std::isnan(d)) {
+          ++stats->pixels_nan;
+          if (no_depth_range > 0.0) {
+            const Eigen::Vector3d dir =
+                (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>().normalized();
+            addFreeEnd(o_W_ + dir * no_depth_range);
+          }
+          continue;
+        }
+        if (!std::isfinite(d) || d <= 0.f) {
+          ++stats->pixels_invalid;
+          continue;
+        }
+        ++stats->pixels_used;
+        const Eigen::Vector3d p_W = (R * Eigen::Vector3f(bx * d, by * d, d) + t).cast<double>();
+        const double r = (p_W - o_W_).norm();
+        if (r > max_range) {
+          ++stats->pixels_far;
+          addFreeEnd(o_W_ + (p_W - o_W_) * (max_range / r));
+          continue;
+        }
+        addHit(keyOf(p_W, m_.inv_res, kKeyBase));
+      }
+    }
+  }
+
+  // True when unproject found no ray at all.
+  bool empty() const { return hits_.empty() && free_end_points_.empty(); }
+  std::size_t rays() const { return hits_.size() + free_end_points_.size(); }
+
+  // Stage 3: the free voxels of every ray, to the centre of a hit voxel (excluded) or to a
+  // free end (included).
+  void castRays() {
+    auto markFree = [this](const Key& k) { return this->markFree(k); };
+    for (const Key& k : hits_) traverse(o_W_, m_.centre(k), m_.res, kKeyBase, markFree);
+    for (const Eigen::Vector3d& p : free_end_points_) {
+      traverse(o_W_, p, m_.res, kKeyBase, markFree);
+      markFree(keyOf(p, m_.inv_res, kKeyBase));
+    }
+  }
+
+  // Stage 4: the occupancy update, hits first, then the free voxels that are no hit of this
+  // map (occupied wins within one scan); clears the ray buffer. Returns the box voxels whose
+  // state changed.
+  std::vector<std::size_t> updateVoxels(IntegrationStats* stats) {
+    std::vector<std::size_t> changed;
+    for (const Key& k : hits_) m_.updateVoxel(k, true, &changed);
+    for (const Key& k : free_cells_) {
+      if (m_.ray_buf[local(k)] & kRayHit) continue;
+      m_.updateVoxel(k, false, &changed);
+      ++stats->free_updates;
+    }
+    stats->occupied_updates = hits_.size();
+    clear();
+    return changed;
+  }
+
+  // Unmarks every ray buffer cell this scan marked.
+  void clear() {
+    for (std::size_t li : touched_) m_.ray_buf[li] = 0;
+    touched_.clear();
+  }
+
+ private:
+  // Index of key k in the ray buffer (k within ray_half voxels of the camera's voxel).
+  std::size_t local(const Key& k) const {
+    const Key l = k - cube0_;
+    const auto side = static_cast<std::size_t>(m_.ray_side);
+    return static_cast<std::size_t>(l.x()) +
+           side * (static_cast<std::size_t>(l.y()) + side * static_cast<std::size_t>(l.z()));
+  }
+  // Sets flag in the buffer cell of k; false if it was set already.
+  bool mark(const Key& k, std::uint8_t flag) {
+    const std::size_t li = local(k);
+    std::uint8_t& b = m_.ray_buf[li];
+    if (b & flag) return false;
+    if (b == 0) touched_.push_back(li);
+    b |= flag;
+    return true;
+  }
+  void addHit(const Key& k) {
+    if (mark(k, kRayHit)) hits_.push_back(k);
+  }
+  void addFreeEnd(const Eigen::Vector3d& p_W) {
+    if (mark(keyOf(p_W, m_.inv_res, kKeyBase), kRayEnd)) free_end_points_.push_back(p_W);
+  }
+  bool markFree(const Key& k) {
+    if (mark(k, kRayFree)) free_cells_.push_back(k);
+    return true;  // the traversal goes on
+  }
+
+  Impl& m_;
+  const Eigen::Vector3d o_W_;
+  const Key cube0_;                   // the ray buffer's first key
+  std::vector<std::size_t> touched_;  // ray buffer cells to clear
+  std::vector<Key> hits_, free_cells_;
+  std::vector<Eigen::Vector3d> free_end_points_;
+};
+
+bool VolumetricMap::Impl::checkDepthInput(const cv::Mat& depth_m,
+                                          const common::PinholeCamera& camera,
+                                          const common::Transform& T_W_C, std::string* why) const {
   std::string reason;
-  if (depth_m.empty()) return fail("empty depth map");
-  if (depth_m.type() != CV_32FC1) return fail("depth map is not 32FC1");
-  if (!camera.isValid(&reason)) return fail("invalid camera: " + reason);
+  if (depth_m.empty()) return common::invalid(why, "empty depth map");
+  if (depth_m.type() != CV_32FC1) return common::invalid(why, "depth map is not 32FC1");
+  if (!camera.isValid(&reason)) return common::invalid(why, "invalid camera: " + reason);
   if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
     std::ostringstream s;
     s << "depth map is " << depth_m.cols << "x" << depth_m.rows << " px, camera is "
       << camera.width() << "x" << camera.height();
-    return fail(s.str());
+    return common::invalid(why, s.str());
   }
-  if (!common::isValidTransform(T_W_C, 1e-4)) return fail("pose is not a finite rigid transform");
+  if (!common::isValidTransform(T_W_C, 1e-4))
+    return common::invalid(why, "pose is not a finite rigid transform");
   const Eigen::Vector3d o_W = T_W_C.translation();
-  if (!m.inExtent(o_W)) return fail("camera too far from the origin for the octree");
-  const Key ok = keyOf(o_W, m.inv_res, kKeyBase);
-  if (!keyInTree((ok.array() - m.ray_half).matrix()) ||
-      !keyInTree((ok.array() + m.ray_half).matrix())) {
-    return fail("camera too far from the origin for the octree");
+  // The ray buffer around the camera must lie in the octree's key range.
+  const Key ok = keyOf(o_W, inv_res, kKeyBase);
+  if (!inExtent(o_W) || !keyInTree((ok.array() - ray_half).matrix()) ||
+      !keyInTree((ok.array() + ray_half).matrix())) {
+    return common::invalid(why, "camera too far from the origin for the octree");
   }
+  return true;
+}
 
+bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera,
+                                   const common::Transform& T_W_C, IntegrationStats* stats_out,
+                                   std::string* why) {
+  Impl& m = *impl_;
+  if (!m.checkDepthInput(depth_m, camera, T_W_C, why)) return false;
+  IntegrationStats stats;
   const auto t0 = std::chrono::steady_clock::now();
-  if (m.ray_buf.empty()) {
-    m.ray_buf.assign(static_cast<std::size_t>(m.ray_side) * m.ray_side * m.ray_side, 0);
-  }
-  const int side = m.ray_side;
-  const Key cube0 = ok - Key::Constant(m.ray_half);
-  auto local = [&](const Key& k) {
-    const Key l = k - cube0;
-    return static_cast<std::size_t>(l.x()) +
-           static_cast<std::size_t>(side) *
-               (static_cast<std::size_t>(l.y()) +
-                static_cast<std::size_t>(side) * static_cast<std::size_t>(l.z()));
-  };
-  std::vector<std::size_t> touched;  // ray buffer cells to clear afterwards
-  std::vector<Key> hits, free_ends, free_cells;
-  std::vector<Eigen::Vector3d> free_end_points;
-
-  const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
-  const Eigen::Vector3f t = o_W.cast<float>();
-  const float fx_inv = static_cast<float>(1.0 / camera.fx());
-  const float fy_inv = static_cast<float>(1.0 / camera.fy());
-  const float cx = static_cast<float>(camera.cx()), cy = static_cast<float>(camera.cy());
-  const double max_range = m.config.max_range_m;
-  const double no_depth_range = m.config.free_no_depth_range_m;
-  const int stride = m.config.pixel_stride;
-  auto addFreeEnd = [&](const Eigen::Vector3d& p) {
-    const Key k = keyOf(p, m.inv_res, kKeyBase);
-    const std::size_t li = local(k);
-    if (m.ray_buf[li] & kRayEnd) return;
-    if (m.ray_buf[li] == 0) touched.push_back(li);
-    m.ray_buf[li] |= kRayEnd;
-    free_end_points.push_back(p);
-  };
-  for (int y = 0; y < depth_m.rows; y += stride) {
-    const float* row = depth_m.ptr<float>(y);
-    const float by = (static_cast<float>(y) - cy) * fy_inv;
-    for (int x = 0; x < depth_m.cols; x += stride) {
-      const float d = row[x];
-      const float bx = (static_cast<float>(x) - cx) * fx_inv;
-      if (std::isnan(d)) {
-        ++stats.pixels_nan;
-        if (no_depth_range > 0.0) {
-          const Eigen::Vector3d dir =
-              (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>().normalized();
-          addFreeEnd(o_W + dir * no_depth_range);
-        }
-        continue;
-      }
-      if (!std::isfinite(d) || d <= 0.f) {
-        ++stats.pixels_invalid;
-        continue;
-      }
-      ++stats.pixels_used;
-      const Eigen::Vector3d p_W = (R * Eigen::Vector3f(bx * d, by * d, d) + t).cast<double>();
-      const double r = (p_W - o_W).norm();
-      if (r > max_range) {
-        ++stats.pixels_far;
-        addFreeEnd(o_W + (p_W - o_W) * (max_range / r));
-        continue;
-      }
-      const Key k = keyOf(p_W, m.inv_res, kKeyBase);
-      const std::size_t li = local(k);
-      if (m.ray_buf[li] & kRayHit) continue;
-      if (m.ray_buf[li] == 0) touched.push_back(li);
-      m.ray_buf[li] |= kRayHit;
-      hits.push_back(k);
-    }
-  }
-  if (hits.empty() && free_end_points.empty()) {
-    for (std::size_t li : touched) m.ray_buf[li] = 0;
+  Impl::RayScan scan(&m, T_W_C.translation());
+  scan.unproject(depth_m, camera, T_W_C, &stats);
+  if (scan.empty()) {
     std::ostringstream s;
     s << "no valid depth pixel (" << stats.pixels_nan << " NaN, " << stats.pixels_invalid
       << " infinite or <= 0)";
-    return fail(s.str());
+    return common::invalid(why, s.str());
   }
-  auto markFree = [&](const Key& k) {
-    const std::size_t li = local(k);
-    std::uint8_t& b = m.ray_buf[li];
-    if (b & kRayFree) return true;
-    if (b == 0) touched.push_back(li);
-    b |= kRayFree;
-    free_cells.push_back(k);
-    return true;
-  };
-  // One ray per distinct end voxel: to its centre for hits, to the cut point for free ends.
-  for (const Key& k : hits) traverse(o_W, m.centre(k), m.res, kKeyBase, markFree);
-  for (const Eigen::Vector3d& p : free_end_points) {
-    traverse(o_W, p, m.res, kKeyBase, markFree);
-    markFree(keyOf(p, m.inv_res, kKeyBase));
-  }
-  stats.rays = hits.size() + free_end_points.size();
+  scan.castRays();
+  stats.rays = scan.rays();
   stats.raycast_ms = msSince(t0);
 
   const auto t1 = std::chrono::steady_clock::now();
-  std::vector<std::size_t> changed;
-  for (const Key& k : hits) m.updateVoxel(k, true, &changed);
-  for (const Key& k : free_cells) {
-    if (m.ray_buf[local(k)] & kRayHit) continue;  // occupied wins within one scan
-    m.updateVoxel(k, false, &changed);
-    ++stats.free_updates;
-  }
-  stats.occupied_updates = hits.size();
-  for (std::size_t li : touched) m.ray_buf[li] = 0;
+  const std::vector<std::size_t> changed = scan.updateVoxels(&stats);
   stats.changed_in_box = changed.size();
   stats.update_ms = msSince(t1);
 
