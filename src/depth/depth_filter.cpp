@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <ctime>
 #include <limits>
 #include <vector>
@@ -382,63 +383,117 @@ int DepthFilter::countState(PixelState s) const {
   return n;
 }
 
-DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
-                                             const common::Transform& T_S_R) {
-  const auto t_start = std::chrono::steady_clock::now();
-  const double cpu_start = processCpuMs();
-  CV_Assert(source_gray.type() == CV_8UC1 && source_gray.size() == gray_[0].size());
-  UpdateStats stats;
-  const int half = config_.patch_half_px;
-  const int n_threads = config_.num_threads;
+namespace {
 
+// The filter's per-pixel maps that an update reads and writes (DepthFilter's members).
+struct FilterMaps {
+  cv::Mat& state;
+  cv::Mat& mu;
+  cv::Mat& sigma2;
+  cv::Mat& a;
+  cv::Mat& b;
+  cv::Mat& count;
+};
+
+// The depth prior range of the filter, metres.
+struct DepthRange {
+  double min_m, max_m;
+};
+
+// What one update knows of the reference / source pair: the source pyramid (full and half
+// resolution), the relative pose, the intrinsics of both levels and the search borders.
+struct StereoPair {
+  SourceLevel src[2];
+  PairGeometry g;
+  Intrinsics k0, k1;
+  double border0 = 0.0, border1 = 0.0;
+};
+
+// Per-pixel scratch of one update: the search range [z_lo, z_hi] and mode of each pixel
+// (0 none, 1 narrow: full-resolution search of its own segment, 2 wide: around the coarse
+// match), and the coarse match of each 2x2 block (NaN: none).
+struct SearchRanges {
+  cv::Mat z_lo, z_hi, mode, z_coarse;
+};
+
+// Per-thread counts of the full-resolution pass.
+struct FineCounts {
+  int searched = 0, matched = 0, converged = 0, diverged = 0;
+};
+
+constexpr std::uint8_t kModeNone = 0, kModeNarrow = 1, kModeWide = 2;
+// A segment through a single depth still gets a direction: that of the line from z to
+// z * kPointSegmentScale (+ 1 um).
+constexpr double kPointSegmentScale = 1.001;
+
+StereoPair makeStereoPair(const cv::Mat& source_gray, const common::Transform& T_S_R,
+                          const common::PinholeCamera& camera, const DepthFilter::Config& cfg) {
+  const int half = cfg.patch_half_px;
+  StereoPair pair;
   cv::Mat src_half;
   cv::pyrDown(source_gray, src_half);
-  SourceLevel src[2] = {makeSourceLevel(source_gray, half), makeSourceLevel(src_half, half)};
-  PairGeometry g;
+  pair.src[0] = makeSourceLevel(source_gray, half);
+  pair.src[1] = makeSourceLevel(src_half, half);
+  PairGeometry& g = pair.g;
   g.R_SR = T_S_R.linear();
   g.t_SR = T_S_R.translation();
   g.R_RS = g.R_SR.transpose();
   g.c_R = -g.R_RS * g.t_SR;
-  g.min_source_depth = config_.min_source_depth_m;
-  const Intrinsics k0 = levelIntrinsics(camera_, src[0].img, 0);
-  const Intrinsics k1 = levelIntrinsics(camera_, src[1].img, 1);
-  const double border0 = half + 2, border1 = half + 1;
-  const double range = max_depth_m_ - min_depth_m_;
+  g.min_source_depth = cfg.min_source_depth_m;
+  pair.k0 = levelIntrinsics(camera, pair.src[0].img, 0);
+  pair.k1 = levelIntrinsics(camera, pair.src[1].img, 1);
+  pair.border0 = half + 2;
+  pair.border1 = half + 1;
+  return pair;
+}
 
-  const int rows = gray_[0].rows, cols = gray_[0].cols;
-  cv::Mat z_lo(rows, cols, CV_32F), z_hi(rows, cols, CV_32F);
-  cv::Mat mode(rows, cols, CV_8U, cv::Scalar(0));  // 0 none, 1 narrow, 2 wide
-
-  // Pass A: each active pixel's search range and segment length.
-  parallelFor(rows, n_threads, [&](int y, int) {
-    const uchar* st = state_.ptr<uchar>(y);
-    const float* mu = mu_.ptr<float>(y);
-    const float* s2 = sigma2_.ptr<float>(y);
-    float* lo = z_lo.ptr<float>(y);
-    float* hi = z_hi.ptr<float>(y);
-    uchar* md = mode.ptr<uchar>(y);
+// Pass A: each active pixel's search range (mu +- k_sigma sigma within the prior range) and
+// mode, from the length of its epipolar segment.
+SearchRanges findSearchRanges(const StereoPair& pair, const DepthFilter::Config& cfg,
+                              const DepthRange& depth, const FilterMaps& maps) {
+  const int rows = maps.state.rows, cols = maps.state.cols;
+  SearchRanges r;
+  r.z_lo.create(rows, cols, CV_32F);
+  r.z_hi.create(rows, cols, CV_32F);
+  r.mode = cv::Mat(rows, cols, CV_8U, cv::Scalar(kModeNone));
+  parallelFor(rows, cfg.num_threads, [&](int y, int) {
+    const uchar* st = maps.state.ptr<uchar>(y);
+    const float* mu = maps.mu.ptr<float>(y);
+    const float* s2 = maps.sigma2.ptr<float>(y);
+    float* lo = r.z_lo.ptr<float>(y);
+    float* hi = r.z_hi.ptr<float>(y);
+    uchar* md = r.mode.ptr<uchar>(y);
     for (int x = 0; x < cols; ++x) {
       if (st[x] != kActive) continue;
       const double sigma = std::sqrt(static_cast<double>(s2[x]));
-      const double zl = std::max(mu[x] - config_.k_sigma * sigma, min_depth_m_);
-      const double zh = std::min(mu[x] + config_.k_sigma * sigma, max_depth_m_);
+      const double zl = std::max(mu[x] - cfg.k_sigma * sigma, depth.min_m);
+      const double zh = std::min(mu[x] + cfg.k_sigma * sigma, depth.max_m);
       Eigen::Vector2d p0, p1;
-      if (!(zl < zh) || !epipolarSegment(g, k0, refRay(k0, x, y), zl, zh, border0, &p0, &p1))
+      if (!(zl < zh) ||
+          !epipolarSegment(pair.g, pair.k0, refRay(pair.k0, x, y), zl, zh, pair.border0, &p0, &p1))
         continue;
       lo[x] = static_cast<float>(zl);
       hi[x] = static_cast<float>(zh);
       const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
-      md[x] = len > config_.coarse_threshold_px ? 2 : 1;
+      md[x] = len > cfg.coarse_threshold_px ? kModeWide : kModeNarrow;
     }
   });
+  return r;
+}
 
-  // Pass B: half-resolution search for each 2x2 block with a long segment.
-  const int rows1 = gray_[1].rows, cols1 = gray_[1].cols;
-  cv::Mat z_coarse(rows1, cols1, CV_32F, cv::Scalar(kNaN));
-  std::vector<int> coarse_counts(n_threads, 0);
-  parallelFor(rows1, n_threads, [&](int i, int thread) {
+// Pass B: a half-resolution search for each 2x2 block with a wide pixel, over the union of
+// their ranges; fills ranges->z_coarse. Returns the number of searches.
+int coarseSearch(const StereoPair& pair, const DepthFilter::Config& cfg, const cv::Mat& gray1,
+                 SearchRanges* ranges) {
+  const int half = cfg.patch_half_px;
+  const int rows = ranges->mode.rows, cols = ranges->mode.cols;
+  const int rows1 = gray1.rows, cols1 = gray1.cols;
+  ranges->z_coarse = cv::Mat(rows1, cols1, CV_32F, cv::Scalar(kNaN));
+  const SearchRanges& r = *ranges;
+  std::vector<int> counts(cfg.num_threads, 0);
+  parallelFor(rows1, cfg.num_threads, [&](int i, int thread) {
     std::vector<float> scores(kMaxSamples);
-    float* zc = z_coarse.ptr<float>(i);
+    float* zc = ranges->z_coarse.ptr<float>(i);
     for (int j = 0; j < cols1; ++j) {
       double zl = std::numeric_limits<double>::infinity(), zh = -zl;
       for (int dy = 0; dy < 2; ++dy) {
@@ -446,152 +501,203 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
         if (y >= rows) continue;
         for (int dx = 0; dx < 2; ++dx) {
           const int x = 2 * j + dx;
-          if (x >= cols || mode.at<uchar>(y, x) != 2) continue;
-          zl = std::min(zl, static_cast<double>(z_lo.at<float>(y, x)));
-          zh = std::max(zh, static_cast<double>(z_hi.at<float>(y, x)));
+          if (x >= cols || r.mode.at<uchar>(y, x) != kModeWide) continue;
+          zl = std::min(zl, static_cast<double>(r.z_lo.at<float>(y, x)));
+          zh = std::max(zh, static_cast<double>(r.z_hi.at<float>(y, x)));
         }
       }
       if (!(zl < zh)) continue;
       if (j < half + 1 || i < half + 1 || j >= cols1 - half - 1 || i >= rows1 - half - 1) continue;
       RefPatch ref;
-      if (!loadRefPatch(gray_[1], j, i, half, &ref)) continue;
-      const Eigen::Vector3d f = refRay(k0, 2.0 * j, 2.0 * i);
+      if (!loadRefPatch(gray1, j, i, half, &ref)) continue;
+      const Eigen::Vector3d f = refRay(pair.k0, 2.0 * j, 2.0 * i);
       Eigen::Vector2d p0, p1;
-      if (!epipolarSegment(g, k1, f, zl, zh, border1, &p0, &p1)) continue;
+      if (!epipolarSegment(pair.g, pair.k1, f, zl, zh, pair.border1, &p0, &p1)) continue;
       const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
       const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
       const Eigen::Vector2d d =
           len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
-      const double shift = scanSegment(src[1], half, ref, p0, d, n, scores.data());
-      ++coarse_counts[thread];
-      const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc_coarse),
-                                static_cast<float>(config_.ambiguity_margin));
+      const double shift = scanSegment(pair.src[1], half, ref, p0, d, n, scores.data());
+      ++counts[thread];
+      const int best = pickBest(scores.data(), n, static_cast<float>(cfg.min_zncc_coarse),
+                                static_cast<float>(cfg.ambiguity_margin));
       if (best < 0) continue;
-      zc[j] = static_cast<float>(triangulate(g, k1, f, p0 + (best + shift) * d));
+      zc[j] = static_cast<float>(triangulate(pair.g, pair.k1, f, p0 + (best + shift) * d));
     }
   });
+  int total = 0;
+  for (const int c : counts) total += c;
+  return total;
+}
 
-  // Pass C: full-resolution search (own segment, or around the coarse match), sub-pixel
-  // refinement, triangulation and the Bayesian update.
-  struct Counts {
-    int searched = 0, matched = 0, converged = 0, diverged = 0;
-  };
-  std::vector<Counts> counts(n_threads);
-  const float theta_var = static_cast<float>(config_.theta_var_m2);
-  parallelFor(rows, n_threads, [&](int y, int thread) {
+// Pass C, the segment of pixel (x, y) to search at full resolution: its own (narrow), or
+// the coarse match +- fine_radius_px along its epipolar line (wide). False: none.
+bool fineSegment(const StereoPair& pair, const DepthFilter::Config& cfg, const SearchRanges& r,
+                 int x, int y, const Eigen::Vector3d& f, Eigen::Vector2d* p0, Eigen::Vector2d* p1) {
+  const int rows = r.mode.rows, cols = r.mode.cols;
+  const double zl = r.z_lo.at<float>(y, x), zh = r.z_hi.at<float>(y, x);
+  if (r.mode.at<uchar>(y, x) == kModeNarrow)
+    return epipolarSegment(pair.g, pair.k0, f, zl, zh, pair.border0, p0, p1);
+  const double zc = r.z_coarse.at<float>(y / 2, x / 2);
+  if (!(zc >= zl && zc <= zh)) return false;
+  Eigen::Vector2d q0, q1;
+  if (!epipolarSegment(pair.g, pair.k0, f, zc, std::min(zc * kPointSegmentScale, zh + 1e-6), 0.0,
+                       &q0, &q1))
+    return false;
+  Eigen::Vector2d dir = q1 - q0;
+  const double dl = dir.lpNorm<Eigen::Infinity>();
+  if (!(dl > 1e-12)) return false;
+  dir /= dl;
+  *p0 = q0 - cfg.fine_radius_px * dir;
+  *p1 = q0 + cfg.fine_radius_px * dir;
+  const double b = pair.border0;
+  const Eigen::Vector2d lo(b, b), hi(cols - 1 - b, rows - 1 - b);
+  return !((p0->array() < lo.array()).any() || (p0->array() > hi.array()).any() ||
+           (p1->array() < lo.array()).any() || (p1->array() > hi.array()).any());
+}
+
+// Pass C, the sub-pixel position of the best sample along p0 + t d: a parabola through the
+// scores one sample either side, or bilinear ZNCC at the exact line positions (slower,
+// Config::bilinear_refinement).
+Eigen::Vector2d subPixelMatch(const StereoPair& pair, const DepthFilter::Config& cfg,
+                              const RefPatch& ref, const Eigen::Vector2d& p0,
+                              const Eigen::Vector2d& d, const float* scores, int n, int best,
+                              double shift) {
+  const int half = cfg.patch_half_px;
+  const cv::Mat& img = pair.src[0].img;
+  double offset = 0.0;
+  Eigen::Vector2d qb = p0 + (best + shift) * d;
+  if (cfg.bilinear_refinement) {
+    qb = p0 + best * d;
+    const Eigen::Vector2d qm = qb - d, qp = qb + d;
+    const Eigen::Vector2d lo(half + 1, half + 1), hi(img.cols - half - 2, img.rows - half - 2);
+    if ((qm.array() >= lo.array()).all() && (qm.array() <= hi.array()).all() &&
+        (qp.array() >= lo.array()).all() && (qp.array() <= hi.array()).all()) {
+      const float sm = znccBilinear(img, qm.x(), qm.y(), half, ref);
+      const float s0 = znccBilinear(img, qb.x(), qb.y(), half, ref);
+      const float sp = znccBilinear(img, qp.x(), qp.y(), half, ref);
+      const float denom = sm - 2.f * s0 + sp;
+      if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -1.f, 1.f);
+    }
+  } else if (best > 0 && best + 1 < n) {
+    const float sm = scores[best - 1], s0 = scores[best], sp = scores[best + 1];
+    const float denom = sm - 2.f * s0 + sp;
+    if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -0.5f, 0.5f);
+  }
+  return qb + offset * d;
+}
+
+// Pass C for pixel (x, y): searches its segment and triangulates the match. True with the
+// depth *z and tau (the depth change for one pixel of disparity, *tau_m) of a measurement.
+bool measurePixel(const StereoPair& pair, const DepthFilter::Config& cfg, const DepthRange& depth,
+                  const cv::Mat& gray0, const SearchRanges& r, int x, int y, float* scores,
+                  FineCounts* counts, double* z, double* tau_m) {
+  const int half = cfg.patch_half_px;
+  const Eigen::Vector3d f = refRay(pair.k0, x, y);
+  Eigen::Vector2d p0, p1;
+  if (!fineSegment(pair, cfg, r, x, y, f, &p0, &p1)) return false;
+  RefPatch ref;
+  if (!loadRefPatch(gray0, x, y, half, &ref)) return false;
+  const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
+  const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
+  Eigen::Vector2d d = len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
+  if (len <= 1e-9) {
+    // A point-like segment: still search one pixel either way along the line.
+    const double zl = r.z_lo.at<float>(y, x);
+    Eigen::Vector2d q0, q1;
+    if (!epipolarSegment(pair.g, pair.k0, f, zl, zl * kPointSegmentScale + 1e-6, 0.0, &q0, &q1))
+      return false;
+    d = q1 - q0;
+    if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) return false;
+    d /= d.lpNorm<Eigen::Infinity>();
+  }
+  const double shift = scanSegment(pair.src[0], half, ref, p0, d, n, scores);
+  ++counts->searched;
+  const int best = pickBest(scores, n, static_cast<float>(cfg.min_zncc),
+                            static_cast<float>(cfg.ambiguity_margin));
+  if (best < 0) return false;
+  const Eigen::Vector2d q = subPixelMatch(pair, cfg, ref, p0, d, scores, n, best, shift);
+  *z = triangulate(pair.g, pair.k0, f, q);
+  if (!(*z >= depth.min_m && *z <= depth.max_m)) return false;
+  const double z1 = triangulate(pair.g, pair.k0, f, q + d / d.norm());
+  *tau_m = std::abs(z1 - *z);
+  return *tau_m > 0.0 && std::isfinite(*tau_m);
+}
+
+// Pass C, the Bayesian update of pixel (x, y) with measurement z +- tau (PAPER.md IV.A) and
+// its new state.
+void fuseMeasurement(const DepthFilter::Config& cfg, const DepthRange& depth, double z, double tau,
+                     int x, int y, FilterMaps* maps, FineCounts* counts) {
+  float& mu = maps->mu.at<float>(y, x);
+  float& s2 = maps->sigma2.at<float>(y, x);
+  float& pa = maps->a.at<float>(y, x);
+  float& pb = maps->b.at<float>(y, x);
+  uchar& cnt = maps->count.at<uchar>(y, x);
+  PixelEstimate est{mu, s2, pa, pb};
+  if (cnt == 0) {
+    // The first measurement replaces the broad prior (a Gaussian approximation of the
+    // uniform prior would pull it towards the middle of the range); the Beta stays at
+    // the prior, one match says nothing about the inlier ratio.
+    est.mu = z;
+    est.sigma2 = cfg.first_sigma_scale * cfg.first_sigma_scale * tau * tau;
+  } else if (!bayesianUpdate(z, tau * tau, depth.max_m - depth.min_m, &est)) {
+    return;
+  }
+  mu = static_cast<float>(est.mu);
+  s2 = static_cast<float>(est.sigma2);
+  pa = static_cast<float>(est.a);
+  pb = static_cast<float>(est.b);
+  if (cnt < 255) ++cnt;
+  ++counts->matched;
+  const double rho = est.a / (est.a + est.b);
+  uchar& st = maps->state.at<uchar>(y, x);
+  if (rho > cfg.theta_inlier && s2 < static_cast<float>(cfg.theta_var_m2)) {
+    st = kConverged;
+    ++counts->converged;
+  } else if (rho < cfg.theta_outlier) {
+    st = kDiverged;
+    ++counts->diverged;
+  }
+}
+
+// Pass C: full-resolution search of every pixel with a range (its own segment, or around
+// the coarse match), sub-pixel refinement, triangulation and the Bayesian update.
+void fineSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
+                         const DepthRange& depth, const cv::Mat& gray0, const SearchRanges& r,
+                         FilterMaps* maps, DepthFilter::UpdateStats* stats) {
+  std::vector<FineCounts> counts(cfg.num_threads);
+  parallelFor(r.mode.rows, cfg.num_threads, [&](int y, int thread) {
     std::vector<float> scores(kMaxSamples);
-    Counts& c = counts[thread];
-    const uchar* md = mode.ptr<uchar>(y);
-    uchar* st = state_.ptr<uchar>(y);
-    float* mu = mu_.ptr<float>(y);
-    float* s2 = sigma2_.ptr<float>(y);
-    float* pa = a_.ptr<float>(y);
-    float* pb = b_.ptr<float>(y);
-    uchar* cnt = count_.ptr<uchar>(y);
-    for (int x = 0; x < cols; ++x) {
-      if (md[x] == 0) continue;
-      const Eigen::Vector3d f = refRay(k0, x, y);
-      const double zl = z_lo.at<float>(y, x), zh = z_hi.at<float>(y, x);
-      Eigen::Vector2d p0, p1;
-      if (md[x] == 1) {
-        if (!epipolarSegment(g, k0, f, zl, zh, border0, &p0, &p1)) continue;
-      } else {
-        const double zc = z_coarse.at<float>(y / 2, x / 2);
-        if (!(zc >= zl && zc <= zh)) continue;
-        // The coarse match +- fine_radius_px along this pixel's epipolar line.
-        Eigen::Vector2d q0, q1;
-        if (!epipolarSegment(g, k0, f, zc, std::min(zc * 1.001, zh + 1e-6), 0.0, &q0, &q1))
-          continue;
-        Eigen::Vector2d dir = q1 - q0;
-        const double dl = dir.lpNorm<Eigen::Infinity>();
-        if (!(dl > 1e-12)) continue;
-        dir /= dl;
-        p0 = q0 - config_.fine_radius_px * dir;
-        p1 = q0 + config_.fine_radius_px * dir;
-        const Eigen::Vector2d lo(border0, border0), hi(cols - 1 - border0, rows - 1 - border0);
-        if ((p0.array() < lo.array()).any() || (p0.array() > hi.array()).any() ||
-            (p1.array() < lo.array()).any() || (p1.array() > hi.array()).any())
-          continue;
-      }
-      RefPatch ref;
-      if (!loadRefPatch(gray_[0], x, y, half, &ref)) continue;
-      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
-      const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
-      Eigen::Vector2d d = len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
-      if (len <= 1e-9) {
-        // A point-like segment: still search one pixel either way along the line.
-        Eigen::Vector2d q0, q1;
-        if (!epipolarSegment(g, k0, f, zl, zl * 1.001 + 1e-6, 0.0, &q0, &q1)) continue;
-        d = q1 - q0;
-        if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) continue;
-        d /= d.lpNorm<Eigen::Infinity>();
-      }
-      const double shift = scanSegment(src[0], half, ref, p0, d, n, scores.data());
-      ++c.searched;
-      const int best = pickBest(scores.data(), n, static_cast<float>(config_.min_zncc),
-                                static_cast<float>(config_.ambiguity_margin));
-      if (best < 0) continue;
-      // Sub-pixel: a parabola through the scores one sample either side, or bilinear
-      // ZNCC at the exact line positions (slower, config.bilinear_refinement).
-      double offset = 0.0;
-      Eigen::Vector2d qb = p0 + (best + shift) * d;
-      if (config_.bilinear_refinement) {
-        qb = p0 + best * d;
-        const Eigen::Vector2d qm = qb - d, qp = qb + d;
-        const Eigen::Vector2d lo(half + 1, half + 1), hi(cols - half - 2, rows - half - 2);
-        if ((qm.array() >= lo.array()).all() && (qm.array() <= hi.array()).all() &&
-            (qp.array() >= lo.array()).all() && (qp.array() <= hi.array()).all()) {
-          const float sm = znccBilinear(src[0].img, qm.x(), qm.y(), half, ref);
-          const float s0 = znccBilinear(src[0].img, qb.x(), qb.y(), half, ref);
-          const float sp = znccBilinear(src[0].img, qp.x(), qp.y(), half, ref);
-          const float denom = sm - 2.f * s0 + sp;
-          if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -1.f, 1.f);
-        }
-      } else if (best > 0 && best + 1 < n) {
-        const float sm = scores[best - 1], s0 = scores[best], sp = scores[best + 1];
-        const float denom = sm - 2.f * s0 + sp;
-        if (denom < 0.f) offset = std::clamp(0.5f * (sm - sp) / denom, -0.5f, 0.5f);
-      }
-      const Eigen::Vector2d q = qb + offset * d;
-      const double z = triangulate(g, k0, f, q);
-      if (!(z >= min_depth_m_ && z <= max_depth_m_)) continue;
-      // tau: the depth change for one pixel of disparity along the epipolar line.
-      const double z1 = triangulate(g, k0, f, q + d / d.norm());
-      const double tau = std::abs(z1 - z);
-      if (!(tau > 0.0) || !std::isfinite(tau)) continue;
-      PixelEstimate est{mu[x], s2[x], pa[x], pb[x]};
-      if (cnt[x] == 0) {
-        // The first measurement replaces the broad prior (a Gaussian approximation of the
-        // uniform prior would pull it towards the middle of the range); the Beta stays at
-        // the prior, one match says nothing about the inlier ratio.
-        est.mu = z;
-        est.sigma2 = config_.first_sigma_scale * config_.first_sigma_scale * tau * tau;
-      } else if (!bayesianUpdate(z, tau * tau, range, &est)) {
-        continue;
-      }
-      mu[x] = static_cast<float>(est.mu);
-      s2[x] = static_cast<float>(est.sigma2);
-      pa[x] = static_cast<float>(est.a);
-      pb[x] = static_cast<float>(est.b);
-      if (cnt[x] < 255) ++cnt[x];
-      ++c.matched;
-      const double rho = est.a / (est.a + est.b);
-      if (rho > config_.theta_inlier && s2[x] < theta_var) {
-        st[x] = kConverged;
-        ++c.converged;
-      } else if (rho < config_.theta_outlier) {
-        st[x] = kDiverged;
-        ++c.diverged;
-      }
+    const uchar* md = r.mode.ptr<uchar>(y);
+    for (int x = 0; x < r.mode.cols; ++x) {
+      if (md[x] == kModeNone) continue;
+      double z = 0.0, tau = 0.0;
+      if (measurePixel(pair, cfg, depth, gray0, r, x, y, scores.data(), &counts[thread], &z, &tau))
+        fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
   });
-  for (int t = 0; t < n_threads; ++t) {
-    stats.searched += counts[t].searched;
-    stats.matched += counts[t].matched;
-    stats.newly_converged += counts[t].converged;
-    stats.newly_diverged += counts[t].diverged;
-    stats.coarse_searched += coarse_counts[t];
+  for (const FineCounts& c : counts) {
+    stats->searched += c.searched;
+    stats->matched += c.matched;
+    stats->newly_converged += c.converged;
+    stats->newly_diverged += c.diverged;
   }
+}
+
+}  // namespace
+
+DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
+                                             const common::Transform& T_S_R) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const double cpu_start = processCpuMs();
+  CV_Assert(source_gray.type() == CV_8UC1 && source_gray.size() == gray_[0].size());
+  const StereoPair pair = makeStereoPair(source_gray, T_S_R, camera_, config_);
+  const DepthRange depth{min_depth_m_, max_depth_m_};
+  FilterMaps maps{state_, mu_, sigma2_, a_, b_, count_};
+  UpdateStats stats;
+  SearchRanges ranges = findSearchRanges(pair, config_, depth, maps);
+  stats.coarse_searched = coarseSearch(pair, config_, gray_[1], &ranges);
+  fineSearchAndUpdate(pair, config_, depth, gray_[0], ranges, &maps, &stats);
   ++num_updates_;
   stats.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();
