@@ -391,6 +391,31 @@ def ros_save_service():
     return call
 
 
+def ros_trigger_service():
+    """call(service, timeout_s) through rospy: waits for a std_srvs/Trigger service, calls it."""
+    def call(service, timeout_s):
+        import rospy
+        from std_srvs.srv import Trigger
+        rospy.wait_for_service(service, timeout=timeout_s)
+        return rospy.ServiceProxy(service, Trigger)()
+    return call
+
+
+def flush_depth(call, settle_s=1.0):
+    """Asks depth_node for the depth maps of the references it still holds (waiting for later
+    keyframes), so that surfel_node and volumetric_node fuse them before the saves, which they
+    answer after the messages already queued. Returns the depth_flush entry of metrics.json; a
+    failure is recorded, not raised: the model so far is still saved."""
+    try:
+        resp = call("depth/flush", 10.0)
+        flushed = {"success": resp.success, "message": resp.message}
+        time.sleep(settle_s)  # for the flushed maps to reach the subscribers
+    except Exception as e:
+        flushed = {"success": False, "message": str(e)}
+    log("depth/flush: %s" % flushed)
+    return flushed
+
+
 def save_model_and_map(out, call):
     """Saves the surfel model (surfel/save_model: model_surfels.ply) and the volumetric map
     (octomap/save: octomap.bt) while the nodes still run. Returns the save_model and
@@ -429,6 +454,7 @@ def supervise(launch, wall0, timeout_min, out, result):
                                     (MissionStatus.STATE_DONE, MissionStatus.STATE_FAILED))
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
+        result["depth_flush"] = flush_depth(ros_trigger_service())
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),

@@ -1,23 +1,33 @@
 #include "active_mvs/ros/depth_server.h"
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <sstream>
 #include <stdexcept>
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_msgs/UInt32.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/validation.h"
+#include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
 
 namespace {
+
+// Set by SIGINT / SIGTERM once flushOnShutdownSignal() installed the handler; polled by the
+// shutdown timer (a signal handler may only set a lock-free atomic flag).
+std::atomic<bool> g_shutdown_signal{false};
+void onShutdownSignal(int) { g_shutdown_signal = true; }
+constexpr double kShutdownPollPeriodS = 0.1;  // wall-clock poll of the flag
+constexpr double kShutdownSendWaitS = 0.5;    // after the last flushed depth map
 
 // Mono8 image of a Keyframe (mono8 / rgb8 / bgr8 / ...), or an empty Mat and the reason.
 cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
@@ -35,27 +45,14 @@ cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
 
 bool DepthServer::Config::isValid(std::string* why) const {
   if (!estimator.isValid(why)) return false;
-  if (mode != "remode" && mode != "ground_truth") {
-    *why = "mode must be \"remode\" or \"ground_truth\", got \"" + mode + "\"";
-    return false;
-  }
+  if (mode != "remode" && mode != "ground_truth")
+    return common::invalid(why,
+                           "mode must be \"remode\" or \"ground_truth\", got \"" + mode + "\"");
   if (!ground_truth.isValid(why)) return false;
-  if (ground_truth_buffer < 1) {
-    *why = "ground_truth/buffer must be >= 1";
-    return false;
-  }
-  if (world_frame.empty()) {
-    *why = "world_frame must not be empty";
-    return false;
-  }
-  if (cloud_stride_px < 1) {
-    *why = "cloud_stride_px must be >= 1";
-    return false;
-  }
-  if (!(warn_period_s >= 0.0)) {
-    *why = "warn_period_s must be >= 0";
-    return false;
-  }
+  if (ground_truth_buffer < 1) return common::invalid(why, "ground_truth/buffer must be >= 1");
+  if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
+  if (cloud_stride_px < 1) return common::invalid(why, "cloud_stride_px must be >= 1");
+  if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
   return true;
 }
 
@@ -152,6 +149,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   depth_pub_ = nh_.advertise<DepthMap>("depth/depth_map", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("depth/cloud", 2);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("depth/ack", 100);
+  flush_srv_ = nh_.advertiseService("depth/flush", &DepthServer::flushService, this);
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);
   targets_sub_ = nh_.subscribe("planner/view_targets", 10, &DepthServer::viewTargetsCallback, this);
@@ -307,8 +305,35 @@ void DepthServer::viewTargetsCallback(const ViewTargetsConstPtr& msg) {
   estimator_->setViewTargets(targets);
 }
 
-void DepthServer::flush() {
-  for (const depth::DepthResult& r : estimator_->flush()) publish(r);
+std::size_t DepthServer::flush() {
+  const std::vector<depth::DepthResult> results = estimator_->flush();
+  for (const depth::DepthResult& r : results) publish(r);
+  return results.size();
+}
+
+bool DepthServer::flushService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  const std::size_t n = flush();
+  res.success = true;
+  res.message = "published " + std::to_string(n) + " pending depth maps";
+  ROS_INFO_STREAM("depth_node: depth/flush: " << res.message);
+  return true;
+}
+
+void DepthServer::flushOnShutdownSignal() {
+  std::signal(SIGINT, onShutdownSignal);
+  std::signal(SIGTERM, onShutdownSignal);
+  shutdown_timer_ = nh_.createWallTimer(ros::WallDuration(kShutdownPollPeriodS),
+                                        &DepthServer::shutdownTimer, this);
+}
+
+void DepthServer::shutdownTimer(const ros::WallTimerEvent&) {
+  if (!g_shutdown_signal) return;
+  shutdown_timer_.stop();
+  const std::size_t n = flush();
+  ROS_INFO_STREAM("depth_node: shutting down: published " << n << " pending depth maps");
+  // Give the transport a moment to send them before the connections close.
+  if (n > 0) ros::WallDuration(kShutdownSendWaitS).sleep();
+  ros::requestShutdown();
 }
 
 void DepthServer::publish(const depth::DepthResult& r) {
@@ -342,33 +367,18 @@ void DepthServer::publish(const depth::DepthResult& r) {
                   << r.tv_ms << " ms, post " << r.post_ms << " ms");
 
   if (cloud_pub_.getNumSubscribers() == 0) return;
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header = header;
-  sensor_msgs::PointCloud2Modifier mod(cloud);
-  mod.setPointCloud2Fields(
-      4, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
-      sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32);
-  std::vector<Eigen::Vector3f> pts;
+  std::vector<Eigen::Vector3d> points_W;
   std::vector<float> intensity;
   const int s = config_.cloud_stride_px;
   for (int y = 0; y < r.depth.depth_m.rows; y += s) {
     for (int x = 0; x < r.depth.depth_m.cols; x += s) {
       const float d = r.depth.depth_m.at<float>(y, x);
       if (!std::isfinite(d)) continue;
-      pts.push_back((r.T_W_C * r.camera.unproject(Eigen::Vector2d(x, y), d)).cast<float>());
+      points_W.push_back(r.T_W_C * r.camera.unproject(Eigen::Vector2d(x, y), d));
       intensity.push_back(r.image.at<uchar>(y, x));
     }
   }
-  mod.resize(pts.size());
-  sensor_msgs::PointCloud2Iterator<float> ix(cloud, "x"), iy(cloud, "y"), iz(cloud, "z"),
-      ii(cloud, "intensity");
-  for (std::size_t i = 0; i < pts.size(); ++i, ++ix, ++iy, ++iz, ++ii) {
-    *ix = pts[i].x();
-    *iy = pts[i].y();
-    *iz = pts[i].z();
-    *ii = intensity[i];
-  }
-  cloud_pub_.publish(cloud);
+  cloud_pub_.publish(ros_conv::cloudFromPoints(points_W, intensity, header));
 }
 
 }  // namespace active_mvs

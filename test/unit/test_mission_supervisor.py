@@ -513,8 +513,11 @@ class FakeRos:
         srv.SaveModel = "SaveModel"
         nav, nav_msg = types.ModuleType("nav_msgs"), types.ModuleType("nav_msgs.msg")
         nav_msg.Odometry = "Odometry"
+        std, std_srv = types.ModuleType("std_srvs"), types.ModuleType("std_srvs.srv")
+        std_srv.Trigger = "Trigger"
         return {"rospy": rospy, "rosgraph": rosgraph, "active_mvs": pkg, "active_mvs.msg": msg,
-                "active_mvs.srv": srv, "nav_msgs": nav, "nav_msgs.msg": nav_msg}
+                "active_mvs.srv": srv, "nav_msgs": nav, "nav_msgs.msg": nav_msg,
+                "std_srvs": std, "std_srvs.srv": std_srv}
 
     def subscriber(self, topic, _type, cb, queue_size=None):
         if topic == "ground_truth/odometry":
@@ -534,7 +537,10 @@ class FakeRos:
         os.kill(os.getpid(), self.send_signal)
 
     def service(self, name, _type):
-        def call(path):
+        def call(path=None):
+            if name == "depth/flush":
+                self.calls.append(("call", name))
+                return types.SimpleNamespace(success=True, message="flushed 0 references")
             self.calls.append(("call", name, path))
             if name == "surfel/save_model":
                 tiny_ply(path)
@@ -645,6 +651,8 @@ class MissionWithFakeRosTest(unittest.TestCase):
         self.assertIn("mission: end: planner done\n", out)
         self.assertEqual(ros.calls, [
             ("init_node", "mission_supervisor", {"anonymous": True, "disable_signals": True}),
+            ("wait", "depth/flush", 10.0),
+            ("call", "depth/flush"),
             ("wait", "surfel/save_model", 20.0),
             ("call", "surfel/save_model", os.path.join(self.out, "model_surfels.ply")),
             ("wait", "octomap/save", 10.0),
