@@ -6,9 +6,9 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include "active_mvs/common/validation.h"
+#include "active_mvs/common/parallel_for.h"
 #include "active_mvs/planning/gtsp.h"
 
 namespace active_mvs {
@@ -18,21 +18,6 @@ namespace {
 
 double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-/// Runs f(i) for i in [0, count), index i on thread i % threads: the work of an index does not
-/// depend on the thread count.
-template <typename F>
-void forEachIndex(std::size_t count, int threads, F&& f) {
-  const std::size_t n =
-      std::min<std::size_t>(static_cast<std::size_t>(std::max(1, threads)), std::max<std::size_t>(1, count));
-  auto work = [&](std::size_t first) {
-    for (std::size_t i = first; i < count; i += n) f(i);
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < n; ++t) pool.emplace_back(work, t);
-  work(0);
-  for (std::thread& th : pool) th.join();
 }
 
 }  // namespace
@@ -219,7 +204,7 @@ std::size_t ExplorationPlanner::shareViews(const volumetric::VolumetricMap& map,
   const ViewCamera& camera = config_.sampling.camera;
   const double min_seen = config_.sampling.min_seen_fraction;
   std::vector<std::vector<ClusterView>> extra(n);
-  forEachIndex(n, config_.num_threads, [&](std::size_t j) {
+  common::parallelFor(n, config_.num_threads, [&](std::size_t j, int) {
     const volumetric::FrontierCluster& cj = plan->clusters[j];
     const std::vector<Eigen::Vector3d> checked =
         subsample(cj.voxels_W, static_cast<std::size_t>(config_.shared_checked_voxels));
@@ -317,7 +302,7 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   t = std::chrono::steady_clock::now();
   plan.views.resize(plan.clusters.size());
   // Each cluster with its own seed: the same views for any thread count.
-  forEachIndex(plan.clusters.size(), config_.num_threads, [&](std::size_t i) {
+  common::parallelFor(plan.clusters.size(), config_.num_threads, [&](std::size_t i, int) {
     plan.views[i] =
         sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
   });
