@@ -19,9 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "active_mvs/planning/exploration_planner.h"
-#include "active_mvs/sim/renderer.h"
-#include "active_mvs/sim/scene.h"
+#include "planner_bench_setup.h"
 
 namespace c = active_mvs::common;
 namespace p = active_mvs::planning;
@@ -41,12 +39,6 @@ constexpr double kMinExplored = 0.01;
 
 double seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double medianOf(std::vector<double> x) {
-  if (x.empty()) return 0.0;
-  std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
-  return x[x.size() / 2];
 }
 
 /// The vehicle: moves along its waypoints in (x, y, z, k yaw) at the speed limit.
@@ -113,26 +105,15 @@ int main(int argc, char** argv) {
   const double max_sim_min = argc > 2 ? std::atof(argv[2]) : 40.0;
   const int width = argc > 3 ? std::max(64, std::atoi(argv[3])) : 376;
   const auto t_wall = std::chrono::steady_clock::now();
-  s::Scene scene;
+  active_mvs::bench::PlannerBenchSetup setup;
+  // Clusters as config/planner.yaml's ours/cluster_extent_m.
+  if (!active_mvs::bench::setUpPlannerBench("explore", scene_name, width, 8.0, &setup)) return 1;
+  const s::Scene& scene = setup.scene;
+  const p::ExplorationPlanner::Config& pc = setup.planner;
+  const c::PinholeCamera& cam = setup.camera;
+  auto& renderer = setup.renderer;
+  const v::VolumetricMap::Config& mc = setup.map;
   std::string why;
-  const std::string path = std::string(AMVS_SOURCE_DIR) + "/scenes/" + scene_name + ".yaml";
-  if (!s::loadScene(path, &scene, &why)) {
-    std::fprintf(stderr, "bench explore: %s\n", why.c_str());
-    return 1;
-  }
-  p::ExplorationPlanner::Config pc;  // the defaults are config/planner.yaml's
-  const c::PinholeCamera full = pc.sampling.camera.camera;
-  const c::PinholeCamera cam = full.scaled(static_cast<double>(width) / full.width());
-  auto renderer = s::Renderer::create(cam, scene, s::Renderer::Config{}, &why);
-  if (!renderer) {
-    std::fprintf(stderr, "bench explore: renderer: %s\n", why.c_str());
-    return 1;
-  }
-  v::VolumetricMap::Config mc;  // config/volumetric.yaml's, with the scene's box
-  mc.bbox.min_W = scene.bounding_box_W.min_W;
-  mc.bbox.max_W = scene.bounding_box_W.max_W;
-  mc.free_no_depth_range_m = mc.max_range_m;  // true depth: no depth = nothing in range
-  mc.max_cluster_extent_m = 8.0;              // config/planner.yaml ours/cluster_extent_m
   v::VolumetricMap map(mc);
   p::ExplorationPlanner planner(pc);
 
@@ -283,6 +264,6 @@ int main(int argc, char** argv) {
       end.c_str(), t / 60.0, vehicle.path_m, map.exploredFraction(),
       static_cast<double>(seen) / std::max<std::size_t>(1, looks.size()),
       static_cast<double>(seen3) / std::max<std::size_t>(1, looks.size()), global_steps,
-      medianOf(plan_s), seconds(t_wall));
+      active_mvs::bench::median(plan_s), seconds(t_wall));
   return end == "done" ? 0 : 1;
 }

@@ -2,9 +2,9 @@
 // recorded in the bench from a partial flight over the scene (the simulator's true depth
 // maps along a look-around at the start and half a ring, integrated into the volumetric map
 // as the volumetric node does), then global planning steps from points along that flight.
-// Last line: `planner: global_step_s=... clusters_s=... sampling_s=... gtsp_s=... path_s=...
-// decode_s=... clusters=... views=...` (medians over the steps; decode_s: octomap/binary
-// into the planner's map, which planner_node does before a step).
+// Last line: `planner: global_step_s=... clusters_s=... sampling_s=... sharing_s=... gtsp_s=...
+// path_s=... decode_s=... clusters=... views=...` (medians over the steps; decode_s:
+// octomap/binary into the planner's map, which planner_node does before a step).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,47 +13,29 @@
 #include <string>
 #include <vector>
 
-#include "active_mvs/planning/exploration_planner.h"
-#include "active_mvs/sim/renderer.h"
-#include "active_mvs/sim/scene.h"
+#include "planner_bench_setup.h"
 
 namespace c = active_mvs::common;
 namespace p = active_mvs::planning;
 namespace s = active_mvs::sim;
 namespace v = active_mvs::volumetric;
+using active_mvs::bench::median;
 
-namespace {
-
-double median(std::vector<double> x) {
-  if (x.empty()) return 0.0;
-  std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
-  return x[x.size() / 2];
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   const std::string scene_name = argc > 1 ? argv[1] : "church";
   const int trials = argc > 2 ? std::max(1, std::atoi(argv[2])) : 7;
-  s::Scene scene;
+  active_mvs::bench::PlannerBenchSetup setup;
+  // 752x480: the mission's camera; clusters as config/planner.yaml's ours/cluster_extent_m.
+  if (!active_mvs::bench::setUpPlannerBench("planner", scene_name, 752,
+                                            argc > 3 ? std::atof(argv[3]) : 8.0, &setup))
+    return 1;
+  const s::Scene& scene = setup.scene;
+  const p::ExplorationPlanner::Config& pc = setup.planner;
+  const c::PinholeCamera& cam = setup.camera;
+  auto& renderer = setup.renderer;
+  const v::VolumetricMap::Config& mc = setup.map;
   std::string why;
-  const std::string path = std::string(AMVS_SOURCE_DIR) + "/scenes/" + scene_name + ".yaml";
-  if (!s::loadScene(path, &scene, &why)) {
-    std::fprintf(stderr, "bench planner: %s\n", why.c_str());
-    return 1;
-  }
-  p::ExplorationPlanner::Config pc;  // the defaults are config/planner.yaml's
-  const c::PinholeCamera cam = pc.sampling.camera.camera;
-  auto renderer = s::Renderer::create(cam, scene, s::Renderer::Config{}, &why);
-  if (!renderer) {
-    std::fprintf(stderr, "bench planner: renderer: %s\n", why.c_str());
-    return 1;
-  }
-  v::VolumetricMap::Config mc;  // config/volumetric.yaml's, with the scene's box
-  mc.bbox.min_W = scene.bounding_box_W.min_W;
-  mc.bbox.max_W = scene.bounding_box_W.max_W;
-  mc.free_no_depth_range_m = mc.max_range_m;  // true depth: no depth = nothing in range
-  mc.max_cluster_extent_m = argc > 3 ? std::atof(argv[3]) : 8.0;  // config/planner.yaml
   v::VolumetricMap map(mc);
   // The recorded flight: a full turn at the start, then half a ring around the target at a
   // quarter of the box height, looking at the target's centre.
@@ -95,7 +77,7 @@ int main(int argc, char** argv) {
     }
     decode.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::vector<double> total, clusters_s, sampling, gtsp, path_s, n_clusters, n_views;
+  std::vector<double> total, clusters_s, sampling, sharing, gtsp, path_s, n_clusters, n_views;
   int planned = 0;
   for (int k = 0; k < trials; ++k) {
     p::ExplorationPlanner planner(pc);
@@ -110,15 +92,18 @@ int main(int argc, char** argv) {
     total.push_back(plan.timing.total_s);
     clusters_s.push_back(plan.timing.clusters_s);
     sampling.push_back(plan.timing.sampling_s);
+    sharing.push_back(plan.timing.sharing_s);
     gtsp.push_back(plan.timing.gtsp_s);
     path_s.push_back(plan.timing.path_s);
     n_clusters.push_back(static_cast<double>(plan.clusters.size()));
     n_views.push_back(static_cast<double>(views));
   }
   std::printf(
-      "planner: global_step_s=%.3f clusters_s=%.3f sampling_s=%.3f gtsp_s=%.3f path_s=%.3f "
+      "planner: global_step_s=%.3f clusters_s=%.3f sampling_s=%.3f sharing_s=%.3f gtsp_s=%.3f "
+      "path_s=%.3f "
       "decode_s=%.3f clusters=%.0f views=%.0f planned=%d/%d explored=%.3f\n",
-      median(total), median(clusters_s), median(sampling), median(gtsp), median(path_s),
+      median(total), median(clusters_s), median(sampling), median(sharing), median(gtsp),
+      median(path_s),
       median(decode), median(n_clusters), median(n_views), planned, trials, map.exploredFraction());
   return 0;
 }

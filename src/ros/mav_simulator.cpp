@@ -457,13 +457,12 @@ bool MavSimulatorServer::waitForSubscribers() {
   ros::WallTime last_log = ros::WallTime::now();
   while (ros::ok()) {
     ros::spinOnce();
-    // With poses awaited, slam_node's inputs must be connected too: an image whose odometry
-    // or camera_info was published before slam_node's subscription connected never gets a
-    // pose, and the gate would wait for it for ever.
+    // With poses awaited, the odometry must have a subscriber too: an image whose odometry
+    // was published before slam_node's subscription connected gets no pose (and if one is
+    // lost all the same, waitForPipeline sends the last image again).
     if (left_pub_.getNumSubscribers() > 0 &&
-        (!need_pose || (slam_pose_sub_.getNumPublishers() > 0 &&
-                        odometry_pub_.getNumSubscribers() > 0 &&
-                        left_info_pub_.getNumSubscribers() > 0)))
+        (!need_pose ||
+         (slam_pose_sub_.getNumPublishers() > 0 && odometry_pub_.getNumSubscribers() > 0)))
       return true;
     const ros::WallTime now = ros::WallTime::now();
     if ((now - last_log).toSec() > 5.0) {
@@ -471,9 +470,7 @@ bool MavSimulatorServer::waitForSubscribers() {
       ROS_INFO_STREAM(
           "mav_simulator: lockstep: sim time starts when stereo/left/image_raw has a "
           "subscriber"
-          << (need_pose ? ", slam/pose a publisher, and ground_truth/odometry and "
-                          "stereo/left/camera_info subscribers"
-                        : ""));
+          << (need_pose ? ", slam/pose a publisher and ground_truth/odometry a subscriber" : ""));
     }
     ros::WallDuration(0.005).sleep();
   }
