@@ -302,10 +302,12 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   t = std::chrono::steady_clock::now();
   plan.views.resize(plan.clusters.size());
   // Each cluster with its own seed: the same views for any thread count.
+  std::vector<SamplingStats> stats(plan.clusters.size());
   common::parallelFor(plan.clusters.size(), config_.num_threads, [&](std::size_t i, int) {
-    plan.views[i] =
-        sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i);
+    plan.views[i] = sampler_.sample(map, plan.clusters[i],
+                                    config_.seed * 1000003ULL + step * 7919ULL + i, &stats[i]);
   });
+  for (const SamplingStats& s : stats) plan.sampling += s;
   plan.timing.sampling_s = secondsSince(t);
   t = std::chrono::steady_clock::now();
   plan.views_shared = shareViews(map, &plan);
@@ -315,7 +317,10 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
     if (!plan.views[i].empty()) with_views.push_back(static_cast<int>(i));
   if (with_views.empty()) {
     std::ostringstream m;
-    m << "none of " << plan.clusters.size() << " frontier clusters can be seen from free space";
+    m << "none of " << plan.clusters.size() << " frontier clusters can be seen from free space ("
+      << plan.sampling.candidates << " candidate views: " << plan.sampling.not_free
+      << " without clearance in known free space, " << plan.sampling.too_little_seen
+      << " seeing too little of their cluster)";
     return finish(GlobalPlanStatus::kNoView, m.str());
   }
   // No path can leave a vehicle in collision: say so before solving a tour for nothing.

@@ -116,8 +116,9 @@ bool ViewSampler::Config::isValid(std::string* why) const {
 
 std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& map,
                                              const volumetric::FrontierCluster& cluster,
-                                             std::uint64_t seed) const {
+                                             std::uint64_t seed, SamplingStats* stats) const {
   std::vector<ClusterView> views;
+  SamplingStats local;
   if (cluster.voxels_W.empty() || !cluster.centroid_W.allFinite()) return views;
   const std::vector<Eigen::Vector3d> checked =
       subsample(cluster.voxels_W, static_cast<std::size_t>(config_.max_checked_voxels));
@@ -142,10 +143,17 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
     v.q.p_W =
         cluster.centroid_W + Eigen::Vector3d(r * std::cos(azimuth), r * std::sin(azimuth), dz);
     v.q.yaw_rad = yawToward(v.q.p_W, cluster.centroid_W, azimuth + M_PI);
-    if (!config_.clearance.isFree(map, v.q.p_W)) continue;
+    ++local.candidates;
+    if (!config_.clearance.isFree(map, v.q.p_W)) {
+      ++local.not_free;
+      continue;
+    }
     const std::size_t seen = countSeen(map, config_.camera, v.q, checked);
     v.seen_fraction = static_cast<double>(seen) / static_cast<double>(checked.size());
-    if (v.seen_fraction <= config_.min_seen_fraction) continue;
+    if (v.seen_fraction <= config_.min_seen_fraction) {
+      ++local.too_little_seen;
+      continue;
+    }
     views.push_back(v);
   }
   std::stable_sort(views.begin(), views.end(), [](const ClusterView& a, const ClusterView& b) {
@@ -153,6 +161,7 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
   });
   if (views.size() > static_cast<std::size_t>(config_.max_views_per_cluster))
     views.resize(static_cast<std::size_t>(config_.max_views_per_cluster));
+  if (stats != nullptr) *stats += local;
   return views;
 }
 

@@ -59,6 +59,7 @@ struct GlobalPlan {
   std::size_t clusters_given_up = 0;                  ///< ignored: visited too often
   std::size_t clusters_off_surface = 0;  ///< ignored: no surface near (Config::surface_distance_m)
   std::size_t voxels_exhausted = 0;                   ///< frontier voxels dropped as unclearable
+  SamplingStats sampling;        ///< why candidate views were dropped
   std::size_t views_shared = 0;  ///< views added to other clusters' sets (Config::max_shared_views)
   double tour_time_s = 0.0;                           ///< GTSP cost of the tour
   struct Timing {

@@ -59,6 +59,19 @@ struct ClusterView {
   double seen_fraction = 0.0;  ///< share of the checked frontier voxels seen from q
 };
 
+/// Why candidates of view sampling were dropped (summed over clusters in a global step).
+struct SamplingStats {
+  std::size_t candidates = 0;  ///< candidate configurations drawn
+  std::size_t not_free = 0;    ///< outside the box or without clearance in known free space
+  std::size_t too_little_seen = 0;  ///< free, but seeing at most min_seen_fraction of the cluster
+  SamplingStats& operator+=(const SamplingStats& o) {
+    candidates += o.candidates;
+    not_free += o.not_free;
+    too_little_seen += o.too_little_seen;
+    return *this;
+  }
+};
+
 class ViewSampler {
  public:
   struct Config {
@@ -88,8 +101,8 @@ class ViewSampler {
   /// Views of `cluster` (best first), at most max_views_per_cluster; empty if none is
   /// feasible. Deterministic for a seed.
   std::vector<ClusterView> sample(const volumetric::VolumetricMap& map,
-                                  const volumetric::FrontierCluster& cluster,
-                                  std::uint64_t seed) const;
+                                  const volumetric::FrontierCluster& cluster, std::uint64_t seed,
+                                  SamplingStats* stats = nullptr) const;
 
  private:
   Config config_;

@@ -103,7 +103,12 @@ TEST_F(BlockFixture, ViewsOfAClusterBehindAWallAreRejected) {
   for (const ClusterView& v : sampler.sample(map, hidden, 3)) {
     EXPECT_LE(v.seen_fraction, config.sampling.min_seen_fraction);  // never returned
   }
-  EXPECT_TRUE(sampler.sample(map, hidden, 3).empty());
+  SamplingStats stats;
+  EXPECT_TRUE(sampler.sample(map, hidden, 3, &stats).empty());
+  // Every candidate is accounted for: without clearance, or seeing too little.
+  EXPECT_EQ(stats.candidates, static_cast<std::size_t>(config.sampling.candidates_per_cluster));
+  EXPECT_EQ(stats.not_free + stats.too_little_seen, stats.candidates);
+  EXPECT_GT(stats.too_little_seen, 0u);
 }
 
 TEST_F(BlockFixture, TourStartsAtTheCurrentConfigurationAndPathIsFree) {
