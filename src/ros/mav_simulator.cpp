@@ -357,7 +357,7 @@ void MavSimulatorServer::publishClock(const ros::Time& stamp) {
   clock_pub_.publish(clock);
 }
 
-void MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
+nav_msgs::Odometry MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
   const sim::VehicleState& s = sim_->state();
   const common::Transform T_W_B = s.T_W_B();
   nav_msgs::Odometry odom;
@@ -374,9 +374,9 @@ void MavSimulatorServer::publishOdometry(const ros::Time& stamp) {
   odom.twist.twist.angular.y = s.omega_B.y();
   odom.twist.twist.angular.z = s.omega_B.z();
   odometry_pub_.publish(odom);
-  last_image_odometry_ = odom;  // the image tick's is the last one before its image
   tf_broadcaster_.sendTransform(
       transformMsg(T_W_B, stamp, config_.world_frame, config_.body_frame));
+  return odom;
 }
 
 common::Transform MavSimulatorServer::extrapolatedBodyPose(double dt_s) const {
@@ -505,7 +505,11 @@ void MavSimulatorServer::run() {
       publishStatus(stamp);
     }
     if (tick % clock_every_ == 0 || image_tick) publishClock(stamp);
-    if (tick % odometry_every_ == 0 || image_tick) publishOdometry(stamp);
+    if (tick % odometry_every_ == 0 || image_tick) {
+      nav_msgs::Odometry odom = publishOdometry(stamp);
+      // Kept with the image of this tick, to be sent again with it (waitForPipeline).
+      if (image_tick) last_image_odometry_ = std::move(odom);
+    }
     if (image_tick) publishImages(stamp);
     if (tick % status_every_ == 0) publishStatus(stamp);
 

@@ -90,7 +90,8 @@ class MavSimulatorServer {
   /// Blocks (spinning) while the lockstep gate holds sim time; false if ROS shut down.
   bool waitForPipeline(bool need_image);
   void publishClock(const ros::Time& stamp);
-  void publishOdometry(const ros::Time& stamp);
+  /// Publishes the odometry (and the world -> base_link tf) of now; returns the message.
+  nav_msgs::Odometry publishOdometry(const ros::Time& stamp);
   void publishImages(const ros::Time& stamp);
   /// The body pose dt_s from now at the tick's linear and angular velocity (motion blur).
   common::Transform extrapolatedBodyPose(double dt_s) const;
