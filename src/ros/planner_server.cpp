@@ -177,16 +177,8 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/paths/waypoint_spacing_m", &e.paths.waypoint_spacing_m);
     ros_params::read(p, "ours/motion/max_speed_m_s", &e.motion.max_speed_m_s);
     ros_params::read(p, "ours/motion/max_yaw_rate_rad_s", &e.motion.max_yaw_rate_rad_s);
-    int min_cluster_voxels = static_cast<int>(e.min_cluster_voxels);
-    ros_params::read(p, "ours/min_cluster_voxels", &min_cluster_voxels);
-    if (min_cluster_voxels < 1)
-      throw std::invalid_argument("parameter ~ours/min_cluster_voxels must be >= 1");
-    e.min_cluster_voxels = static_cast<std::size_t>(min_cluster_voxels);
-    int min_surface_voxels = static_cast<int>(e.min_surface_voxels);
-    ros_params::read(p, "ours/min_surface_voxels", &min_surface_voxels);
-    if (min_surface_voxels < 1)
-      throw std::invalid_argument("parameter ~ours/min_surface_voxels must be >= 1");
-    e.min_surface_voxels = static_cast<std::size_t>(min_surface_voxels);
+    ros_params::readCount(p, "ours/min_cluster_voxels", &e.min_cluster_voxels, 1);
+    ros_params::readCount(p, "ours/min_surface_voxels", &e.min_surface_voxels, 1);
     ros_params::read(p, "ours/gtsp_time_s", &e.gtsp_time_s);
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
     ros_params::read(p, "ours/max_shared_views", &e.max_shared_views);
@@ -223,11 +215,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "map/occupancy_threshold", &c.map.occupancy_threshold);
     ros_params::read(p, "map/max_range_m", &c.map.max_range_m);
     ros_params::read(p, "map/frontiers/max_cluster_extent_m", &c.map.max_cluster_extent_m);
-    int map_min_cluster = static_cast<int>(c.map.min_cluster_voxels);
-    ros_params::read(p, "map/frontiers/min_cluster_voxels", &map_min_cluster);
-    if (map_min_cluster < 1)
-      throw std::invalid_argument("parameter ~map/frontiers/min_cluster_voxels must be >= 1");
-    c.map.min_cluster_voxels = static_cast<std::size_t>(map_min_cluster);
+    ros_params::readCount(p, "map/frontiers/min_cluster_voxels", &c.map.min_cluster_voxels, 1);
     c.map.max_cluster_extent_m = c.cluster_extent_m;
     c.map.bbox.min_W = c.box_min_W;
     c.map.bbox.max_W = c.box_max_W;

@@ -94,10 +94,7 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
     ros_params::read(p, "max_weight", &m.max_weight);
     ros_params::read(p, "inactive_frames", &m.inactive_frames);
     ros_params::read(p, "min_weight", &m.min_weight);
-    int max_surfels = static_cast<int>(m.max_surfels);
-    ros_params::read(p, "max_surfels", &max_surfels);
-    if (max_surfels < 1) throw std::invalid_argument("parameter ~max_surfels must be >= 1");
-    m.max_surfels = static_cast<std::size_t>(max_surfels);
+    ros_params::readCount(p, "max_surfels", &m.max_surfels, 1);
     ros_params::read(p, "num_threads", &m.num_threads);
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("surfel_node: " << ex.what());

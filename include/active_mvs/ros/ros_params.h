@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -32,6 +33,18 @@ inline void readUnsigned(const ros::NodeHandle& nh, const std::string& name, uin
   read(nh, name, &v);
   if (v < 0) throw std::invalid_argument("parameter ~" + name + " must be >= 0");
   *value = static_cast<uint32_t>(v);
+}
+
+/// Reads an integer count that must be at least min_value (a size).
+inline void readCount(const ros::NodeHandle& nh, const std::string& name, std::size_t* value,
+                      int min_value) {
+  int v = static_cast<int>(*value);
+  read(nh, name, &v);
+  if (v < min_value) {
+    throw std::invalid_argument("parameter ~" + name + " must be >= " +
+                                std::to_string(min_value));
+  }
+  *value = static_cast<std::size_t>(v);
 }
 
 /// Reads an angle given in degrees into radians.
