@@ -150,6 +150,10 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     if (source != "default") box_source = source;
     ros_params::read(p, "pixel_stride", &m.pixel_stride);
     ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
+    ros_params::read(p, "free_fill/radius_deg", &m.free_fill_radius_deg);
+    ros_params::read(p, "free_fill/margin_m", &m.free_fill_margin_m);
+    ros_params::read(p, "ray_block/probability", &m.ray_block_probability);
+    ros_params::read(p, "ray_block/margin_m", &m.ray_block_margin_m);
     ros_params::read(p, "frontiers/max_cluster_extent_m", &m.max_cluster_extent_m);
     std::uint32_t min_cluster = static_cast<std::uint32_t>(m.min_cluster_voxels);
     ros_params::readUnsigned(p, "frontiers/min_cluster_voxels", &min_cluster);
@@ -172,6 +176,16 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
                   << m.pixel_stride << " px, free rays without depth "
                   << (m.free_no_depth_range_m > 0.0
                           ? "up to " + std::to_string(m.free_no_depth_range_m) + " m"
+                          : std::string("off"))
+                  << ", free fill "
+                  << (m.free_fill_radius_deg > 0.0
+                          ? "within " + std::to_string(m.free_fill_radius_deg) + " deg, " +
+                                std::to_string(m.free_fill_margin_m) + " m short"
+                          : std::string("off"))
+                  << ", rays stop at confirmed surfaces "
+                  << (m.ray_block_probability > 0.0
+                          ? "(P >= " + std::to_string(m.ray_block_probability) + ", farther than " +
+                                std::to_string(m.ray_block_margin_m) + " m from their end)"
                           : std::string("off"))
                   << "; box (" << box_source << ") [" << m.bbox.min_W.transpose() << "] - ["
                   << m.bbox.max_W.transpose() << "] (" << box.total()

@@ -11,6 +11,7 @@
 #include <unordered_set>
 
 #include <octomap/OcTree.h>
+#include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/validation.h"
 
@@ -27,6 +28,7 @@ constexpr int kMaxKey = 65535;
 constexpr std::uint8_t kStateMask = 0x3;
 constexpr std::uint8_t kFrontierBit = 0x4;
 constexpr std::uint8_t kMarkBit = 0x8;
+constexpr std::uint8_t kConfirmedBit = 0x10;  // occupancy >= ray_block_probability
 
 // Local ray buffer flags.
 constexpr std::uint8_t kRayFree = 0x1;
@@ -205,6 +207,19 @@ bool VolumetricMap::Config::isValid(std::string* why) const {
   if (!(free_no_depth_range_m >= 0.0 && free_no_depth_range_m <= max_range_m)) {
     return common::invalid(why, "free_no_depth_range_m must be in [0, max_range_m]");
   }
+  if (!(free_fill_radius_deg >= 0.0 && free_fill_radius_deg <= 10.0)) {
+    return common::invalid(why, "free_fill_radius_deg must be in [0, 10]");
+  }
+  if (!(free_fill_margin_m >= 0.0) || !std::isfinite(free_fill_margin_m)) {
+    return common::invalid(why, "free_fill_margin_m must be >= 0");
+  }
+  if (!(ray_block_probability == 0.0 ||
+        (ray_block_probability > occupancy_threshold && ray_block_probability < 1.0))) {
+    return common::invalid(why, "ray_block_probability must be 0 (off) or in (occupancy_threshold, 1)");
+  }
+  if (!(ray_block_margin_m >= 0.0) || !std::isfinite(ray_block_margin_m)) {
+    return common::invalid(why, "ray_block_margin_m must be >= 0");
+  }
   if (!(max_cluster_extent_m > 0.0) || !std::isfinite(max_cluster_extent_m)) {
     return common::invalid(why, "max_cluster_extent_m must be > 0");
   }
@@ -242,6 +257,8 @@ struct VolumetricMap::Impl {
   int ray_half = 0;
   int ray_side = 0;
   std::vector<std::uint8_t> ray_buf;
+  float block_logodds = 0.f;  // ray_block_probability as log-odds (0: off)
+  double block_margin2 = 0.0;
 
   explicit Impl(const Config& c) : config(c) {
     std::string why;
@@ -260,6 +277,8 @@ struct VolumetricMap::Impl {
     counts = {grid.size(), 0, 0};
     ray_half = static_cast<int>(std::ceil(c.max_range_m / res)) + 2;
     ray_side = 2 * ray_half + 1;
+    if (c.ray_block_probability > 0.0) block_logodds = octomap::logodds(c.ray_block_probability);
+    block_margin2 = c.ray_block_margin_m * c.ray_block_margin_m;
   }
 
   std::unique_ptr<octomap::OcTree> newTree() const {
@@ -331,7 +350,23 @@ struct VolumetricMap::Impl {
 
   void updateVoxel(const Key& k, bool hit, std::vector<std::size_t>* changed) {
     const octomap::OcTreeNode* n = tree->updateNode(octKey(k), hit, false);
-    if (inGrid(k)) setGridState(gridIndex(k), nodeState(n), changed);
+    if (!inGrid(k)) return;
+    const std::size_t idx = gridIndex(k);
+    setGridState(idx, nodeState(n), changed);
+    setConfirmed(idx, n);
+  }
+
+  // The confirmed bit of box voxel idx from its octree node (ray_block_probability).
+  void setConfirmed(std::size_t idx, const octomap::OcTreeNode* n) {
+    const bool c = block_logodds > 0.f && n != nullptr && n->getLogOdds() >= block_logodds;
+    std::uint8_t& g = grid[idx];
+    g = static_cast<std::uint8_t>(c ? (g | kConfirmedBit) : (g & ~kConfirmedBit));
+  }
+  // Ray casting: a ray ending at end_W stops at key k (a confirmed box voxel farther than
+  // ray_block_margin_m from the end).
+  bool blocksRay(const Key& k, const Eigen::Vector3d& end_W) const {
+    if (!inGrid(k) || !(grid[gridIndex(k)] & kConfirmedBit)) return false;
+    return (centre(k) - end_W).squaredNorm() > block_margin2;
   }
 
   bool isFrontier(std::size_t idx, const Key& k) const {
@@ -409,6 +444,26 @@ struct VolumetricMap::Impl {
   bool checkDepthInput(const cv::Mat& depth_m, const common::PinholeCamera& camera,
                        const common::Transform& T_W_C, std::string* why) const;
 
+  // The free-fill depth of integrateDepth (empty when config.free_fill_radius_deg gives no
+  // whole pixel, or free_no_depth_range_m is set): per pixel the nearest finite positive depth within the (2 r + 1)^2 window
+  // (r: the angle in pixels), +inf where the window holds none (a separable min filter).
+  cv::Mat fillDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera) const {
+    // With free_no_depth_range_m every NaN pixel frees its ray that far already.
+    if (config.free_no_depth_range_m > 0.0) return cv::Mat();
+    const int r = static_cast<int>(std::lround(config.free_fill_radius_deg * M_PI / 180.0 *
+                                               std::max(camera.fx(), camera.fy())));
+    if (r <= 0) return cv::Mat();
+    cv::Mat valid = depth_m.clone();
+    const float inf = std::numeric_limits<float>::infinity();
+    valid.forEach<float>([inf](float& d, const int*) {
+      if (!(std::isfinite(d) && d > 0.f)) d = inf;
+    });
+    cv::Mat fill;
+    cv::erode(valid, fill, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)),
+              cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
+    return fill;
+  }
+
   // Rebuilds the box grid from the octree's leaves.
   void rebuildGrid() {
     std::fill(grid.begin(), grid.end(), 0);
@@ -428,7 +483,11 @@ struct VolumetricMap::Impl {
           keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(kmax);
       for (int z = lo.z(); z <= hi.z(); ++z) {
         for (int y = lo.y(); y <= hi.y(); ++y) {
-          for (int x = lo.x(); x <= hi.x(); ++x) setGridState(gridIndex(Key(x, y, z)), s, nullptr);
+          for (int x = lo.x(); x <= hi.x(); ++x) {
+            const std::size_t idx = gridIndex(Key(x, y, z));
+            setGridState(idx, s, nullptr);
+            setConfirmed(idx, &*it);
+          }
         }
       }
     }
@@ -463,8 +522,12 @@ class VolumetricMap::Impl::RayScan {
   // Stage 2: the ray end of every pixel_stride-th pixel: a hit voxel at a valid depth
   // within max_range_m, a free end at max_range_m beyond it, and (free_no_depth_range_m
   // > 0) a free end at that range for a pixel without depth. Counts pixels in *stats.
-  void unproject(const cv::Mat& depth_m, const common::PinholeCamera& camera,
-                 const common::Transform& T_W_C, IntegrationStats* stats) {
+  // fill_m (Impl::fillDepth, empty when off): per pixel the nearest depth within the
+  // fill window, +inf where there is none; a NaN pixel frees its ray up to that depth less
+  // free_fill_margin_m.
+  void unproject(const cv::Mat& depth_m, const cv::Mat& fill_m,
+                 const common::PinholeCamera& camera, const common::Transform& T_W_C,
+                 IntegrationStats* stats) {
     const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
     const Eigen::Vector3f t = o_W_.cast<float>();
     const float fx_inv = static_cast<float>(1.0 / camera.fx());
@@ -473,15 +536,25 @@ class VolumetricMap::Impl::RayScan {
     const double max_range = m_.config.max_range_m;
     const double no_depth_range = m_.config.free_no_depth_range_m;
     const int stride = m_.config.pixel_stride;
+    const float fill_margin = static_cast<float>(m_.config.free_fill_margin_m);
+    const float min_fill = static_cast<float>(m_.res);
     for (int y = 0; y < depth_m.rows; y += stride) {
       const float* row = depth_m.ptr<float>(y);
+      const float* fill_row = fill_m.empty() ? nullptr : fill_m.ptr<float>(y);
       const float by = (static_cast<float>(y) - cy) * fy_inv;
       for (int x = 0; x < depth_m.cols; x += stride) {
         const float d = row[x];
         const float bx = (static_cast<float>(x) - cx) * fx_inv;
         if (std::isnan(d)) {
           ++stats->pixels_nan;
-          if (no_depth_range > 0.0) {
+          const float z_fill = fill_row ? fill_row[x] - fill_margin : 0.f;
+          if (std::isfinite(z_fill) && z_fill > min_fill) {
+            ++stats->pixels_filled;
+            const Eigen::Vector3d ray = (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>() *
+                                        static_cast<double>(z_fill);
+            const double r = ray.norm();
+            addFreeEnd(o_W_ + (r > max_range ? ray * (max_range / r) : ray));
+          } else if (no_depth_range > 0.0) {
             const Eigen::Vector3d dir =
                 (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>().normalized();
             addFreeEnd(o_W_ + dir * no_depth_range);
@@ -511,13 +584,33 @@ class VolumetricMap::Impl::RayScan {
 
   // Stage 3: the free voxels of every ray, to the centre of a hit voxel (excluded) or to a
   // free end (included).
-  void castRays() {
-    auto markFree = [this](const Key& k) { return this->markFree(k); };
-    for (const Key& k : hits_) traverse(o_W_, m_.centre(k), m_.res, kKeyBase, markFree);
-    for (const Eigen::Vector3d& p : free_end_points_) {
-      traverse(o_W_, p, m_.res, kKeyBase, markFree);
-      markFree(keyOf(p, m_.inv_res, kKeyBase));
+  // A ray stops at a confirmed surface well before its end (ray_block_probability): what
+  // lies behind it stays as it is, and a hit there is dropped. Returns the blocked rays.
+  std::size_t castRays() {
+    const bool blocking = m_.block_logodds > 0.f;
+    std::size_t blocked = 0;
+    hit_blocked_.assign(hits_.size(), 0);
+    for (std::size_t i = 0; i < hits_.size(); ++i) {
+      const Eigen::Vector3d end = m_.centre(hits_[i]);
+      const bool through = traverse(o_W_, end, m_.res, kKeyBase, [&](const Key& k) {
+        return !(blocking && m_.blocksRay(k, end)) && markFree(k);
+      });
+      if (!through) {
+        hit_blocked_[i] = 1;
+        ++blocked;
+      }
     }
+    for (const Eigen::Vector3d& p : free_end_points_) {
+      const bool through = traverse(o_W_, p, m_.res, kKeyBase, [&](const Key& k) {
+        return !(blocking && m_.blocksRay(k, p)) && markFree(k);
+      });
+      if (through) {
+        markFree(keyOf(p, m_.inv_res, kKeyBase));
+      } else {
+        ++blocked;
+      }
+    }
+    return blocked;
   }
 
   // Stage 4: the occupancy update, hits first, then the free voxels that are no hit of this
@@ -525,13 +618,17 @@ class VolumetricMap::Impl::RayScan {
   // state changed.
   std::vector<std::size_t> updateVoxels(IntegrationStats* stats) {
     std::vector<std::size_t> changed;
-    for (const Key& k : hits_) m_.updateVoxel(k, true, &changed);
+    for (std::size_t i = 0; i < hits_.size(); ++i) {
+      if (!hit_blocked_[i]) m_.updateVoxel(hits_[i], true, &changed);
+    }
     for (const Key& k : free_cells_) {
       if (m_.ray_buf[local(k)] & kRayHit) continue;
       m_.updateVoxel(k, false, &changed);
       ++stats->free_updates;
     }
-    stats->occupied_updates = hits_.size();
+    stats->occupied_updates =
+        hits_.size() - static_cast<std::size_t>(
+                           std::count(hit_blocked_.begin(), hit_blocked_.end(), std::uint8_t{1}));
     clear();
     return changed;
   }
@@ -575,6 +672,7 @@ class VolumetricMap::Impl::RayScan {
   const Key cube0_;                   // the ray buffer's first key
   std::vector<std::size_t> touched_;  // ray buffer cells to clear
   std::vector<Key> hits_, free_cells_;
+  std::vector<std::uint8_t> hit_blocked_;  // per hit: its ray stopped at a confirmed surface
   std::vector<Eigen::Vector3d> free_end_points_;
 };
 
@@ -611,14 +709,14 @@ bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::Pinhole
   IntegrationStats stats;
   const auto t0 = std::chrono::steady_clock::now();
   Impl::RayScan scan(&m, T_W_C.translation());
-  scan.unproject(depth_m, camera, T_W_C, &stats);
+  scan.unproject(depth_m, m.fillDepth(depth_m, camera), camera, T_W_C, &stats);
   if (scan.empty()) {
     std::ostringstream s;
     s << "no valid depth pixel (" << stats.pixels_nan << " NaN, " << stats.pixels_invalid
       << " infinite or <= 0)";
     return common::invalid(why, s.str());
   }
-  scan.castRays();
+  stats.rays_blocked = scan.castRays();
   stats.rays = scan.rays();
   stats.raycast_ms = msSince(t0);
 
@@ -709,7 +807,8 @@ std::size_t VolumetricMap::countVisible(const Eigen::Vector3d& from_W,
   return n;
 }
 
-bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m) const {
+bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m,
+                                   double min_z_W) const {
   const Impl& m = *impl_;
   if (!(radius_m >= 0.0 && radius_m <= 50.0 * m.res)) return false;
   if (!m.inExtent(p_W + Eigen::Vector3d::Constant(radius_m)) ||
@@ -719,6 +818,7 @@ bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m) 
   const int r = static_cast<int>(std::floor(radius_m * m.inv_res + 1e-9));
   const int r2 = static_cast<int>(std::floor(radius_m * m.inv_res * radius_m * m.inv_res + 1e-9));
   for (int dz = -r; dz <= r; ++dz) {
+    if (m.centre(k + Key(0, 0, dz)).z() < min_z_W) continue;
     for (int dy = -r; dy <= r; ++dy) {
       const int rem = r2 - dz * dz - dy * dy;
       if (rem < 0) continue;

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -62,6 +63,8 @@ struct IntegrationStats {
   std::size_t pixels_nan = 0;        ///< pixels without depth (NaN)
   std::size_t pixels_invalid = 0;    ///< pixels with +-inf or a depth <= 0 (skipped)
   std::size_t pixels_far = 0;        ///< farther than max_range_m (free ray only, no hit)
+  std::size_t rays_blocked = 0;      ///< stopped at a confirmed surface (hit dropped)
+  std::size_t pixels_filled = 0;     ///< without depth, ray freed to a neighbour's depth (fill)
   std::size_t rays = 0;              ///< rays cast after discretising the end points
   std::size_t occupied_updates = 0;  ///< voxels updated as hit
   std::size_t free_updates = 0;      ///< voxels updated as miss
@@ -100,6 +103,29 @@ class VolumetricMap {
     /// > 0: pixels without depth free their ray up to this range (no hit). Off (0) by
     /// default: REMODE leaves a pixel NaN when it did not converge, not when it saw nothing.
     double free_no_depth_range_m = 0.0;
+    /// > 0: a pixel without depth frees its ray up to the nearest depth found within this
+    /// angle of it (a square window of that half-width in pixels: the angle times the focal
+    /// length), less free_fill_margin_m (no hit). MVS leaves the inside of weakly textured
+    /// patches and most of the far, oblique ground without depth while the texture around
+    /// them converges; whatever lies in front of such a patch shows its own converged
+    /// outline, which then bounds the freed rays around it, and the inside of a textureless
+    /// patch wider than twice the window stays unknown. 0: off (only pixels with depth free
+    /// their rays). Unused when free_no_depth_range_m > 0 (which frees every NaN ray).
+    double free_fill_radius_deg = 0.0;
+    /// The freed ray stops this far short of the nearest depth (the depth filter's
+    /// convergence sigma is 0.2 m: 2.5 sigma).
+    double free_fill_margin_m = 0.5;
+    /// > 0: a ray stops at a box voxel whose occupancy is at least this probability (a
+    /// surface that several depth maps confirmed) if the voxel lies more than
+    /// ray_block_margin_m before the ray's end; a hit behind it is dropped. Monocular MVS
+    /// converges wrongly on repeated texture (brick courses, tiles) to depths metres behind
+    /// the wall, and each such ray would otherwise free the wall and the inside of the
+    /// building. 0: off (OctoMap's rule: every ray frees every voxel before its end).
+    double ray_block_probability = 0.0;
+    /// Rays pass confirmed voxels this close to their end: a surface seen at a grazing angle
+    /// is crossed by the rays to its own farther points (a 0.2 m voxel layer over 1 m of ray
+    /// below 11 degrees of incidence), and a depth a little behind a surface is noise.
+    double ray_block_margin_m = 1.0;
     /// Frontier clusters: region growing over 26-connected frontier voxels within
     /// max_cluster_extent_m / 2 of the cluster's seed, so no cluster is wider than this.
     double max_cluster_extent_m = 4.0;
@@ -161,7 +187,9 @@ class VolumetricMap {
   /// holding p_W (a surface nearby; cheaper than isSphereInCollision: integer offsets, box
   /// voxels read from the dense grid). False for a non-finite p_W, a radius < 0 or over 50
   /// voxels, or p_W outside the octree's extent.
-  bool isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m) const;
+  /// Occupied voxels whose centres lie below min_z_W are not counted (the ground).
+  bool isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m,
+                      double min_z_W = -std::numeric_limits<double>::infinity()) const;
 
   /// Number of frontier voxels: free box voxels with an unknown 6-neighbour in the box.
   std::size_t numFrontiers() const;

@@ -74,6 +74,18 @@ TEST(VolumetricConfig, InvalidFieldsAreNamed) {
   EXPECT_NE(why.find("resolution_m"), std::string::npos) << why;
   EXPECT_THROW(v::VolumetricMap{cfg}, std::invalid_argument);
   cfg = v::VolumetricMap::Config();
+  cfg.free_fill_radius_deg = -1.0;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("free_fill_radius_deg"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
+  cfg.free_fill_margin_m = std::nan("");
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("free_fill_margin_m"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
+  cfg.ray_block_probability = 0.4;  // below the occupancy threshold
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("ray_block_probability"), std::string::npos) << why;
+  cfg = v::VolumetricMap::Config();
   cfg.bbox.max_W.x() = cfg.bbox.min_W.x();
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("bbox"), std::string::npos) << why;
@@ -252,6 +264,9 @@ TEST_F(WallFixture, SegmentVisibilityAndSphereCollision) {
   EXPECT_FALSE(map.isOccupiedNear({0.0, 2.5, 2.0}, 0.6));
   EXPECT_FALSE(map.isOccupiedNear({std::nan(""), 2.5, 2.0}, 0.6));
   EXPECT_FALSE(map.isOccupiedNear(before_wall, -1.0));
+  // Occupied voxels below min_z_W do not count.
+  EXPECT_TRUE(map.isOccupiedNear(wall, 0.0, wall.z() - 0.1));
+  EXPECT_FALSE(map.isOccupiedNear(wall, 0.6, wall.z() + 0.7));
   EXPECT_TRUE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, true));
   EXPECT_FALSE(map.isSphereInCollision({3.5, 1.0, 2.0}, 0.3, false));
   // Garbage in: conservative answers, no hang.
@@ -363,6 +378,122 @@ TEST(VolumetricIntegration, FreeRaysOfPixelsWithoutDepthOnlyWhenEnabled) {
   ASSERT_TRUE(on.integrateDepth(depth, kCam, T));
   EXPECT_EQ(on.state({-1.5, 2.0, 2.0}), v::VoxelState::kFree);
   EXPECT_EQ(on.state({-1.5, 4.0, 2.0}), v::VoxelState::kUnknown);  // beyond 3 m
+}
+
+// MVS depth of a textured wall: depth only on every 8th pixel in x and y (texture spots).
+TEST(VolumetricIntegration, FillFreesTheRaysBetweenSparseDepthUpToTheNearestNeighbour) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  const cv::Mat dense = planeDepth(kCam, T, 5.1);
+  cv::Mat sparse(dense.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 0; y < dense.rows; y += 8) {
+    for (int x = 0; x < dense.cols; x += 8) sparse.at<float>(y, x) = dense.at<float>(y, x);
+  }
+  v::VolumetricMap off(cfg);
+  ASSERT_TRUE(off.integrateDepth(sparse, kCam, T));
+  cfg.free_fill_radius_deg = 8.0 / 80.0 * 180.0 / M_PI;  // 8 px of kCam
+  cfg.free_fill_margin_m = 0.5;
+  v::VolumetricMap on(cfg);
+  v::IntegrationStats st;
+  ASSERT_TRUE(on.integrateDepth(sparse, kCam, T, &st));
+  EXPECT_GT(st.pixels_filled, 0u);
+  EXPECT_EQ(st.pixels_filled + st.pixels_used, static_cast<std::size_t>(dense.total()));
+  // The slab 3.5-4.5 m ahead, within the view: gaps without fill, all free with it.
+  const v::BoundingBox slab{Eigen::Vector3d(-1.0, 3.5, 1.0), Eigen::Vector3d(1.0, 4.5, 3.0)};
+  EXPECT_GT(off.countInBox(slab).unknown, 0u);
+  EXPECT_EQ(on.countInBox(slab).unknown, 0u);
+  EXPECT_EQ(on.countInBox(slab).occupied, 0u);
+  // The fill stops short of the wall: the wall's voxels stay as the depth left them.
+  for (double x = -1.0; x <= 1.0; x += 0.2) {
+    for (double z = 1.0; z <= 3.0; z += 0.2) {
+      EXPECT_NE(on.state({x, 5.1, z}), v::VoxelState::kFree) << x << " " << z;
+    }
+  }
+}
+
+// A weakly textured box 3 m ahead of a textured wall: only its outline (2 px) converged.
+// The rays of its pixels stop short of it; none frees its face.
+TEST(VolumetricIntegration, FillNeverFreesAnUntexturedObstacleWhoseOutlineHasDepth) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.free_fill_radius_deg = 8.0 / 80.0 * 180.0 / M_PI;  // 8 px of kCam
+  cfg.free_fill_margin_m = 0.5;
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  cv::Mat depth = planeDepth(kCam, T, 5.1);
+  const cv::Mat box = planeDepth(kCam, T, 3.1);
+  const cv::Rect face(50, 30, 60, 60);  // x and z within +-1.16 m of the view axis
+  box(face).copyTo(depth(face));
+  const cv::Rect inside(face.x + 2, face.y + 2, face.width - 4, face.height - 4);
+  depth(inside).setTo(std::numeric_limits<float>::quiet_NaN());
+  v::VolumetricMap map(cfg);
+  v::IntegrationStats st;
+  ASSERT_TRUE(map.integrateDepth(depth, kCam, T, &st));
+  EXPECT_GT(st.pixels_filled, 0u);
+  for (double x = -0.9; x <= 0.9; x += 0.1) {
+    for (double z = 1.1; z <= 2.9; z += 0.1) {
+      EXPECT_NE(map.state({x, 3.1, z}), v::VoxelState::kFree) << x << " " << z;
+    }
+  }
+  // Within the window of the outline the fill did free the rays in front of the box.
+  cfg.free_fill_radius_deg = 0.0;
+  v::VolumetricMap no_fill(cfg);
+  ASSERT_TRUE(no_fill.integrateDepth(depth, kCam, T));
+  const v::BoundingBox front{Eigen::Vector3d(-1.1, 1.4, 0.9), Eigen::Vector3d(1.1, 2.6, 3.1)};
+  EXPECT_GT(map.countInBox(front).free, no_fill.countInBox(front).free + 20);
+}
+
+// MVS outliers behind a wall that earlier depth maps confirmed: the rays stop at the wall.
+TEST(VolumetricIntegration, ConfirmedSurfaceBlocksTheRaysOfDepthsFarBehindIt) {
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  const cv::Mat wall = planeDepth(kCam, T, 5.1);
+  const cv::Mat behind = planeDepth(kCam, T, 7.5);  // the wall's pixels 2.4 m too far
+  v::VolumetricMap::Config cfg = smallConfig();
+  v::VolumetricMap plain(cfg);
+  cfg.ray_block_probability = 0.9;
+  cfg.ray_block_margin_m = 1.0;
+  v::VolumetricMap blocking(cfg);
+  for (v::VolumetricMap* m : {&plain, &blocking}) {
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(m->integrateDepth(wall, kCam, T));  // P 0.93
+  }
+  v::IntegrationStats st;
+  ASSERT_TRUE(blocking.integrateDepth(behind, kCam, T, &st));
+  // Blocking needs the confirmation, kept for box voxels only: the rays through the wall
+  // inside the box stop (the view also covers wall outside the box).
+  EXPECT_GT(st.rays_blocked, st.rays / 3);
+  EXPECT_EQ(st.occupied_updates + st.rays_blocked, st.rays);
+  ASSERT_TRUE(plain.integrateDepth(behind, kCam, T));
+  const v::BoundingBox back{Eigen::Vector3d(-1.0, 5.5, 1.0), Eigen::Vector3d(1.0, 7.0, 3.0)};
+  EXPECT_EQ(blocking.countInBox(back).free, 0u);
+  EXPECT_EQ(blocking.countInBox(back).occupied, 0u);
+  EXPECT_EQ(blocking.state({0.1, 5.1, 2.1}), v::VoxelState::kOccupied);
+  EXPECT_EQ(blocking.state({0.1, 7.5, 2.1}), v::VoxelState::kUnknown);
+  // OctoMap's rule frees the space behind the wall and hits the outliers.
+  EXPECT_GT(plain.countInBox(back).free, 0u);
+  EXPECT_EQ(plain.state({0.1, 7.5, 2.1}), v::VoxelState::kOccupied);
+}
+
+TEST(VolumetricIntegration, RaysPassConfirmedVoxelsNearTheirEndAndUnconfirmedOnes) {
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.ray_block_probability = 0.9;
+  cfg.ray_block_margin_m = 1.0;
+  // Hit once (P 0.7): not confirmed, a depth behind it still frees it.
+  v::VolumetricMap once(cfg);
+  ASSERT_TRUE(once.integrateDepth(planeDepth(kCam, T, 5.1), kCam, T));
+  v::IntegrationStats st;
+  ASSERT_TRUE(once.integrateDepth(planeDepth(kCam, T, 7.5), kCam, T, &st));
+  EXPECT_EQ(st.rays_blocked, 0u);
+  EXPECT_EQ(once.state({0.1, 6.5, 2.1}), v::VoxelState::kFree);
+  // Confirmed, but the new depth is only 0.6 m behind (within the margin): passes.
+  v::VolumetricMap near(cfg);
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(near.integrateDepth(planeDepth(kCam, T, 5.1), kCam, T));
+  ASSERT_TRUE(near.integrateDepth(planeDepth(kCam, T, 5.7), kCam, T, &st));
+  EXPECT_EQ(st.rays_blocked, 0u);
+  EXPECT_EQ(near.state({0.1, 5.7, 2.1}), v::VoxelState::kOccupied);
+  // The confirmation survives a round trip through the grid rebuild (binary data).
+  v::VolumetricMap copy(cfg);
+  ASSERT_TRUE(copy.fromBinary(near.toBinary(), cfg.resolution_m));
+  ASSERT_TRUE(copy.integrateDepth(planeDepth(kCam, T, 7.5), kCam, T, &st));
+  EXPECT_GT(st.rays_blocked, 0u);
 }
 
 TEST(VolumetricIntegration, BadInputIsRejectedWithAReason) {
