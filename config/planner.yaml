@@ -52,6 +52,10 @@ ours:
                            # of a seen surface or its shadow; frontier in empty air far from every
                            # surface cannot hide the structure, which stands on the seen ground
                            # (0 m: every frontier counts, the whole box is explored)
+  ground_band_m: 0.4       # occupied voxels this close to the box floor are the ground, not a surface
+                           # of the structure (2 voxels: the ground's own noise); a frontier beside
+                           # nothing but the ground is unresolved far ground, which cannot hide the
+                           # structure standing on it (counts until something above it is mapped)
   gtsp_time_s: 0.05        # GTSP budget per global step
   max_path_attempts: 4     # tour views tried in order for a collision-free path
   max_shared_views: 4      # a view also joins (at most this many) sets of other clusters it sees
@@ -71,6 +75,10 @@ ours:
   num_threads: 2           # view sampling (the views do not depend on it)
   loop_period_s: 0.5       # sim s between checks of the loop
   map_period_s: 1.0        # decode octomap/binary at most this often (sim s)
+  max_map_wait_s: 15.0     # at a reached view, wait up to this for the map to hold a depth map taken
+                           # there: REMODE publishes a reference after 5 later keyframes (5 s at
+                           # a keyframe a second) plus its filter time; planning on the map of the
+                           # moment sends the vehicle back to what it has just looked at
   initial_turn_steps: 8     # the look-around first: waypoints once around a circle (0: none)
   initial_circle_radius_m: 1.0  # ... of this radius, looking outward: MVS needs baselines,
                                 # a turn on the spot gives none (and within the 2.5 m around

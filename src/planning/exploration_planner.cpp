@@ -79,6 +79,8 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
     err << "surface_distance_m must be in [0, 10]";
   else if (min_surface_voxels < 1)
     err << "min_surface_voxels must be >= 1";
+  else if (!(ground_band_m >= 0.0 && ground_band_m <= 10.0))
+    err << "ground_band_m must be in [0, 10]";
   else if (!(visit_radius_m >= 0.0 && std::isfinite(visit_radius_m)))
     err << "visit_radius_m must be >= 0";
   else if (max_visits < 1)
@@ -185,13 +187,27 @@ std::size_t ExplorationPlanner::regionsGivenUp() const {
                     [this](const Region& r) { return r.visits >= config_.max_visits; }));
 }
 
+double ExplorationPlanner::surfaceMinZ(const volumetric::VolumetricMap& map) {
+  const volumetric::BoundingBox& box = map.config().bbox;
+  const double top_of_band = box.min_W.z() + config_.ground_band_m;
+  if (config_.ground_band_m <= 0.0) return -std::numeric_limits<double>::infinity();
+  if (!structure_seen_) {
+    volumetric::BoundingBox above = box;
+    above.min_W.z() = std::min(top_of_band, box.max_W.z() - map.config().resolution_m);
+    structure_seen_ = map.countInBox(above).occupied > 0;
+  }
+  return structure_seen_ ? top_of_band : -std::numeric_limits<double>::infinity();
+}
+
 bool ExplorationPlanner::nearSurface(const volumetric::VolumetricMap& map,
-                                     const volumetric::FrontierCluster& cluster) const {
+                                     const volumetric::FrontierCluster& cluster,
+                                     double min_z_W) const {
   if (config_.surface_distance_m <= 0.0) return true;
   constexpr std::size_t kMaxChecked = 64;
   std::size_t near = 0;
   for (const Eigen::Vector3d& v : subsample(cluster.voxels_W, kMaxChecked)) {
-    if (map.isOccupiedNear(v, config_.surface_distance_m) && ++near >= config_.min_surface_voxels)
+    if (map.isOccupiedNear(v, config_.surface_distance_m, min_z_W) &&
+        ++near >= config_.min_surface_voxels)
       return true;
   }
   return false;
@@ -217,7 +233,7 @@ std::size_t ExplorationPlanner::shareViews(const volumetric::VolumetricMap& map,
         if (!camera.inFrustum(v.q, cj.centroid_W)) continue;
         const double seen = static_cast<double>(countSeen(map, camera, v.q, checked)) /
                             static_cast<double>(checked.size());
-        if (seen > min_seen) extra[j].push_back({v.q, seen});
+        if (seen > min_seen) extra[j].push_back({v.q, seen, true});
       }
     }
     std::stable_sort(extra[j].begin(), extra[j].end(),
@@ -256,6 +272,7 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   auto t = std::chrono::steady_clock::now();
   std::vector<volumetric::FrontierCluster> all = map.frontierClusters();
   plan.clusters_total = all.size();
+  const double surface_min_z = surfaceMinZ(map);
   for (auto& c : all) {
     if (config_.max_observations > 0) {
       // Exhausted voxels no longer count; the cluster keeps the rest.
@@ -278,7 +295,7 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
       ++plan.clusters_given_up;
       continue;
     }
-    if (!nearSurface(map, c)) {
+    if (!nearSurface(map, c, surface_min_z)) {
       ++plan.clusters_off_surface;
       continue;
     }

@@ -113,6 +113,8 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "ours/loop_period_s must be in (0, 60]";
   else if (!(map_period_s >= 0.0 && map_period_s <= 600.0))
     err << "ours/map_period_s must be in [0, 600]";
+  else if (!(max_map_wait_s >= 0.0 && max_map_wait_s <= 600.0))
+    err << "ours/max_map_wait_s must be in [0, 600]";
   else if (initial_turn_steps < 0 || initial_turn_steps > 64)
     err << "ours/initial_turn_steps must be in [0, 64]";
   else if (!(initial_circle_radius_m >= 0.0 && initial_circle_radius_m <= 5.0))
@@ -183,6 +185,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
     ros_params::read(p, "ours/max_shared_views", &e.max_shared_views);
     ros_params::read(p, "ours/surface_distance_m", &e.surface_distance_m);
+    ros_params::read(p, "ours/ground_band_m", &e.ground_band_m);
     ros_params::read(p, "ours/shared_checked_voxels", &e.shared_checked_voxels);
     ros_params::read(p, "ours/visit_radius_m", &e.visit_radius_m);
     ros_params::read(p, "ours/max_visits", &e.max_visits);
@@ -200,6 +203,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/cluster_extent_m", &c.cluster_extent_m);
     ros_params::read(p, "ours/loop_period_s", &c.loop_period_s);
     ros_params::read(p, "ours/map_period_s", &c.map_period_s);
+    ros_params::read(p, "ours/max_map_wait_s", &c.max_map_wait_s);
     ros_params::read(p, "ours/initial_turn_steps", &c.initial_turn_steps);
     ros_params::read(p, "ours/initial_circle_radius_m", &c.initial_circle_radius_m);
     ros_params::read(p, "ours/min_explored_fraction", &c.min_explored_fraction);
@@ -280,6 +284,19 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   last_p_W_ = p_W;
   last_yaw_rad_ = yawOfCamera(T_W_C);
   last_stamp_ = msg->header.stamp;
+  if (mode_ == PlannerMode::kOurs) {
+    while (!pose_history_.empty() &&
+           (pose_history_.back().first > last_stamp_ ||
+            (last_stamp_ - pose_history_.front().first).toSec() > 60.0)) {
+      // A clock that went back (a restarted simulation) invalidates the history.
+      if (pose_history_.back().first > last_stamp_) {
+        pose_history_.clear();
+        break;
+      }
+      pose_history_.pop_front();
+    }
+    pose_history_.emplace_back(last_stamp_, planning::ViewPose{p_W, last_yaw_rad_});
+  }
   if (have_flown_p_ && state_ != PlannerState::kWaiting) flown_m_ += (p_W - flown_last_p_W_).norm();
   flown_last_p_W_ = p_W;
   have_flown_p_ = true;
@@ -346,9 +363,28 @@ bool PlannerServer::updateMap() {
     map_ready_ = true;
     map_decoded_at_ = now;
     map_fresh_ = true;
+    if (pending_map_->header.stamp > map_stamp_) map_stamp_ = pending_map_->header.stamp;
   }
   pending_map_.reset();
   return map_ready_;
+}
+
+bool PlannerServer::awaitMap(const ros::Time& now, planning::ReplanReason reason) {
+  if (!(map_stamp_ < now) || config_.max_map_wait_s <= 0.0) return false;
+  awaiting_map_ = true;
+  awaited_reason_ = reason;
+  reached_stamp_ = now;
+  ++map_waits_;
+  setState(PlannerState::kExploring, "holding the view until the map holds its depth maps");
+  return true;
+}
+
+planning::ViewPose PlannerServer::poseAt(const ros::Time& stamp) const {
+  // The last pose at or before stamp (the current one if the history has none).
+  for (auto it = pose_history_.rbegin(); it != pose_history_.rend(); ++it) {
+    if (it->first <= stamp) return it->second;
+  }
+  return planning::ViewPose{last_p_W_, last_yaw_rad_};
 }
 
 void PlannerServer::loopTimer(const ros::TimerEvent&) {
@@ -378,7 +414,8 @@ void PlannerServer::finish(const std::string& why) {
   std::ostringstream m;
   m << why << "; explored " << map_->exploredFraction() << " of the box, " << global_steps_
     << " global steps, " << path_replans_ << " path re-plans, " << explorer_->exhaustedVoxels()
-    << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up";
+    << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up, "
+    << map_waits_ << " waits at a view for its depth (" << map_wait_timeouts_ << " timed out)";
   if (config_.return_home) {
     std::vector<Eigen::Vector3d> path;
     std::string reason;
@@ -427,6 +464,8 @@ void PlannerServer::runLoop() {
   if (turning_) {
     if (now < turn_end_) return;
     turning_ = false;
+    // The first step waits, like one at a reached view, for the look-around's depth.
+    awaitMap(now, planning::ReplanReason::kNoPlan);
   }
   if (!updateMap()) {
     std::ostringstream m;
@@ -436,9 +475,24 @@ void PlannerServer::runLoop() {
   }
   const planning::ViewPose q{last_p_W_, last_yaw_rad_};
   if (map_fresh_) {
-    // Frontier voxels in view that a few distinct looks did not clear stop counting.
-    explorer_->observe(*map_, q);
+    // Frontier voxels in view that a few distinct looks did not clear stop counting; the
+    // look is from where the map's newest depth map was taken, whose rays the map holds.
+    explorer_->observe(*map_, poseAt(map_stamp_));
     map_fresh_ = false;
+  }
+  if (awaiting_map_) {
+    const bool timed_out = (now - reached_stamp_).toSec() > config_.max_map_wait_s;
+    if (map_stamp_ < reached_stamp_ && !timed_out) return;
+    awaiting_map_ = false;
+    if (timed_out) {
+      ++map_wait_timeouts_;
+      ROS_WARN_STREAM("planner_node: the map holds no depth map from the reached view after "
+                      << config_.max_map_wait_s << " s (newest keyframe in it "
+                      << (now - map_stamp_).toSec() << " s old): planning on it anyway ("
+                      << map_wait_timeouts_ << " times)");
+    }
+    globalStep(awaited_reason_);
+    return;
   }
   if (!config_.map.bbox.contains(q.p_W)) {
     hover();
@@ -457,7 +511,11 @@ void PlannerServer::runLoop() {
     }
     ROS_INFO_STREAM("planner_node: path re-plan failed (" << why << "): global step");
   }
-  if (reason == planning::ReplanReason::kReached) explorer_->noteReached();
+  if (reason == planning::ReplanReason::kReached) {
+    explorer_->noteReached();
+    // Hold the view (the trajectory ends there) until its depth is in the map.
+    if (awaitMap(now, reason)) return;
+  }
   globalStep(reason);
 }
 

@@ -85,6 +85,14 @@ class ExplorationPlanner {
     /// exploration of the whole box).
     double surface_distance_m = 0.6;
     std::size_t min_surface_voxels = 3;
+    /// Occupied voxels within this height above the box floor are the ground, not a surface
+    /// of the structure, for the surface test: a frontier beside nothing but the ground is
+    /// the edge of a patch of ground MVS has not resolved (far, oblique, weakly textured),
+    /// and it cannot hide the structure, which rises above the ground where it would be a
+    /// surface above the band. The band counts as surface until a first occupied voxel
+    /// above it is in the map (the structure not yet in view: the ground leads to it).
+    /// 0: the ground counts as surface.
+    double ground_band_m = 0.4;
     double gtsp_time_s = 0.05;            ///< GTSP budget per global step
     int max_path_attempts = 4;            ///< tour views tried in order for a path
     /// A view covers every cluster of which it sees more than the sampler's
@@ -166,7 +174,10 @@ class ExplorationPlanner {
   bool givenUp(const Eigen::Vector3d& centroid_W) const;
   /// Config::surface_distance_m's test.
   bool nearSurface(const volumetric::VolumetricMap& map,
-                   const volumetric::FrontierCluster& cluster) const;
+                   const volumetric::FrontierCluster& cluster, double min_z_W) const;
+  /// The lowest height a surface voxel may have for nearSurface: above the ground band
+  /// once structure_seen_ (which it updates), else the floor.
+  double surfaceMinZ(const volumetric::VolumetricMap& map);
   /// Adds to each cluster's view set the views of other clusters that see it
   /// (Config::max_shared_views); returns how many were added.
   std::size_t shareViews(const volumetric::VolumetricMap& map, GlobalPlan* plan) const;
@@ -178,6 +189,7 @@ class ExplorationPlanner {
   ViewSampler sampler_;
   PathPlanner paths_;
   std::uint64_t steps_ = 0;
+  bool structure_seen_ = false;  ///< an occupied voxel above the ground band was in a map
   bool has_plan_ = false;
   GlobalPlan plan_;
   double plan_time_s_ = 0.0;

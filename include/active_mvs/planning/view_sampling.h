@@ -57,6 +57,9 @@ std::size_t countSeen(const volumetric::VolumetricMap& map, const ViewCamera& ca
 struct ClusterView {
   ViewPose q;
   double seen_fraction = 0.0;  ///< share of the checked frontier voxels seen from q
+  /// A view sampled for another cluster that also sees this one (ExplorationPlanner's
+  /// shared views, checked on Config::shared_checked_voxels voxels); false: sampled for it.
+  bool shared = false;
 };
 
 /// Why candidates of view sampling were dropped (summed over clusters in a global step).

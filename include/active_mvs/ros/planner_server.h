@@ -16,6 +16,7 @@
 ///             clusters, views, the tour, the path; ours).
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <string>
 #include <vector>
@@ -64,6 +65,11 @@ class PlannerServer {
     double cluster_extent_m = 8.0;
     double loop_period_s = 0.5;  ///< sim s between checks of the loop
     double map_period_s = 1.0;   ///< decode octomap/binary at most this often (sim s)
+    /// At a reached view, wait (at most this long, sim s) until the map holds the depth map
+    /// of a keyframe taken there (the map's stamp is its newest depth map's keyframe stamp)
+    /// before the next global step: MVS publishes a reference only after its sources, so a
+    /// step on the map of the moment plans again for what the vehicle has just looked at.
+    double max_map_wait_s = 15.0;
     int initial_turn_steps = 8;  ///< waypoints of the look-around before exploring (0: none)
     /// Radius of the look-around circle (planning::lookAroundCircle): MVS needs baselines.
     double initial_circle_radius_m = 1.0;
@@ -125,6 +131,19 @@ class PlannerServer {
   ros::Time map_decoded_at_;
   bool map_ready_ = false;
   bool map_fresh_ = false;  ///< decoded since the last observation
+  /// The newest keyframe stamp in the decoded map (octomap/binary's header stamp).
+  ros::Time map_stamp_;
+  /// Poses of the last minute by stamp: where the vehicle was when the map's newest depth
+  /// map was taken (what counts as a look at the frontier in observe()).
+  std::deque<std::pair<ros::Time, planning::ViewPose>> pose_history_;
+  planning::ViewPose poseAt(const ros::Time& stamp) const;
+  /// Starts a wait for map_stamp_ >= now, after which runLoop takes the global step for
+  /// reason; false (no wait) when the map is that fresh already or waits are off.
+  bool awaitMap(const ros::Time& now, planning::ReplanReason reason);
+  bool awaiting_map_ = false;  ///< at a reached view, waiting for map_stamp_ >= reached_stamp_
+  planning::ReplanReason awaited_reason_ = planning::ReplanReason::kReached;
+  ros::Time reached_stamp_;
+  std::uint64_t map_waits_ = 0, map_wait_timeouts_ = 0;
   std::uint64_t rejected_maps_ = 0;
   Eigen::Vector3d start_p_W_ = Eigen::Vector3d::Zero();
   double start_yaw_rad_ = 0.0;

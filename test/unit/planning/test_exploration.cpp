@@ -245,16 +245,24 @@ TEST_F(BlockFixture, SharedViewsJoinTheSetsOfTheClustersTheySee) {
   const GlobalPlan plan = planner.planGlobal(map, start, 0.0);
   ASSERT_EQ(plan.status, GlobalPlanStatus::kPlanned) << plan.message;
   EXPECT_GT(plan.views_shared, 0u);
-  // Every view in a cluster's set, its own or shared, sees more than the minimum share of it.
+  // Every view in a cluster's set, its own or shared, sees more than the minimum share of
+  // the voxels it was checked on (own: the sampler's max_checked_voxels; shared:
+  // shared_checked_voxels), and the shared ones come after the own ones.
   for (std::size_t j = 0; j < plan.clusters.size(); ++j) {
     EXPECT_LE(plan.views[j].size(), static_cast<std::size_t>(config.sampling.max_views_per_cluster +
                                                              config.max_shared_views));
+    bool shared_seen = false;
     for (const ClusterView& v : plan.views[j]) {
-      const auto checked = subsample(plan.clusters[j].voxels_W,
-                                     static_cast<std::size_t>(config.shared_checked_voxels));
+      EXPECT_TRUE(v.shared || !shared_seen) << "an own view after a shared one, cluster " << j;
+      shared_seen = shared_seen || v.shared;
+      const auto checked = subsample(
+          plan.clusters[j].voxels_W,
+          static_cast<std::size_t>(v.shared ? config.shared_checked_voxels
+                                            : config.sampling.max_checked_voxels));
       const double seen = static_cast<double>(countSeen(map, config.sampling.camera, v.q, checked)) /
                           static_cast<double>(checked.size());
-      EXPECT_GT(seen, 0.5 * config.sampling.min_seen_fraction) << "cluster " << j;
+      EXPECT_GT(seen, config.sampling.min_seen_fraction) << "cluster " << j;
+      EXPECT_NEAR(seen, v.seen_fraction, 1e-12) << "cluster " << j;
     }
   }
   // Off: only own views. The sets with shared views are supersets, so the tour is no longer
@@ -300,6 +308,38 @@ TEST(ExplorationPlanner, FrontierFarFromEverySurfaceIsIgnored) {
     for (const auto& v : c.voxels_W) near += seen.isSphereInCollision(v, 0.6, false);
     EXPECT_GE(near, 3u);
   }
+}
+
+// The ground is not the structure: once something above the ground band is in the map, a
+// frontier beside nothing but the ground (the edge of the ground seen so far) is ignored.
+TEST(ExplorationPlanner, GroundOnlyFrontierCountsUntilTheStructureIsSeen) {
+  ExplorationPlanner::Config config = smallConfig();
+  ASSERT_GT(config.ground_band_m, 0.0);
+  const Eigen::Vector3d p(0, -6, 1.5);
+  const ViewPose q{p, M_PI / 2};
+  BoxWorld ground;
+  ground.boxes.emplace_back(Eigen::Vector3d(-30, -30, -1), Eigen::Vector3d(30, 30, 0));
+  volumetric::VolumetricMap flat(test::blockMapConfig());
+  test::lookAround(ground, config.sampling.camera, p, &flat);
+  ExplorationPlanner first(config);
+  GlobalPlan plan = first.planGlobal(flat, q, 0.0);
+  // Nothing but the ground in view: its frontier leads on.
+  EXPECT_FALSE(plan.clusters.empty()) << plan.message;
+
+  volumetric::VolumetricMap seen(test::blockMapConfig());
+  test::lookAround(test::blockWorld(), config.sampling.camera, p, &seen);
+  ExplorationPlanner banded(config);
+  const GlobalPlan with_band = banded.planGlobal(seen, q, 0.0);
+  ASSERT_FALSE(with_band.clusters.empty()) << with_band.message;
+  for (const auto& c : with_band.clusters) {
+    std::size_t near = 0;
+    for (const auto& v : c.voxels_W) near += seen.isOccupiedNear(v, 0.6, config.ground_band_m);
+    EXPECT_GE(near, 3u) << "cluster at " << c.centroid_W.transpose();
+  }
+  config.ground_band_m = 0.0;
+  ExplorationPlanner plain(config);
+  const GlobalPlan without = plain.planGlobal(seen, q, 0.0);
+  EXPECT_GT(with_band.clusters_off_surface, without.clusters_off_surface);
 }
 
 // As with MVS depth maps: no depth on the sky, and no free ray for it, so the frontier toward
