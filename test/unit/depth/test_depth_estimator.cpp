@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -150,6 +151,34 @@ TEST(DepthEstimator, MaxKeyframesDropsTheOldestProcessedKeyframesOnly) {
   EXPECT_TRUE(est.hasKeyframe(2));
   EXPECT_TRUE(est.hasKeyframe(3));
   EXPECT_EQ(est.counters().dropped_references, 0u);
+}
+
+TEST(DepthEstimator, MaxKeyframesDropsTheOldestOfSeveralProcessedKeyframes) {
+  // In the test above only one keyframe is ever free to go; here two are, and only the
+  // older one may.
+  d::DepthEstimator::Config cfg = smallConfig();  // wait 2
+  cfg.max_keyframes = 3;
+  cfg.max_pending = 10;  // out of the way
+  d::DepthEstimator est(cfg);
+  std::string why;
+  for (std::uint32_t i = 0; i < 4; ++i) ASSERT_TRUE(est.addKeyframe(keyframe(i, i), &why));
+  EXPECT_EQ(est.keyframeCount(), 4u);  // all pending: none may go yet
+  // 0 and 1 have 3 and 2 followers: processed. Four held over a bound of three, 0 and 1
+  // free to go: the older one, 0, goes.
+  EXPECT_EQ(ids(est.processReady()), std::vector<std::uint32_t>({0, 1}));
+  EXPECT_EQ(est.keyframeCount(), 3u);
+  EXPECT_FALSE(est.hasKeyframe(0));
+  EXPECT_TRUE(est.hasKeyframe(1));
+  EXPECT_TRUE(est.hasKeyframe(2));
+  EXPECT_TRUE(est.hasKeyframe(3));
+  // 1 is still a source: 2 names it, 3 names 2.
+  const auto out = est.flush();
+  ASSERT_EQ(ids(out), std::vector<std::uint32_t>({2, 3}));
+  std::vector<std::uint32_t> sources = out[0].source_ids;
+  std::sort(sources.begin(), sources.end());
+  EXPECT_EQ(sources, std::vector<std::uint32_t>({1, 3}));
+  EXPECT_EQ(est.counters().dropped_references, 0u);
+  EXPECT_EQ(est.counters().processed_references, 4u);
 }
 
 TEST(DepthEstimator, ZeroBaselineSourcesAreRejected) {
