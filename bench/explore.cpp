@@ -108,6 +108,27 @@ int main(int argc, char** argv) {
   active_mvs::bench::PlannerBenchSetup setup;
   // Clusters as config/planner.yaml's ours/cluster_extent_m.
   if (!active_mvs::bench::setUpPlannerBench("explore", scene_name, width, 8.0, &setup)) return 1;
+  // Planner parameters to compare, after the positional arguments: NAME=VALUE.
+  for (int i = 4; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const std::size_t eq = arg.find('=');
+    const std::string name = arg.substr(0, eq);
+    const double value = eq == std::string::npos ? std::nan("") : std::atof(arg.c_str() + eq + 1);
+    if (name == "ground_band_m" && std::isfinite(value)) {
+      setup.planner.ground_band_m = value;
+    } else if (name == "surface_distance_m" && std::isfinite(value)) {
+      setup.planner.surface_distance_m = value;
+    } else if (name == "gtsp_time_s" && std::isfinite(value)) {
+      setup.planner.gtsp_time_s = value;
+    } else {
+      std::fprintf(stderr,
+                   "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
+                   "ground_band_m=, surface_distance_m=, gtsp_time_s=)\n",
+                   arg.c_str());
+      return 2;
+    }
+    std::printf("bench explore: %s\n", arg.c_str());
+  }
   const s::Scene& scene = setup.scene;
   const p::ExplorationPlanner::Config& pc = setup.planner;
   const c::PinholeCamera& cam = setup.camera;

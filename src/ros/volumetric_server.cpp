@@ -154,6 +154,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "free_fill/margin_m", &m.free_fill_margin_m);
     ros_params::read(p, "ray_block/probability", &m.ray_block_probability);
     ros_params::read(p, "ray_block/margin_m", &m.ray_block_margin_m);
+    ros_params::read(p, "body_radius_m", &m.body_radius_m);
     ros_params::read(p, "frontiers/max_cluster_extent_m", &m.max_cluster_extent_m);
     std::uint32_t min_cluster = static_cast<std::uint32_t>(m.min_cluster_voxels);
     ros_params::readUnsigned(p, "frontiers/min_cluster_voxels", &min_cluster);

@@ -220,6 +220,9 @@ bool VolumetricMap::Config::isValid(std::string* why) const {
   if (!(ray_block_margin_m >= 0.0) || !std::isfinite(ray_block_margin_m)) {
     return common::invalid(why, "ray_block_margin_m must be >= 0");
   }
+  if (!(body_radius_m >= 0.0 && body_radius_m <= 2.0)) {
+    return common::invalid(why, "body_radius_m must be in [0, 2]");
+  }
   if (!(max_cluster_extent_m > 0.0) || !std::isfinite(max_cluster_extent_m)) {
     return common::invalid(why, "max_cluster_extent_m must be > 0");
   }
@@ -354,6 +357,29 @@ struct VolumetricMap::Impl {
     const std::size_t idx = gridIndex(k);
     setGridState(idx, nodeState(n), changed);
     setConfirmed(idx, n);
+  }
+
+  // Sets the voxels whose centres lie within config.body_radius_m of o_W free with the
+  // clamping minimum's log-odds (the vehicle's own body); records changed box voxels.
+  void freeBody(const Eigen::Vector3d& o_W, std::vector<std::size_t>* changed) {
+    const double radius = config.body_radius_m;
+    if (radius <= 0.0) return;
+    const float free_logodds = octomap::logodds(config.clamping_min);
+    const Key c = keyOf(o_W, inv_res, kKeyBase);
+    const int r = static_cast<int>(std::ceil(radius * inv_res));
+    for (int dz = -r; dz <= r; ++dz) {
+      for (int dy = -r; dy <= r; ++dy) {
+        for (int dx = -r; dx <= r; ++dx) {
+          const Key k = c + Key(dx, dy, dz);
+          if (!keyInTree(k) || (centre(k) - o_W).norm() > radius) continue;
+          const octomap::OcTreeNode* n = tree->setNodeValue(octKey(k), free_logodds, false);
+          if (!inGrid(k)) continue;
+          const std::size_t idx = gridIndex(k);
+          setGridState(idx, nodeState(n), changed);
+          setConfirmed(idx, n);
+        }
+      }
+    }
   }
 
   // The confirmed bit of box voxel idx from its octree node (ray_block_probability).
@@ -584,8 +610,10 @@ class VolumetricMap::Impl::RayScan {
 
   // Stage 3: the free voxels of every ray, to the centre of a hit voxel (excluded) or to a
   // free end (included).
-  // A ray stops at a confirmed surface well before its end (ray_block_probability): what
-  // lies behind it stays as it is, and a hit there is dropped. Returns the blocked rays.
+  // A ray stops at a confirmed surface well before its end (ray_block_probability): the
+  // surface voxel and what lies behind it stay as they are, and the hit there is dropped
+  // (a miss on the blocking voxel would let a wall decay under its own outliers: replayed on
+  // the church, 10.7 k free voxels inside it instead of 2.3 k). Returns the blocked rays.
   std::size_t castRays() {
     const bool blocking = m_.block_logodds > 0.f;
     std::size_t blocked = 0;
@@ -721,7 +749,8 @@ bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::Pinhole
   stats.raycast_ms = msSince(t0);
 
   const auto t1 = std::chrono::steady_clock::now();
-  const std::vector<std::size_t> changed = scan.updateVoxels(&stats);
+  std::vector<std::size_t> changed = scan.updateVoxels(&stats);
+  m.freeBody(T_W_C.translation(), &changed);
   stats.changed_in_box = changed.size();
   stats.update_ms = msSince(t1);
 

@@ -111,7 +111,7 @@ class VolumetricMap {
     /// outline, which then bounds the freed rays around it, and the inside of a textureless
     /// patch wider than twice the window stays unknown. 0: off (only pixels with depth free
     /// their rays). Unused when free_no_depth_range_m > 0 (which frees every NaN ray).
-    double free_fill_radius_deg = 0.0;
+    double free_fill_radius_deg = 2.0;
     /// The freed ray stops this far short of the nearest depth (the depth filter's
     /// convergence sigma is 0.2 m: 2.5 sigma).
     double free_fill_margin_m = 0.5;
@@ -121,11 +121,17 @@ class VolumetricMap {
     /// converges wrongly on repeated texture (brick courses, tiles) to depths metres behind
     /// the wall, and each such ray would otherwise free the wall and the inside of the
     /// building. 0: off (OctoMap's rule: every ray frees every voxel before its end).
-    double ray_block_probability = 0.0;
+    double ray_block_probability = 0.8;
     /// Rays pass confirmed voxels this close to their end: a surface seen at a grazing angle
     /// is crossed by the rays to its own farther points (a 0.2 m voxel layer over 1 m of ray
     /// below 11 degrees of incidence), and a depth a little behind a surface is noise.
     double ray_block_margin_m = 1.0;
+    /// > 0: after each depth map, the voxels whose centres lie within this distance of the
+    /// camera are set free with the clamping minimum's certainty: the vehicle is there, so
+    /// nothing else is (rotor tips 0.32 m from the centre, the camera near it). A wrong MVS
+    /// depth next to the camera would otherwise sit inside the vehicle ("in collision with
+    /// occupied space") and, confirmed, stop every ray through it. 0: off.
+    double body_radius_m = 0.3;
     /// Frontier clusters: region growing over 26-connected frontier voxels within
     /// max_cluster_extent_m / 2 of the cluster's seed, so no cluster is wider than this.
     double max_cluster_extent_m = 4.0;

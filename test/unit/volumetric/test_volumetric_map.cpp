@@ -46,6 +46,10 @@ v::VolumetricMap::Config smallConfig() {
   cfg.bbox.max_W = Eigen::Vector3d(4.0, 8.0, 4.0);
   cfg.pixel_stride = 1;
   cfg.max_range_m = 20.0;
+  // OctoMap's rules; the tests of the fill and the blocking switch them on.
+  cfg.free_fill_radius_deg = 0.0;
+  cfg.ray_block_probability = 0.0;
+  cfg.body_radius_m = 0.0;
   return cfg;
 }
 
@@ -494,6 +498,26 @@ TEST(VolumetricIntegration, RaysPassConfirmedVoxelsNearTheirEndAndUnconfirmedOne
   ASSERT_TRUE(copy.fromBinary(near.toBinary(), cfg.resolution_m));
   ASSERT_TRUE(copy.integrateDepth(planeDepth(kCam, T, 7.5), kCam, T, &st));
   EXPECT_GT(st.rays_blocked, 0u);
+}
+
+// A wrong depth next to the camera: the vehicle is there, so its body stays free.
+TEST(VolumetricIntegration, TheVehiclesBodyIsFreeWhateverTheDepthSays) {
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.1, 0.1, 2.1));
+  v::VolumetricMap::Config cfg = smallConfig();
+  const cv::Mat close(kCam.height(), kCam.width(), CV_32FC1, cv::Scalar(0.15));
+  v::VolumetricMap plain(cfg);
+  ASSERT_TRUE(plain.integrateDepth(close, kCam, T));
+  EXPECT_EQ(plain.state({0.1, 0.3, 2.1}), v::VoxelState::kOccupied);
+  cfg.body_radius_m = 0.3;
+  v::VolumetricMap body(cfg);
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(body.integrateDepth(close, kCam, T));
+  EXPECT_EQ(body.state({0.1, 0.1, 2.1}), v::VoxelState::kFree);
+  EXPECT_EQ(body.state({0.1, 0.3, 2.1}), v::VoxelState::kFree);
+  EXPECT_FALSE(body.isSphereInCollision({0.1, 0.1, 2.1}, 0.1, true));
+  cfg.body_radius_m = -0.1;
+  std::string why;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("body_radius_m"), std::string::npos) << why;
 }
 
 TEST(VolumetricIntegration, BadInputIsRejectedWithAReason) {
