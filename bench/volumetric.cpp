@@ -105,6 +105,10 @@ int main(int argc, char** argv) {
       cfg.resolution_m = value;
     } else if (a == "--max-range" && c::parseDouble(next(), &value)) {
       cfg.max_range_m = value;
+    } else if (a == "--fill-deg" && c::parseDouble(next(), &value)) {
+      cfg.free_fill_radius_deg = value;
+    } else if (a == "--block" && c::parseDouble(next(), &value)) {
+      cfg.ray_block_probability = value;
     } else if (a == "--image") {
       image_path = next();
     } else if (a == "--compare") {
@@ -112,7 +116,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: bench_volumetric [--frames N] [--stride S] [--resolution R] "
-                   "[--max-range M] [--compare] [--image PNG]\n");
+                   "[--max-range M] [--fill-deg D] [--block P] [--compare] [--image PNG]\n");
       return 2;
     }
   }
