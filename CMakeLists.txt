@@ -96,6 +96,7 @@ include(src/eval/module.cmake OPTIONAL)
 # library links only active_mvs_common.
 add_library(active_mvs_ros
   src/ros/conversions.cpp
+  src/ros/image_conversions.cpp
   src/ros/cloud_conversions.cpp
   src/ros/trajectory_conversions.cpp
   src/ros/pipeline_monitor.cpp
@@ -136,6 +137,7 @@ if(CATKIN_ENABLE_TESTING)
   # Every launch file parses and names existing packages and nodes.
   roslaunch_add_file_check(launch)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp
+                   test/unit/ros/test_image_conversions.cpp
                    test/unit/ros/test_cloud_conversions.cpp
                    test/unit/ros/test_trajectory_conversions.cpp)
   target_link_libraries(test_ros_conversions active_mvs_ros gtest_main gtest)

@@ -285,16 +285,10 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   last_yaw_rad_ = yawOfCamera(T_W_C);
   last_stamp_ = msg->header.stamp;
   if (mode_ == PlannerMode::kOurs) {
-    while (!pose_history_.empty() &&
-           (pose_history_.back().first > last_stamp_ ||
-            (last_stamp_ - pose_history_.front().first).toSec() > 60.0)) {
-      // A clock that went back (a restarted simulation) invalidates the history.
-      if (pose_history_.back().first > last_stamp_) {
-        pose_history_.clear();
-        break;
-      }
+    // A clock that went back (a restarted simulation) invalidates the history.
+    if (!pose_history_.empty() && pose_history_.back().first > last_stamp_) pose_history_.clear();
+    while (!pose_history_.empty() && (last_stamp_ - pose_history_.front().first).toSec() > 60.0)
       pose_history_.pop_front();
-    }
     pose_history_.emplace_back(last_stamp_, planning::ViewPose{p_W, last_yaw_rad_});
   }
   if (have_flown_p_ && state_ != PlannerState::kWaiting) flown_m_ += (p_W - flown_last_p_W_).norm();

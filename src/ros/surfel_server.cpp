@@ -4,56 +4,19 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
 
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/image_conversions.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/surfel/ply_io.h"
 
 namespace active_mvs {
 
-namespace {
-
 namespace enc = sensor_msgs::image_encodings;
-
-// The image as a cv::Mat of the given encoding, after checking what cv_bridge does not: the
-// declared encoding (one of `accepted`), the step and the data size. Empty Mat + reason on
-// failure.
-cv::Mat imageFrom(const sensor_msgs::Image& image, const char* name,
-                  std::initializer_list<std::string> accepted, const std::string& to,
-                  std::string* why) {
-  std::ostringstream err;
-  bool ok_enc = false;
-  for (const std::string& a : accepted) ok_enc |= image.encoding == a;
-  if (image.width == 0 || image.height == 0) {
-    err << name << " is empty";
-  } else if (!ok_enc) {
-    err << name << " has encoding '" << image.encoding << "'";
-  } else {
-    const int bpp = enc::bitDepth(image.encoding) / 8 * enc::numChannels(image.encoding);
-    if (image.step < image.width * static_cast<std::uint32_t>(bpp) ||
-        image.data.size() < static_cast<std::size_t>(image.step) * image.height) {
-      err << name << " has " << image.data.size() << " bytes for " << image.width << "x"
-          << image.height << " (step " << image.step << ")";
-    } else {
-      try {
-        // cv_bridge refuses 8UC1 -> mono8 ("not a color format"): keep 8UC1 as it is.
-        return cv_bridge::toCvCopy(image, image.encoding == enc::TYPE_8UC1 ? std::string() : to)
-            ->image;
-      } catch (const std::exception& e) {
-        err << name << " conversion failed: " << e.what();
-      }
-    }
-  }
-  *why = err.str();
-  return cv::Mat();
-}
-
-}  // namespace
 
 bool SurfelServer::Config::isValid(std::string* why) const {
   if (!map.isValid(why)) return false;
@@ -135,22 +98,22 @@ void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
   bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &f.camera, &why) &&
             ros_conv::transformFromPose(msg->pose, &f.T_W_C, &why);
   if (ok) {
-    f.depth_m = imageFrom(msg->depth, "depth", {enc::TYPE_32FC1}, enc::TYPE_32FC1, &why);
-    ok = !f.depth_m.empty();
+    ok = ros_conv::imageFromMsg(msg->depth, "depth", {enc::TYPE_32FC1}, enc::TYPE_32FC1,
+                                &f.depth_m, &why);
   }
   if (ok) {
-    f.variance_m2 = imageFrom(msg->variance, "variance", {enc::TYPE_32FC1}, enc::TYPE_32FC1, &why);
-    ok = !f.variance_m2.empty();
+    ok = ros_conv::imageFromMsg(msg->variance, "variance", {enc::TYPE_32FC1}, enc::TYPE_32FC1,
+                                &f.variance_m2, &why);
   }
   if (ok) {
-    f.flags = imageFrom(msg->flags, "flags", {enc::MONO8, enc::TYPE_8UC1}, enc::MONO8, &why);
-    ok = !f.flags.empty();
+    ok = ros_conv::imageFromMsg(msg->flags, "flags", {enc::MONO8, enc::TYPE_8UC1}, enc::MONO8,
+                                &f.flags, &why);
   }
   if (ok && !msg->image.data.empty()) {
     const bool colour = msg->image.encoding == enc::RGB8 || msg->image.encoding == enc::BGR8;
-    f.image = imageFrom(msg->image, "image", {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8},
-                        colour ? enc::RGB8 : enc::MONO8, &why);
-    ok = !f.image.empty();
+    ok = ros_conv::imageFromMsg(msg->image, "image",
+                                {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8},
+                                colour ? enc::RGB8 : enc::MONO8, &f.image, &why);
   }
   surfel::FuseStats st;
   if (ok) {

@@ -6,7 +6,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
 #include <std_msgs/UInt32.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -14,6 +13,7 @@
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/image_conversions.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
@@ -212,27 +212,8 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
   bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &camera, &why) &&
             ros_conv::transformFromPose(msg->pose, &T_W_C, &why);
   cv::Mat depth;
-  if (ok) {
-    const sensor_msgs::Image& img = msg->depth;
-    if (img.encoding != sensor_msgs::image_encodings::TYPE_32FC1) {
-      why = "depth encoding is '" + img.encoding + "', not 32FC1";
-      ok = false;
-    } else if (img.width == 0 || img.height == 0) {
-      why = "empty depth image";
-      ok = false;
-    } else if (img.step < img.width * 4u ||
-               img.data.size() < static_cast<std::size_t>(img.step) * img.height) {
-      why = "depth image data shorter than its size";
-      ok = false;
-    } else {
-      try {
-        depth = cv_bridge::toCvCopy(img)->image;
-      } catch (const std::exception& e) {
-        why = std::string("depth conversion failed: ") + e.what();
-        ok = false;
-      }
-    }
-  }
+  ok = ok && ros_conv::imageFromMsg(msg->depth, "depth", {sensor_msgs::image_encodings::TYPE_32FC1},
+                                    sensor_msgs::image_encodings::TYPE_32FC1, &depth, &why);
   volumetric::IntegrationStats st;
   if (ok) {
     try {

@@ -215,7 +215,8 @@ bool VolumetricMap::Config::isValid(std::string* why) const {
   }
   if (!(ray_block_probability == 0.0 ||
         (ray_block_probability > occupancy_threshold && ray_block_probability < 1.0))) {
-    return common::invalid(why, "ray_block_probability must be 0 (off) or in (occupancy_threshold, 1)");
+    return common::invalid(why,
+                           "ray_block_probability must be 0 (off) or in (occupancy_threshold, 1)");
   }
   if (!(ray_block_margin_m >= 0.0) || !std::isfinite(ray_block_margin_m)) {
     return common::invalid(why, "ray_block_margin_m must be >= 0");
@@ -471,8 +472,9 @@ struct VolumetricMap::Impl {
                        const common::Transform& T_W_C, std::string* why) const;
 
   // The free-fill depth of integrateDepth (empty when config.free_fill_radius_deg gives no
-  // whole pixel, or free_no_depth_range_m is set): per pixel the nearest finite positive depth within the (2 r + 1)^2 window
-  // (r: the angle in pixels), +inf where the window holds none (a separable min filter).
+  // whole pixel, or free_no_depth_range_m is set): per pixel the nearest finite positive
+  // depth within the (2 r + 1)^2 window (r: the angle in pixels), +inf where the window
+  // holds none (a separable min filter).
   cv::Mat fillDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera) const {
     // With free_no_depth_range_m every NaN pixel frees its ray that far already.
     if (config.free_no_depth_range_m > 0.0) return cv::Mat();
@@ -485,7 +487,8 @@ struct VolumetricMap::Impl {
       if (!(std::isfinite(d) && d > 0.f)) d = inf;
     });
     cv::Mat fill;
-    cv::erode(valid, fill, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)),
+    cv::erode(valid, fill,
+              cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)),
               cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
     return fill;
   }
@@ -551,9 +554,8 @@ class VolumetricMap::Impl::RayScan {
   // fill_m (Impl::fillDepth, empty when off): per pixel the nearest depth within the
   // fill window, +inf where there is none; a NaN pixel frees its ray up to that depth less
   // free_fill_margin_m.
-  void unproject(const cv::Mat& depth_m, const cv::Mat& fill_m,
-                 const common::PinholeCamera& camera, const common::Transform& T_W_C,
-                 IntegrationStats* stats) {
+  void unproject(const cv::Mat& depth_m, const cv::Mat& fill_m, const common::PinholeCamera& camera,
+                 const common::Transform& T_W_C, IntegrationStats* stats) {
     const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
     const Eigen::Vector3f t = o_W_.cast<float>();
     const float fx_inv = static_cast<float>(1.0 / camera.fx());
@@ -576,8 +578,8 @@ class VolumetricMap::Impl::RayScan {
           const float z_fill = fill_row ? fill_row[x] - fill_margin : 0.f;
           if (std::isfinite(z_fill) && z_fill > min_fill) {
             ++stats->pixels_filled;
-            const Eigen::Vector3d ray = (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>() *
-                                        static_cast<double>(z_fill);
+            const Eigen::Vector3d ray =
+                (R * Eigen::Vector3f(bx, by, 1.f)).cast<double>() * static_cast<double>(z_fill);
             const double r = ray.norm();
             addFreeEnd(o_W_ + (r > max_range ? ray * (max_range / r) : ray));
           } else if (no_depth_range > 0.0) {

@@ -173,8 +173,8 @@ class ExplorationPlanner {
  private:
   bool givenUp(const Eigen::Vector3d& centroid_W) const;
   /// Config::surface_distance_m's test.
-  bool nearSurface(const volumetric::VolumetricMap& map,
-                   const volumetric::FrontierCluster& cluster, double min_z_W) const;
+  bool nearSurface(const volumetric::VolumetricMap& map, const volumetric::FrontierCluster& cluster,
+                   double min_z_W) const;
   /// The lowest height a surface voxel may have for nearSurface: above the ground band
   /// once structure_seen_ (which it updates), else the floor.
   double surfaceMinZ(const volumetric::VolumetricMap& map);

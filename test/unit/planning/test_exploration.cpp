@@ -255,10 +255,10 @@ TEST_F(BlockFixture, SharedViewsJoinTheSetsOfTheClustersTheySee) {
     for (const ClusterView& v : plan.views[j]) {
       EXPECT_TRUE(v.shared || !shared_seen) << "an own view after a shared one, cluster " << j;
       shared_seen = shared_seen || v.shared;
-      const auto checked = subsample(
-          plan.clusters[j].voxels_W,
-          static_cast<std::size_t>(v.shared ? config.shared_checked_voxels
-                                            : config.sampling.max_checked_voxels));
+      const auto checked =
+          subsample(plan.clusters[j].voxels_W,
+                    static_cast<std::size_t>(v.shared ? config.shared_checked_voxels
+                                                      : config.sampling.max_checked_voxels));
       const double seen = static_cast<double>(countSeen(map, config.sampling.camera, v.q, checked)) /
                           static_cast<double>(checked.size());
       EXPECT_GT(seen, config.sampling.min_seen_fraction) << "cluster " << j;
