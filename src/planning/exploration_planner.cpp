@@ -188,9 +188,9 @@ std::size_t ExplorationPlanner::regionsGivenUp() const {
 }
 
 double ExplorationPlanner::surfaceMinZ(const volumetric::VolumetricMap& map) {
+  if (config_.ground_band_m <= 0.0) return -std::numeric_limits<double>::infinity();
   const volumetric::BoundingBox& box = map.config().bbox;
   const double top_of_band = box.min_W.z() + config_.ground_band_m;
-  if (config_.ground_band_m <= 0.0) return -std::numeric_limits<double>::infinity();
   if (!structure_seen_) {
     volumetric::BoundingBox above = box;
     above.min_W.z() = std::min(top_of_band, box.max_W.z() - map.config().resolution_m);

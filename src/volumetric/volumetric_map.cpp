@@ -354,8 +354,12 @@ struct VolumetricMap::Impl {
 
   void updateVoxel(const Key& k, bool hit, std::vector<std::size_t>* changed) {
     const octomap::OcTreeNode* n = tree->updateNode(octKey(k), hit, false);
-    if (!inGrid(k)) return;
-    const std::size_t idx = gridIndex(k);
+    if (inGrid(k)) mirrorNode(gridIndex(k), n, changed);
+  }
+
+  // Writes box voxel idx's state and confirmed bit from its octree node n.
+  void mirrorNode(std::size_t idx, const octomap::OcTreeNode* n,
+                  std::vector<std::size_t>* changed) {
     setGridState(idx, nodeState(n), changed);
     setConfirmed(idx, n);
   }
@@ -374,10 +378,7 @@ struct VolumetricMap::Impl {
           const Key k = c + Key(dx, dy, dz);
           if (!keyInTree(k) || (centre(k) - o_W).norm() > radius) continue;
           const octomap::OcTreeNode* n = tree->setNodeValue(octKey(k), free_logodds, false);
-          if (!inGrid(k)) continue;
-          const std::size_t idx = gridIndex(k);
-          setGridState(idx, nodeState(n), changed);
-          setConfirmed(idx, n);
+          if (inGrid(k)) mirrorNode(gridIndex(k), n, changed);
         }
       }
     }
@@ -503,7 +504,6 @@ struct VolumetricMap::Impl {
     }
     for (auto it = tree->begin_leafs_bbx(octKey(kmin), octKey(kmax)), end = tree->end_leafs_bbx();
          it != end; ++it) {
-      const VoxelState s = tree->isNodeOccupied(*it) ? VoxelState::kOccupied : VoxelState::kFree;
       const double half = 0.5 * it.getSize();
       const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
       const Key lo =
@@ -512,11 +512,7 @@ struct VolumetricMap::Impl {
           keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(kmax);
       for (int z = lo.z(); z <= hi.z(); ++z) {
         for (int y = lo.y(); y <= hi.y(); ++y) {
-          for (int x = lo.x(); x <= hi.x(); ++x) {
-            const std::size_t idx = gridIndex(Key(x, y, z));
-            setGridState(idx, s, nullptr);
-            setConfirmed(idx, &*it);
-          }
+          for (int x = lo.x(); x <= hi.x(); ++x) mirrorNode(gridIndex(Key(x, y, z)), &*it, nullptr);
         }
       }
     }
@@ -617,24 +613,16 @@ class VolumetricMap::Impl::RayScan {
   // (a miss on the blocking voxel would let a wall decay under its own outliers: replayed on
   // the church, 10.7 k free voxels inside it instead of 2.3 k). Returns the blocked rays.
   std::size_t castRays() {
-    const bool blocking = m_.block_logodds > 0.f;
     std::size_t blocked = 0;
     hit_blocked_.assign(hits_.size(), 0);
     for (std::size_t i = 0; i < hits_.size(); ++i) {
-      const Eigen::Vector3d end = m_.centre(hits_[i]);
-      const bool through = traverse(o_W_, end, m_.res, kKeyBase, [&](const Key& k) {
-        return !(blocking && m_.blocksRay(k, end)) && markFree(k);
-      });
-      if (!through) {
+      if (!castTo(m_.centre(hits_[i]))) {
         hit_blocked_[i] = 1;
         ++blocked;
       }
     }
     for (const Eigen::Vector3d& p : free_end_points_) {
-      const bool through = traverse(o_W_, p, m_.res, kKeyBase, [&](const Key& k) {
-        return !(blocking && m_.blocksRay(k, p)) && markFree(k);
-      });
-      if (through) {
+      if (castTo(p)) {
         markFree(keyOf(p, m_.inv_res, kKeyBase));
       } else {
         ++blocked;
@@ -691,6 +679,14 @@ class VolumetricMap::Impl::RayScan {
   }
   void addFreeEnd(const Eigen::Vector3d& p_W) {
     if (mark(keyOf(p_W, m_.inv_res, kKeyBase), kRayEnd)) free_end_points_.push_back(p_W);
+  }
+  // Marks the voxels from the camera to end_W (end's excluded) free; false if a confirmed
+  // surface stopped the ray first (castRays).
+  bool castTo(const Eigen::Vector3d& end_W) {
+    const bool blocking = m_.block_logodds > 0.f;
+    return traverse(o_W_, end_W, m_.res, kKeyBase, [&](const Key& k) {
+      return !(blocking && m_.blocksRay(k, end_W)) && markFree(k);
+    });
   }
   bool markFree(const Key& k) {
     if (mark(k, kRayFree)) free_cells_.push_back(k);
