@@ -120,10 +120,19 @@ int main(int argc, char** argv) {
       setup.planner.surface_distance_m = value;
     } else if (name == "gtsp_time_s" && std::isfinite(value)) {
       setup.planner.gtsp_time_s = value;
+    } else if (name == "min_distance_m" && std::isfinite(value)) {
+      setup.planner.sampling.min_distance_m = value;
+    } else if (name == "max_distance_m" && std::isfinite(value)) {
+      setup.planner.sampling.max_distance_m = value;
+    } else if (name == "height_spread_m" && std::isfinite(value)) {
+      setup.planner.sampling.height_spread_m = value;
+    } else if (name == "gain_points" && std::isfinite(value)) {
+      setup.planner.gain_points = static_cast<int>(value);
     } else {
       std::fprintf(stderr,
                    "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
-                   "ground_band_m=, surface_distance_m=, gtsp_time_s=)\n",
+                   "ground_band_m=, surface_distance_m=, gtsp_time_s=, min_distance_m=, "
+                   "max_distance_m=, height_spread_m=, gain_points=)\n",
                    arg.c_str());
       return 2;
     }

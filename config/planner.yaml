@@ -61,6 +61,9 @@ ours:
   max_shared_views: 4      # a view also joins (at most this many) sets of other clusters it sees
                            # (> min_seen_fraction): one stop can cover neighbouring clusters
   shared_checked_voxels: 12  # frontier voxels ray cast per (view, other cluster) pair
+  gain_points: 400         # views ranked by how many of this sample of the whole frontier they
+                           # see (then by their own cluster's share): of the views covering a
+                           # cluster, those that resolve the most besides (0: own share only)
   visit_radius_m: 2.0      # a region reached max_visits times and still frontier is given up
   max_visits: 2
   max_observations: 3      # a frontier voxel in view from 3 distinct configurations and still
@@ -72,7 +75,7 @@ ours:
   reach_tolerance_yaw_deg: 20.0
   seen_share: 0.3          # the target cluster counts as seen below this share still frontier
   seed: 1
-  num_threads: 2           # view sampling (the views do not depend on it)
+  num_threads: 2           # cluster tests and view sampling (the plan does not depend on it)
   loop_period_s: 0.5       # sim s between checks of the loop
   map_period_s: 1.0        # decode octomap/binary at most this often (sim s)
   max_map_wait_s: 15.0     # at a reached view, wait up to this for the map to hold a depth map taken

@@ -75,6 +75,8 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
     err << "max_shared_views must be in [0, 64]";
   else if (shared_checked_voxels < 1)
     err << "shared_checked_voxels must be >= 1";
+  else if (gain_points < 0 || gain_points > 100000)
+    err << "gain_points must be in [0, 100000]";
   else if (!(surface_distance_m >= 0.0 && surface_distance_m <= 10.0))
     err << "surface_distance_m must be in [0, 10]";
   else if (min_surface_voxels < 1)
@@ -273,7 +275,12 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   std::vector<volumetric::FrontierCluster> all = map.frontierClusters();
   plan.clusters_total = all.size();
   const double surface_min_z = surfaceMinZ(map);
-  for (auto& c : all) {
+  // Per cluster (independent, in parallel): exhausted voxels dropped, then the tests.
+  enum class Verdict : std::uint8_t { kKept, kSmall, kGivenUp, kOffSurface };
+  std::vector<Verdict> verdict(all.size(), Verdict::kKept);
+  std::vector<std::size_t> exhausted_count(all.size(), 0);
+  common::parallelFor(all.size(), config_.num_threads, [&](std::size_t i, int) {
+    volumetric::FrontierCluster& c = all[i];
     if (config_.max_observations > 0) {
       // Exhausted voxels no longer count; the cluster keeps the rest.
       std::vector<Eigen::Vector3d> kept;
@@ -281,7 +288,7 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
       for (const Eigen::Vector3d& v : c.voxels_W)
         if (!exhausted(map, v)) kept.push_back(v);
       if (kept.size() != c.voxels_W.size()) {
-        plan.voxels_exhausted += c.voxels_W.size() - kept.size();
+        exhausted_count[i] = c.voxels_W.size() - kept.size();
         c.voxels_W = std::move(kept);
         if (!c.voxels_W.empty()) {
           Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -290,16 +297,18 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
         }
       }
     }
-    if (c.voxels_W.size() < config_.min_cluster_voxels) continue;
-    if (givenUp(c.centroid_W)) {
-      ++plan.clusters_given_up;
-      continue;
-    }
-    if (!nearSurface(map, c, surface_min_z)) {
-      ++plan.clusters_off_surface;
-      continue;
-    }
-    plan.clusters.push_back(std::move(c));
+    if (c.voxels_W.size() < config_.min_cluster_voxels)
+      verdict[i] = Verdict::kSmall;
+    else if (givenUp(c.centroid_W))
+      verdict[i] = Verdict::kGivenUp;
+    else if (!nearSurface(map, c, surface_min_z))
+      verdict[i] = Verdict::kOffSurface;
+  });
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    plan.voxels_exhausted += exhausted_count[i];
+    if (verdict[i] == Verdict::kGivenUp) ++plan.clusters_given_up;
+    if (verdict[i] == Verdict::kOffSurface) ++plan.clusters_off_surface;
+    if (verdict[i] == Verdict::kKept) plan.clusters.push_back(std::move(all[i]));
   }
   plan.timing.clusters_s = secondsSince(t);
   auto finish = [&](GlobalPlanStatus status, const std::string& message) {
@@ -320,9 +329,17 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
   plan.views.resize(plan.clusters.size());
   // Each cluster with its own seed: the same views for any thread count.
   std::vector<SamplingStats> stats(plan.clusters.size());
+  std::vector<Eigen::Vector3d> gain_points;
+  if (config_.gain_points > 0) {
+    std::vector<Eigen::Vector3d> all_voxels;
+    for (const volumetric::FrontierCluster& c : plan.clusters)
+      all_voxels.insert(all_voxels.end(), c.voxels_W.begin(), c.voxels_W.end());
+    gain_points = subsample(all_voxels, static_cast<std::size_t>(config_.gain_points));
+  }
+  const std::vector<Eigen::Vector3d>* gain = gain_points.empty() ? nullptr : &gain_points;
   common::parallelFor(plan.clusters.size(), config_.num_threads, [&](std::size_t i, int) {
-    plan.views[i] = sampler_.sample(map, plan.clusters[i],
-                                    config_.seed * 1000003ULL + step * 7919ULL + i, &stats[i]);
+    plan.views[i] = sampler_.sample(
+        map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i, &stats[i], gain);
   });
   for (const SamplingStats& s : stats) plan.sampling += s;
   plan.timing.sampling_s = secondsSince(t);

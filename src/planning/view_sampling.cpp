@@ -116,7 +116,8 @@ bool ViewSampler::Config::isValid(std::string* why) const {
 
 std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& map,
                                              const volumetric::FrontierCluster& cluster,
-                                             std::uint64_t seed, SamplingStats* stats) const {
+                                             std::uint64_t seed, SamplingStats* stats,
+                                             const std::vector<Eigen::Vector3d>* gain_points_W) const {
   std::vector<ClusterView> views;
   SamplingStats local;
   if (cluster.voxels_W.empty() || !cluster.centroid_W.allFinite()) return views;
@@ -154,9 +155,11 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
       ++local.too_little_seen;
       continue;
     }
+    if (gain_points_W != nullptr) v.gain = countSeen(map, config_.camera, v.q, *gain_points_W);
     views.push_back(v);
   }
   std::stable_sort(views.begin(), views.end(), [](const ClusterView& a, const ClusterView& b) {
+    if (a.gain != b.gain) return a.gain > b.gain;
     return a.seen_fraction > b.seen_fraction;
   });
   if (views.size() > static_cast<std::size_t>(config_.max_views_per_cluster))

@@ -184,6 +184,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/gtsp_time_s", &e.gtsp_time_s);
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
     ros_params::read(p, "ours/max_shared_views", &e.max_shared_views);
+    ros_params::read(p, "ours/gain_points", &e.gain_points);
     ros_params::read(p, "ours/surface_distance_m", &e.surface_distance_m);
     ros_params::read(p, "ours/ground_band_m", &e.ground_band_m);
     ros_params::read(p, "ours/shared_checked_voxels", &e.shared_checked_voxels);

@@ -102,6 +102,11 @@ class ExplorationPlanner {
     /// off. shared_checked_voxels: frontier voxels ray cast per (view, cluster) pair.
     int max_shared_views = 4;
     int shared_checked_voxels = 12;
+    /// Views ranked by gain (ViewSampler::sample): a sample of gain_points frontier voxels,
+    /// evenly spread over all clusters that count, is ray cast from every feasible view; the
+    /// views a cluster's set keeps are those that see the most of it. 0: ranked by the
+    /// share of their own cluster seen only.
+    int gain_points = 400;
     /// A region is given up on after max_visits arrivals at views of clusters whose
     /// centroids lie within visit_radius_m of each other while it stayed frontier
     /// (a frontier that the sensor cannot clear: sky seen by MVS, a gap under an eave).
@@ -124,8 +129,8 @@ class ExplorationPlanner {
     double reach_tolerance_yaw_rad = 0.35;
     double seen_share = 0.3;
     std::uint64_t seed = 1;
-    /// Threads for the view sampling (clusters are independent; the result does not
-    /// depend on the count).
+    /// Threads for the cluster tests and the view sampling (clusters are independent; the
+    /// result does not depend on the count).
     int num_threads = 2;
     bool isValid(std::string* why) const;
   };

@@ -60,6 +60,9 @@ struct ClusterView {
   /// A view sampled for another cluster that also sees this one (ExplorationPlanner's
   /// shared views, checked on Config::shared_checked_voxels voxels); false: sampled for it.
   bool shared = false;
+  /// Of the frontier sample passed to ViewSampler::sample (gain_points_W), the points seen
+  /// from q: how much of the whole frontier the view would resolve (0 without a sample).
+  std::size_t gain = 0;
 };
 
 /// Why candidates of view sampling were dropped (summed over clusters in a global step).
@@ -93,7 +96,7 @@ class ViewSampler {
     int candidates_per_cluster = 30;
     /// A view is kept if it sees more than this share of the cluster (PAPER.md V.A).
     double min_seen_fraction = 0.3;
-    int max_views_per_cluster = 4;  ///< the best ones, by seen share
+    int max_views_per_cluster = 4;  ///< the best ones, by gain, then by seen share
     int max_checked_voxels = 24;    ///< frontier voxels ray cast per candidate
     bool isValid(std::string* why) const;
   };
@@ -102,10 +105,14 @@ class ViewSampler {
   const Config& config() const { return config_; }
 
   /// Views of `cluster` (best first), at most max_views_per_cluster; empty if none is
-  /// feasible. Deterministic for a seed.
+  /// feasible. Deterministic for a seed. With gain_points_W (a sample of the whole frontier
+  /// that counts), the feasible views are ranked by how many of those points they see
+  /// (ClusterView::gain), then by the share of their own cluster seen: of the views that
+  /// cover the cluster, the ones that resolve the most of the rest of the frontier too.
   std::vector<ClusterView> sample(const volumetric::VolumetricMap& map,
                                   const volumetric::FrontierCluster& cluster, std::uint64_t seed,
-                                  SamplingStats* stats = nullptr) const;
+                                  SamplingStats* stats = nullptr,
+                                  const std::vector<Eigen::Vector3d>* gain_points_W = nullptr) const;
 
  private:
   Config config_;

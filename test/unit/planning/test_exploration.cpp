@@ -1,6 +1,7 @@
 // Unit tests of the exploring half of the paper's planner on synthetic box worlds: view
 // sampling, the GTSP tour, collision-free paths and the online loop.
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -90,6 +91,41 @@ TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
     for (std::size_t k = 0; k < views.size(); ++k) EXPECT_EQ(again[k].q.p_W, views[k].q.p_W);
   }
   EXPECT_GT(views_total, 0u);
+}
+
+TEST_F(BlockFixture, ViewsAreRankedByWhatTheySeeOfTheWholeFrontier) {
+  const auto clusters = map.frontierClusters();
+  ASSERT_GE(clusters.size(), 2u);
+  // The gain sample: every frontier voxel of the map.
+  std::vector<Eigen::Vector3d> frontier;
+  for (const auto& c : clusters) frontier.insert(frontier.end(), c.voxels_W.begin(), c.voxels_W.end());
+  ViewSampler::Config all_config = config.sampling;
+  all_config.max_views_per_cluster = 1000;  // every feasible view
+  ViewSampler all(all_config), kept(config.sampling);
+  int ranked_clusters = 0;
+  for (std::size_t i = 0; i < clusters.size(); ++i) {
+    const auto every = all.sample(map, clusters[i], 5 + i, nullptr, &frontier);
+    const auto best = kept.sample(map, clusters[i], 5 + i, nullptr, &frontier);
+    ASSERT_EQ(best.size(), std::min<std::size_t>(every.size(), config.sampling.max_views_per_cluster));
+    if (every.size() <= best.size()) continue;
+    ++ranked_clusters;
+    // The gain is the count of the sample seen, and the kept views are the best by it.
+    std::size_t worst_kept = std::numeric_limits<std::size_t>::max();
+    for (const ClusterView& v : best) {
+      EXPECT_EQ(v.gain, countSeen(map, config.sampling.camera, v.q, frontier));
+      worst_kept = std::min(worst_kept, v.gain);
+    }
+    for (std::size_t k = best.size(); k < every.size(); ++k) EXPECT_LE(every[k].gain, worst_kept);
+    for (std::size_t k = 1; k < best.size(); ++k) EXPECT_GE(best[k - 1].gain, best[k].gain);
+    // Without the sample: no gain, ranked by the own cluster's share.
+    const auto plain = kept.sample(map, clusters[i], 5 + i);
+    for (std::size_t k = 0; k < plain.size(); ++k) {
+      EXPECT_EQ(plain[k].gain, 0u);
+      if (k > 0) EXPECT_GE(plain[k - 1].seen_fraction, plain[k].seen_fraction);
+    }
+    EXPECT_GE(best.front().gain, countSeen(map, config.sampling.camera, plain.front().q, frontier));
+  }
+  EXPECT_GT(ranked_clusters, 0);
 }
 
 TEST_F(BlockFixture, ViewsOfAClusterBehindAWallAreRejected) {
