@@ -5,6 +5,8 @@ export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
 SCENE ?= church
 PLANNER ?= circular
 DEPTH ?= remode
+# RECORD=1: flight.bag in the results directory (scripts/mission --record)
+RECORD ?= 0
 
 .PHONY: all deps build test lint bench run clean format format-check
 
@@ -26,7 +28,10 @@ bench: build
 	@scripts/bench all
 
 run: deps
-	@scripts/run_mission --scene $(SCENE) --planner $(PLANNER) --depth $(DEPTH)
+	@case "$(RECORD)" in 0|1|true|false|yes|no|"") ;; \
+	  *) echo "make run: RECORD must be 1 (record flight.bag) or 0, got '$(RECORD)'" >&2; exit 2 ;; esac
+	@scripts/run_mission --scene $(SCENE) --planner $(PLANNER) --depth $(DEPTH) \
+	  $(if $(filter 1 true yes,$(RECORD)),--record)
 
 format:
 	@git ls-files '*.h' '*.cpp' | xargs clang-format -i

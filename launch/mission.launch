@@ -4,7 +4,8 @@
        planner_node and the pipeline monitor. scripts/mission runs it, saves and evaluates
        the model and writes results/:
          roslaunch active_mvs mission.launch scene:=church planner:=circular
-       headless:=false adds rviz. -->
+       headless:=false adds rviz; record:=true bag:=/abs/flight.bag records the flight (rosbag,
+       lz4) for replaying the reconstruction without simulator and planner. -->
   <arg name="scene" default="church"/>
   <arg name="scene_file" default="$(find active_mvs)/scenes/$(arg scene).yaml"/>
   <arg name="planner" default="circular"/>
@@ -21,6 +22,9 @@
        where depth_node's would (planning measured apart from MVS errors). -->
   <arg name="depth" default="remode"/>
   <arg name="seed" default="1"/>
+  <arg name="record" default="false"/>
+  <!-- Default: flight.bag where roslaunch was started (a relative path would be in ROS_HOME). -->
+  <arg name="bag" default="$(optenv PWD .)/flight.bag"/>
 
   <include file="$(find active_mvs)/launch/simulator.launch">
     <arg name="scene_file" value="$(arg scene_file)"/>
@@ -71,6 +75,18 @@
   <node pkg="active_mvs" type="pipeline_monitor_node" name="pipeline_monitor" output="screen">
     <rosparam command="load" file="$(find active_mvs)/config/pipeline_monitor.yaml"/>
   </node>
+  <!-- What replays the reconstruction: the keyframes (left image, camera info, pose), every
+       pose and keyframe pose update of slam_node, the stereo camera info, the ground truth
+       (odometry, tf), the planner's commands, view targets and statuses, the simulator's and
+       the monitor's statuses. Not the stereo images (tens of MB per minute more; a replay
+       of slam_node would need them), nor the depth maps and models the replay recomputes.
+       SIGINT (roslaunch's shutdown) closes the bag; killed, it leaves flight.bag.active. -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="flight_recorder" output="log"
+        args="--lz4 --output-name=$(arg bag)
+              slam/keyframe slam/keyframe_poses slam/pose
+              stereo/left/camera_info stereo/right/camera_info
+              ground_truth/odometry /tf /tf_static
+              command/trajectory planner/view_targets planner/status sim/status monitor/status"/>
   <node unless="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find active_mvs)/rviz/active_mvs.rviz"/>
 </launch>

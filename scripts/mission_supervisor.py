@@ -8,9 +8,15 @@ meshes it, evaluates it and writes the results directory:
   model_surfels.ply     the surfel model (surfel/save_model)
   model_mesh.ply        its screened Poisson mesh (poisson_mesh)
   octomap.bt            the volumetric map (octomap/save: octomap's .bt format, for octovis)
-  trajectory.png        the flown path over the exploration box, top view and side view
+  trajectory.csv        the flown path: sim time (s from the first pose) and x y z (m, world)
+  trajectory.png        the flown path over the exploration box and the target's footprint,
+                        top view and side view, coloured by flight time (matplotlib)
+  flight.bag            with --record: what replays the reconstruction (rosbag, lz4)
   model_view.png        the surfels from above the south-east corner (grey = their colour)
   roslaunch.log         everything the nodes printed
+
+--scene takes a name under scenes/ (church, capitol, small) or the path of a scene YAML
+anywhere (PATH.yaml; its results are named after the file's stem).
 
 main() is a short driver of one function per step; only those that talk to ROS import rospy
 and the messages, so that test/unit/test_mission_supervisor.py tests the rest without ROS.
@@ -43,13 +49,75 @@ def free_port():
     return port
 
 
-def read_bbox(scene_file):
-    """The bounding_box of a scene YAML (min and max lists)."""
+SCENE_SUFFIXES = (".yaml", ".yml")
+
+
+def is_scene_path(scene):
+    """Whether --scene names a file (it has a directory part or a .yaml / .yml suffix) rather
+    than a scene under scenes/."""
+    return os.sep in scene or scene.endswith(SCENE_SUFFIXES)
+
+
+def scene_name(scene):
+    """The name results are filed under: the scene itself, or a scene file's stem."""
+    if not is_scene_path(scene):
+        return scene
+    return os.path.splitext(os.path.basename(scene))[0]
+
+
+def check_scene_file(path):
+    """None if path is a readable YAML file holding a mapping (what the simulator's loader
+    reads), else what is wrong with it. The loader itself checks the fields (scene_info)."""
     import yaml
-    with open(scene_file) as f:
-        scene = yaml.safe_load(f)
-    box = scene["bounding_box"]
-    return [float(v) for v in box["min"]], [float(v) for v in box["max"]]
+    if not os.path.exists(path):
+        return "no scene file %s" % path
+    if not os.path.isfile(path):
+        return "scene %s is not a file" % path
+    try:
+        with open(path) as f:
+            scene = yaml.safe_load(f)
+    except OSError as e:
+        return "cannot read scene file %s: %s" % (path, e.strerror or e)
+    except yaml.YAMLError as e:
+        return "scene file %s is not valid YAML: %s" % (path, " ".join(str(e).split()))
+    if not isinstance(scene, dict):
+        return ("scene file %s does not hold a scene: a YAML mapping (bounding_box, start_pose, "
+                "meshes, ...) was expected, it holds %s" % (
+                    path, "nothing" if scene is None else "a " + type(scene).__name__))
+    return None
+
+
+def parse_scene_info(text):
+    """The boxes of `scene_tool info` (its lines `bounding_box min [x y z] max [x y z]`, the
+    same for target_box, `start [x y z]`): {"bounding_box": (min, max), "target_box": (min,
+    max), "start": [x, y, z]} in metres, world frame. Raises ValueError if a box is missing."""
+    import re
+    number = r"[-+0-9.eE]+"
+    triple = r"\[(%s) (%s) (%s)\]" % (number, number, number)
+    info = {}
+    for line in text.splitlines():
+        m = re.match(r"^(bounding_box|target_box)\s+min %s max %s\s*$" % (triple, triple), line)
+        if m:
+            v = [float(g) for g in m.groups()[1:]]
+            info[m.group(1)] = (v[:3], v[3:])
+        m = re.match(r"^start\s+%s\s*$" % triple, line)
+        if m:
+            info["start"] = [float(g) for g in m.groups()]
+    missing = [k for k in ("bounding_box", "target_box") if k not in info]
+    if missing:
+        raise ValueError("scene_tool info printed no %s line" % " and no ".join(missing))
+    return info
+
+
+def scene_info(scene_file, bin_dir):
+    """Loads the scene with the simulator's own loader (`scene_tool info`): its boxes (see
+    parse_scene_info), or raises ValueError with the loader's message (the file and the field)."""
+    r = subprocess.run([os.path.join(bin_dir, "scene_tool"), "info", scene_file],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        why = (r.stderr.strip() or r.stdout.strip() or "exit status %d" % r.returncode)
+        raise ValueError(why.replace("scene_tool: ", "", 1))
+    return parse_scene_info(r.stdout)
 
 
 def node_cpu_seconds(launch_pid):
@@ -75,47 +143,163 @@ def node_cpu_seconds(launch_pid):
     return out
 
 
-def plot_trajectory(path_xyz, bbox, png):
-    """Top (x-y) and side (x-z) views of the flown path inside the exploration box."""
-    import cv2
+# trajectory.png: its size in pixels (width, height) and the flight time (s) from which the
+# colour bar counts minutes instead of seconds.
+TRAJECTORY_PLOT_PX = (1400, 620)
+MINUTES_FROM_S = 120.0
+
+
+def write_trajectory_csv(path, csv_file):
+    """trajectory.csv: one row per recorded pose, t_s (sim seconds from the first) and
+    x_m y_m z_m (world frame)."""
+    t0 = path[0][0] if path else 0.0
+    with open(csv_file, "w") as f:
+        f.write("t_s,x_m,y_m,z_m\n")
+        for t, x, y, z in path:
+            f.write("%.3f,%.3f,%.3f,%.3f\n" % (t - t0, x, y, z))
+
+
+def target_triangles(gt_dir):
+    """The target's triangles (M x 3 x 3, world frame, m) from the exported ground truth
+    (gt_dir/target_mesh.ply), or None if there is none."""
+    mesh = os.path.join(gt_dir, "target_mesh.ply")
+    if not os.path.isfile(mesh):
+        return None
     import numpy as np
-    lo, hi = bbox
-    scale = 12.0  # px per m
-    margin = 30
-    w = int((hi[0] - lo[0]) * scale) + 2 * margin
-    h_top = int((hi[1] - lo[1]) * scale) + 2 * margin
-    h_side = int((hi[2] - lo[2]) * scale) + 2 * margin
-    img = np.full((h_top + h_side, w, 3), 255, np.uint8)
-
-    def top(p):
-        return (int(margin + (p[0] - lo[0]) * scale), int(margin + (hi[1] - p[1]) * scale))
-
-    def side(p):
-        return (int(margin + (p[0] - lo[0]) * scale),
-                int(h_top + margin + (hi[2] - p[2]) * scale))
-
-    cv2.rectangle(img, top(lo), top(hi), (160, 160, 160), 1)
-    cv2.rectangle(img, side(lo), side(hi), (160, 160, 160), 1)
-    cv2.putText(img, "top (x-y)", (margin, margin - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
-                (0, 0, 0), 1)
-    cv2.putText(img, "side (x-z)", (margin, h_top + margin - 10), cv2.FONT_HERSHEY_SIMPLEX,
-                0.5, (0, 0, 0), 1)
-    n = len(path_xyz)
-    for i in range(1, n):
-        f = i / n
-        c = (int(255 * (1 - f)), 60, int(255 * f))  # BGR: blue at the start, red at the end
-        cv2.line(img, top(path_xyz[i - 1]), top(path_xyz[i]), c, 2)
-        cv2.line(img, side(path_xyz[i - 1]), side(path_xyz[i]), c, 2)
-    if n:
-        cv2.circle(img, top(path_xyz[0]), 5, (0, 160, 0), -1)
-    cv2.imwrite(png, img)
+    vertices, faces = read_ply_mesh(mesh)
+    if not len(faces):
+        return None
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise ValueError("%s: a face indexes a vertex that does not exist" % mesh)
+    xyz = np.stack([vertices["x"], vertices["y"], vertices["z"]], axis=1).astype(float)
+    return xyz[faces]
 
 
-def read_ply_vertices(path):
-    """The vertex table of a binary little-endian PLY (what common::writePly writes)."""
+def flight_time_axis(t_s):
+    """The colour bar's values and unit for sim times t_s (s): from the first, in s, or in min
+    when the flight lasts more than MINUTES_FROM_S."""
+    import numpy as np
+    t = np.asarray(t_s, float)
+    t = t - t[0] if len(t) else t
+    if len(t) and t[-1] > MINUTES_FROM_S:
+        return t / 60.0, "min"
+    return t, "s"
+
+
+def plot_trajectory(path, bounding_box, png, target=None, target_box=None, title=""):
+    """trajectory.png: the flown path in a top view (x-y) and a side view (x-z, seen from -y),
+    coloured by flight time (colour bar in s, or min for flights over 2 min), over the
+    exploration box (bounding_box: (min, max), m) and the target's footprint: its triangles
+    projected (target: M x 3 x 3, m) or, without them, target_box. path: [(t_s, x, y, z)] in
+    the world frame, t_s sim seconds. matplotlib's Agg backend (no display); the image is
+    TRAJECTORY_PLOT_PX pixels."""
+    import numpy as np
+    from matplotlib.figure import Figure
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Rectangle
+    from matplotlib import colormaps, colors
+
+    lo, hi = np.asarray(bounding_box[0], float), np.asarray(bounding_box[1], float)
+    p = np.asarray([q[1:] for q in path], float).reshape(-1, 3)
+    t, unit = flight_time_axis([q[0] for q in path])
+    cmap = colormaps["viridis"]
+    norm = colors.Normalize(0.0, max(float(t[-1]) if len(t) else 1.0, 1e-6))
+
+    dpi = 100
+    fig = Figure(figsize=(TRAJECTORY_PLOT_PX[0] / dpi, TRAJECTORY_PLOT_PX[1] / dpi), dpi=dpi,
+                 layout="constrained")
+    # Both views as tall as the figure allows: widths in proportion to their aspect ratios.
+    span = np.maximum(hi - lo, 1e-3)
+    ax_top, ax_side = fig.subplots(1, 2, gridspec_kw={
+        "width_ratios": [span[0] / span[1], span[0] / span[2]]})
+    views = ((ax_top, (0, 1), "top view (x-y)", "y (m)"),
+             (ax_side, (0, 2), "side view (x-z, seen from the south)", "z (m)"))
+    for ax, (i, j), name, ylabel in views:
+        ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], fill=False,
+                               edgecolor="0.35", linestyle="--", linewidth=1.2))
+        if target is not None and len(target):
+            # Not antialiased: the seams between adjacent triangles would show.
+            ax.add_collection(PolyCollection(target[:, :, [i, j]], facecolors="0.72",
+                                             edgecolors="0.72", linewidths=0.4,
+                                             antialiaseds=False))
+        elif target_box is not None:
+            tlo, thi = target_box
+            ax.add_patch(Rectangle((tlo[i], tlo[j]), thi[i] - tlo[i], thi[j] - tlo[j],
+                                   facecolor="0.72", edgecolor="0.5"))
+        if len(p) >= 2:
+            segments = np.stack([p[:-1][:, [i, j]], p[1:][:, [i, j]]], axis=1)
+            lc = LineCollection(segments, cmap=cmap, norm=norm, linewidths=2.0)
+            lc.set_array(0.5 * (t[:-1] + t[1:]))
+            ax.add_collection(lc)
+        if len(p):
+            ax.plot(p[0, i], p[0, j], "o", color="tab:green", markersize=8, zorder=5)
+            ax.plot(p[-1, i], p[-1, j], "s", color="tab:red", markersize=7, zorder=5)
+        ext_lo = np.minimum(lo, p.min(axis=0)) if len(p) else lo
+        ext_hi = np.maximum(hi, p.max(axis=0)) if len(p) else hi
+        pad = 0.03 * max(ext_hi[i] - ext_lo[i], ext_hi[j] - ext_lo[j])
+        ax.set_xlim(ext_lo[i] - pad, ext_hi[i] + pad)
+        ax.set_ylim(ext_lo[j] - pad, ext_hi[j] + pad)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(name)
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+    handles = [Line2D([], [], color=cmap(0.6), linewidth=2, label="flown path"),
+               Line2D([], [], marker="o", color="tab:green", linestyle="", label="start"),
+               Line2D([], [], marker="s", color="tab:red", linestyle="", label="end"),
+               Patch(facecolor="none", edgecolor="0.35", linestyle="--",
+                     label="exploration box"),
+               Patch(facecolor="0.72", edgecolor="0.5", label="target footprint")]
+    ax_top.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
+    sm = LineCollection([], cmap=cmap, norm=norm)
+    fig.colorbar(sm, ax=[ax_top, ax_side], shrink=0.8,
+                 label="flight time (sim %s)" % unit)
+    summary = "%d poses, %.1f sim %s" % (len(p), float(t[-1]) if len(t) else 0.0, unit)
+    if not len(p):
+        summary = "no path recorded"
+    fig.suptitle((title + ": " if title else "") + summary)
+    fig.savefig(png, dpi=dpi)
+
+
+def read_ply_mesh(path):
+    """The vertex table and the triangles (M x 3 vertex indices) of a binary little-endian
+    PLY (what common::writePly and scene_tool export-gt write). Raises ValueError for a face
+    that is not a triangle."""
     import numpy as np
     with open(path, "rb") as f:
         data = f.read()
+    vertices, end = read_ply_vertices(path, data=data, with_end=True)
+    header = data[:data.index(b"end_header\n")].decode(errors="replace").splitlines()
+    faces, count_type, index_type = 0, None, None
+    types = {"uchar": "u1", "uint8": "u1", "int": "<i4", "int32": "<i4", "uint": "<u4",
+             "uint32": "<u4"}
+    in_face = False
+    for line in header:
+        words = line.split()
+        if words[:2] == ["element", "face"]:
+            faces, in_face = int(words[2]), True
+        elif words[:1] == ["element"]:
+            in_face = False
+        elif in_face and words[:2] == ["property", "list"]:
+            count_type, index_type = types[words[2]], types[words[3]]
+    if faces == 0 or count_type is None:
+        return vertices, np.zeros((0, 3), int)
+    dtype = np.dtype([("n", count_type), ("i", index_type, (3,))])
+    table = np.frombuffer(data[end:end + faces * dtype.itemsize], dtype=dtype)
+    if len(table) != faces or np.any(table["n"] != 3):
+        raise ValueError("%s: only triangle faces are read" % path)
+    return vertices, table["i"].astype(int)
+
+
+def read_ply_vertices(path, data=None, with_end=False):
+    """The vertex table of a binary little-endian PLY (what common::writePly writes); with
+    with_end also the byte offset where the next element starts. data: the file's bytes if
+    already read."""
+    import numpy as np
+    if data is None:
+        with open(path, "rb") as f:
+            data = f.read()
     end = data.index(b"end_header\n") + len(b"end_header\n")
     header = data[:end].decode(errors="replace").splitlines()
     types = {"float": "<f4", "double": "<f8", "uchar": "u1", "int": "<i4", "uint": "<u4"}
@@ -129,7 +313,8 @@ def read_ply_vertices(path):
         elif in_vertex and words[:1] == ["property"] and words[1] != "list":
             fields.append((words[2], types[words[1]]))
     dtype = np.dtype(fields)
-    return np.frombuffer(data[end:end + count * dtype.itemsize], dtype=dtype)
+    vertices = np.frombuffer(data[end:end + count * dtype.itemsize], dtype=dtype)
+    return (vertices, end + count * dtype.itemsize) if with_end else vertices
 
 
 def plot_model(surfel_ply, png):
@@ -160,7 +345,8 @@ def plot_model(surfel_ply, png):
 
 
 class Watcher:
-    """Keeps the latest status messages and the flown path (ground truth)."""
+    """Keeps the latest status messages and the flown path (ground truth: (t_s, x, y, z) with
+    the odometry's sim time, a pose every 0.2 m)."""
 
     def __init__(self):
         import rospy
@@ -185,8 +371,9 @@ class Watcher:
     def _odom(self, msg):
         p = msg.pose.pose.position
         with self.lock:
-            if not self.path or sum((a - b) ** 2 for a, b in zip(self.path[-1], (p.x, p.y, p.z))) > 0.04:
-                self.path.append((p.x, p.y, p.z))
+            if not self.path or sum(
+                    (a - b) ** 2 for a, b in zip(self.path[-1][1:], (p.x, p.y, p.z))) > 0.04:
+                self.path.append((msg.header.stamp.to_sec(), p.x, p.y, p.z))
 
 
 def status_dict(msg):
@@ -205,7 +392,9 @@ PLANNERS = ["circular", "ours"]
 def parse_args(argv=None):
     """The command line of scripts/mission (argv without the program name; None: sys.argv)."""
     ap = argparse.ArgumentParser(prog="scripts/mission")
-    ap.add_argument("--scene", default="church")
+    ap.add_argument("--scene", default="church",
+                    help="a scene under scenes/ (church, capitol, small) or a scene file "
+                         "PATH.yaml anywhere (results named after its stem)")
     ap.add_argument("--planner", default="circular")
     ap.add_argument("--timeout-min", type=float, default=180.0, help="wall-clock limit")
     ap.add_argument("--results", default="", help="results directory (default: results/<scene>-<planner>-<time>)")
@@ -215,17 +404,34 @@ def parse_args(argv=None):
     ap.add_argument("--depth", default="remode", choices=["remode", "ground_truth"],
                     help="depth maps: REMODE (online MVS) or the simulator's true depth")
     ap.add_argument("--seed", type=int, default=1, help="the planner's seed")
-    return ap.parse_args(argv)
+    ap.add_argument("--record", action="store_true",
+                    help="record flight.bag (rosbag, lz4) in the results directory: keyframes, "
+                         "poses, camera info, ground truth, the planner's commands and statuses")
+    args = ap.parse_args(argv)
+    # What the results are filed under, and the scene file of a --scene PATH (absolute, from
+    # the caller's directory); check_args sets it for a scene under scenes/.
+    args.scene_name = scene_name(args.scene)
+    args.scene_file = os.path.abspath(args.scene) if is_scene_path(args.scene) else None
+    return args
 
 
 def check_args(args, root):
-    """The scene file of args.scene, or None (after saying why) if the scene or the planner
-    does not exist: then nothing may be run."""
-    scene_file = os.path.join(root, "scenes", args.scene + ".yaml")
-    if not os.path.isfile(scene_file):
-        log("no scene %s (scenes/*.yaml: %s)" % (scene_file, ", ".join(
-            sorted(f[:-5] for f in os.listdir(os.path.join(root, "scenes")) if f.endswith(".yaml")))))
-        return None
+    """The scene file of args.scene (a name under root/scenes/, or a path), or None (after
+    saying why) if the scene does not exist or is no YAML mapping, or the planner does not
+    exist: then nothing may be run."""
+    if args.scene_file is not None:
+        scene_file = args.scene_file
+        why = check_scene_file(scene_file)
+        if why is not None:
+            log(why + ". Nothing was run.")
+            return None
+    else:
+        scene_file = os.path.join(root, "scenes", args.scene + ".yaml")
+        if not os.path.isfile(scene_file):
+            log("no scene %s (scenes/*.yaml: %s; or give a scene file: --scene PATH.yaml)" % (
+                scene_file, ", ".join(sorted(f[:-5] for f in os.listdir(
+                    os.path.join(root, "scenes")) if f.endswith(".yaml")))))
+            return None
     if args.planner not in PLANNERS:
         log("planner '%s' does not exist; planners: %s (nbv and subcov are not written yet). "
             "Nothing was run." % (args.planner, ", ".join(PLANNERS)))
@@ -237,7 +443,8 @@ def make_results_dir(args, root, stamp):
     """Creates the results directory (--results, or results/<scene>-<planner>-<stamp> with
     results/latest pointing there) and returns its absolute path."""
     out = os.path.abspath(args.results or os.path.join(root, "results", "%s-%s-%s" % (
-        args.scene, args.planner + ("-gtdepth" if args.depth == "ground_truth" else ""), stamp)))
+        args.scene_name, args.planner + ("-gtdepth" if args.depth == "ground_truth" else ""),
+        stamp)))
     os.makedirs(out, exist_ok=True)
     latest = os.path.join(root, "results", "latest")
     if not args.results:
@@ -250,9 +457,20 @@ def make_results_dir(args, root, stamp):
     return out
 
 
-def export_ground_truth(scene, scene_file, root, bin_dir):
-    """results/gt/<scene>/ (scene_tool export-gt, once per scene); returns that directory."""
-    gt_dir = os.path.join(root, "results", "gt", scene)
+def ground_truth_dir(args, scene_file, root):
+    """results/gt/<scene>/ for a scene under scenes/; results/gt/<stem>-<8 hex digits of the
+    file's SHA-256>/ for a scene file given by its path, so that two files of one name, or an
+    edited file, do not share a stale ground truth."""
+    if args.scene_file is None:
+        return os.path.join(root, "results", "gt", args.scene_name)
+    import hashlib
+    with open(scene_file, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()[:8]
+    return os.path.join(root, "results", "gt", "%s-%s" % (args.scene_name, digest))
+
+
+def export_ground_truth(scene, scene_file, gt_dir, bin_dir):
+    """gt_dir (scene_tool export-gt, once per scene); returns it."""
     if not os.path.isfile(os.path.join(gt_dir, "target_points.ply")):
         log("exporting the ground truth of %s" % scene)
         subprocess.run([os.path.join(bin_dir, "scene_tool"), "export-gt", scene_file, gt_dir,
@@ -260,12 +478,20 @@ def export_ground_truth(scene, scene_file, root, bin_dir):
     return gt_dir
 
 
-def launch_arguments(args):
-    """The name:=value arguments of mission.launch."""
-    launch_args = ["scene:=" + args.scene, "planner:=" + args.planner, "headless:=" + args.headless,
-                   "depth:=" + args.depth, "seed:=%d" % args.seed]
+BAG_NAME = "flight.bag"
+
+
+def launch_arguments(args, out=""):
+    """The name:=value arguments of mission.launch (out: the results directory, where
+    --record's bag goes)."""
+    launch_args = ["scene:=" + args.scene_name, "planner:=" + args.planner,
+                   "headless:=" + args.headless, "depth:=" + args.depth, "seed:=%d" % args.seed]
+    if args.scene_file is not None:
+        launch_args.append("scene_file:=" + args.scene_file)
     if args.quick:
         launch_args += ["image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"]
+    if args.record:
+        launch_args += ["record:=true", "bag:=" + os.path.join(out, BAG_NAME)]
     return launch_args
 
 
@@ -275,7 +501,7 @@ def start_launch(args, out):
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
     os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
-    launch_args = launch_arguments(args)
+    launch_args = launch_arguments(args, out)
     launch_log = open(os.path.join(out, "roslaunch.log"), "w")
     launch = subprocess.Popen(["roslaunch", "-p", str(port), "active_mvs", "mission.launch"] +
                               launch_args, stdout=launch_log, stderr=subprocess.STDOUT, env=env,
@@ -297,9 +523,12 @@ def stop_launch(launch):
 
 def mission_header(args, stamp):
     """The first entries of metrics.json: what was flown."""
-    return {"scene": args.scene, "planner": args.planner, "quick": args.quick,
+    header = {"scene": args.scene_name, "planner": args.planner, "quick": args.quick,
             "depth": args.depth, "seed": args.seed,
             "started_utc": stamp}
+    if args.scene_file is not None:
+        header["scene_file"] = args.scene_file
+    return header
 
 
 def wait_for_master(launch, timeout_s=60.0):
@@ -524,10 +753,58 @@ def mesh_and_evaluate(out, gt_dir, bin_dir):
     return evaluate_model(model, gt_dir, out, bin_dir)
 
 
-def plot_results(out, path, scene_file):
-    """trajectory.png and model_view.png; a failure is logged, not raised."""
+def read_bag(bag):
+    """(duration in the bag's time (s), its compression, {topic: message count}) through the
+    rosbag Python API."""
+    import rosbag
+    with rosbag.Bag(bag) as b:
+        topics = b.get_type_and_topic_info().topics
+        counts = {name: t.message_count for name, t in sorted(topics.items())}
+        duration_s = b.get_end_time() - b.get_start_time() if counts else 0.0
+        return duration_s, b.get_compression_info().compression, counts
+
+
+def bag_summary(out, flight_time_min, read=None):
+    """The "record" entry of metrics.json for out/flight.bag: size, compression, duration,
+    MB per flight minute (flight_time_min from sim/status) and the message count of every
+    topic; or success false and why (no bag, a bag that rosbag record did not close, a bag
+    that cannot be read)."""
+    bag = os.path.join(out, BAG_NAME)
+    if not os.path.isfile(bag):
+        if os.path.isfile(bag + ".active"):
+            why = ("%s.active was not closed (rosbag record stopped before it wrote the index; "
+                   "`rosbag reindex` repairs it)" % BAG_NAME)
+        else:
+            why = "no %s was written (see roslaunch.log: flight_recorder)" % BAG_NAME
+        return {"success": False, "message": why}
+    size_mb = os.path.getsize(bag) / 1e6
     try:
-        plot_trajectory(path, read_bbox(scene_file), os.path.join(out, "trajectory.png"))
+        duration_s, compression, counts = (read or read_bag)(bag)
+    except Exception as e:
+        return {"success": False, "file": BAG_NAME, "size_mb": round(size_mb, 2),
+                "message": "cannot read %s: %s" % (BAG_NAME, e)}
+    return {"success": True, "file": BAG_NAME, "size_mb": round(size_mb, 2),
+            "compression": compression, "duration_s": round(duration_s, 1),
+            "mb_per_flight_min": round(size_mb / flight_time_min, 2) if flight_time_min > 0
+            else None,
+            "messages": counts}
+
+
+def plot_results(out, path, info, gt_dir, title=""):
+    """trajectory.csv, trajectory.png and model_view.png; a failure is logged, not raised.
+    info: the scene's boxes (scene_info), gt_dir: its exported ground truth."""
+    try:
+        write_trajectory_csv(path, os.path.join(out, "trajectory.csv"))
+    except Exception as e:
+        log("trajectory.csv: %s" % e)
+    try:
+        try:
+            target = target_triangles(gt_dir)
+        except Exception as e:
+            log("trajectory plot: the target's footprint is its box (%s)" % e)
+            target = None
+        plot_trajectory(path, info["bounding_box"], os.path.join(out, "trajectory.png"),
+                        target=target, target_box=info["target_box"], title=title)
     except Exception as e:
         log("trajectory plot: %s" % e)
     surfel_ply = os.path.join(out, "model_surfels.ply")
@@ -548,7 +825,7 @@ def summary_line(args, result):
     m = result.get("model", {})
     return ("%s/%s: %s; flight %.2f min, path %.1f m, wall %.0f s; accuracy %s m, completeness "
             "5/10/15 cm %s / %s / %s %%" % (
-                args.scene, args.planner, result["end"], result["flight_time_min"],
+                args.scene_name, args.planner, result["end"], result["flight_time_min"],
                 result["path_length_m"], result["wall_time_s"], m.get("accuracy_mean_m", "-"),
                 m.get("completeness_5cm_pct", "-"), m.get("completeness_10cm_pct", "-"),
                 m.get("completeness_15cm_pct", "-")))
@@ -565,10 +842,16 @@ def main(argv=None):
     scene_file = check_args(args, ROOT)
     if scene_file is None:
         return 2
+    try:
+        info = scene_info(scene_file, BIN)
+    except ValueError as e:
+        log("the scene does not load: %s. Nothing was run." % e)
+        return 2
     stamp = datetime.datetime.utcnow().strftime("%Y%m%d-%H%M%S")
     out = make_results_dir(args, ROOT, stamp)
     log("results in %s" % out)
-    gt_dir = export_ground_truth(args.scene, scene_file, ROOT, BIN)
+    gt_dir = export_ground_truth(args.scene_name, scene_file,
+                                 ground_truth_dir(args, scene_file, ROOT), BIN)
     result = mission_header(args, stamp)
     wall0 = time.time()
     launch, launch_log = start_launch(args, out)
@@ -578,10 +861,13 @@ def main(argv=None):
         stop_launch(launch)
         launch_log.close()
     finish_result(result, end_reason, time.time() - wall0, cpu)
+    if args.record:
+        result["record"] = bag_summary(out, result["flight_time_min"])
+        log("record: %s" % {k: v for k, v in result["record"].items() if k != "messages"})
     model = mesh_and_evaluate(out, gt_dir, BIN)
     if model is not None:
         result["model"] = model
-    plot_results(out, path, scene_file)
+    plot_results(out, path, info, gt_dir, title="%s / %s" % (args.scene_name, args.planner))
     write_metrics(out, result)
     log(summary_line(args, result))
     return exit_code(result)

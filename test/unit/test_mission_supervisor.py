@@ -68,6 +68,19 @@ echo "eval_model: completeness 1 of 2 points (50 %)" >&2
 echo '{{"accuracy_mean_m": 0.125, "completeness_5cm_pct": 20.5, "completeness_10cm_pct": 40.25, "completeness_15cm_pct": 60.0}}' > "$4"
 echo "eval_model: accuracy 0.125 m"
 """
+# Fake scene_tool: records its arguments; `info` prints the boxes (or, with FAKE_SCENE_ERROR,
+# fails as the loader does), `export-gt` writes a ground truth.
+SCENE_TOOL = """echo "$@" >> "$(dirname "$0")/scene_tool.args"
+case "$1" in
+  info)
+    if [ -n "${FAKE_SCENE_ERROR:-}" ]; then echo "scene_tool: $2: $FAKE_SCENE_ERROR" >&2; exit 1; fi
+    echo "scene small: 7 meshes, 32 triangles (14 target), 7 textures"
+    echo "bounding_box min [-8.00 -8.00 0.00] max [8.00 8.00 7.00]"
+    echo "target_box   min [-3.00 -2.00 0.00] max [3.00 2.00 5.00]"
+    echo "start        [0.00 -6.00 1.50]" ;;
+  export-gt) mkdir -p "$3" && echo points > "$3/target_points.ply" ;;
+esac
+"""
 EVAL_METRICS = {"accuracy_mean_m": 0.125, "completeness_5cm_pct": 20.5,
                 "completeness_10cm_pct": 40.25, "completeness_15cm_pct": 60.0}
 
@@ -75,6 +88,28 @@ EVAL_METRICS = {"accuracy_mean_m": 0.125, "completeness_5cm_pct": 20.5,
 def read(path):
     with open(path) as f:
         return f.read()
+
+
+def png_size(path):
+    """(width, height) of a PNG from its IHDR chunk."""
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR", head
+    return struct.unpack(">II", head[16:24])
+
+
+def write_mesh_ply(path, vertices, faces):
+    """A binary PLY of vertices (x y z) and faces (lists of indices), as scene_tool export-gt
+    writes target_mesh.ply."""
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+              "property float y\nproperty float z\nelement face %d\n"
+              "property list uchar int vertex_indices\nend_header\n" % (len(vertices), len(faces)))
+    with open(path, "wb") as f:
+        f.write(header.encode())
+        for v in vertices:
+            f.write(struct.pack("<fff", *v))
+        for face in faces:
+            f.write(struct.pack("<B%di" % len(face), len(face), *face))
 
 
 class EndConditionTest(unittest.TestCase):
@@ -335,8 +370,22 @@ def tiny_ply(path):
                 struct.pack("<fffB", 1, 1, 2, 200))
 
 
-class MainTest(unittest.TestCase):
-    """main() end to end with fake executables and the ROS part (supervise) replaced."""
+def plot_stand_in(calls):
+    """A stand-in for plot_trajectory that only records its call (matplotlib takes about a
+    second a plot: the tests of the mission's flow do not draw it; the plot's own tests and
+    two mission tests do)."""
+    def plot(path, bounding_box, png, **kw):
+        calls.append((list(path), bounding_box, png))
+        with open(png, "wb") as f:
+            f.write(b"stand-in")
+    return plot
+
+
+class MainFixture(unittest.TestCase):
+    """main() end to end with fake executables and the ROS part (supervise) replaced; the
+    trajectory plot is drawn only where a test sets real_plot."""
+
+    real_plot = False
 
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
@@ -349,8 +398,7 @@ class MainTest(unittest.TestCase):
         for name in ("church", "small"):
             with open(os.path.join(self.root, "scenes", name + ".yaml"), "w") as f:
                 f.write("name: %s\nbounding_box:\n  min: [-8, -8, 0]\n  max: [8, 8, 7]\n" % name)
-        write_tool(self.bin, "scene_tool", 'echo "$@" >> "$(dirname "$0")/scene_tool.args"\n'
-                   'mkdir -p "$3" && echo points > "$3/target_points.ply"\n')
+        write_tool(self.bin, "scene_tool", SCENE_TOOL)
         write_tool(self.bin, "poisson_mesh", POISSON.format(rc=0))
         write_tool(self.bin, "eval_model", EVAL.format(rc=0))
         # roslaunch: records its arguments and exits (the fake supervise waits for it).
@@ -373,13 +421,17 @@ class MainTest(unittest.TestCase):
                 "sim": {"state": "hovering", "flight_time_s": flight_time_s,
                         "path_length_m": 384.5},
                 "monitor": None}
-            return end_reason, {"planner_node": 2.5}, [(0.0, -6.0, 1.5), (1.0, -6.0, 1.5)]
+            return end_reason, {"planner_node": 2.5}, [(10.0, 0.0, -6.0, 1.5),
+                                                        (12.5, 1.0, -6.0, 1.5)]
         return supervise
 
     def run_main(self, argv, supervise):
         env = {"PATH": self.path_bin + os.pathsep + os.environ.get("PATH", "")}
+        self.plots = []
+        plot = ms.plot_trajectory if self.real_plot else plot_stand_in(self.plots)
         with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
-                mock.patch.object(ms, "supervise", supervise), mock.patch.dict(os.environ, env):
+                mock.patch.object(ms, "supervise", supervise), mock.patch.dict(os.environ, env), \
+                mock.patch.object(ms, "plot_trajectory", plot):
             return logged(ms.main, argv)
 
     def check_metrics(self, end, flight_time_min, collided):
@@ -405,7 +457,25 @@ class MainTest(unittest.TestCase):
             "save_octomap", "end_status", "end", "wall_time_s", "node_cpu_s", "flight_time_min",
             "path_length_m", "collided", "model"])
 
+    def args_of_eval(self):
+        return read(os.path.join(self.bin, "eval_model.args")).split()
+
+    def nothing_run(self, argv):
+        def forbidden(*args, **kwargs):
+            raise AssertionError("ran something")
+        with mock.patch.object(ms.subprocess, "run", forbidden), \
+                mock.patch.object(ms.subprocess, "Popen", forbidden):
+            rc, out = self.run_main(argv, forbidden)
+        self.assertEqual(os.listdir(self.root), ["scenes"])  # no results, no ground truth
+        self.assertFalse(os.path.exists(self.out))
+        return rc, out
+
+
+class MainTest(MainFixture):
+    """main(): a done, an interrupted and a collided mission; argument errors."""
+
     def test_done_mission(self):
+        self.real_plot = True
         argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
                 "--timeout-min", "5", "--results", self.out]
         rc, out = self.run_main(argv, self.fake_supervise("planner done", 750.0))
@@ -413,8 +483,9 @@ class MainTest(unittest.TestCase):
         self.check_metrics("planner done", 12.5, False)
         self.assertEqual(self.supervised, (5.0, self.out))
         gt = os.path.join(self.root, "results", "gt", "small")
-        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).split(), [
-            "export-gt", os.path.join(self.root, "scenes", "small.yaml"), gt, "0.05"])
+        scene_file = os.path.join(self.root, "scenes", "small.yaml")
+        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).splitlines(), [
+            "info " + scene_file, "export-gt %s %s 0.05" % (scene_file, gt)])
         launched = read(os.path.join(self.tmp.name, "roslaunch.args")).split()
         self.assertEqual(launched[0], "-p")
         self.assertEqual(launched[2:], [
@@ -432,10 +503,12 @@ class MainTest(unittest.TestCase):
         os.remove(os.path.join(self.out, "metrics.json"))
         rc, _ = self.run_main(argv, self.fake_supervise("planner done", 750.0))
         self.assertEqual(rc, 0)
-        self.assertEqual(len(read(os.path.join(self.bin, "scene_tool.args")).splitlines()), 1)
-
-    def args_of_eval(self):
-        return read(os.path.join(self.bin, "eval_model.args")).split()
+        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).count("export-gt"), 1)
+        # The flown path: trajectory.csv (time from the first pose) and the plot.
+        self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
+                         "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n2.500,1.000,-6.000,1.500\n")
+        self.assertEqual(png_size(os.path.join(self.out, "trajectory.png")),
+                         ms.TRAJECTORY_PLOT_PX)
 
     def test_interrupted_mission(self):
         argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
@@ -443,6 +516,10 @@ class MainTest(unittest.TestCase):
         rc, out = self.run_main(argv, self.fake_supervise("interrupted by SIGINT", 120.0))
         self.assertEqual(rc, 1, out)  # the model is evaluated, but the planner did not finish
         self.check_metrics("interrupted by SIGINT", 2.0, False)
+        # The plot gets the path and the box that scene_tool info printed.
+        self.assertEqual(self.plots, [([(10.0, 0.0, -6.0, 1.5), (12.5, 1.0, -6.0, 1.5)],
+                                       ([-8.0, -8.0, 0.0], [8.0, 8.0, 7.0]),
+                                       os.path.join(self.out, "trajectory.png"))])
 
     def test_collision(self):
         argv = ["--scene", "small", "--planner", "ours", "--quick", "--seed", "3",
@@ -451,20 +528,11 @@ class MainTest(unittest.TestCase):
         self.assertEqual(rc, 1)
         self.check_metrics("collision: hit the tower", 1.0, True)
 
-    def nothing_run(self, argv):
-        def forbidden(*args, **kwargs):
-            raise AssertionError("ran something")
-        with mock.patch.object(ms.subprocess, "run", forbidden), \
-                mock.patch.object(ms.subprocess, "Popen", forbidden):
-            rc, out = self.run_main(argv, forbidden)
-        self.assertEqual(os.listdir(self.root), ["scenes"])  # no results, no ground truth
-        self.assertFalse(os.path.exists(self.out))
-        return rc, out
-
     def test_unknown_scene(self):
         rc, out = self.nothing_run(["--scene", "nosuch", "--results", self.out])
         self.assertEqual(rc, 2)
-        self.assertEqual(out, "mission: no scene %s (scenes/*.yaml: church, small)\n"
+        self.assertEqual(out, "mission: no scene %s (scenes/*.yaml: church, small; or give a "
+                         "scene file: --scene PATH.yaml)\n"
                          % os.path.join(self.root, "scenes", "nosuch.yaml"))
 
     def test_unknown_planner(self):
@@ -480,6 +548,273 @@ class MainTest(unittest.TestCase):
         self.assertEqual(cm.exception.code, 2)
         self.assertIn("invalid choice: 'lidar'", err.getvalue())
         self.assertEqual(os.listdir(self.root), ["scenes"])
+
+
+class SceneFileTest(MainFixture):
+    """--scene PATH.yaml: a scene file anywhere, checked before anything runs."""
+
+    def scene(self, text, name="my_house.yaml"):
+        path = os.path.join(self.tmp.name, "elsewhere", name)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as f:
+            f.write(text)
+        return path
+
+    def test_names(self):
+        self.assertFalse(ms.is_scene_path("church"))
+        self.assertEqual(ms.scene_name("church"), "church")
+        self.assertEqual(ms.scene_name("/a/b/my_house.yaml"), "my_house")
+        self.assertEqual(ms.scene_name("barn.yml"), "barn")
+        self.assertEqual(ms.scene_name("models/barn"), "barn")  # a directory part: a path
+        args = ms.parse_args(["--scene", "church"])
+        self.assertEqual((args.scene_name, args.scene_file), ("church", None))
+        with mock.patch("os.getcwd", return_value="/work/here"):
+            args = ms.parse_args(["--scene", "sub/house.yaml"])
+        self.assertEqual((args.scene_name, args.scene_file), ("house", "/work/here/sub/house.yaml"))
+
+    def test_launch_arguments_and_results_dir(self):
+        path = self.scene("name: h\n")
+        args = ms.parse_args(["--scene", path, "--planner", "ours", "--record"])
+        self.assertEqual(ms.launch_arguments(args, "/r/out"), [
+            "scene:=my_house", "planner:=ours", "headless:=true", "depth:=remode", "seed:=1",
+            "scene_file:=" + path, "record:=true", "bag:=/r/out/flight.bag"])
+        self.assertEqual(ms.make_results_dir(args, self.root, "20260101-000000"),
+                         os.path.join(self.root, "results", "my_house-ours-20260101-000000"))
+
+    def test_ground_truth_dir_follows_the_file(self):
+        named = ms.parse_args(["--scene", "small"])
+        self.assertEqual(ms.ground_truth_dir(named, "unused", self.root),
+                         os.path.join(self.root, "results", "gt", "small"))
+        path = self.scene("name: h\nbounding_box: {min: [0, 0, 0], max: [1, 1, 1]}\n")
+        args = ms.parse_args(["--scene", path])
+        first = ms.ground_truth_dir(args, path, self.root)
+        self.assertRegex(first, re.escape(os.path.join(self.root, "results", "gt", "my_house-")) +
+                         "[0-9a-f]{8}$")
+        self.assertEqual(ms.ground_truth_dir(args, path, self.root), first)
+        self.scene("name: h\nbounding_box: {min: [0, 0, 0], max: [2, 1, 1]}\n")  # edited
+        self.assertNotEqual(ms.ground_truth_dir(args, path, self.root), first)
+
+    def rejected(self, scene_arg):
+        rc, out = self.nothing_run(["--scene", scene_arg, "--results", self.out])
+        self.assertEqual(rc, 2, out)
+        return out
+
+    def test_missing_file(self):
+        path = os.path.join(self.tmp.name, "nowhere", "house.yaml")
+        self.assertEqual(self.rejected(path),
+                         "mission: no scene file %s. Nothing was run.\n" % path)
+
+    def test_directory(self):
+        path = os.path.join(self.tmp.name, "adir.yaml")
+        os.makedirs(path)
+        self.assertEqual(self.rejected(path),
+                         "mission: scene %s is not a file. Nothing was run.\n" % path)
+
+    def test_not_yaml(self):
+        path = self.scene("name: h\nbounding_box: {min: [0, 0, 0], max: [1, 1\n")
+        out = self.rejected(path)
+        self.assertTrue(out.startswith("mission: scene file %s is not valid YAML: " % path), out)
+        self.assertIn("line", out)  # where the parser stopped
+
+    def test_not_a_mapping(self):
+        self.assertEqual(self.rejected(self.scene("- church\n- capitol\n")),
+                         "mission: scene file %s does not hold a scene: a YAML mapping "
+                         "(bounding_box, start_pose, meshes, ...) was expected, it holds a list. "
+                         "Nothing was run.\n" % self.scene("- church\n- capitol\n"))
+        self.assertIn("it holds nothing", self.rejected(self.scene("")))
+
+    def test_rejected_by_the_loader(self):
+        path = self.scene("name: h\nbounding_box: {min: [0, 0, 0], max: [1, 1]}\n")
+        env = {"FAKE_SCENE_ERROR": "bounding_box.max: must be a list of 3 numbers"}
+        with mock.patch.dict(os.environ, env):
+            rc, out = self.run_main(["--scene", path], None)
+        self.assertEqual(rc, 2)
+        self.assertEqual(out, "mission: the scene does not load: %s: bounding_box.max: must be a "
+                              "list of 3 numbers. Nothing was run.\n" % path)
+        self.assertEqual(os.listdir(self.root), ["scenes"])  # no results, no ground truth
+        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")), "info %s\n" % path)
+
+    def test_mission_on_a_scene_file(self):
+        self.real_plot = True
+        path = self.scene("name: h\nbounding_box: {min: [-8, -8, 0], max: [8, 8, 7]}\n")
+        rc, out = self.run_main(["--scene", path, "--planner", "ours"],
+                                self.fake_supervise("planner done", 60.0))
+        self.assertEqual(rc, 0, out)
+        runs = [d for d in os.listdir(os.path.join(self.root, "results"))
+                if d not in ("gt", "latest")]
+        self.assertEqual(len(runs), 1)
+        self.assertRegex(runs[0], r"^my_house-ours-\d{8}-\d{6}$")
+        out_dir = os.path.join(self.root, "results", runs[0])
+        metrics = json.loads(read(os.path.join(out_dir, "metrics.json")))
+        self.assertEqual((metrics["scene"], metrics["scene_file"]), ("my_house", path))
+        launched = read(os.path.join(self.tmp.name, "roslaunch.args")).split()
+        self.assertIn("scene:=my_house", launched)
+        self.assertIn("scene_file:=" + path, launched)
+        gt = os.listdir(os.path.join(self.root, "results", "gt"))
+        self.assertEqual(len(gt), 1)
+        self.assertRegex(gt[0], r"^my_house-[0-9a-f]{8}$")
+        self.assertIn("export-gt %s %s 0.05" % (path, os.path.join(self.root, "results", "gt",
+                                                                  gt[0])),
+                      read(os.path.join(self.bin, "scene_tool.args")))
+        self.assertEqual(png_size(os.path.join(out_dir, "trajectory.png")), ms.TRAJECTORY_PLOT_PX)
+
+
+class RecordTest(MainFixture):
+    """--record: the launch arguments and the "record" entry of metrics.json."""
+
+    def test_off_by_default(self):
+        self.assertFalse(ms.parse_args([]).record)
+        self.assertNotIn("record:=true", ms.launch_arguments(ms.parse_args([]), "/o"))
+
+    def test_no_bag(self):
+        os.makedirs(self.out)
+        self.assertEqual(ms.bag_summary(self.out, 2.0), {
+            "success": False,
+            "message": "no flight.bag was written (see roslaunch.log: flight_recorder)"})
+        with open(os.path.join(self.out, "flight.bag.active"), "wb") as f:
+            f.write(b"#ROSBAG V2.0\n")
+        summary = ms.bag_summary(self.out, 2.0)
+        self.assertFalse(summary["success"])
+        self.assertIn("flight.bag.active was not closed", summary["message"])
+
+    def write_bag(self, size):
+        os.makedirs(self.out, exist_ok=True)
+        with open(os.path.join(self.out, "flight.bag"), "wb") as f:
+            f.write(b"x" * size)
+
+    def test_summary(self):
+        self.write_bag(3000000)
+        counts = {"/slam/keyframe": 40, "/planner/status": 12}
+        read_fake = mock.Mock(return_value=(119.96, "lz4", counts))
+        self.assertEqual(ms.bag_summary(self.out, 2.0, read=read_fake), {
+            "success": True, "file": "flight.bag", "size_mb": 3.0, "compression": "lz4",
+            "duration_s": 120.0, "mb_per_flight_min": 1.5, "messages": counts})
+        read_fake.assert_called_once_with(os.path.join(self.out, "flight.bag"))
+        self.assertIsNone(ms.bag_summary(self.out, 0.0, read=read_fake)["mb_per_flight_min"])
+
+    def test_unreadable_bag(self):
+        self.write_bag(10)
+        summary = ms.bag_summary(self.out, 1.0, read=mock.Mock(side_effect=ValueError("bad magic")))
+        self.assertEqual(summary, {"success": False, "file": "flight.bag", "size_mb": 0.0,
+                                   "message": "cannot read flight.bag: bad magic"})
+
+    def test_mission_records(self):
+        def supervise(launch, wall0, timeout_min, out, result):
+            value = self.fake_supervise("planner done", 90.0)(launch, wall0, timeout_min, out,
+                                                              result)
+            with open(os.path.join(out, "flight.bag"), "wb") as f:
+                f.write(b"x" * 1500000)
+            return value
+        fake_read = mock.Mock(return_value=(90.0, "lz4", {"/slam/keyframe": 9}))
+        with mock.patch.object(ms, "read_bag", fake_read):
+            rc, out = self.run_main(["--scene", "small", "--planner", "ours", "--record",
+                                     "--results", self.out], supervise)
+        self.assertEqual(rc, 0, out)
+        launched = read(os.path.join(self.tmp.name, "roslaunch.args")).split()
+        self.assertEqual(launched[-2:], ["record:=true",
+                                         "bag:=" + os.path.join(self.out, "flight.bag")])
+        metrics = json.loads(read(os.path.join(self.out, "metrics.json")))
+        self.assertTrue(metrics["record"]["success"])
+        self.assertEqual(metrics["record"]["mb_per_flight_min"], 1.0)  # 1.5 MB in 1.5 min
+        self.assertEqual(list(metrics)[-2:], ["record", "model"])
+
+
+class SceneInfoTest(unittest.TestCase):
+    TEXT = ("scene small: 7 meshes, 32 triangles (14 target), 7 textures\n"
+            "bounding_box min [-8.00 -8.00 0.00] max [8.00 8.00 7.00]\n"
+            "target_box   min [-3.00 -2.00 0.00] max [3.00 2.00 5.50]\n"
+            "start        [0.00 -6.00 1.50]\n")
+
+    def test_parse(self):
+        self.assertEqual(ms.parse_scene_info(self.TEXT), {
+            "bounding_box": ([-8.0, -8.0, 0.0], [8.0, 8.0, 7.0]),
+            "target_box": ([-3.0, -2.0, 0.0], [3.0, 2.0, 5.5]), "start": [0.0, -6.0, 1.5]})
+
+    def test_missing_box(self):
+        with self.assertRaisesRegex(ValueError, "no target_box line"):
+            ms.parse_scene_info(self.TEXT.replace("target_box", "targetbox"))
+        with self.assertRaisesRegex(ValueError, "no bounding_box and no target_box line"):
+            ms.parse_scene_info("scene x\n")
+
+
+class TrajectoryPlotTest(unittest.TestCase):
+    """trajectory.png: its size, and that the path (colours of the time scale) and the target's
+    footprint (its grey) are drawn."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        import numpy as np
+        self.np = np
+        a = np.linspace(0.0, 2.0 * np.pi, 200)
+        # 10 minutes around a 6 x 4 m house, climbing from 1.5 to 4 m
+        self.path = [(600.0 * i / 199, 6.0 * np.cos(v), 5.0 * np.sin(v), 1.5 + 2.5 * i / 199)
+                     for i, v in enumerate(a)]
+        gt = os.path.join(self.tmp.name, "gt")
+        os.makedirs(gt)
+        # a box 6 x 4 x 5 m: its 4 walls as 8 triangles
+        c = [(-3, -2, 0), (3, -2, 0), (3, 2, 0), (-3, 2, 0),
+             (-3, -2, 5), (3, -2, 5), (3, 2, 5), (-3, 2, 5)]
+        walls = [(0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4),
+                 (3, 4, 7), (4, 5, 6), (4, 6, 7)]
+        write_mesh_ply(os.path.join(gt, "target_mesh.ply"), c, walls)
+        self.gt = gt
+        self.box = ([-8.0, -8.0, 0.0], [8.0, 8.0, 7.0])
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def pixels(self, path, target):
+        """(coloured pixels, target-grey pixels) of the plot."""
+        from matplotlib import image
+        png = os.path.join(self.tmp.name, "t.png")
+        ms.plot_trajectory(path, self.box, png, target=target, title="small / circular")
+        self.assertEqual(png_size(png), ms.TRAJECTORY_PLOT_PX)
+        rgb = image.imread(png)[:, :, :3]
+        self.assertEqual(rgb.shape, (ms.TRAJECTORY_PLOT_PX[1], ms.TRAJECTORY_PLOT_PX[0], 3))
+        coloured = int(((rgb.max(axis=2) - rgb.min(axis=2)) > 0.3).sum())
+        grey = int((self.np.abs(rgb - 0.72).max(axis=2) < 0.02).sum())
+        return coloured, grey
+
+    def test_mesh_read(self):
+        tris = ms.target_triangles(self.gt)
+        self.assertEqual(tris.shape, (10, 3, 3))
+        self.assertEqual(tris[0].tolist(), [[-3, -2, 0], [3, -2, 0], [3, -2, 5]])
+        self.assertIsNone(ms.target_triangles(os.path.join(self.tmp.name, "nothing")))
+        quad = os.path.join(self.tmp.name, "quad")
+        os.makedirs(quad)
+        write_mesh_ply(os.path.join(quad, "target_mesh.ply"), [(0, 0, 0)] * 4, [(0, 1, 2, 3)])
+        with self.assertRaisesRegex(ValueError, "only triangle faces"):
+            ms.target_triangles(quad)
+        write_mesh_ply(os.path.join(quad, "target_mesh.ply"), [(0, 0, 0)] * 3, [(0, 1, 3)])
+        with self.assertRaisesRegex(ValueError, "a vertex that does not exist"):
+            ms.target_triangles(quad)
+
+    def test_time_axis(self):
+        t, unit = ms.flight_time_axis([10.0, 70.0, 130.0])  # 2 minutes: still seconds
+        self.assertEqual((t.tolist(), unit), ([0.0, 60.0, 120.0], "s"))
+        t, unit = ms.flight_time_axis([10.0, 70.0, 190.0])
+        self.assertEqual((t.tolist(), unit), ([0.0, 1.0, 3.0], "min"))
+        self.assertEqual(ms.flight_time_axis([])[1], "s")
+
+    def test_path_and_target_drawn(self):
+        target = ms.target_triangles(self.gt)
+        coloured, grey = self.pixels(self.path, target)
+        coloured_no_path, grey_no_target = self.pixels([], None)
+        # The colour bar is coloured in both; the path adds thousands of pixels in two views.
+        self.assertGreater(coloured - coloured_no_path, 3000, (coloured, coloured_no_path))
+        # The footprint: 6 x 4 m on top, 6 x 5 m from the side, at about 30 px per m.
+        self.assertGreater(grey, 20000)
+        self.assertLess(grey_no_target, 1500)  # the legend's patch
+
+    def test_box_when_no_mesh(self):
+        _, grey = self.pixels(self.path[:1], None)
+        png = os.path.join(self.tmp.name, "b.png")
+        ms.plot_trajectory(self.path, self.box, png, target_box=([-3, -2, 0], [3, 2, 5]))
+        from matplotlib import image
+        rgb = image.imread(png)[:, :, :3]
+        boxed = int((self.np.abs(rgb - 0.72).max(axis=2) < 0.02).sum())
+        self.assertGreater(boxed, 20000)
+        self.assertLess(grey, 1500)
 
 
 class FakeRos:
@@ -521,10 +856,13 @@ class FakeRos:
 
     def subscriber(self, topic, _type, cb, queue_size=None):
         if topic == "ground_truth/odometry":
-            for x, y, z in ((0.0, -6.0, 1.5), (0.0, -6.0, 1.6), (1.0, -6.0, 1.5)):
+            for t, x, y, z in ((5.0, 0.0, -6.0, 1.5), (5.5, 0.0, -6.0, 1.6),
+                               (7.0, 1.0, -6.0, 1.5)):
                 p = types.SimpleNamespace(x=x, y=y, z=z)
-                cb(types.SimpleNamespace(pose=types.SimpleNamespace(
-                    pose=types.SimpleNamespace(position=p))))
+                stamp = types.SimpleNamespace(to_sec=lambda t=t: t)
+                cb(types.SimpleNamespace(header=types.SimpleNamespace(stamp=stamp),
+                                         pose=types.SimpleNamespace(
+                                             pose=types.SimpleNamespace(position=p))))
         else:
             cb(self.status[topic])
         if topic == "planner/status" and self.send_signal is not None:
@@ -596,8 +934,7 @@ class MissionWithFakeRosTest(unittest.TestCase):
             os.makedirs(d)
         with open(os.path.join(self.root, "scenes", "small.yaml"), "w") as f:
             f.write("name: small\nbounding_box:\n  min: [-8, -8, 0]\n  max: [8, 8, 7]\n")
-        write_tool(self.bin, "scene_tool",
-                   'mkdir -p "$3" && echo points > "$3/target_points.ply"\n')
+        write_tool(self.bin, "scene_tool", SCENE_TOOL)
         write_tool(self.bin, "poisson_mesh", POISSON.format(rc=0))
         write_tool(self.bin, "eval_model", EVAL.format(rc=0))
         path = os.path.join(self.path_bin, "roslaunch")
@@ -619,8 +956,10 @@ class MissionWithFakeRosTest(unittest.TestCase):
         # A short limit, so that a broken end condition fails the test instead of hanging it.
         argv = ["--scene", "small", "--planner", "ours", "--results", self.out,
                 "--timeout-min", "0.25"]
+        self.plots = []
         with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
-                fake_modules(ros.modules()), mock.patch.dict(os.environ, env):
+                fake_modules(ros.modules()), mock.patch.dict(os.environ, env), \
+                mock.patch.object(ms, "plot_trajectory", plot_stand_in(self.plots)):
             try:
                 rc, out = logged(ms.main, argv)
             finally:
@@ -659,6 +998,9 @@ class MissionWithFakeRosTest(unittest.TestCase):
             ("call", "octomap/save", os.path.join(self.out, "octomap.bt"))])
         self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
         self.assertEqual(read(os.path.join(self.out, "octomap.bt")), "octomap")
+        # The watcher keeps a pose every 0.2 m with its sim time: the second is 0.1 m away.
+        self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
+                         "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n2.000,1.000,-6.000,1.500\n")
 
     def test_planner_failed(self):
         rc, out, metrics = self.fly(FakeRos("failed"))
