@@ -25,6 +25,7 @@ import argparse
 import datetime
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -91,7 +92,6 @@ def parse_scene_info(text):
     """The boxes of `scene_tool info` (its lines `bounding_box min [x y z] max [x y z]`, the
     same for target_box, `start [x y z]`): {"bounding_box": (min, max), "target_box": (min,
     max), "start": [x, y, z]} in metres, world frame. Raises ValueError if a box is missing."""
-    import re
     number = r"[-+0-9.eE]+"
     triple = r"\[(%s) (%s) (%s)\]" % (number, number, number)
     info = {}
@@ -186,6 +186,10 @@ def flight_time_axis(t_s):
     return t, "s"
 
 
+# The plot's colours: the exploration box's outline and the target's footprint.
+BOX_GREY, TARGET_GREY = "0.35", "0.72"
+
+
 def plot_trajectory(path, bounding_box, png, target=None, target_box=None, title=""):
     """trajectory.png: the flown path in a top view (x-y) and a side view (x-z, seen from -y),
     coloured by flight time (colour bar in s, or min for flights over 2 min), over the
@@ -194,18 +198,15 @@ def plot_trajectory(path, bounding_box, png, target=None, target_box=None, title
     the world frame, t_s sim seconds. matplotlib's Agg backend (no display); the image is
     TRAJECTORY_PLOT_PX pixels."""
     import numpy as np
-    from matplotlib.figure import Figure
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch, Rectangle
     from matplotlib import colormaps, colors
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
 
     lo, hi = np.asarray(bounding_box[0], float), np.asarray(bounding_box[1], float)
     p = np.asarray([q[1:] for q in path], float).reshape(-1, 3)
     t, unit = flight_time_axis([q[0] for q in path])
     cmap = colormaps["viridis"]
     norm = colors.Normalize(0.0, max(float(t[-1]) if len(t) else 1.0, 1e-6))
-
     dpi = 100
     fig = Figure(figsize=(TRAJECTORY_PLOT_PX[0] / dpi, TRAJECTORY_PLOT_PX[1] / dpi), dpi=dpi,
                  layout="constrained")
@@ -213,53 +214,68 @@ def plot_trajectory(path, bounding_box, png, target=None, target_box=None, title
     span = np.maximum(hi - lo, 1e-3)
     ax_top, ax_side = fig.subplots(1, 2, gridspec_kw={
         "width_ratios": [span[0] / span[1], span[0] / span[2]]})
-    views = ((ax_top, (0, 1), "top view (x-y)", "y (m)"),
-             (ax_side, (0, 2), "side view (x-z, seen from the south)", "z (m)"))
-    for ax, (i, j), name, ylabel in views:
-        ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], fill=False,
-                               edgecolor="0.35", linestyle="--", linewidth=1.2))
-        if target is not None and len(target):
-            # Not antialiased: the seams between adjacent triangles would show.
-            ax.add_collection(PolyCollection(target[:, :, [i, j]], facecolors="0.72",
-                                             edgecolors="0.72", linewidths=0.4,
-                                             antialiaseds=False))
-        elif target_box is not None:
-            tlo, thi = target_box
-            ax.add_patch(Rectangle((tlo[i], tlo[j]), thi[i] - tlo[i], thi[j] - tlo[j],
-                                   facecolor="0.72", edgecolor="0.5"))
-        if len(p) >= 2:
-            segments = np.stack([p[:-1][:, [i, j]], p[1:][:, [i, j]]], axis=1)
-            lc = LineCollection(segments, cmap=cmap, norm=norm, linewidths=2.0)
-            lc.set_array(0.5 * (t[:-1] + t[1:]))
-            ax.add_collection(lc)
-        if len(p):
-            ax.plot(p[0, i], p[0, j], "o", color="tab:green", markersize=8, zorder=5)
-            ax.plot(p[-1, i], p[-1, j], "s", color="tab:red", markersize=7, zorder=5)
-        ext_lo = np.minimum(lo, p.min(axis=0)) if len(p) else lo
-        ext_hi = np.maximum(hi, p.max(axis=0)) if len(p) else hi
-        pad = 0.03 * max(ext_hi[i] - ext_lo[i], ext_hi[j] - ext_lo[j])
-        ax.set_xlim(ext_lo[i] - pad, ext_hi[i] + pad)
-        ax.set_ylim(ext_lo[j] - pad, ext_hi[j] + pad)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel(ylabel)
+    for ax, axes, name in ((ax_top, (0, 1), "top view (x-y)"),
+                           (ax_side, (0, 2), "side view (x-z, seen from the south)")):
+        draw_view(ax, axes, (lo, hi), p, t, (cmap, norm), target, target_box)
         ax.set_title(name)
-        ax.grid(True, linewidth=0.3, alpha=0.5)
-    handles = [Line2D([], [], color=cmap(0.6), linewidth=2, label="flown path"),
-               Line2D([], [], marker="o", color="tab:green", linestyle="", label="start"),
-               Line2D([], [], marker="s", color="tab:red", linestyle="", label="end"),
-               Patch(facecolor="none", edgecolor="0.35", linestyle="--",
-                     label="exploration box"),
-               Patch(facecolor="0.72", edgecolor="0.5", label="target footprint")]
-    ax_top.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.85)
-    sm = LineCollection([], cmap=cmap, norm=norm)
-    fig.colorbar(sm, ax=[ax_top, ax_side], shrink=0.8,
+    ax_top.legend(handles=legend_handles(cmap), loc="upper right", fontsize=8,
+                  framealpha=0.85)
+    fig.colorbar(LineCollection([], cmap=cmap, norm=norm), ax=[ax_top, ax_side], shrink=0.8,
                  label="flight time (sim %s)" % unit)
-    summary = "%d poses, %.1f sim %s" % (len(p), float(t[-1]) if len(t) else 0.0, unit)
-    if not len(p):
-        summary = "no path recorded"
+    summary = ("%d poses, %.1f sim %s" % (len(p), float(t[-1]), unit) if len(p)
+               else "no path recorded")
     fig.suptitle((title + ": " if title else "") + summary)
     fig.savefig(png, dpi=dpi)
+
+
+def draw_view(ax, axes, box, p, t, colour, target, target_box):
+    """One view of plot_trajectory: world axes (i, j) projected on the plot's x and y, the
+    exploration box (min, max), the target (triangles, or its box), the path p (N x 3) coloured
+    by t with colour = (colormap, normalisation), its start and end; limits, labels, grid."""
+    import numpy as np
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.patches import Rectangle
+    (i, j), (lo, hi), names = axes, box, "xyz"
+    ax.add_patch(Rectangle((lo[i], lo[j]), hi[i] - lo[i], hi[j] - lo[j], fill=False,
+                           edgecolor=BOX_GREY, linestyle="--", linewidth=1.2))
+    if target is not None and len(target):
+        # Not antialiased: the seams between adjacent triangles would show.
+        ax.add_collection(PolyCollection(target[:, :, [i, j]], facecolors=TARGET_GREY,
+                                         edgecolors=TARGET_GREY, linewidths=0.4,
+                                         antialiaseds=False))
+    elif target_box is not None:
+        tlo, thi = target_box
+        ax.add_patch(Rectangle((tlo[i], tlo[j]), thi[i] - tlo[i], thi[j] - tlo[j],
+                               facecolor=TARGET_GREY, edgecolor="0.5"))
+    if len(p) >= 2:
+        segments = np.stack([p[:-1][:, [i, j]], p[1:][:, [i, j]]], axis=1)
+        lc = LineCollection(segments, cmap=colour[0], norm=colour[1], linewidths=2.0)
+        lc.set_array(0.5 * (t[:-1] + t[1:]))
+        ax.add_collection(lc)
+    if len(p):
+        ax.plot(p[0, i], p[0, j], "o", color="tab:green", markersize=8, zorder=5)
+        ax.plot(p[-1, i], p[-1, j], "s", color="tab:red", markersize=7, zorder=5)
+    # The box, widened to the path if it left the box, with a 3 % margin.
+    ext_lo = np.minimum(lo, p.min(axis=0)) if len(p) else lo
+    ext_hi = np.maximum(hi, p.max(axis=0)) if len(p) else hi
+    pad = 0.03 * max(ext_hi[i] - ext_lo[i], ext_hi[j] - ext_lo[j])
+    ax.set_xlim(ext_lo[i] - pad, ext_hi[i] + pad)
+    ax.set_ylim(ext_lo[j] - pad, ext_hi[j] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("%s (m)" % names[i])
+    ax.set_ylabel("%s (m)" % names[j])
+    ax.grid(True, linewidth=0.3, alpha=0.5)
+
+
+def legend_handles(cmap):
+    """The legend of plot_trajectory: path, start, end, exploration box, target footprint."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    return [Line2D([], [], color=cmap(0.6), linewidth=2, label="flown path"),
+            Line2D([], [], marker="o", color="tab:green", linestyle="", label="start"),
+            Line2D([], [], marker="s", color="tab:red", linestyle="", label="end"),
+            Patch(facecolor="none", edgecolor=BOX_GREY, linestyle="--", label="exploration box"),
+            Patch(facecolor=TARGET_GREY, edgecolor="0.5", label="target footprint")]
 
 
 def read_ply_mesh(path):

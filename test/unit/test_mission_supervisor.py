@@ -3,7 +3,9 @@
 condition and its priority, the signal latch, the exit codes, the saves through the services,
 the Poisson-failure fallback (fake poisson_mesh and eval_model executables), metrics.json of a
 finished and of an interrupted mission through main() (the ROS part replaced by a fake), and
-the argument errors (exit 2, nothing run).
+the argument errors (exit 2, nothing run); --scene PATH.yaml (its checks, the results and
+ground-truth names), --record (the launch arguments, the "record" entry), and trajectory.png
+(its size, the path's and the target footprint's pixels).
 
   /usr/bin/python3 test/unit/test_mission_supervisor.py      (make test runs it through rosunit)
 """
