@@ -120,16 +120,20 @@ def scene_info(scene_file, bin_dir):
     return parse_scene_info(r.stdout)
 
 
+def child_pids(pid):
+    """The PIDs of the processes pid started (roslaunch's: the nodes), as strings."""
+    try:
+        return subprocess.run(["pgrep", "-P", str(pid)], capture_output=True,
+                              text=True).stdout.split()
+    except OSError:
+        return []
+
+
 def node_cpu_seconds(launch_pid):
     """CPU seconds (user + system) of every node process under roslaunch, by node name."""
     ticks = os.sysconf("SC_CLK_TCK")
     out = {}
-    try:
-        children = subprocess.run(["pgrep", "-P", str(launch_pid)], capture_output=True,
-                                  text=True).stdout.split()
-    except OSError:
-        return out
-    for pid in children:
+    for pid in child_pids(launch_pid):
         try:
             with open("/proc/%s/cmdline" % pid, "rb") as f:
                 args = f.read().decode(errors="replace").split("\0")
@@ -527,14 +531,29 @@ def start_launch(args, out):
     return launch, launch_log
 
 
-def stop_launch(launch):
-    """SIGINT to the launch's process group if it still runs, SIGKILL after 30 s."""
-    if launch.poll() is None:
-        os.killpg(launch.pid, signal.SIGINT)
+def stop_launch(launch, grace_s=30.0):
+    """SIGINT to the launch's process group if it still runs; if roslaunch has not ended
+    after grace_s, SIGKILL to the group and to every node it started. roslaunch starts each
+    node in a session of its own, out of the group's reach: killed alone, it would leave
+    the nodes running (and a recording unclosed) with nobody to stop them."""
+    if launch.poll() is not None:
+        return
+    nodes = set(child_pids(launch.pid))
+    os.killpg(launch.pid, signal.SIGINT)
+    try:
+        launch.wait(timeout=grace_s)
+        return
+    except subprocess.TimeoutExpired:
+        pass
+    nodes.update(child_pids(launch.pid))
+    log("roslaunch did not stop within %.0f s: killing it and its %d nodes" % (grace_s, len(nodes)))
+    os.killpg(launch.pid, signal.SIGKILL)
+    for pid in nodes:
         try:
-            launch.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(launch.pid, signal.SIGKILL)
+            os.kill(int(pid), signal.SIGKILL)
+        except (OSError, ValueError):
+            pass  # gone already
+    launch.wait()
 
 
 def mission_header(args, stamp):

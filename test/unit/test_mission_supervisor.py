@@ -234,6 +234,58 @@ class SignalLatchTest(unittest.TestCase):
                          "interrupted by SIGTERM")
 
 
+def alive(pid):
+    """True while pid runs (a zombie, dead but not yet reaped, counts as gone)."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+# A stand-in roslaunch that ignores SIGINT and starts a "node" in a session of its own, as
+# roslaunch does, then prints the node's PID.
+STUBBORN_LAUNCH = """import signal, subprocess, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+node = subprocess.Popen(["sleep", "120"], start_new_session=True)
+print(node.pid, flush=True)
+time.sleep(120)
+"""
+
+
+class StopLaunchTest(unittest.TestCase):
+    def start(self, script):
+        launch = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                                  text=True, preexec_fn=os.setsid)
+        node = int(launch.stdout.readline())
+        self.addCleanup(lambda: alive(node) and os.kill(node, signal.SIGKILL))
+        return launch, node
+
+    def test_a_launch_that_does_not_stop_is_killed_with_its_nodes(self):
+        launch, node = self.start(STUBBORN_LAUNCH)
+        self.assertTrue(alive(node))
+        _, printed = logged(ms.stop_launch, launch, grace_s=0.5)
+        self.assertIsNotNone(launch.poll())
+        for _ in range(50):  # SIGKILL is delivered asynchronously
+            if not alive(node):
+                break
+            threading.Event().wait(0.02)
+        self.assertFalse(alive(node), "the node roslaunch started is still running")
+        self.assertIn("killing it and its 1 nodes", printed)
+
+    def test_a_launch_that_stops_on_sigint_is_left_to_stop_its_nodes(self):
+        # Exits at SIGINT (the default handler) and leaves its node to itself: stop_launch
+        # does not kill what roslaunch is trusted to stop.
+        launch, node = self.start(STUBBORN_LAUNCH.replace(
+            "signal.signal(signal.SIGINT, signal.SIG_IGN)", ""))
+        _, printed = logged(ms.stop_launch, launch, grace_s=5.0)
+        self.assertIsNotNone(launch.poll())
+        self.assertTrue(alive(node))
+        self.assertEqual(printed, "")
+        # An ended launch: nothing to do.
+        self.assertIsNone(ms.stop_launch(launch, grace_s=0.1))
+
+
 class ExitCodeTest(unittest.TestCase):
     def test_zero_only_when_done_and_evaluated(self):
         model = {"accuracy_mean_m": 0.1}
