@@ -1,13 +1,22 @@
-# The planner's states (planner/status; C++ and Python share these names).
+# The states of planner/status, sim/status and monitor/status (C++ and Python share these
+# names; the nodes and the supervisor match them through these constants only).
+# The planner: waiting for a first pose, flying (a baseline's path), exploring, inspecting,
+# done, failed.
 string STATE_WAITING=waiting
 string STATE_FLYING=flying
 string STATE_EXPLORING=exploring
 string STATE_INSPECTING=inspecting
 string STATE_DONE=done
 string STATE_FAILED=failed
+# The simulator: flying along a trajectory, hovering at its end, paused by the lockstep gate,
+# failed after a collision (STATE_FLYING, STATE_HOVERING, STATE_PAUSED, STATE_FAILED).
+string STATE_HOVERING=hovering
+string STATE_PAUSED=paused
+# The pipeline monitor: waiting for a first keyframe, then running (STATE_WAITING,
+# STATE_RUNNING).
+string STATE_RUNNING=running
 Header header
-# State of the mission or node: one of the STATE_ constants for the planner; the simulator
-# and the monitor use their own ("idle", "flying", "hovering", "collided", "ok", ...).
+# One of the STATE_ constants above, of the publishing node's set.
 string state
 float32 explored_fraction
 float32 path_length_m

@@ -44,6 +44,12 @@ geometry_msgs::TransformStamped transformMsg(const common::Transform& T, const r
 
 }  // namespace
 
+const std::string& simStateName(SimState state) {
+  static const std::string names[] = {MissionStatus::STATE_FLYING, MissionStatus::STATE_HOVERING,
+                                      MissionStatus::STATE_PAUSED, MissionStatus::STATE_FAILED};
+  return names[static_cast<int>(state)];
+}
+
 bool MavSimulatorServer::Config::isValid(std::string* why) const {
   std::ostringstream err;
   const double physics = vehicle.physics_rate_hz;
@@ -432,13 +438,13 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
   std::ostringstream msg;
   if (sim_->collided()) {
     const sim::CollisionEvent& c = sim_->firstCollision();
-    status.state = "failed";
+    status.state = simStateName(SimState::kFailed);
     msg << "collision with the " << (c.with_ground ? "ground" : "scene") << " at t=" << c.time_s
         << " s, contact (" << c.p_W.transpose() << "); ";
   } else if (!gate_.mayAdvance() || !gate_.mayRenderImage()) {
-    status.state = "paused";
+    status.state = simStateName(SimState::kPaused);
   } else {
-    status.state = sim_->trajectoryFinished() ? "hovering" : "flying";
+    status.state = simStateName(sim_->trajectoryFinished() ? SimState::kHovering : SimState::kFlying);
   }
   const Eigen::Vector3d p = sim_->state().p_W;
   msg << "position (" << p.x() << " " << p.y() << " " << p.z() << ") images=" << images_published_

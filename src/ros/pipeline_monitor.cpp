@@ -90,7 +90,7 @@ void PipelineMonitorServer::depthMapCallback(const DepthMapConstPtr& msg) {
 void PipelineMonitorServer::publishStatus(const ros::TimerEvent& /*event*/) {
   MissionStatus status;
   status.header.stamp = ros::Time::now();
-  status.state = keyframes_ == 0 ? "waiting" : "running";
+  status.state = keyframes_ == 0 ? MissionStatus::STATE_WAITING : MissionStatus::STATE_RUNNING;
   status.keyframes = keyframes_;
   std::ostringstream msg;
   msg << "keyframes=" << keyframes_ << " depth_maps=" << depth_maps_ << " rejected=" << rejected_

@@ -16,7 +16,8 @@ install(TARGETS active_mvs_volumetric
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  catkin_add_gtest(test_volumetric test/unit/volumetric/test_volumetric_map.cpp)
+  catkin_add_gtest(test_volumetric test/unit/volumetric/test_volumetric_map.cpp
+    test/unit/volumetric/test_box_grid.cpp)
   # The tests read the serialised octree back with OctoMap itself.
   target_include_directories(test_volumetric SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
   target_link_libraries(test_volumetric active_mvs_volumetric ${OCTOMAP_LIBRARIES}

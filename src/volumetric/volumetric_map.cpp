@@ -14,15 +14,18 @@
 #include <opencv2/imgproc.hpp>
 
 #include "active_mvs/common/validation.h"
+#include "active_mvs/volumetric/box_grid.h"
 
 namespace active_mvs {
 namespace volumetric {
 
 namespace {
 
-// OctoMap's leaf key of a coordinate: floor(x / res) + 2^15 (OcTreeBaseImpl::coordToKey).
+// OctoMap's leaf key of a coordinate: floor(x / res) + 2^15 (OcTreeBaseImpl::coordToKey, a
+// tree of 16 levels); Impl's constructor checks it against OctoMap's own coordToKey, so that
+// the grid's keys, the ray traversal's and the tree's are the same.
 constexpr int kKeyBase = 32768;
-constexpr int kMaxKey = 65535;
+constexpr int kMaxKey = 2 * kKeyBase - 1;
 
 // Grid cell byte: bits 0-1 the state, bit 2 frontier, bit 3 a scratch mark.
 constexpr std::uint8_t kStateMask = 0x3;
@@ -251,15 +254,14 @@ struct VolumetricMap::Impl {
   double inv_res = 5.0;
   std::unique_ptr<octomap::OcTree> tree;
 
-  // Dense state grid over the box (keys kmin..kmax inclusive), x fastest.
-  Key kmin, kmax, dims;
+  // Dense state grid over the box's keys.
+  BoxGrid box;
   std::vector<std::uint8_t> grid;
   std::array<std::size_t, 3> counts{};  // by state
   std::size_t num_frontiers = 0;
 
-  // Local ray buffer: a cube of side ray_side voxels centred on the camera's voxel.
+  // Local ray buffer: a cube of 2 ray_half + 1 voxels a side centred on the camera's voxel.
   int ray_half = 0;
-  int ray_side = 0;
   std::vector<std::uint8_t> ray_buf;
   float block_logodds = 0.f;  // ray_block_probability as log-odds (0: off)
   double block_margin2 = 0.0;
@@ -270,17 +272,19 @@ struct VolumetricMap::Impl {
     res = c.resolution_m;
     inv_res = 1.0 / res;
     tree = newTree();
-    kmin = keyOf(c.bbox.min_W, inv_res, kKeyBase);
+    const octomap::OcTreeKey origin = tree->coordToKey(octomap::point3d(0.f, 0.f, 0.f));
+    const octomap::OcTreeKey below = tree->coordToKey(octomap::point3d(-0.5f * res, 0.f, 0.f));
+    if (origin[0] != kKeyBase || origin[2] != kKeyBase || below[0] != kKeyBase - 1)
+      throw std::logic_error("VolumetricMap: OctoMap's key layout is not floor(x / res) + 32768");
+    // The box's last voxel: the one just below its max corner.
     const Eigen::Vector3d top = c.bbox.max_W / res - Eigen::Vector3d::Constant(1e-9);
-    kmax = Key(static_cast<int>(std::floor(top.x())) + kKeyBase,
-               static_cast<int>(std::floor(top.y())) + kKeyBase,
-               static_cast<int>(std::floor(top.z())) + kKeyBase);
-    kmax = kmax.cwiseMax(kmin);
-    dims = kmax - kmin + Key::Ones();
-    grid.assign(static_cast<std::size_t>(dims.x()) * dims.y() * dims.z(), 0);
+    box = BoxGrid(keyOf(c.bbox.min_W, inv_res, kKeyBase),
+                  Key(static_cast<int>(std::floor(top.x())) + kKeyBase,
+                      static_cast<int>(std::floor(top.y())) + kKeyBase,
+                      static_cast<int>(std::floor(top.z())) + kKeyBase));
+    grid.assign(box.size(), 0);
     counts = {grid.size(), 0, 0};
     ray_half = static_cast<int>(std::ceil(c.max_range_m / res)) + 2;
-    ray_side = 2 * ray_half + 1;
     if (c.ray_block_probability > 0.0) block_logodds = octomap::logodds(c.ray_block_probability);
     block_margin2 = c.ray_block_margin_m * c.ray_block_margin_m;
   }
@@ -295,22 +299,6 @@ struct VolumetricMap::Impl {
     return t;
   }
 
-  bool inGrid(const Key& k) const {
-    return (k.array() >= kmin.array()).all() && (k.array() <= kmax.array()).all();
-  }
-  std::size_t gridIndex(const Key& k) const {
-    return static_cast<std::size_t>(k.x() - kmin.x()) +
-           static_cast<std::size_t>(dims.x()) *
-               (static_cast<std::size_t>(k.y() - kmin.y()) +
-                static_cast<std::size_t>(dims.y()) * static_cast<std::size_t>(k.z() - kmin.z()));
-  }
-  Key gridKey(std::size_t idx) const {
-    const int x = static_cast<int>(idx % dims.x());
-    const std::size_t yz = idx / dims.x();
-    const int y = static_cast<int>(yz % dims.y());
-    const int z = static_cast<int>(yz / dims.y());
-    return Key(x, y, z) + kmin;
-  }
   Eigen::Vector3d centre(const Key& k) const {
     return (k.cast<double>() - Eigen::Vector3d::Constant(kKeyBase - 0.5)) * res;
   }
@@ -332,7 +320,7 @@ struct VolumetricMap::Impl {
     return tree->isNodeOccupied(n) ? VoxelState::kOccupied : VoxelState::kFree;
   }
   VoxelState stateOf(const Key& k) const {
-    if (inGrid(k)) return static_cast<VoxelState>(grid[gridIndex(k)] & kStateMask);
+    if (box.contains(k)) return static_cast<VoxelState>(grid[box.index(k)] & kStateMask);
     return treeState(k);
   }
   VoxelState nodeState(const octomap::OcTreeNode* n) const {
@@ -354,7 +342,7 @@ struct VolumetricMap::Impl {
 
   void updateVoxel(const Key& k, bool hit, std::vector<std::size_t>* changed) {
     const octomap::OcTreeNode* n = tree->updateNode(octKey(k), hit, false);
-    if (inGrid(k)) mirrorNode(gridIndex(k), n, changed);
+    if (box.contains(k)) mirrorNode(box.index(k), n, changed);
   }
 
   // Writes box voxel idx's state and confirmed bit from its octree node n.
@@ -378,7 +366,7 @@ struct VolumetricMap::Impl {
           const Key k = c + Key(dx, dy, dz);
           if (!keyInTree(k) || (centre(k) - o_W).norm() > radius) continue;
           const octomap::OcTreeNode* n = tree->setNodeValue(octKey(k), free_logodds, false);
-          if (inGrid(k)) mirrorNode(gridIndex(k), n, changed);
+          if (box.contains(k)) mirrorNode(box.index(k), n, changed);
         }
       }
     }
@@ -393,21 +381,13 @@ struct VolumetricMap::Impl {
   // Ray casting: a ray ending at end_W stops at key k (a confirmed box voxel farther than
   // ray_block_margin_m from the end).
   bool blocksRay(const Key& k, const Eigen::Vector3d& end_W) const {
-    if (!inGrid(k) || !(grid[gridIndex(k)] & kConfirmedBit)) return false;
+    if (!box.contains(k) || !(grid[box.index(k)] & kConfirmedBit)) return false;
     return (centre(k) - end_W).squaredNorm() > block_margin2;
   }
 
   bool isFrontier(std::size_t idx, const Key& k) const {
     if ((grid[idx] & kStateMask) != static_cast<std::uint8_t>(VoxelState::kFree)) return false;
-    const std::size_t sx = 1, sy = dims.x(), sz = static_cast<std::size_t>(dims.x()) * dims.y();
-    const auto unknown = [&](std::size_t j) { return (grid[j] & kStateMask) == 0; };
-    if (k.x() > kmin.x() && unknown(idx - sx)) return true;
-    if (k.x() < kmax.x() && unknown(idx + sx)) return true;
-    if (k.y() > kmin.y() && unknown(idx - sy)) return true;
-    if (k.y() < kmax.y() && unknown(idx + sy)) return true;
-    if (k.z() > kmin.z() && unknown(idx - sz)) return true;
-    if (k.z() < kmax.z() && unknown(idx + sz)) return true;
-    return false;
+    return box.anyFaceNeighbour(idx, k, [&](std::size_t j) { return (grid[j] & kStateMask) == 0; });
   }
 
   void setFrontier(std::size_t idx, bool f) {
@@ -427,34 +407,27 @@ struct VolumetricMap::Impl {
   void updateFrontiers(const std::vector<std::size_t>& changed) {
     std::vector<std::size_t> cand;
     cand.reserve(changed.size() * 3);
-    const std::size_t sy = dims.x(), sz = static_cast<std::size_t>(dims.x()) * dims.y();
     auto add = [&](std::size_t j) {
       if (grid[j] & kMarkBit) return;
       grid[j] |= kMarkBit;
       cand.push_back(j);
     };
     for (std::size_t idx : changed) {
-      const Key k = gridKey(idx);
       add(idx);
-      if (k.x() > kmin.x()) add(idx - 1);
-      if (k.x() < kmax.x()) add(idx + 1);
-      if (k.y() > kmin.y()) add(idx - sy);
-      if (k.y() < kmax.y()) add(idx + sy);
-      if (k.z() > kmin.z()) add(idx - sz);
-      if (k.z() < kmax.z()) add(idx + sz);
+      box.forEachFaceNeighbour(idx, box.key(idx), add);
     }
     for (std::size_t j : cand) {
       grid[j] &= static_cast<std::uint8_t>(~kMarkBit);
-      setFrontier(j, isFrontier(j, gridKey(j)));
+      setFrontier(j, isFrontier(j, box.key(j)));
     }
   }
 
   void recomputeFrontiers() {
     num_frontiers = 0;
     std::size_t idx = 0;
-    for (int z = kmin.z(); z <= kmax.z(); ++z) {
-      for (int y = kmin.y(); y <= kmax.y(); ++y) {
-        for (int x = kmin.x(); x <= kmax.x(); ++x, ++idx) {
+    for (int z = box.min().z(); z <= box.max().z(); ++z) {
+      for (int y = box.min().y(); y <= box.max().y(); ++y) {
+        for (int x = box.min().x(); x <= box.max().x(); ++x, ++idx) {
           std::uint8_t& g = grid[idx];
           g &= static_cast<std::uint8_t>(~kFrontierBit);
           if (isFrontier(idx, Key(x, y, z))) {
@@ -502,17 +475,17 @@ struct VolumetricMap::Impl {
       num_frontiers = 0;
       return;
     }
-    for (auto it = tree->begin_leafs_bbx(octKey(kmin), octKey(kmax)), end = tree->end_leafs_bbx();
+    for (auto it = tree->begin_leafs_bbx(octKey(box.min()), octKey(box.max())), end = tree->end_leafs_bbx();
          it != end; ++it) {
       const double half = 0.5 * it.getSize();
       const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
       const Key lo =
-          keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMax(kmin);
+          keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMax(box.min());
       const Key hi =
-          keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(kmax);
+          keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(box.max());
       for (int z = lo.z(); z <= hi.z(); ++z) {
         for (int y = lo.y(); y <= hi.y(); ++y) {
-          for (int x = lo.x(); x <= hi.x(); ++x) mirrorNode(gridIndex(Key(x, y, z)), &*it, nullptr);
+          for (int x = lo.x(); x <= hi.x(); ++x) mirrorNode(box.index(Key(x, y, z)), &*it, nullptr);
         }
       }
     }
@@ -530,15 +503,16 @@ const VolumetricMap::Config& VolumetricMap::config() const { return impl_->confi
 // The rays of one depth map (PAPER.md IV.D: occupied at the measured depth, free along
 // the ray): their end voxels, one ray per distinct end, and the free voxels the rays cross.
 // Each voxel is taken once per map through flags in the map's ray buffer, a cube of
-// ray_side voxels centred on the camera's voxel, whose marked cells are cleared again by
+// 2 ray_half + 1 voxels a side centred on the camera's voxel, whose marked cells are cleared again by
 // clear() (and at the latest when the scan ends, so that no exit leaves marks behind).
 class VolumetricMap::Impl::RayScan {
  public:
   RayScan(Impl* m, const Eigen::Vector3d& o_W)
-      : m_(*m), o_W_(o_W), cube0_(keyOf(o_W, m->inv_res, kKeyBase) - Key::Constant(m->ray_half)) {
-    if (m_.ray_buf.empty()) {
-      m_.ray_buf.assign(static_cast<std::size_t>(m_.ray_side) * m_.ray_side * m_.ray_side, 0);
-    }
+      : m_(*m),
+        o_W_(o_W),
+        cube_(keyOf(o_W, m->inv_res, kKeyBase) - Key::Constant(m->ray_half),
+              keyOf(o_W, m->inv_res, kKeyBase) + Key::Constant(m->ray_half)) {
+    if (m_.ray_buf.empty()) m_.ray_buf.assign(cube_.size(), 0);
   }
   ~RayScan() { clear(); }
   RayScan(const RayScan&) = delete;
@@ -659,12 +633,7 @@ class VolumetricMap::Impl::RayScan {
 
  private:
   // Index of key k in the ray buffer (k within ray_half voxels of the camera's voxel).
-  std::size_t local(const Key& k) const {
-    const Key l = k - cube0_;
-    const auto side = static_cast<std::size_t>(m_.ray_side);
-    return static_cast<std::size_t>(l.x()) +
-           side * (static_cast<std::size_t>(l.y()) + side * static_cast<std::size_t>(l.z()));
-  }
+  std::size_t local(const Key& k) const { return cube_.index(k); }
   // Sets flag in the buffer cell of k; false if it was set already.
   bool mark(const Key& k, std::uint8_t flag) {
     const std::size_t li = local(k);
@@ -695,7 +664,7 @@ class VolumetricMap::Impl::RayScan {
 
   Impl& m_;
   const Eigen::Vector3d o_W_;
-  const Key cube0_;                   // the ray buffer's first key
+  const BoxGrid cube_;                // the ray buffer's keys
   std::vector<std::size_t> touched_;  // ray buffer cells to clear
   std::vector<Key> hits_, free_cells_;
   std::vector<std::uint8_t> hit_blocked_;  // per hit: its ray stopped at a confirmed surface
@@ -768,7 +737,7 @@ bool VolumetricMap::isFrontier(const Eigen::Vector3d& p_W) const {
   const Impl& m = *impl_;
   if (!m.inExtent(p_W)) return false;
   const Key k = keyOf(p_W, m.inv_res, kKeyBase);
-  return m.inGrid(k) && (m.grid[m.gridIndex(k)] & kFrontierBit) != 0;
+  return m.box.contains(k) && (m.grid[m.box.index(k)] & kFrontierBit) != 0;
 }
 
 StateCounts VolumetricMap::countInBox(const BoundingBox& box) const {
@@ -853,7 +822,7 @@ bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m,
       for (int dx = -rx; dx <= rx; ++dx) {
         const Key n = k + Key(dx, dy, dz);
         const VoxelState s =
-            m.inGrid(n) ? static_cast<VoxelState>(m.grid[m.gridIndex(n)] & kStateMask)
+            m.box.contains(n) ? static_cast<VoxelState>(m.grid[m.box.index(n)] & kStateMask)
                         : m.treeState(n);
         if (s == VoxelState::kOccupied) return true;
       }
@@ -901,7 +870,7 @@ std::vector<Eigen::Vector3d> VolumetricMap::frontierVoxels() const {
   std::vector<Eigen::Vector3d> out;
   out.reserve(m.num_frontiers);
   for (std::size_t i = 0; i < m.grid.size(); ++i) {
-    if (m.grid[i] & kFrontierBit) out.push_back(m.centre(m.gridKey(i)));
+    if (m.grid[i] & kFrontierBit) out.push_back(m.centre(m.box.key(i)));
   }
   return out;
 }
@@ -922,14 +891,14 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
   std::vector<std::size_t> queue;
   for (std::size_t s = 0; s < fr.size(); ++s) {
     if (assigned[fr[s]]) continue;
-    const Key seed_k = m.gridKey(fr[s]);
+    const Key seed_k = m.box.key(fr[s]);
     const Eigen::Vector3d seed = m.centre(seed_k);
     queue.assign(1, fr[s]);
     assigned[fr[s]] = true;
     FrontierCluster c;
     Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
     for (std::size_t q = 0; q < queue.size(); ++q) {
-      const Key k = m.gridKey(queue[q]);
+      const Key k = m.box.key(queue[q]);
       const Eigen::Vector3d p = m.centre(k);
       c.voxels_W.push_back(p);
       c.extent_m = std::max(c.extent_m, (p - seed).norm());
@@ -939,8 +908,8 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
         for (int sgn = -1; sgn <= 1; sgn += 2) {
           Key nk = k;
           nk[axis] += sgn;
-          if (!m.inGrid(nk)) continue;
-          if ((m.grid[m.gridIndex(nk)] & kStateMask) == 0) n[axis] += sgn;
+          if (!m.box.contains(nk)) continue;
+          if ((m.grid[m.box.index(nk)] & kStateMask) == 0) n[axis] += sgn;
         }
       }
       if (n.squaredNorm() > 0.0) normal_sum += n.normalized();
@@ -948,8 +917,8 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
         for (int dy = -1; dy <= 1; ++dy) {
           for (int dx = -1; dx <= 1; ++dx) {
             const Key nk = k + Key(dx, dy, dz);
-            if ((dx == 0 && dy == 0 && dz == 0) || !m.inGrid(nk)) continue;
-            const std::size_t gi = m.gridIndex(nk);
+            if ((dx == 0 && dy == 0 && dz == 0) || !m.box.contains(nk)) continue;
+            const std::size_t gi = m.box.index(nk);
             if (!(m.grid[gi] & kFrontierBit) || assigned[gi]) continue;
             if ((m.centre(nk) - seed).squaredNorm() > r2) continue;
             assigned[gi] = true;
@@ -993,26 +962,14 @@ ReinitStats VolumetricMap::reinitialize(const std::vector<Eigen::Vector3d>& poin
   // Coarse grid (cells of 2 x 2 x 2 voxels: coarse key = key / 2) over the box.
   const double cres = 2.0 * m.res;
   const int cbase = kKeyBase / 2;
-  const Key cmin(m.kmin.x() >> 1, m.kmin.y() >> 1, m.kmin.z() >> 1);
-  const Key cmax(m.kmax.x() >> 1, m.kmax.y() >> 1, m.kmax.z() >> 1);
-  const Key cdims = cmax - cmin + Key::Ones();
-  auto cinside = [&](const Key& c) {
-    return (c.array() >= cmin.array()).all() && (c.array() <= cmax.array()).all();
-  };
-  auto cindex = [&](const Key& c) {
-    const Key l = c - cmin;
-    return static_cast<std::size_t>(l.x()) +
-           static_cast<std::size_t>(cdims.x()) *
-               (static_cast<std::size_t>(l.y()) +
-                static_cast<std::size_t>(cdims.y()) * static_cast<std::size_t>(l.z()));
-  };
-  std::vector<std::uint8_t> coarse(static_cast<std::size_t>(cdims.x()) * cdims.y() * cdims.z(), 0);
+  const auto coarseKey = [](const Key& k) { return Key(k.x() >> 1, k.y() >> 1, k.z() >> 1); };
+  const BoxGrid coarse_box(coarseKey(m.box.min()), coarseKey(m.box.max()));
+  std::vector<std::uint8_t> coarse(coarse_box.size(), 0);
   std::vector<Key> targets;
   for (std::size_t i = 0; i < m.grid.size(); ++i) {
     if ((m.grid[i] & kStateMask) != static_cast<std::uint8_t>(VoxelState::kOccupied)) continue;
-    const Key k = m.gridKey(i);
-    const Key c(k.x() >> 1, k.y() >> 1, k.z() >> 1);
-    std::uint8_t& b = coarse[cindex(c)];
+    const Key c = coarseKey(m.box.key(i));
+    std::uint8_t& b = coarse[coarse_box.index(c)];
     if (b & kCoarseOccupied) continue;
     b |= kCoarseOccupied;
     targets.push_back(c);
@@ -1035,8 +992,8 @@ ReinitStats VolumetricMap::reinitialize(const std::vector<Eigen::Vector3d>& poin
       }
       ++st.rays;
       const bool reached = traverse(o, cc, cres, cbase, [&](const Key& ck) {
-        if (!cinside(ck)) return false;
-        std::uint8_t& b = coarse[cindex(ck)];
+        if (!coarse_box.contains(ck)) return false;
+        std::uint8_t& b = coarse[coarse_box.index(ck)];
         if (b & kCoarseOccupied) return false;
         b |= kCoarseFree;
         return true;
@@ -1047,15 +1004,13 @@ ReinitStats VolumetricMap::reinitialize(const std::vector<Eigen::Vector3d>& poin
   // Free the voxels of the free coarse cells (never an occupied one).
   for (std::size_t i = 0; i < coarse.size(); ++i) {
     if (coarse[i] != kCoarseFree) continue;
-    const int x = static_cast<int>(i % cdims.x());
-    const std::size_t yz = i / cdims.x();
-    const Key c = Key(x, static_cast<int>(yz % cdims.y()), static_cast<int>(yz / cdims.y())) + cmin;
+    const Key c = coarse_box.key(i);
     for (int dz = 0; dz < 2; ++dz) {
       for (int dy = 0; dy < 2; ++dy) {
         for (int dx = 0; dx < 2; ++dx) {
           const Key k(2 * c.x() + dx, 2 * c.y() + dy, 2 * c.z() + dz);
-          if (!m.inGrid(k)) continue;
-          if ((m.grid[m.gridIndex(k)] & kStateMask) != 0) continue;
+          if (!m.box.contains(k)) continue;
+          if ((m.grid[m.box.index(k)] & kStateMask) != 0) continue;
           m.updateVoxel(k, false, nullptr);
           ++st.free_voxels;
         }
@@ -1081,7 +1036,7 @@ std::vector<Eigen::Vector3d> VolumetricMap::occupiedVoxels(bool box_only) const 
       for (int y = lo.y(); y <= hi.y(); ++y) {
         for (int x = lo.x(); x <= hi.x(); ++x) {
           const Key k(x, y, z);
-          if (box_only && !m.inGrid(k)) continue;
+          if (box_only && !m.box.contains(k)) continue;
           out.push_back(m.centre(k));
         }
       }

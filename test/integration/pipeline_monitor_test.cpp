@@ -57,7 +57,7 @@ TEST(PipelineMonitor, CountsValidKeyframesAndRejectsMalformed) {
     ros::WallDuration(0.05).sleep();
   }
   ASSERT_TRUE(last) << "no status received on monitor/status";
-  EXPECT_EQ(last->state, "running");
+  EXPECT_EQ(last->state, active_mvs::MissionStatus::STATE_RUNNING);
   EXPECT_EQ(last->keyframes, 1u);
   EXPECT_NE(last->message.find("last_keyframe_id=7"), std::string::npos) << last->message;
   EXPECT_NE(last->message.find("rejected=1"), std::string::npos) << last->message;

@@ -43,7 +43,7 @@ class PipelineMonitorPythonTest(unittest.TestCase):
             time.sleep(0.05)
         self.assertTrue(statuses, "no MissionStatus received")
         self.assertIn("depth_maps=1", statuses[-1].message)
-        self.assertEqual(statuses[-1].state, "waiting")  # no keyframe was sent
+        self.assertEqual(statuses[-1].state, MissionStatus.STATE_WAITING)  # no keyframe was sent
         self.assertEqual(DepthMap.FLAG_INTERPOLATED, 2)
 
 

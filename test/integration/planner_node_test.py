@@ -66,7 +66,7 @@ class PlannerTest(unittest.TestCase):
         while time.time() < deadline and (self.pose_pub.get_num_connections() == 0 or
                                            self.clock_pub.get_num_connections() == 0):
             time.sleep(0.05)
-        self.assertTrue(self.wait_for(lambda: self.statuses and self.statuses[-1].state == "waiting"))
+        self.assertTrue(self.wait_for(lambda: self.statuses and self.statuses[-1].state == MissionStatus.STATE_WAITING))
         start = (4.0, -26.0, 2.0)
         self.send_pose(*start, nan=True)  # rejected, counted
         # start_delay_s = 2: nothing before 2 s of sim time after the first pose.
@@ -88,7 +88,7 @@ class PlannerTest(unittest.TestCase):
                 self.assertTrue(lo < v < hi, "waypoint outside the box: %s" % p)
         heights = sorted(set(round(p.z, 6) for p in pts))
         self.assertEqual(heights, [9.0, 21.6])
-        self.assertTrue(self.wait_for(lambda: self.statuses[-1].state == "flying"))
+        self.assertTrue(self.wait_for(lambda: self.statuses[-1].state == MissionStatus.STATE_FLYING))
         self.assertGreater(self.statuses[-1].path_length_m, 300.0)
         # Halfway along, not done; at the end of the second ring, done.
         for p in pts[: len(pts) // 2]:
@@ -96,7 +96,7 @@ class PlannerTest(unittest.TestCase):
             time.sleep(0.003)
         time.sleep(0.3)
         with self.lock:
-            self.assertEqual(self.statuses[-1].state, "flying")
+            self.assertEqual(self.statuses[-1].state, MissionStatus.STATE_FLYING)
             self.assertIn("rejected poses 1", self.statuses[-1].message)
         for p in pts[len(pts) // 2:]:
             self.send_pose(p.x, p.y, p.z)

@@ -54,8 +54,8 @@ class LockstepTimeoutTest(unittest.TestCase):
             kf = Keyframe(id=i)
             kf.pose.orientation.w = 1.0
             self.keyframe_pub.publish(kf)
-        self.assertTrue(wait_for(lambda: any(s.state == "paused" for s in self.since(n0)), 20.0))
-        return next(s for s in self.since(n0) if s.state == "paused"), sent, n0
+        self.assertTrue(wait_for(lambda: any(s.state == MissionStatus.STATE_PAUSED for s in self.since(n0)), 20.0))
+        return next(s for s in self.since(n0) if s.state == MissionStatus.STATE_PAUSED), sent, n0
 
     def test_timeout_overrides_the_gate_once_per_pause(self):
         self.assertTrue(wait_for(lambda: self.keyframe_pub.get_num_connections() > 0 and

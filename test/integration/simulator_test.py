@@ -150,7 +150,7 @@ class SimulatorTest(unittest.TestCase):
                   for o in self.odometry[n0:]]
         self.assertGreater(max(speeds), 0.3)
         self.assertLess(max(speeds), 0.5 * 1.05)
-        self.assertTrue(wait_for(lambda: self.statuses[-1].state == "hovering", 10.0),
+        self.assertTrue(wait_for(lambda: self.statuses[-1].state == MissionStatus.STATE_HOVERING, 10.0),
                         self.statuses[-1].state)
         self.assertIn("trajectories_accepted=1", self.statuses[-1].message)
 
@@ -162,9 +162,9 @@ class SimulatorTest(unittest.TestCase):
             kf = Keyframe(id=i)
             kf.pose.orientation.w = 1.0
             self.keyframe_pub.publish(kf)
-        self.assertTrue(wait_for(lambda: any(s.state == "paused" for s in self.statuses[n0:]), 10.0),
+        self.assertTrue(wait_for(lambda: any(s.state == MissionStatus.STATE_PAUSED for s in self.statuses[n0:]), 10.0),
                         self.statuses[-1].state)
-        paused = next(s for s in self.statuses[n0:] if s.state == "paused")
+        paused = next(s for s in self.statuses[n0:] if s.state == MissionStatus.STATE_PAUSED)
         self.assertEqual(counter(paused.message, "lockstep_pending"), 2)
         paused_at = paused.header.stamp  # the sim time of the tick it stopped after
         # The clock of that tick has come: the simulator is in its wait now.

@@ -32,6 +32,10 @@ class StereoRenderer;
 struct Scene;
 }  // namespace sim
 
+/// The simulator's states on sim/status (MissionStatus's STATE_ constants, simStateName).
+enum class SimState { kFlying, kHovering, kPaused, kFailed };
+const std::string& simStateName(SimState state);
+
 /// The simulator node. Single-threaded: run() steps the physics and spins the callbacks.
 ///
 /// Subscribes: `command/trajectory`, `slam/keyframe` and `depth/ack` (std_msgs/UInt32,

@@ -308,6 +308,24 @@ TEST_F(WallFixture, BinaryRoundTrip) {
   ASSERT_NE(air, nullptr);
   EXPECT_FALSE(tree.isNodeOccupied(air));
   EXPECT_EQ(tree.search(0.0, 5.7, 2.0), nullptr);
+  // The map's keys are OctoMap's: at every leaf voxel of the tree (keyToCoord of its key),
+  // and at points just inside its corners, the map reports the leaf's own state.
+  std::size_t compared = 0;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (it.getDepth() != tree.getTreeDepth()) continue;  // leaves of one voxel
+    const octomap::point3d c = tree.keyToCoord(it.getKey());
+    const v::VoxelState expected =
+        tree.isNodeOccupied(*it) ? v::VoxelState::kOccupied : v::VoxelState::kFree;
+    for (double d : {0.0, -0.099, 0.099}) {
+      const Eigen::Vector3d p(c.x() + d, c.y() - d, c.z() + d);
+      ASSERT_EQ(tree.coordToKey(octomap::point3d(p.x(), p.y(), p.z())), it.getKey());
+      if (map.config().bbox.contains(p)) {
+        EXPECT_EQ(map.state(p), expected) << p.transpose();
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GT(compared, 100u);
 
   // Bad data and a wrong resolution are rejected and leave the map as it was.
   const std::size_t leaves = copy.numLeafNodes();
