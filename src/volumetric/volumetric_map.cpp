@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -439,6 +440,25 @@ struct VolumetricMap::Impl {
     }
   }
 
+  // The grid indices of the frontier voxels, in grid order. Scans eight cells a word and
+  // skips words without a frontier bit (most of the box): 16 M cells in a few ms.
+  std::vector<std::size_t> frontierIndices() const {
+    std::vector<std::size_t> out;
+    out.reserve(num_frontiers);
+    constexpr std::uint64_t kAnyFrontier = 0x0101010101010101ULL * kFrontierBit;
+    const std::size_t n = grid.size(), words = n / 8;
+    for (std::size_t w = 0; w < words; ++w) {
+      std::uint64_t bits;
+      std::memcpy(&bits, grid.data() + 8 * w, sizeof bits);
+      if ((bits & kAnyFrontier) == 0) continue;
+      for (std::size_t i = 8 * w; i < 8 * w + 8; ++i)
+        if (grid[i] & kFrontierBit) out.push_back(i);
+    }
+    for (std::size_t i = 8 * words; i < n; ++i)
+      if (grid[i] & kFrontierBit) out.push_back(i);
+    return out;
+  }
+
   class RayScan;  // integrateDepth's ray ends and free voxels, marked in ray_buf
 
   // integrateDepth's first stage: false and the reason for an input it cannot integrate.
@@ -869,19 +889,13 @@ std::vector<Eigen::Vector3d> VolumetricMap::frontierVoxels() const {
   const Impl& m = *impl_;
   std::vector<Eigen::Vector3d> out;
   out.reserve(m.num_frontiers);
-  for (std::size_t i = 0; i < m.grid.size(); ++i) {
-    if (m.grid[i] & kFrontierBit) out.push_back(m.centre(m.box.key(i)));
-  }
+  for (std::size_t i : m.frontierIndices()) out.push_back(m.centre(m.box.key(i)));
   return out;
 }
 
 std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
   const Impl& m = *impl_;
-  std::vector<std::size_t> fr;
-  fr.reserve(m.num_frontiers);
-  for (std::size_t i = 0; i < m.grid.size(); ++i) {
-    if (m.grid[i] & kFrontierBit) fr.push_back(i);
-  }
+  const std::vector<std::size_t> fr = m.frontierIndices();
   // Assigned frontier voxels, by grid index (a bit per box voxel: 2 MB for the church box,
   // cheaper than hashing every neighbour lookup).
   std::vector<bool> assigned(m.grid.size(), false);
