@@ -158,6 +158,11 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(pipeline_monitor_test active_mvs_ros)
   add_dependencies(pipeline_monitor_test pipeline_monitor_node)
   add_rostest(test/integration/pipeline_monitor_py.test DEPENDENCIES pipeline_monitor_node)
+  # End to end: scripts/mission on the small scene (188x120, true depth) through the
+  # supervisor, flown to the end and stopped by SIGINT in the air; the results checked.
+  catkin_run_tests_target("pyunit" "mission" "rosunit-mission.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/mission_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   # Failure paths: each node's invalid-parameter exit, the exit codes of the eval tools.
   add_rostest(test/integration/node_failures.test
               DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node

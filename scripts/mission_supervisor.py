@@ -409,6 +409,19 @@ def status_dict(msg):
 PLANNERS = ["circular", "ours"]
 
 
+def image_size(text):
+    """argparse type of --image-size: "WxH" in pixels, each in [32, 4096]."""
+    parts = text.lower().split("x")
+    try:
+        size = tuple(int(p) for p in parts)
+    except ValueError:
+        size = ()
+    if len(size) != 2 or not all(32 <= v <= 4096 for v in size):
+        raise argparse.ArgumentTypeError(
+            "'%s' is not WIDTHxHEIGHT in pixels, each in [32, 4096] (e.g. 376x240)" % text)
+    return size
+
+
 def parse_args(argv=None):
     """The command line of scripts/mission (argv without the program name; None: sys.argv)."""
     ap = argparse.ArgumentParser(prog="scripts/mission")
@@ -420,6 +433,9 @@ def parse_args(argv=None):
     ap.add_argument("--results", default="", help="results directory (default: results/<scene>-<planner>-<time>)")
     ap.add_argument("--quick", action="store_true",
                     help="376x240 images and a keyframe every 5 frames (a fast smoke mission)")
+    ap.add_argument("--image-size", type=image_size, default=None, metavar="WxH",
+                    help="the camera's image size in pixels (default 752x480, 376x240 with "
+                         "--quick; the field of view stays 90 degrees across)")
     ap.add_argument("--headless", default="true", choices=["true", "false"])
     ap.add_argument("--depth", default="remode", choices=["remode", "ground_truth"],
                     help="depth maps: REMODE (online MVS) or the simulator's true depth")
@@ -508,8 +524,11 @@ def launch_arguments(args, out=""):
                    "headless:=" + args.headless, "depth:=" + args.depth, "seed:=%d" % args.seed]
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
+    size = args.image_size or ((376, 240) if args.quick else None)
+    if size is not None:
+        launch_args += ["image_width_px:=%d" % size[0], "image_height_px:=%d" % size[1]]
     if args.quick:
-        launch_args += ["image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"]
+        launch_args.append("keyframe_interval:=5")
     if args.record:
         launch_args += ["record:=true", "bag:=" + os.path.join(out, BAG_NAME)]
     return launch_args
@@ -563,6 +582,8 @@ def mission_header(args, stamp):
             "started_utc": stamp}
     if args.scene_file is not None:
         header["scene_file"] = args.scene_file
+    if args.image_size is not None:
+        header["image_size_px"] = list(args.image_size)
     return header
 
 

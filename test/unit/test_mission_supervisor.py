@@ -397,6 +397,21 @@ class PiecesTest(unittest.TestCase):
             ["--scene", "small", "--quick", "--seed", "7", "--headless", "false"])), [
             "scene:=small", "planner:=circular", "headless:=false", "depth:=remode", "seed:=7",
             "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"])
+        # --image-size overrides --quick's size, not its keyframe interval.
+        self.assertEqual(ms.launch_arguments(ms.parse_args(
+            ["--scene", "small", "--quick", "--image-size", "188X120"]))[5:], [
+            "image_width_px:=188", "image_height_px:=120", "keyframe_interval:=5"])
+        self.assertEqual(ms.launch_arguments(ms.parse_args(["--image-size", "640x480"]))[5:], [
+            "image_width_px:=640", "image_height_px:=480"])
+
+    def test_a_bad_image_size_exits_2_naming_it(self):
+        for bad in ("640", "640x", "axb", "16x16", "640x480x3", "5000x480", "-64x48"):
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as ctx:
+                ms.parse_args(["--image-size=" + bad])
+            self.assertEqual(ctx.exception.code, 2, bad)
+            self.assertIn("--image-size", err.getvalue())
+            self.assertIn("WIDTHxHEIGHT", err.getvalue())
 
     def test_status_dict(self):
         self.assertIsNone(ms.status_dict(None))
