@@ -128,11 +128,16 @@ int main(int argc, char** argv) {
       setup.planner.sampling.height_spread_m = value;
     } else if (name == "gain_points" && std::isfinite(value)) {
       setup.planner.gain_points = static_cast<int>(value);
+    } else if (name == "min_cluster_voxels" && std::isfinite(value) && value >= 1.0) {
+      setup.planner.min_cluster_voxels = static_cast<std::size_t>(value);
+    } else if (name == "seen_share" && std::isfinite(value)) {
+      setup.planner.seen_share = value;
     } else {
       std::fprintf(stderr,
                    "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
                    "ground_band_m=, surface_distance_m=, gtsp_time_s=, min_distance_m=, "
-                   "max_distance_m=, height_spread_m=, gain_points=)\n",
+                   "max_distance_m=, height_spread_m=, gain_points=, min_cluster_voxels=, "
+                   "seen_share=)\n",
                    arg.c_str());
       return 2;
     }

@@ -409,6 +409,17 @@ def status_dict(msg):
 PLANNERS = ["circular", "ours"]
 
 
+def positive_seconds(text):
+    """argparse type of --progress-s: a number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError("'%s' is not a number of seconds > 0" % text)
+    return value
+
+
 def image_size(text):
     """argparse type of --image-size: "WxH" in pixels, each in [32, 4096]."""
     parts = text.lower().split("x")
@@ -430,6 +441,8 @@ def parse_args(argv=None):
                          "PATH.yaml anywhere (results named after its stem)")
     ap.add_argument("--planner", default="circular")
     ap.add_argument("--timeout-min", type=float, default=180.0, help="wall-clock limit")
+    ap.add_argument("--progress-s", type=positive_seconds, default=30.0, metavar="S",
+                    help="a progress line every S wall seconds (default 30)")
     ap.add_argument("--results", default="", help="results directory (default: results/<scene>-<planner>-<time>)")
     ap.add_argument("--quick", action="store_true",
                     help="376x240 images and a keyframe every 5 frames (a fast smoke mission)")
@@ -649,8 +662,9 @@ def progress_line(wall_s, planner, sim, monitor):
 
 
 def follow_mission(watcher, launch, latch, wall0, limit, planner_end_states, clock=time.time,
-                   sleep=time.sleep):
-    """Checks the end condition every second, logs progress every 30 s; returns the end reason."""
+                   sleep=time.sleep, progress_s=30.0):
+    """Checks the end condition every second, logs progress every progress_s; returns the end
+    reason."""
     last_print = 0.0
     while True:
         with watcher.lock:
@@ -659,7 +673,7 @@ def follow_mission(watcher, launch, latch, wall0, limit, planner_end_states, clo
                                planner_end_states)
         if reason is not None:
             return reason
-        if clock() - last_print > 30.0:
+        if clock() - last_print > progress_s:
             last_print = clock()
             log(progress_line(clock() - wall0, planner, sim, monitor))
         sleep(1.0)
@@ -720,7 +734,7 @@ def save_model_and_map(out, call):
     return saved
 
 
-def supervise(launch, wall0, timeout_min, out, result):
+def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
     and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
     CPU seconds by node, flown path). An error is the end reason "supervisor error: ..."."""
@@ -736,7 +750,8 @@ def supervise(launch, wall0, timeout_min, out, result):
         latch = SignalLatch()
         latch.install()
         end_reason = follow_mission(watcher, launch, latch, wall0, wall0 + 60.0 * timeout_min,
-                                    (MissionStatus.STATE_DONE, MissionStatus.STATE_FAILED))
+                                    (MissionStatus.STATE_DONE, MissionStatus.STATE_FAILED),
+                                    progress_s=progress_s)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
         result["depth_flush"] = flush_depth(ros_trigger_service())
@@ -912,7 +927,8 @@ def main(argv=None):
     wall0 = time.time()
     launch, launch_log = start_launch(args, out)
     try:
-        end_reason, cpu, path = supervise(launch, wall0, args.timeout_min, out, result)
+        end_reason, cpu, path = supervise(launch, wall0, args.timeout_min, out, result,
+                                          progress_s=args.progress_s)
     finally:
         stop_launch(launch)
         launch_log.close()

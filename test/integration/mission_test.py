@@ -84,7 +84,8 @@ class MissionTest(unittest.TestCase):
         self.assertGreater(model["completeness_10cm_pct"], 80.0)
 
     def test_ctrl_c_in_the_air_saves_and_evaluates_the_model_so_far(self):
-        mission = subprocess.Popen([MISSION] + ARGS + ["--results", self.out],
+        # A progress line every second: the signal comes within a few seconds of flight.
+        mission = subprocess.Popen([MISSION] + ARGS + ["--results", self.out, "--progress-s", "1"],
                                    env=environment(), stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True)
         self.addCleanup(lambda: mission.poll() is None and mission.kill())

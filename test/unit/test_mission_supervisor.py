@@ -404,6 +404,14 @@ class PiecesTest(unittest.TestCase):
         self.assertEqual(ms.launch_arguments(ms.parse_args(["--image-size", "640x480"]))[5:], [
             "image_width_px:=640", "image_height_px:=480"])
 
+    def test_progress_period(self):
+        self.assertEqual(ms.parse_args([]).progress_s, 30.0)
+        self.assertEqual(ms.parse_args(["--progress-s", "2.5"]).progress_s, 2.5)
+        for bad in ("0", "-1", "nan", "inf", "soon"):
+            with contextlib.redirect_stderr(io.StringIO()), self.assertRaises(SystemExit) as ctx:
+                ms.parse_args(["--progress-s=" + bad])
+            self.assertEqual(ctx.exception.code, 2, bad)
+
     def test_a_bad_image_size_exits_2_naming_it(self):
         for bad in ("640", "640x", "axb", "16x16", "640x480x3", "5000x480", "-64x48"):
             err = io.StringIO()
@@ -479,7 +487,7 @@ class MainFixture(unittest.TestCase):
         self.tmp.cleanup()
 
     def fake_supervise(self, end_reason, flight_time_s):
-        def supervise(launch, wall0, timeout_min, out, result):
+        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
             launch.wait()
             self.supervised = (timeout_min, out)
             tiny_ply(os.path.join(out, "model_surfels.ply"))
@@ -768,7 +776,7 @@ class RecordTest(MainFixture):
                                    "message": "cannot read flight.bag: bad magic"})
 
     def test_mission_records(self):
-        def supervise(launch, wall0, timeout_min, out, result):
+        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
             value = self.fake_supervise("planner done", 90.0)(launch, wall0, timeout_min, out,
                                                               result)
             with open(os.path.join(out, "flight.bag"), "wb") as f:
@@ -1098,9 +1106,9 @@ class MissionWithFakeRosTest(unittest.TestCase):
         ros = FakeRos("exploring")
         ms_supervise = ms.supervise
 
-        def supervise(launch, *args):
+        def supervise(launch, *args, **kwargs):
             launch.wait()  # the fake roslaunch exits with FAKE_LAUNCH_RC at once
-            return ms_supervise(launch, *args)
+            return ms_supervise(launch, *args, **kwargs)
 
         with mock.patch.object(ms, "supervise", supervise):
             rc, _, metrics = self.fly(ros, launch_rc="3")
