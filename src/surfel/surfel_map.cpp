@@ -1,6 +1,7 @@
 #include "active_mvs/surfel/surfel_map.h"
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -38,6 +39,179 @@ inline float neighbourDepth(const cv::Mat& depth, int x, int y, float d0, float 
   const float d = depth.at<float>(y, x);
   if (!std::isfinite(d) || std::abs(d - d0) > rel * d0) return NAN;
   return d;
+}
+
+// fuse()'s first stage: the frame's camera, images (sizes, types) and pose. False with *why
+// naming the problem.
+bool checkFrame(const DepthFrame& frame, std::string* why) {
+  const common::PinholeCamera& cam = frame.camera;
+  std::string cam_why;
+  if (!cam.isValid(&cam_why)) {
+    *why = "invalid camera: " + cam_why;
+    return false;
+  }
+  if (!checkImage(frame.depth_m, CV_32FC1, cam, "depth", why) ||
+      !checkImage(frame.variance_m2, CV_32FC1, cam, "variance", why) ||
+      !checkImage(frame.flags, CV_8UC1, cam, "flags", why)) {
+    return false;
+  }
+  if (!frame.image.empty() &&
+      !checkImage(frame.image, frame.image.channels() == 3 ? CV_8UC3 : CV_8UC1, cam, "image",
+                  why)) {
+    return false;
+  }
+  if (!common::isValidTransform(frame.T_W_C, 1e-4)) {
+    *why = "the pose T_W_C is not a finite rigid transform";
+    return false;
+  }
+  return true;
+}
+
+// Horizontal box sums over 2r+1 px of the depths in [dmin, dmax] (*hsum) and their count
+// (*hcnt), per row of depth (CV_32FC1), on nt threads: running sums over the zero-padded row.
+void rowBoxSums(const cv::Mat& depth, int r, float dmin, float dmax, int nt, cv::Mat* hsum,
+                cv::Mat* hcnt) {
+  const int W = depth.cols, H = depth.rows;
+  hsum->create(H, W, CV_32F);
+  hcnt->create(H, W, CV_32F);
+  common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+    std::vector<double> vd(W + 2 * r + 1, 0.0);  // double: long rows of large depths
+    std::vector<float> vc(W + 2 * r + 1, 0.f);
+    for (std::size_t y = yb; y < ye; ++y) {
+      const float* dr = depth.ptr<float>(y);
+      // Prefix sums over the row (zero padded by r on both sides).
+      double sd = 0.0;
+      float sc = 0.f;
+      for (int x = 0; x < W + 2 * r; ++x) {
+        const int xi = x - r;
+        const float d = xi >= 0 && xi < W ? dr[xi] : NAN;
+        const bool ok = d >= dmin && d <= dmax;
+        sd += ok ? d : 0.f;
+        sc += ok ? 1.f : 0.f;
+        vd[x + 1] = sd;
+        vc[x + 1] = sc;
+      }
+      float* hs = hsum->ptr<float>(y);
+      float* hc = hcnt->ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        hs[x] = static_cast<float>(vd[x + 2 * r + 1] - vd[x]);
+        hc[x] = vc[x + 2 * r + 1] - vc[x];
+      }
+    }
+  });
+}
+
+// The box mean of rowBoxSums' output: the sums of 2r+1 rows (clipped at the image border)
+// divided by their count, NaN where the box holds no valid depth; on nt threads.
+void columnBoxMean(const cv::Mat& hsum, const cv::Mat& hcnt, int r, int nt, cv::Mat* mean) {
+  const int W = hsum.cols, H = hsum.rows;
+  mean->create(H, W, CV_32F);
+  common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
+    std::vector<float> sd(W), sc(W);
+    for (std::size_t y = yb; y < ye; ++y) {
+      std::fill(sd.begin(), sd.end(), 0.f);
+      std::fill(sc.begin(), sc.end(), 0.f);
+      const int y0 = std::max(0, static_cast<int>(y) - r);
+      const int y1 = std::min(H - 1, static_cast<int>(y) + r);
+      for (int yy = y0; yy <= y1; ++yy) {
+        const float* hs = hsum.ptr<float>(yy);
+        const float* hc = hcnt.ptr<float>(yy);
+        for (int x = 0; x < W; ++x) {
+          sd[x] += hs[x];
+          sc[x] += hc[x];
+        }
+      }
+      float* out = mean->ptr<float>(y);
+      for (int x = 0; x < W; ++x) out[x] = sc[x] > 0.f ? sd[x] / sc[x] : NAN;
+    }
+  });
+}
+
+// The depths a pixel's normal is taken from: the raw depth map and its box-smoothed copy
+// (or the raw one again), with the intrinsics (px) and the continuity limit (relative).
+struct NormalSampler {
+  const cv::Mat& depth;
+  const cv::Mat& normal_depth;
+  float fx, fy, cx, cy, rel;
+
+  // Camera-frame point of pixel (px, py) at depth dd.
+  Eigen::Vector3f point(int px, int py, float dd) const {
+    return Eigen::Vector3f((px - cx) / fx * dd, (py - cy) / fy * dd, dd);
+  }
+  // The smoothed depth at (px, py) if both it and the raw depth there are within rel of the
+  // centre's depth d, else NaN.
+  float smooth(int px, int py, float d) const {
+    if (std::isnan(neighbourDepth(depth, px, py, d, rel))) return NAN;
+    const float mean = normal_depth.at<float>(py, px);
+    return std::abs(mean - d) <= rel * d ? mean : NAN;
+  }
+  // The depth-gradient vector at (x, y) along (dx, dy) (one of them 0): a central difference
+  // where both neighbours are continuous, else one-sided from pc (the centre's smoothed
+  // point); false where neither is.
+  bool gradient(int x, int y, int dx, int dy, float d, const Eigen::Vector3f& pc,
+                Eigen::Vector3f* g) const {
+    const float lo = smooth(x - dx, y - dy, d);
+    const float hi = smooth(x + dx, y + dy, d);
+    if (!std::isnan(lo) && !std::isnan(hi)) {
+      *g = point(x + dx, y + dy, hi) - point(x - dx, y - dy, lo);
+    } else if (!std::isnan(hi)) {
+      *g = point(x + dx, y + dy, hi) - pc;
+    } else if (!std::isnan(lo)) {
+      *g = pc - point(x - dx, y - dy, lo);
+    } else {
+      return false;
+    }
+    return true;
+  }
+  // The unit normal (camera frame, not yet oriented) at pixel (x, y) of raw depth d: the cross
+  // product of the depth-gradient vectors k px apart on the smoothed depth. False where a
+  // neighbour is missing or discontinuous.
+  bool normal(int x, int y, float d, int k, Eigen::Vector3f* n_C) const {
+    const float dc = smooth(x, y, d);
+    if (std::isnan(dc)) return false;
+    const Eigen::Vector3f pc = point(x, y, dc);
+    Eigen::Vector3f gxv, gyv;
+    if (!gradient(x, y, k, 0, d, pc, &gxv) || !gradient(x, y, 0, k, d, pc, &gyv)) return false;
+    Eigen::Vector3f n = gxv.cross(gyv);
+    const float nn = n.norm();
+    if (!(nn > 0.f)) return false;
+    n /= nn;
+    *n_C = n;
+    return true;
+  }
+};
+
+// Turns the unit normal *n_C towards the camera that sees it at p_C; returns the cosine of
+// the viewing angle.
+float faceCamera(const Eigen::Vector3f& p_C, Eigen::Vector3f* n_C) {
+  const float cosv = n_C->dot(p_C.normalized());
+  if (cosv > 0.f) {
+    *n_C = -*n_C;
+    return cosv;
+  }
+  return -cosv;
+}
+
+// ElasticFusion's radius (Whelan et al. 2016) of a measurement at depth d_m: the pixel
+// footprint sqrt(2) d / f, times the stride (a measurement stands for stride^2 pixels), over
+// the cosine of the viewing angle (clamped at min_cos).
+float surfelRadius(int stride_px, float d_m, float f_px, float cos_view, double min_cos) {
+  return stride_px * d_m / f_px * static_cast<float>(M_SQRT2) /
+         std::max(cos_view, static_cast<float>(min_cos));
+}
+
+// The colour of pixel (x, y) of a CV_8UC3 (RGB order) or CV_8UC1 image (r = g = b).
+std::array<std::uint8_t, 3> pixelColour(const cv::Mat& image, int x, int y) {
+  if (image.channels() == 3) {
+    const cv::Vec3b v = image.at<cv::Vec3b>(y, x);
+    return {{v[0], v[1], v[2]}};
+  }
+  const std::uint8_t g = image.at<std::uint8_t>(y, x);
+  return {{g, g, g}};
+}
+
+double msBetween(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
 }  // namespace
@@ -297,380 +471,321 @@ std::size_t SurfelMap::updatePoses(const std::vector<std::uint32_t>& ids,
   return moveAnchored(changed, delta);
 }
 
+/// The constants of one depth map that fuse()'s stages share: the stride grid, the intrinsics
+/// (as float), the pose both ways, and the view frustum (depth range, and the half-spaces
+/// through the camera centre bounding the image) for culling chunks.
+struct SurfelMap::FrameView {
+  FrameView(const DepthFrame& frame, const Config& c)
+      : stride(c.stride_px),
+        width(frame.camera.width()),
+        height(frame.camera.height()),
+        gw((width + stride - 1) / stride),
+        gh((height + stride - 1) / stride),
+        cells(static_cast<std::size_t>(gw) * gh),
+        fx(frame.camera.fx()),
+        fy(frame.camera.fy()),
+        cx(frame.camera.cx()),
+        cy(frame.camera.cy()),
+        f_mean(0.5f * (fx + fy)),
+        inv_stride(1.f / stride),
+        zmin(c.min_depth_m),
+        zmax(c.max_depth_m),
+        ax_min((-0.5f - cx) / fx),
+        ax_max((width - 0.5f - cx) / fx),
+        ay_min((-0.5f - cy) / fy),
+        ay_max((height - 0.5f - cy) / fy) {
+    const common::Transform T_C_W = frame.T_W_C.inverse(Eigen::Isometry);
+    R_C_W = T_C_W.linear().cast<float>();
+    t_C_W = T_C_W.translation().cast<float>();
+    R_W_C = frame.T_W_C.linear().cast<float>();
+    t_W_C = frame.T_W_C.translation().cast<float>();
+  }
+
+  /// False only if the box lies wholly outside one of the frustum's six half-spaces.
+  bool sees(const Eigen::AlignedBox3f& box_W) const {
+    int out_near = 0, out_far = 0, out_l = 0, out_r = 0, out_t = 0, out_b = 0;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3f q =
+          R_C_W * box_W.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner)) + t_C_W;
+      out_near += q.z() <= zmin;
+      out_far += q.z() >= zmax;
+      out_l += q.x() < ax_min * q.z();
+      out_r += q.x() > ax_max * q.z();
+      out_t += q.y() < ay_min * q.z();
+      out_b += q.y() > ay_max * q.z();
+    }
+    return out_near < 8 && out_far < 8 && out_l < 8 && out_r < 8 && out_t < 8 && out_b < 8;
+  }
+
+  int stride, width, height;  ///< px
+  int gw, gh;                 ///< grid cells per row, grid rows
+  std::size_t cells;
+  float fx, fy, cx, cy, f_mean;  ///< px
+  float inv_stride;
+  float zmin, zmax;                      ///< config's depth range, m
+  float ax_min, ax_max, ay_min, ay_max;  ///< x / z and y / z at the image's outer edges
+  Eigen::Matrix3f R_C_W, R_W_C;
+  Eigen::Vector3f t_C_W, t_W_C;
+};
+
 FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
   const auto t0 = std::chrono::steady_clock::now();
   FuseStats stats;
   std::string dummy;
-  if (why == nullptr) why = &dummy;
-  const common::PinholeCamera& cam = frame.camera;
-  std::string cam_why;
-  if (!cam.isValid(&cam_why)) {
-    *why = "invalid camera: " + cam_why;
-    return stats;
-  }
-  if (!checkImage(frame.depth_m, CV_32FC1, cam, "depth", why) ||
-      !checkImage(frame.variance_m2, CV_32FC1, cam, "variance", why) ||
-      !checkImage(frame.flags, CV_8UC1, cam, "flags", why)) {
-    return stats;
-  }
-  if (!frame.image.empty() &&
-      !checkImage(frame.image, frame.image.channels() == 3 ? CV_8UC3 : CV_8UC1, cam, "image",
-                  why)) {
-    return stats;
-  }
-  if (!common::isValidTransform(frame.T_W_C, 1e-4)) {
-    *why = "the pose T_W_C is not a finite rigid transform";
-    return stats;
-  }
-  const Config& c = config_;
-  const int s = c.stride_px;
-  const int gw = (cam.width() + s - 1) / s, gh = (cam.height() + s - 1) / s;
-  const std::size_t cells = static_cast<std::size_t>(gw) * gh;
-  const int nt = c.num_threads;
-  const float fx = cam.fx(), fy = cam.fy(), cx = cam.cx(), cy = cam.cy();
-  const float f_mean = 0.5f * (fx + fy);
-  const std::uint32_t f_now = frame_;
+  if (!checkFrame(frame, why != nullptr ? why : &dummy)) return stats;  // changes nothing
+  const FrameView view(frame, config_);
   // The keyframe's slot first: a known keyframe with a new pose moves its surfels now.
   const std::uint32_t slot = anchorSlot(frame.keyframe_id, frame.T_W_C);
-
-  // 1. Measurements on the stride grid (camera frame).
-  meas_.assign(cells, Measurement());
-  std::vector<FuseStats> tstats(nt);
-  const bool rgb = !frame.image.empty() && frame.image.channels() == 3;
-  const bool grey = !frame.image.empty() && !rgb;
-  const float cos_incidence = std::cos(c.max_incidence_rad);
-  const float rel = c.max_depth_jump_rel;
-  const int k = c.normal_step_px;
-  // The box mean of the valid depths, for the normals: separable sums (horizontal running
-  // sums, then 2r+1 rows added), on the worker threads.
-  const int r_box = c.normal_smooth_px;
-  cv::Mat& smoothed = smoothed_;
-  if (r_box > 0) {
-    const int W = cam.width(), H = cam.height();
-    cv::Mat& hsum = valid_depth_;
-    cv::Mat& hcnt = valid_;
-    hsum.create(H, W, CV_32F);
-    hcnt.create(H, W, CV_32F);
-    smoothed.create(H, W, CV_32F);
-    const float dmin = c.min_depth_m, dmax = c.max_depth_m;
-    common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
-      std::vector<double> vd(W + 2 * r_box + 1, 0.0);  // double: long rows of large depths
-      std::vector<float> vc(W + 2 * r_box + 1, 0.f);
-      for (std::size_t y = yb; y < ye; ++y) {
-        const float* dr = frame.depth_m.ptr<float>(y);
-        // Prefix sums over the row (zero padded by r_box on both sides).
-        double sd = 0.0;
-        float sc = 0.f;
-        for (int x = 0; x < W + 2 * r_box; ++x) {
-          const int xi = x - r_box;
-          const float d = xi >= 0 && xi < W ? dr[xi] : NAN;
-          const bool ok = d >= dmin && d <= dmax;
-          sd += ok ? d : 0.f;
-          sc += ok ? 1.f : 0.f;
-          vd[x + 1] = sd;
-          vc[x + 1] = sc;
-        }
-        float* hs = hsum.ptr<float>(y);
-        float* hc = hcnt.ptr<float>(y);
-        for (int x = 0; x < W; ++x) {
-          hs[x] = static_cast<float>(vd[x + 2 * r_box + 1] - vd[x]);
-          hc[x] = vc[x + 2 * r_box + 1] - vc[x];
-        }
-      }
-    });
-    common::parallelForRanges(H, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
-      std::vector<float> sd(W), sc(W);
-      for (std::size_t y = yb; y < ye; ++y) {
-        std::fill(sd.begin(), sd.end(), 0.f);
-        std::fill(sc.begin(), sc.end(), 0.f);
-        const int y0 = std::max(0, static_cast<int>(y) - r_box);
-        const int y1 = std::min(H - 1, static_cast<int>(y) + r_box);
-        for (int yy = y0; yy <= y1; ++yy) {
-          const float* hs = hsum.ptr<float>(yy);
-          const float* hc = hcnt.ptr<float>(yy);
-          for (int x = 0; x < W; ++x) {
-            sd[x] += hs[x];
-            sc[x] += hc[x];
-          }
-        }
-        float* out = smoothed.ptr<float>(y);
-        for (int x = 0; x < W; ++x) out[x] = sc[x] > 0.f ? sd[x] / sc[x] : NAN;
-      }
-    });
-  }
-  const cv::Mat& normal_depth = r_box > 0 ? smoothed : frame.depth_m;
-  common::parallelForRanges(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int thread) {
-    FuseStats& st = tstats[thread];
-    for (std::size_t gy = yb; gy < ye; ++gy) {
-      const int y = std::min(static_cast<int>(gy) * s + s / 2, cam.height() - 1);
-      const float* drow = frame.depth_m.ptr<float>(y);
-      const float* vrow = frame.variance_m2.ptr<float>(y);
-      const std::uint8_t* frow = frame.flags.ptr<std::uint8_t>(y);
-      for (int gx = 0; gx < gw; ++gx) {
-        const int x = std::min(gx * s + s / 2, cam.width() - 1);
-        const float d = drow[x];
-        if (std::isnan(d)) continue;
-        if (!(d >= c.min_depth_m && d <= c.max_depth_m)) {
-          ++st.skipped_range;
-          continue;
-        }
-        const double w = pixelWeight(frow[x], vrow[x], c.sigma_max_m, c.theta_var_m2);
-        if (std::isnan(w)) {
-          ++st.skipped_variance;
-          continue;
-        }
-        if (w <= 0.0) {
-          ++st.skipped_weight;
-          continue;
-        }
-        // Normal: cross product of the depth-gradient vectors (central differences where
-        // both neighbours are continuous, else one-sided), on the box-smoothed depth.
-        auto point = [&](int px, int py, float dd) {
-          return Eigen::Vector3f((px - cx) / fx * dd, (py - cy) / fy * dd, dd);
-        };
-        auto smooth = [&](int px, int py) -> float {
-          if (std::isnan(neighbourDepth(frame.depth_m, px, py, d, rel))) return NAN;
-          const float mean = normal_depth.at<float>(py, px);
-          return std::abs(mean - d) <= rel * d ? mean : NAN;
-        };
-        const float dc = smooth(x, y);
-        if (std::isnan(dc)) {
-          ++st.skipped_normal;
-          continue;
-        }
-        const Eigen::Vector3f p = point(x, y, d);
-        const Eigen::Vector3f pc = point(x, y, dc);
-        const float dl = smooth(x - k, y);
-        const float dr = smooth(x + k, y);
-        const float du = smooth(x, y - k);
-        const float dd = smooth(x, y + k);
-        Eigen::Vector3f gxv, gyv;
-        if (!std::isnan(dl) && !std::isnan(dr)) {
-          gxv = point(x + k, y, dr) - point(x - k, y, dl);
-        } else if (!std::isnan(dr)) {
-          gxv = point(x + k, y, dr) - pc;
-        } else if (!std::isnan(dl)) {
-          gxv = pc - point(x - k, y, dl);
-        } else {
-          ++st.skipped_normal;
-          continue;
-        }
-        if (!std::isnan(du) && !std::isnan(dd)) {
-          gyv = point(x, y + k, dd) - point(x, y - k, du);
-        } else if (!std::isnan(dd)) {
-          gyv = point(x, y + k, dd) - pc;
-        } else if (!std::isnan(du)) {
-          gyv = pc - point(x, y - k, du);
-        } else {
-          ++st.skipped_normal;
-          continue;
-        }
-        Eigen::Vector3f n = gxv.cross(gyv);
-        const float nn = n.norm();
-        if (!(nn > 0.f)) {
-          ++st.skipped_normal;
-          continue;
-        }
-        n /= nn;
-        const Eigen::Vector3f ray = p.normalized();
-        float cosv = n.dot(ray);
-        if (cosv > 0.f) {
-          n = -n;  // towards the camera
-        } else {
-          cosv = -cosv;
-        }
-        if (cosv < cos_incidence) {
-          ++st.skipped_grazing;
-          continue;
-        }
-        Measurement& m = meas_[gy * gw + gx];
-        m.p_C = p;
-        m.n_C = n;
-        m.weight = static_cast<float>(w);
-        // ElasticFusion's radius (Whelan et al. 2016): the pixel footprint sqrt(2) d / f,
-        // times the stride (a measurement stands for stride^2 pixels), over the cosine of the
-        // viewing angle (clamped at min_radius_cos).
-        m.radius_m = s * d / f_mean * static_cast<float>(M_SQRT2) /
-                     std::max(cosv, static_cast<float>(c.min_radius_cos));
-        if (rgb) {
-          const cv::Vec3b v = frame.image.at<cv::Vec3b>(y, x);
-          m.rgb = {{v[0], v[1], v[2]}};
-        } else if (grey) {
-          const std::uint8_t g = frame.image.at<std::uint8_t>(y, x);
-          m.rgb = {{g, g, g}};
-        }
-        ++st.measurements;
-      }
-    }
-  });
-  for (const FuseStats& st : tstats) {
-    stats.measurements += st.measurements;
-    stats.skipped_range += st.skipped_range;
-    stats.skipped_variance += st.skipped_variance;
-    stats.skipped_weight += st.skipped_weight;
-    stats.skipped_normal += st.skipped_normal;
-    stats.skipped_grazing += st.skipped_grazing;
-  }
-
+  measure(frame, view, &stats);  // 1. meas_
   const auto t1 = std::chrono::steady_clock::now();
-  // 2. Projective association: every live surfel in front of the camera, facing it, lands in
-  // its stride cell; per cell the one closest in depth to the measurement wins. Surfels that
-  // are due for removal are collected on the way.
-  const common::Transform T_C_W = frame.T_W_C.inverse(Eigen::Isometry);
-  const Eigen::Matrix3f R_C_W = T_C_W.linear().cast<float>();
-  const Eigen::Vector3f t_C_W = T_C_W.translation().cast<float>();
-  cand_.resize(nt);
-  std::vector<std::vector<std::size_t>> doomed(nt);
-  const float zmin = c.min_depth_m, zmax = c.max_depth_m;
-  const float inv_s = 1.f / s;
-  // Frustum half-spaces (planes through the camera centre) for culling chunk boxes.
-  const float ax_min = (-0.5f - cx) / fx, ax_max = (cam.width() - 0.5f - cx) / fx;
-  const float ay_min = (-0.5f - cy) / fy, ay_max = (cam.height() - 0.5f - cy) / fy;
-  const float min_w = c.min_weight;
-  const int64_t inactive = c.inactive_frames;
-  const bool parallel = storage_.size() >= kMinParallel;
-  const std::size_t n_chunks = chunks_.size();
-  for (int t = 0; t < (parallel ? nt : 1); ++t) cand_[t].assign(cells, noCandidate());
-  common::parallelFor(n_chunks, parallel ? nt : 1, [&](std::size_t k, int thread) {
-    Chunk& ch = chunks_[k];
-    if (ch.box.isEmpty()) return;
-    const bool scan_removal = ch.min_light_frame != kNoFrame &&
-                              static_cast<int64_t>(f_now) - ch.min_light_frame > inactive;
-    bool visible = true;
-    {
-      int out_near = 0, out_far = 0, out_l = 0, out_r = 0, out_t = 0, out_b = 0;
-      for (int corner = 0; corner < 8; ++corner) {
-        const Eigen::Vector3f q =
-            R_C_W * ch.box.corner(static_cast<Eigen::AlignedBox3f::CornerType>(corner)) + t_C_W;
-        out_near += q.z() <= zmin;
-        out_far += q.z() >= zmax;
-        out_l += q.x() < ax_min * q.z();
-        out_r += q.x() > ax_max * q.z();
-        out_t += q.y() < ay_min * q.z();
-        out_b += q.y() > ay_max * q.z();
-      }
-      visible = out_near < 8 && out_far < 8 && out_l < 8 && out_r < 8 && out_t < 8 && out_b < 8;
-    }
-    if (!visible && !scan_removal) return;
-    std::vector<Candidate>& cb = cand_[thread];
-    std::vector<std::size_t>& dm = doomed[thread];
-    Eigen::AlignedBox3f box;
-    std::uint32_t min_light = kNoFrame;
-    const std::size_t b = k * kChunk, e = std::min(storage_.size(), b + kChunk);
-    for (std::size_t i = b; i < e; ++i) {
-      if (!alive_[i]) continue;
-      const Surfel& sf = storage_[i];
-      box.extend(sf.p_W);
-      if (sf.weight < min_w) {
-        // Would be inactive after this frame unless fused now, and light: removal candidate.
-        if (static_cast<int64_t>(f_now) - static_cast<int64_t>(sf.last_fused_frame) > inactive) {
-          dm.push_back(i);
-          min_light = std::min(min_light, f_now);  // if it survives, it was fused now
-        } else {
-          min_light = std::min(min_light, sf.last_fused_frame);
-        }
-      }
-      if (!visible) continue;
-      const Eigen::Vector3f p = R_C_W * sf.p_W + t_C_W;
-      if (!(p.z() > zmin && p.z() < zmax)) continue;
-      const float iz = 1.f / p.z();
-      const float u = fx * p.x() * iz + cx + 0.5f, v = fy * p.y() * iz + cy + 0.5f;
-      if (!(u >= 0.f && v >= 0.f)) continue;
-      const int gx = static_cast<int>(u * inv_s), gy = static_cast<int>(v * inv_s);
-      if (gx >= gw || gy >= gh) continue;
-      const Eigen::Vector3f n = R_C_W * sf.n_W;
-      if (n.dot(p) >= 0.f) continue;  // back-facing
-      const std::size_t cell = static_cast<std::size_t>(gy) * gw + gx;
-      const Measurement& m = meas_[cell];
-      const float score = m.weight > 0.f ? std::abs(p.z() - m.p_C.z()) : p.z();
-      Candidate& cd = cb[cell];
-      if (score < cd.score) {
-        cd.p_C = p;
-        cd.n_C = n;
-        cd.radius_m = sf.radius_m;
-        cd.score = score;
-        cd.index = static_cast<std::int32_t>(i);
-      }
-    }
-    ch.box = box;  // exact again
-    ch.min_light_frame = min_light;
-  });
-  std::vector<Candidate>& cand = cand_[0];
-  if (parallel) {
-    for (int t = 1; t < nt; ++t) {
-      const std::vector<Candidate>& other = cand_[t];
-      common::parallelForRanges(cells, nt, kMinParallel, [&](std::size_t b, std::size_t e, int) {
-        for (std::size_t j = b; j < e; ++j) {
-          if (other[j].score < cand[j].score) cand[j] = other[j];
+  const std::vector<std::vector<std::size_t>> doomed = projectSurfels(view);  // 2. cand_[0]
+  const auto t2 = std::chrono::steady_clock::now();
+  associate(view);  // 3. assoc_
+  const auto t3 = std::chrono::steady_clock::now();
+  collectObservations(view.cells, &stats);                    // 4. obs_
+  stats.fused_surfels = fuseObservations(frame, view, slot);  // 5.
+  stats.removed = removeDoomed(doomed);                       // 6., after 5: the fused ones stay
+  createSurfels(frame, view, slot, &stats);                   // 7.
+  ++frame_;
+  stats.accepted = true;
+  const auto t4 = std::chrono::steady_clock::now();
+  stats.measure_ms = msBetween(t0, t1);
+  stats.project_ms = msBetween(t1, t2);
+  stats.associate_ms = msBetween(t2, t3);
+  stats.update_ms = msBetween(t3, t4);
+  stats.total_ms = msBetween(t0, t4);
+  return stats;
+}
+
+const cv::Mat& SurfelMap::normalDepth(const cv::Mat& depth_m) {
+  const int r = config_.normal_smooth_px;
+  if (r <= 0) return depth_m;
+  const float dmin = config_.min_depth_m, dmax = config_.max_depth_m;
+  rowBoxSums(depth_m, r, dmin, dmax, config_.num_threads, &valid_depth_, &valid_);
+  columnBoxMean(valid_depth_, valid_, r, config_.num_threads, &smoothed_);
+  return smoothed_;
+}
+
+void SurfelMap::measure(const DepthFrame& frame, const FrameView& view, FuseStats* stats) {
+  meas_.assign(view.cells, Measurement());
+  const cv::Mat& normal_depth = normalDepth(frame.depth_m);
+  std::vector<FuseStats> per_thread(config_.num_threads);
+  common::parallelForRanges(
+      view.gh, config_.num_threads, 16, [&](std::size_t yb, std::size_t ye, int thread) {
+        for (std::size_t gy = yb; gy < ye; ++gy) {
+          measureRow(frame, normal_depth, view, static_cast<int>(gy), &per_thread[thread]);
         }
       });
-    }
+  for (const FuseStats& st : per_thread) {
+    stats->measurements += st.measurements;
+    stats->skipped_range += st.skipped_range;
+    stats->skipped_variance += st.skipped_variance;
+    stats->skipped_weight += st.skipped_weight;
+    stats->skipped_normal += st.skipped_normal;
+    stats->skipped_grazing += st.skipped_grazing;
   }
+}
 
-  const auto t2 = std::chrono::steady_clock::now();
-  // 3. Each measurement takes the surfel of its own cell if that one matches (depth and normal
-  // gates, the measurement on its disc); else, among the 8 neighbouring cells' surfels, the
-  // matching one nearest to it in the tangent plane.
-  std::vector<std::int32_t>& assoc = assoc_;
-  assoc.assign(cells, -1);
-  const float cos_normal = std::cos(c.fuse_normal_rad);
-  common::parallelForRanges(gh, nt, 16, [&](std::size_t yb, std::size_t ye, int) {
-    for (std::size_t gy = yb; gy < ye; ++gy) {
-      for (int gx = 0; gx < gw; ++gx) {
-        const std::size_t cell = gy * gw + gx;
-        const Measurement& m = meas_[cell];
-        if (m.weight <= 0.f) continue;
-        const float gate = std::max(static_cast<float>(c.fuse_depth_rel) * m.p_C.z(),
-                                    static_cast<float>(c.fuse_depth_min_m));
-        // Tangential distance if cd matches m, else a negative value.
-        auto match = [&](const Candidate& cd) -> float {
-          if (cd.index < 0) return -1.f;
-          if (std::abs(cd.p_C.z() - m.p_C.z()) > gate) return -1.f;
-          if (cd.n_C.dot(m.n_C) < cos_normal) return -1.f;
-          const Eigen::Vector3f dp = m.p_C - cd.p_C;
-          const float tangential = (dp - dp.dot(cd.n_C) * cd.n_C).norm();
-          return tangential > std::max(cd.radius_m, m.radius_m) ? -1.f : tangential;
-        };
-        if (match(cand[cell]) >= 0.f) {
-          assoc[cell] = cand[cell].index;
-          continue;
-        }
-        float best = std::numeric_limits<float>::infinity();
-        std::int32_t best_i = -1;
-        for (int ny = std::max<int>(0, gy - 1); ny <= std::min<int>(gh - 1, gy + 1); ++ny) {
-          for (int nx = std::max(0, gx - 1); nx <= std::min(gw - 1, gx + 1); ++nx) {
-            if (ny == static_cast<int>(gy) && nx == gx) continue;
-            const Candidate& cd = cand[static_cast<std::size_t>(ny) * gw + nx];
-            const float tangential = match(cd);
-            if (tangential >= 0.f && tangential < best) {
-              best = tangential;
-              best_i = cd.index;
-            }
-          }
-        }
-        assoc[cell] = best_i;
+void SurfelMap::measureRow(const DepthFrame& frame, const cv::Mat& normal_depth,
+                           const FrameView& view, int gy, FuseStats* st) {
+  assert(meas_.size() == view.cells && gy >= 0 && gy < view.gh);
+  const Config& c = config_;
+  const int s = view.stride;
+  const float rel = c.max_depth_jump_rel;
+  const NormalSampler sampler{frame.depth_m, normal_depth, view.fx, view.fy, view.cx, view.cy, rel};
+  const float cos_incidence = std::cos(c.max_incidence_rad);
+  const int y = std::min(gy * s + s / 2, view.height - 1);
+  const float* drow = frame.depth_m.ptr<float>(y);
+  const float* vrow = frame.variance_m2.ptr<float>(y);
+  const std::uint8_t* frow = frame.flags.ptr<std::uint8_t>(y);
+  for (int gx = 0; gx < view.gw; ++gx) {
+    const int x = std::min(gx * s + s / 2, view.width - 1);
+    const float d = drow[x];
+    if (std::isnan(d)) continue;
+    if (!(d >= c.min_depth_m && d <= c.max_depth_m)) {
+      ++st->skipped_range;
+      continue;
+    }
+    const double w = pixelWeight(frow[x], vrow[x], c.sigma_max_m, c.theta_var_m2);
+    if (std::isnan(w)) {
+      ++st->skipped_variance;
+      continue;
+    }
+    if (w <= 0.0) {
+      ++st->skipped_weight;
+      continue;
+    }
+    Eigen::Vector3f n;
+    if (!sampler.normal(x, y, d, c.normal_step_px, &n)) {
+      ++st->skipped_normal;
+      continue;
+    }
+    const Eigen::Vector3f p = sampler.point(x, y, d);
+    const float cosv = faceCamera(p, &n);
+    if (cosv < cos_incidence) {
+      ++st->skipped_grazing;
+      continue;
+    }
+    Measurement& m = meas_[static_cast<std::size_t>(gy) * view.gw + gx];
+    m.p_C = p;
+    m.n_C = n;
+    m.weight = static_cast<float>(w);
+    m.radius_m = surfelRadius(s, d, view.f_mean, cosv, c.min_radius_cos);
+    if (!frame.image.empty()) m.rgb = pixelColour(frame.image, x, y);
+    ++st->measurements;
+  }
+}
+
+std::vector<std::vector<std::size_t>> SurfelMap::projectSurfels(const FrameView& view) {
+  assert(meas_.size() == view.cells);  // measure() first
+  const int nt = config_.num_threads;
+  cand_.resize(nt);
+  std::vector<std::vector<std::size_t>> doomed(nt);
+  const bool parallel = storage_.size() >= kMinParallel;
+  for (int t = 0; t < (parallel ? nt : 1); ++t) cand_[t].assign(view.cells, noCandidate());
+  common::parallelFor(chunks_.size(), parallel ? nt : 1, [&](std::size_t k, int thread) {
+    projectChunk(view, k, &cand_[thread], &doomed[thread]);
+  });
+  if (parallel) mergeCandidates(view.cells);
+  return doomed;
+}
+
+void SurfelMap::projectChunk(const FrameView& view, std::size_t k, std::vector<Candidate>* cand,
+                             std::vector<std::size_t>* doomed) {
+  Chunk& ch = chunks_[k];
+  if (ch.box.isEmpty()) return;
+  const std::uint32_t f_now = frame_;
+  const int64_t inactive = config_.inactive_frames;
+  const bool scan_removal =
+      ch.min_light_frame != kNoFrame && static_cast<int64_t>(f_now) - ch.min_light_frame > inactive;
+  const bool visible = view.sees(ch.box);
+  if (!visible && !scan_removal) return;
+  const float min_w = config_.min_weight;
+  Eigen::AlignedBox3f box;
+  std::uint32_t min_light = kNoFrame;
+  const std::size_t b = k * kChunk, e = std::min(storage_.size(), b + kChunk);
+  for (std::size_t i = b; i < e; ++i) {
+    if (!alive_[i]) continue;
+    const Surfel& sf = storage_[i];
+    box.extend(sf.p_W);
+    if (sf.weight < min_w) {
+      // Would be inactive after this frame unless fused now, and light: removal candidate.
+      if (static_cast<int64_t>(f_now) - static_cast<int64_t>(sf.last_fused_frame) > inactive) {
+        doomed->push_back(i);
+        min_light = std::min(min_light, f_now);  // if it survives, it was fused now
+      } else {
+        min_light = std::min(min_light, sf.last_fused_frame);
       }
     }
-  });
+    if (visible) offerCandidate(view, i, cand);
+  }
+  ch.box = box;  // exact again
+  ch.min_light_frame = min_light;
+}
 
-  const auto t3 = std::chrono::steady_clock::now();
-  // 4. The measurements of one surfel are one observation of it: their weighted mean, with
-  // their mean weight (so a view adds at most one measurement's weight, however many of its
-  // pixels a surfel covers).
-  std::vector<Observation>& obs = obs_;  // scratch kept between frames (no page faults)
-  obs.clear();
+inline void SurfelMap::offerCandidate(const FrameView& view, std::size_t i,
+                                      std::vector<Candidate>* cand) const {
+  const Surfel& sf = storage_[i];
+  const Eigen::Vector3f p = view.R_C_W * sf.p_W + view.t_C_W;
+  if (!(p.z() > view.zmin && p.z() < view.zmax)) return;
+  const float iz = 1.f / p.z();
+  const float u = view.fx * p.x() * iz + view.cx + 0.5f;
+  const float v = view.fy * p.y() * iz + view.cy + 0.5f;
+  if (!(u >= 0.f && v >= 0.f)) return;
+  const int gx = static_cast<int>(u * view.inv_stride), gy = static_cast<int>(v * view.inv_stride);
+  if (gx >= view.gw || gy >= view.gh) return;
+  const Eigen::Vector3f n = view.R_C_W * sf.n_W;
+  if (n.dot(p) >= 0.f) return;  // back-facing
+  const std::size_t cell = static_cast<std::size_t>(gy) * view.gw + gx;
+  const Measurement& m = meas_[cell];
+  const float score = m.weight > 0.f ? std::abs(p.z() - m.p_C.z()) : p.z();
+  Candidate& cd = (*cand)[cell];
+  if (score < cd.score) {
+    cd.p_C = p;
+    cd.n_C = n;
+    cd.radius_m = sf.radius_m;
+    cd.score = score;
+    cd.index = static_cast<std::int32_t>(i);
+  }
+}
+
+void SurfelMap::mergeCandidates(std::size_t cells) {
+  const int nt = config_.num_threads;
+  std::vector<Candidate>& cand = cand_[0];
+  for (int t = 1; t < nt; ++t) {
+    const std::vector<Candidate>& other = cand_[t];
+    common::parallelForRanges(cells, nt, kMinParallel, [&](std::size_t b, std::size_t e, int) {
+      for (std::size_t j = b; j < e; ++j) {
+        if (other[j].score < cand[j].score) cand[j] = other[j];
+      }
+    });
+  }
+}
+
+void SurfelMap::associate(const FrameView& view) {
+  assert(cand_.size() >= 1 && cand_[0].size() == view.cells);  // projectSurfels() first
+  assoc_.assign(view.cells, -1);
+  const float cos_normal = std::cos(config_.fuse_normal_rad);
+  common::parallelForRanges(
+      view.gh, config_.num_threads, 16, [&](std::size_t yb, std::size_t ye, int) {
+        for (std::size_t gy = yb; gy < ye; ++gy) {
+          for (int gx = 0; gx < view.gw; ++gx) {
+            const std::size_t cell = gy * view.gw + gx;
+            if (meas_[cell].weight <= 0.f) continue;
+            assoc_[cell] = matchCell(view, gx, static_cast<int>(gy), cos_normal);
+          }
+        }
+      });
+}
+
+std::int32_t SurfelMap::matchCell(const FrameView& view, int gx, int gy, float cos_normal) const {
+  const std::vector<Candidate>& cand = cand_[0];
+  const std::size_t cell = static_cast<std::size_t>(gy) * view.gw + gx;
+  const Measurement& m = meas_[cell];
+  const float gate = std::max(static_cast<float>(config_.fuse_depth_rel) * m.p_C.z(),
+                              static_cast<float>(config_.fuse_depth_min_m));
+  if (tangentialDistance(cand[cell], m, gate, cos_normal) >= 0.f) return cand[cell].index;
+  float best = std::numeric_limits<float>::infinity();
+  std::int32_t best_i = -1;
+  for (int ny = std::max(0, gy - 1); ny <= std::min(view.gh - 1, gy + 1); ++ny) {
+    for (int nx = std::max(0, gx - 1); nx <= std::min(view.gw - 1, gx + 1); ++nx) {
+      if (ny == gy && nx == gx) continue;
+      const Candidate& cd = cand[static_cast<std::size_t>(ny) * view.gw + nx];
+      const float tangential = tangentialDistance(cd, m, gate, cos_normal);
+      if (tangential >= 0.f && tangential < best) {
+        best = tangential;
+        best_i = cd.index;
+      }
+    }
+  }
+  return best_i;
+}
+
+inline float SurfelMap::tangentialDistance(const Candidate& cd, const Measurement& m, float gate,
+                                           float cos_normal) {
+  if (cd.index < 0) return -1.f;
+  if (std::abs(cd.p_C.z() - m.p_C.z()) > gate) return -1.f;
+  if (cd.n_C.dot(m.n_C) < cos_normal) return -1.f;
+  const Eigen::Vector3f dp = m.p_C - cd.p_C;
+  const float tangential = (dp - dp.dot(cd.n_C) * cd.n_C).norm();
+  return tangential > std::max(cd.radius_m, m.radius_m) ? -1.f : tangential;
+}
+
+void SurfelMap::collectObservations(std::size_t cells, FuseStats* stats) {
+  assert(assoc_.size() == cells && claim_.size() == storage_.size());  // associate() first
+  obs_.clear();  // scratch kept between frames (no page faults)
   for (std::size_t cell = 0; cell < cells; ++cell) {
-    const std::int32_t j = assoc[cell];
+    const std::int32_t j = assoc_[cell];
     if (j < 0) continue;
     std::int32_t& cl = claim_[j];
     if (cl < 0) {
-      cl = static_cast<std::int32_t>(obs.size());
-      obs.emplace_back();
-      obs.back().surfel = static_cast<std::size_t>(j);
+      cl = static_cast<std::int32_t>(obs_.size());
+      obs_.emplace_back();
+      obs_.back().surfel = static_cast<std::size_t>(j);
     } else {
-      ++stats.merged;
+      ++stats->merged;
     }
-    Observation& o = obs[cl];
+    Observation& o = obs_[cl];
     const Measurement& m = meas_[cell];
     o.sum_p += m.weight * m.p_C;
     o.sum_n += m.weight * m.n_C;
@@ -678,21 +793,20 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
     o.sum_w += m.weight;
     o.min_radius = std::min(o.min_radius, m.radius_m);
     ++o.count;
-    ++stats.fused;
+    ++stats->fused;
   }
+}
 
-  // 5. Fusion (ElasticFusion): weighted means of position, normal and colour; the weight
-  // accumulates up to max_weight; the radius takes the smaller. Re-anchored to this keyframe.
-  const Eigen::Matrix3f R_W_C = frame.T_W_C.linear().cast<float>();
-  const Eigen::Vector3f t_W_C = frame.T_W_C.translation().cast<float>();
-  const float wmax = c.max_weight;
-  for (const Observation& o : obs) {
+std::size_t SurfelMap::fuseObservations(const DepthFrame& frame, const FrameView& view,
+                                        std::uint32_t anchor_slot) {
+  const float wmax = config_.max_weight;
+  for (const Observation& o : obs_) {
     const std::size_t j = o.surfel;
     claim_[j] = -1;
     Surfel& sf = storage_[j];
     const float inv_sum = 1.f / o.sum_w;
-    const Eigen::Vector3f p_W = R_W_C * (o.sum_p * inv_sum) + t_W_C;
-    const Eigen::Vector3f n_W = R_W_C * o.sum_n;  // direction only
+    const Eigen::Vector3f p_W = view.R_W_C * (o.sum_p * inv_sum) + view.t_W_C;
+    const Eigen::Vector3f n_W = view.R_W_C * o.sum_n;  // direction only
     const float w0 = sf.weight, a = o.sum_w / o.count, inv = 1.f / (w0 + a);
     sf.p_W = (w0 * sf.p_W + a * p_W) * inv;
     const Eigen::Vector3f n = w0 * sf.n_W + a * n_W.normalized();
@@ -705,70 +819,69 @@ FuseStats SurfelMap::fuse(const DepthFrame& frame, std::string* why) {
     sf.radius_m = std::min(sf.radius_m, o.min_radius);
     sf.last_fused_keyframe = frame.keyframe_id;
     sf.last_fused_stamp_s = frame.stamp_s;
-    sf.last_fused_frame = f_now;
+    sf.last_fused_frame = frame_;
     ++sf.fused_count;
-    anchor_slot_[j] = slot;
+    anchor_slot_[j] = anchor_slot;
     sf.anchor_keyframe = frame.keyframe_id;
     chunks_[j / kChunk].box.extend(sf.p_W);  // light ones keep their chunk's min_light_frame
   }
-  stats.fused_surfels = obs.size();
+  return obs_.size();
+}
 
-  // 6. Inactive low-weight surfels (not fused just now) are removed.
+std::size_t SurfelMap::removeDoomed(const std::vector<std::vector<std::size_t>>& doomed) {
+  std::size_t removed = 0;
   for (const auto& dm : doomed) {
     for (std::size_t i : dm) {
-      if (alive_[i] && storage_[i].last_fused_frame != f_now) {
+      if (alive_[i] && storage_[i].last_fused_frame != frame_) {
         kill(i);
-        ++stats.removed;
+        ++removed;
       }
     }
   }
+  return removed;
+}
 
-  // 7. New surfels from the unmatched measurements, within the memory cap.
+void SurfelMap::createSurfels(const DepthFrame& frame, const FrameView& view,
+                              std::uint32_t anchor_slot, FuseStats* stats) {
+  assert(assoc_.size() == view.cells && meas_.size() == view.cells);
   std::size_t new_count = 0;
-  for (std::size_t cell = 0; cell < cells; ++cell) {
-    new_count += meas_[cell].weight > 0.f && assoc[cell] < 0;
+  for (std::size_t cell = 0; cell < view.cells; ++cell) {
+    new_count += meas_[cell].weight > 0.f && assoc_[cell] < 0;
   }
-  if (live_ + new_count > c.max_surfels) {
-    stats.evicted = evictForRoom(live_ + new_count - c.max_surfels, f_now);
-  }
-  // Dead slots are reclaimed when they are a quarter of the storage, or when the storage
-  // would pass the cap.
-  const std::size_t dead = storage_.size() - live_;
-  if ((dead > 0 && storage_.size() + new_count > c.max_surfels) ||
-      (dead >= kChunk && 4 * dead >= storage_.size())) {
-    compact();
-    stats.compacted = true;
-  }
-  for (std::size_t cell = 0; cell < cells; ++cell) {
+  makeRoom(new_count, stats);
+  for (std::size_t cell = 0; cell < view.cells; ++cell) {
     const Measurement& m = meas_[cell];
-    if (m.weight <= 0.f || assoc[cell] >= 0) continue;
-    if (storage_.size() >= c.max_surfels) {
-      ++stats.dropped_cap;
+    if (m.weight <= 0.f || assoc_[cell] >= 0) continue;
+    if (storage_.size() >= config_.max_surfels) {
+      ++stats->dropped_cap;
       continue;
     }
     Surfel sf;
-    sf.p_W = R_W_C * m.p_C + t_W_C;
-    sf.n_W = (R_W_C * m.n_C).normalized();
+    sf.p_W = view.R_W_C * m.p_C + view.t_W_C;
+    sf.n_W = (view.R_W_C * m.n_C).normalized();
     sf.rgb = m.rgb;
-    sf.weight = std::min(m.weight, wmax);
+    sf.weight = std::min(m.weight, static_cast<float>(config_.max_weight));
     sf.radius_m = m.radius_m;
     sf.created_keyframe = sf.last_fused_keyframe = sf.anchor_keyframe = frame.keyframe_id;
     sf.created_stamp_s = sf.last_fused_stamp_s = frame.stamp_s;
-    sf.last_fused_frame = f_now;
+    sf.last_fused_frame = frame_;
     sf.fused_count = 1;
-    addSurfel(sf, slot);
-    ++stats.created;
+    addSurfel(sf, anchor_slot);
+    ++stats->created;
   }
-  ++frame_;
-  stats.accepted = true;
-  const auto t4 = std::chrono::steady_clock::now();
-  auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
-  stats.measure_ms = ms(t0, t1);
-  stats.project_ms = ms(t1, t2);
-  stats.associate_ms = ms(t2, t3);
-  stats.update_ms = ms(t3, t4);
-  stats.total_ms = ms(t0, t4);
-  return stats;
+}
+
+void SurfelMap::makeRoom(std::size_t new_count, FuseStats* stats) {
+  const std::size_t cap = config_.max_surfels;
+  if (live_ + new_count > cap) stats->evicted = evictForRoom(live_ + new_count - cap, frame_);
+  // Dead slots are reclaimed when they are a quarter of the storage, or when the storage
+  // would pass the cap.
+  const std::size_t dead = storage_.size() - live_;
+  if ((dead > 0 && storage_.size() + new_count > cap) ||
+      (dead >= kChunk && 4 * dead >= storage_.size())) {
+    compact();
+    stats->compacted = true;
+  }
 }
 
 }  // namespace surfel

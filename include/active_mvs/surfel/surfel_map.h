@@ -162,6 +162,52 @@ class SurfelMap {
   void addSurfel(const Surfel& s, std::uint32_t anchor_slot);
   std::size_t evictForRoom(std::size_t needed, std::uint32_t f_now);
 
+  // fuse()'s stages, in the order it calls them (surfel_map.cpp). Each works on the frame
+  // fuse() has checked, with frame_ still the number of the depth map being fused.
+  struct FrameView;  ///< the grid, intrinsics, pose and frustum of one depth map
+  /// The depth the normals are taken from: depth_m box-averaged over (2r+1)^2 px into
+  /// smoothed_ (r = normal_smooth_px), or depth_m itself for r = 0.
+  const cv::Mat& normalDepth(const cv::Mat& depth_m);
+  /// 1. meas_ (one per stride cell, weight 0: none) and the measurement and skip counts.
+  void measure(const DepthFrame& frame, const FrameView& view, FuseStats* stats);
+  /// 1, for grid row gy (meas_ sized to the grid, normal_depth from normalDepth()).
+  void measureRow(const DepthFrame& frame, const cv::Mat& normal_depth, const FrameView& view,
+                  int gy, FuseStats* st);
+  /// 2. Projective association: per stride cell, in cand_[0], the live surfel in view (in
+  /// front of the camera, facing it) closest in depth to the cell's measurement. Needs meas_.
+  /// Returns, per thread, the light surfels that are due for removal unless fused now.
+  std::vector<std::vector<std::size_t>> projectSurfels(const FrameView& view);
+  /// 2, for chunk k into one thread's candidates; also makes the chunk's bounds exact.
+  void projectChunk(const FrameView& view, std::size_t k, std::vector<Candidate>* cand,
+                    std::vector<std::size_t>* doomed);
+  /// 2, for live surfel i: the cell's candidate if it lands in one and scores better.
+  inline void offerCandidate(const FrameView& view, std::size_t i,
+                             std::vector<Candidate>* cand) const;
+  /// 2, the per-thread candidates (cand_[1..]) into cand_[0], the lower score winning.
+  void mergeCandidates(std::size_t cells);
+  /// 3. assoc_: per cell with a measurement the matching surfel (its own cell's candidate,
+  /// else the nearest in the tangent plane among the 8 neighbours'), -1 for none.
+  void associate(const FrameView& view);
+  /// 3, for the measurement of cell (gx, gy).
+  std::int32_t matchCell(const FrameView& view, int gx, int gy, float cos_normal) const;
+  /// 3: the tangential distance of m from cd's centre if cd matches m (depth gate, normal
+  /// gate, on the larger disc), else a negative value.
+  static inline float tangentialDistance(const Candidate& cd, const Measurement& m, float gate,
+                                         float cos_normal);
+  /// 4. obs_: the measurements of each matched surfel as one observation (via claim_).
+  void collectObservations(std::size_t cells, FuseStats* stats);
+  /// 5. Fuses obs_ into their surfels, re-anchored to anchor_slot; resets their claim_.
+  /// Returns the number of surfels fused.
+  std::size_t fuseObservations(const DepthFrame& frame, const FrameView& view,
+                               std::uint32_t anchor_slot);
+  /// 6. Removes those of projectSurfels()' doomed that were not fused now; returns how many.
+  std::size_t removeDoomed(const std::vector<std::vector<std::size_t>>& doomed);
+  /// 7. New surfels from the measurements assoc_ left unmatched, within max_surfels.
+  void createSurfels(const DepthFrame& frame, const FrameView& view, std::uint32_t anchor_slot,
+                     FuseStats* stats);
+  /// 7: evicts and compacts so that new_count more surfels fit under max_surfels if they can.
+  void makeRoom(std::size_t new_count, FuseStats* stats);
+
   Config config_;
   std::vector<Surfel> storage_;
   std::vector<std::uint8_t> alive_;
