@@ -42,6 +42,13 @@ geometry_msgs::TransformStamped transformMsg(const common::Transform& T, const r
   return msg;
 }
 
+// A start-up failure: logs "mav_simulator: what: why" and throws std::invalid_argument(why)
+// (the node exits non-zero).
+[[noreturn]] void failStartup(const std::string& what, const std::string& why) {
+  ROS_FATAL_STREAM("mav_simulator: " << what << ": " << why);
+  throw std::invalid_argument(why);
+}
+
 }  // namespace
 
 bool MavSimulatorServer::Config::isValid(std::string* why) const {
@@ -136,26 +143,41 @@ void MavSimulatorServer::loadConfig() {
 
 MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
     : nh_(nh), nh_private_(nh_private) {
-  std::string why;
+  readConfig();
+  loadVehicle();
+  const sim::CollisionMesh collision = loadScene();
+  sim_.reset(new sim::VehicleSimulator(model_, config_.vehicle, collision, scene_->T_W_B_start));
+  createRenderer();
+  gate_ = sim::LockstepGate(config_.lockstep);
+  setTickPeriods();
+  logStartup(collision.triangles.size());
+  advertiseTopics();
+  subscribeTopics();
+  publishStaticTransforms();
+}
+
+void MavSimulatorServer::readConfig() {
   try {
     loadConfig();
   } catch (const std::invalid_argument& e) {
     ROS_FATAL_STREAM("mav_simulator: " << e.what());
     throw;
   }
-  if (!config_.isValid(&why)) {
-    ROS_FATAL_STREAM("mav_simulator: invalid parameter: " << why);
-    throw std::invalid_argument(why);
-  }
+  std::string why;
+  if (!config_.isValid(&why)) failStartup("invalid parameter", why);
+}
+
+void MavSimulatorServer::loadVehicle() {
+  std::string why;
   if (!sim::loadVehicleModelFromUrdfFile(config_.urdf_path, &model_, &why)) {
-    ROS_FATAL_STREAM("mav_simulator: vehicle: " << why);
-    throw std::invalid_argument(why);
+    failStartup("vehicle", why);
   }
+}
+
+sim::CollisionMesh MavSimulatorServer::loadScene() {
+  std::string why;
   scene_.reset(new sim::Scene);
-  if (!sim::loadScene(config_.scene_path, scene_.get(), &why)) {
-    ROS_FATAL_STREAM("mav_simulator: scene: " << why);
-    throw std::invalid_argument(why);
-  }
+  if (!sim::loadScene(config_.scene_path, scene_.get(), &why)) failStartup("scene", why);
   // Collisions: every mesh but the ground, which is a Bullet plane.
   const sim::TriangleSoup soup =
       sim::mergeMeshes(*scene_, {sim::MeshRole::kTarget, sim::MeshRole::kOther});
@@ -164,16 +186,15 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
   for (size_t i = 0; i + 2 < soup.indices.size(); i += 3) {
     collision.triangles.emplace_back(soup.indices[i], soup.indices[i + 1], soup.indices[i + 2]);
   }
-  if (!collision.isValid(&why)) {
-    ROS_FATAL_STREAM("mav_simulator: scene " << config_.scene_path << ": " << why);
-    throw std::invalid_argument(why);
-  }
+  if (!collision.isValid(&why)) failStartup("scene " + config_.scene_path, why);
   config_.vehicle.dynamics.ground_plane = scene_->ground.enabled;
   config_.vehicle.dynamics.ground_height_m = scene_->ground.height_m;
   config_.vehicle.command_bounds_W =
       Eigen::AlignedBox3d(scene_->bounding_box_W.min_W, scene_->bounding_box_W.max_W);
-  sim_.reset(new sim::VehicleSimulator(model_, config_.vehicle, collision, scene_->T_W_B_start));
+  return collision;
+}
 
+void MavSimulatorServer::createRenderer() {
   camera_ = common::PinholeCamera::fromHorizontalFov(
       config_.image_width_px, config_.image_height_px, config_.hfov_deg * M_PI / 180.0);
   sim::StereoRigConfig rig;
@@ -186,22 +207,24 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
   render_config.noise_seed = config_.seed;
   render_config.motion_blur_samples =
       config_.motion_blur_exposure_s > 0.0 ? config_.motion_blur_samples : 1;
+  std::string why;
   renderer_ = sim::StereoRenderer::create(rig, *scene_, render_config, &why);
-  if (!renderer_) {
-    ROS_FATAL_STREAM("mav_simulator: renderer: " << why);
-    throw std::invalid_argument(why);
-  }
-  gate_ = sim::LockstepGate(config_.lockstep);
+  if (!renderer_) failStartup("renderer", why);
+}
 
+void MavSimulatorServer::setTickPeriods() {
   const double physics = config_.vehicle.physics_rate_hz;
   camera_every_ = ticksPer(physics, config_.camera_rate_hz);
   odometry_every_ = ticksPer(physics, config_.odometry_rate_hz);
   clock_every_ = ticksPer(physics, config_.clock_rate_hz);
   status_every_ = ticksPer(physics, config_.status_rate_hz);
+}
 
+void MavSimulatorServer::logStartup(std::size_t collision_triangles) const {
+  const double physics = config_.vehicle.physics_rate_hz;
   ROS_INFO_STREAM("mav_simulator: scene "
                   << scene_->name << " (" << config_.scene_path << ", " << scene_->triangleCount()
-                  << " triangles, " << collision.triangles.size() << " for collisions), vehicle "
+                  << " triangles, " << collision_triangles << " for collisions), vehicle "
                   << model_.name << " (" << config_.urdf_path << ", " << model_.mass_kg << " kg, "
                   << model_.rotors.size() << " rotors, baseline " << model_.baselineM() << " m)");
   ROS_INFO_STREAM("mav_simulator: physics "
@@ -217,7 +240,9 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
                   << config_.lockstep.max_images_ahead << ", timeout_s "
                   << config_.lockstep_timeout_s << "), seed " << config_.seed << ", GL "
                   << renderer_->renderer().glInfo());
+}
 
+void MavSimulatorServer::advertiseTopics() {
   clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   left_pub_ = nh_.advertise<sensor_msgs::Image>("stereo/left/image_raw", 5);
   right_pub_ = nh_.advertise<sensor_msgs::Image>("stereo/right/image_raw", 5);
@@ -227,29 +252,31 @@ MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::Nod
   if (config_.publish_depth)
     depth_pub_ = nh_.advertise<sensor_msgs::Image>("ground_truth/depth", 5);
   status_pub_ = nh_.advertise<MissionStatus>("sim/status", 5, true);
-  if (config_.lockstep.enabled) {
-    ros::SubscribeOptions options =
-        ros::SubscribeOptions::create<trajectory_msgs::MultiDOFJointTrajectory>(
-            "command/trajectory", 5,
-            [this](const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
-              trajectoryCallback(msg);
-            },
-            ros::VoidPtr(), &trajectory_queue_);
-    trajectory_sub_ = nh_.subscribe(options);
-  } else {
+}
+
+void MavSimulatorServer::subscribeTopics() {
+  if (!config_.lockstep.enabled) {
     trajectory_sub_ =
         nh_.subscribe("command/trajectory", 5, &MavSimulatorServer::trajectoryCallback, this);
+    return;
   }
-  if (config_.lockstep.enabled) {
-    keyframe_sub_ =
-        nh_.subscribe("slam/keyframe", 100, &MavSimulatorServer::keyframeCallback, this);
-    ack_sub_ = nh_.subscribe("depth/ack", 100, &MavSimulatorServer::ackCallback, this);
-    if (config_.lockstep.max_images_ahead > 0) {
-      slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
-    }
+  ros::SubscribeOptions options =
+      ros::SubscribeOptions::create<trajectory_msgs::MultiDOFJointTrajectory>(
+          "command/trajectory", 5,
+          [this](const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
+            trajectoryCallback(msg);
+          },
+          ros::VoidPtr(), &trajectory_queue_);
+  trajectory_sub_ = nh_.subscribe(options);
+  keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &MavSimulatorServer::keyframeCallback, this);
+  ack_sub_ = nh_.subscribe("depth/ack", 100, &MavSimulatorServer::ackCallback, this);
+  if (config_.lockstep.max_images_ahead > 0) {
+    slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
   }
+}
 
-  // Cameras on the body: static transforms.
+void MavSimulatorServer::publishStaticTransforms() {
+  // Cameras on the body.
   std::vector<geometry_msgs::TransformStamped> statics;
   statics.push_back(
       transformMsg(model_.T_B_Cl, ros::Time(0), config_.body_frame, config_.left_frame));

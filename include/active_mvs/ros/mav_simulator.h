@@ -80,6 +80,26 @@ class MavSimulatorServer {
 
  private:
   void loadConfig();
+  // The constructor's stages, in order; each logs what failed and throws
+  // std::invalid_argument on an error.
+  /// loadConfig(), then Config::isValid().
+  void readConfig();
+  /// model_ from config_.urdf_path.
+  void loadVehicle();
+  /// scene_ from config_.scene_path, and what the vehicle takes from it (ground plane,
+  /// command bounds, into config_.vehicle); returns its collision mesh (all but the ground).
+  sim::CollisionMesh loadScene();
+  /// camera_ and renderer_ (after loadVehicle() and loadScene(): the rig and the scene).
+  void createRenderer();
+  /// camera_every_, odometry_every_, clock_every_, status_every_ from the rates.
+  void setTickPeriods();
+  /// The effective scene, vehicle and parameters (after the stages above).
+  void logStartup(std::size_t collision_triangles) const;
+  void advertiseTopics();
+  /// command/trajectory (on trajectory_queue_ in lockstep mode) and the lockstep inputs.
+  void subscribeTopics();
+  /// body -> left and right camera frames.
+  void publishStaticTransforms();
   void trajectoryCallback(const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg);
   void keyframeCallback(const KeyframeConstPtr& msg);
   void ackCallback(const std_msgs::UInt32ConstPtr& msg);
