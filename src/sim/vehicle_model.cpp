@@ -50,15 +50,13 @@ bool readAttribute(const tinyxml2::XMLElement* element, const char* attribute,
                    const std::string& where, double* value, std::string* why) {
   const char* text = element->Attribute(attribute);
   if (text == nullptr) {
-    *why = where + ": <active_mvs_multirotor> lacks attribute '" + attribute + "'";
-    return false;
+    return common::invalid(why, where + ": <active_mvs_multirotor> lacks attribute '" + attribute + "'");
   }
   char* end = nullptr;
   const double v = std::strtod(text, &end);
   if (end == text || *end != '\0' || !std::isfinite(v)) {
-    *why = where + ": <active_mvs_multirotor> attribute '" + attribute + "' is not a number: '" +
-           text + "'";
-    return false;
+    return common::invalid(why, where + ": <active_mvs_multirotor> attribute '" + attribute + "' is not a number: '" +
+           text + "'");
   }
   *value = v;
   return true;
@@ -137,9 +135,8 @@ Eigen::Matrix<double, 4, Eigen::Dynamic> VehicleModel::allocationMatrix() const 
 bool loadVehicleModelFromUrdfFile(const std::string& path, VehicleModel* model, std::string* why) {
   tinyxml2::XMLDocument doc;
   if (doc.LoadFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
-    *why = path + ": cannot read or parse the URDF file (" +
-           std::string(doc.ErrorStr() ? doc.ErrorStr() : "unknown error") + ")";
-    return false;
+    return common::invalid(why, path + ": cannot read or parse the URDF file (" +
+           std::string(doc.ErrorStr() ? doc.ErrorStr() : "unknown error") + ")");
   }
   tinyxml2::XMLPrinter printer;
   doc.Print(&printer);
@@ -150,33 +147,28 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
                                     VehicleModel* model, std::string* why) {
   tinyxml2::XMLDocument doc;
   if (doc.Parse(xml.c_str()) != tinyxml2::XML_SUCCESS) {
-    *why = source + ": malformed XML (" + std::string(doc.ErrorStr() ? doc.ErrorStr() : "") + ")";
-    return false;
+    return common::invalid(why, source + ": malformed XML (" + std::string(doc.ErrorStr() ? doc.ErrorStr() : "") + ")");
   }
   const tinyxml2::XMLElement* robot = doc.FirstChildElement("robot");
   if (robot == nullptr) {
-    *why = source + ": no <robot> element";
-    return false;
+    return common::invalid(why, source + ": no <robot> element");
   }
   urdf::ModelInterfaceSharedPtr urdf_model = urdf::parseURDF(xml);
   if (!urdf_model) {
-    *why = source + ": urdfdom rejected the URDF (see the console_bridge messages above)";
-    return false;
+    return common::invalid(why, source + ": urdfdom rejected the URDF (see the console_bridge messages above)");
   }
   VehicleModel m;
   m.name = urdf_model->getName();
   const std::string base = "base_link";
   urdf::LinkConstSharedPtr base_link = urdf_model->getLink(base);
   if (!base_link) {
-    *why = source + ": no link named 'base_link'";
-    return false;
+    return common::invalid(why, source + ": no link named 'base_link'");
   }
 
   // Rotor aerodynamics from the custom element.
   const tinyxml2::XMLElement* params = robot->FirstChildElement("active_mvs_multirotor");
   if (params == nullptr) {
-    *why = source + ": no <active_mvs_multirotor> element (rotor coefficients)";
-    return false;
+    return common::invalid(why, source + ": no <active_mvs_multirotor> element (rotor coefficients)");
   }
   if (!readAttribute(params, "thrust_coefficient", source, &m.thrust_coefficient_Ns2, why) ||
       !readAttribute(params, "moment_coefficient", source, &m.moment_coefficient_m, why) ||
@@ -198,12 +190,10 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
     const urdf::Inertial& in = *link->inertial;
     common::Transform T_B_L;
     if (!linkInBase(*urdf_model, base, link->name, &T_B_L)) {
-      *why = source + ": link '" + link->name + "' is not attached below base_link";
-      return false;
+      return common::invalid(why, source + ": link '" + link->name + "' is not attached below base_link");
     }
     if (!(std::isfinite(in.mass) && in.mass >= 0.0)) {
-      *why = source + ": link '" + link->name + "' <inertial><mass> must be >= 0";
-      return false;
+      return common::invalid(why, source + ": link '" + link->name + "' <inertial><mass> must be >= 0");
     }
     const common::Transform T_B_I = T_B_L * transformFromUrdf(in.origin);
     Eigen::Matrix3d I_local;
@@ -217,16 +207,14 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
     first_moment += in.mass * c;
   }
   if (!(mass > 0.0)) {
-    *why = source + ": the links have no mass (<inertial><mass>)";
-    return false;
+    return common::invalid(why, source + ": the links have no mass (<inertial><mass>)");
   }
   const Eigen::Vector3d com = first_moment / mass;
   if (com.norm() > 0.01) {
     std::ostringstream err;
     err << source << ": the mass centre (" << com.transpose()
         << ") must lie within 0.01 m of the base_link origin";
-    *why = err.str();
-    return false;
+    return common::invalid(why, err.str());
   }
   // Inertia about the mass centre.
   m.mass_kg = mass;
@@ -254,13 +242,11 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
     }
     rotor.spin_direction = axis.z() > 0.0 ? 1 : -1;
     if (!joint.limits || !finitePositive(joint.limits->velocity)) {
-      *why = source + ": rotor joint '" + joint.name + "' needs <limit velocity> > 0 (rad/s)";
-      return false;
+      return common::invalid(why, source + ": rotor joint '" + joint.name + "' needs <limit velocity> > 0 (rad/s)");
     }
     if (max_speed >= 0.0 && joint.limits->velocity != max_speed) {
-      *why = source + ": rotor joint '" + joint.name +
-             "' <limit velocity> differs from the other rotors'";
-      return false;
+      return common::invalid(why, source + ": rotor joint '" + joint.name +
+             "' <limit velocity> differs from the other rotors'");
     }
     max_speed = joint.limits->velocity;
     m.rotors.push_back(rotor);
@@ -269,18 +255,15 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
 
   // Cameras.
   if (!linkInBase(*urdf_model, base, "camera_left_optical", &m.T_B_Cl)) {
-    *why = source + ": no link 'camera_left_optical' below base_link";
-    return false;
+    return common::invalid(why, source + ": no link 'camera_left_optical' below base_link");
   }
   if (!linkInBase(*urdf_model, base, "camera_right_optical", &m.T_B_Cr)) {
-    *why = source + ": no link 'camera_right_optical' below base_link";
-    return false;
+    return common::invalid(why, source + ": no link 'camera_right_optical' below base_link");
   }
 
   // Collision shape.
   if (!base_link->collision || !base_link->collision->geometry) {
-    *why = source + ": base_link needs a <collision><geometry>";
-    return false;
+    return common::invalid(why, source + ": base_link needs a <collision><geometry>");
   }
   const urdf::Geometry& geometry = *base_link->collision->geometry;
   if (geometry.type == urdf::Geometry::CYLINDER) {
@@ -296,18 +279,15 @@ bool loadVehicleModelFromUrdfString(const std::string& xml, const std::string& s
     m.collision.type = CollisionShape::Type::kSphere;
     m.collision.half_extents_m = Eigen::Vector3d::Constant(s.radius);
   } else {
-    *why = source + ": base_link <collision><geometry> must be a cylinder, box or sphere";
-    return false;
+    return common::invalid(why, source + ": base_link <collision><geometry> must be a cylinder, box or sphere");
   }
   if (transformFromUrdf(base_link->collision->origin).translation().norm() > 1e-9) {
-    *why = source + ": base_link <collision><origin> must be at the base_link origin";
-    return false;
+    return common::invalid(why, source + ": base_link <collision><origin> must be at the base_link origin");
   }
 
   std::string invalid;
   if (!m.isValid(&invalid)) {
-    *why = source + ": " + invalid;
-    return false;
+    return common::invalid(why, source + ": " + invalid);
   }
   *model = m;
   return true;
