@@ -2,7 +2,7 @@
 // post-processing time, and depth quality against ground truth on simulator renders
 // (church, capitol) with ground-truth poses and the 10 best sources by f_src (Eq. 5).
 //
-// Usage: bench_depth [--scene church|capitol|synthetic] [--refs N] [--image-dir DIR]
+// Usage: bench_depth [--scene church|capitol|synthetic] [--refs N] [--repeat N] [--image-dir DIR]
 // The last line is `depth: update_ms=... tv_post_ms=... converged_pct=... filled_pct=...
 // within_2pct_pct=... median_rel_err_pct=...` for the first scene given (church default).
 #include <algorithm>
@@ -138,10 +138,14 @@ World makeSyntheticWorld(const c::PinholeCamera& cam) {
 struct SceneFigures {
   std::string name;
   std::vector<double> update_ms, tv_post_ms, tv_ms, post_ms, update_cpu_ms, tv_post_cpu_ms;
+  std::vector<double> ref_cpu_ms;  // per reference: its updates' and TV + post CPU time
   Quality planar, none, full;  // paper's planar interpolation, converged only, full WLS
 };
 
 d::DepthEstimator::Config g_config;
+// Each reference is processed this many times (same input, same result): more timing
+// samples on a shared machine, where one run's times depend on the others' load.
+int g_repeat = 1;
 
 SceneFigures runScene(const std::string& name, const World& world, const c::PinholeCamera& cam,
                       int n_refs, const std::string& image_dir) {
@@ -206,14 +210,20 @@ SceneFigures runScene(const std::string& name, const World& world, const c::Pinh
     est.setViewTargets({vt});
     bool used_target = false;
     const auto sources = est.selectSources(0, &used_target);
-    d::DepthResult res = est.processReference(0, sources);
-    fig.update_ms.insert(fig.update_ms.end(), res.update_ms.begin(), res.update_ms.end());
-    fig.tv_post_ms.push_back(res.tv_ms + res.post_ms);
-    fig.update_cpu_ms.insert(fig.update_cpu_ms.end(), res.update_cpu_ms.begin(),
-                             res.update_cpu_ms.end());
-    fig.tv_post_cpu_ms.push_back(res.tv_post_cpu_ms);
-    fig.tv_ms.push_back(res.tv_ms);
-    fig.post_ms.push_back(res.post_ms);
+    d::DepthResult res;
+    for (int rep = 0; rep < g_repeat; ++rep) {
+      res = est.processReference(0, sources);
+      fig.update_ms.insert(fig.update_ms.end(), res.update_ms.begin(), res.update_ms.end());
+      fig.tv_post_ms.push_back(res.tv_ms + res.post_ms);
+      fig.update_cpu_ms.insert(fig.update_cpu_ms.end(), res.update_cpu_ms.begin(),
+                               res.update_cpu_ms.end());
+      fig.tv_post_cpu_ms.push_back(res.tv_post_cpu_ms);
+      fig.tv_ms.push_back(res.tv_ms);
+      fig.post_ms.push_back(res.post_ms);
+      double ref_cpu = res.tv_post_cpu_ms;
+      for (const double u : res.update_cpu_ms) ref_cpu += u;
+      fig.ref_cpu_ms.push_back(ref_cpu);
+    }
 
     // Structure mask: ground truth depth whose world point is above the ground.
     cv::Mat structure(ref.depth_m.size(), CV_8U, cv::Scalar(0));
@@ -317,6 +327,8 @@ int main(int argc, char** argv) {
       n_refs = std::atoi(argv[++i]);
     else if (a == "--image-dir" && i + 1 < argc)
       image_dir = argv[++i];
+    else if (a == "--repeat" && i + 1 < argc)
+      g_repeat = std::max(1, std::atoi(argv[++i]));
     // Post-processing and TV settings, for exploring the planar check.
     else if (a == "--cell" && i + 1 < argc)
       g_config.post.grid_cell_px = std::atoi(argv[++i]);
@@ -362,8 +374,11 @@ int main(int argc, char** argv) {
                 name.c_str(), median(f.update_ms), f.update_ms.size(),
                 *std::max_element(f.update_ms.begin(), f.update_ms.end()), median(f.tv_ms),
                 median(f.post_ms));
-    std::printf("%s: CPU time (all threads): update %.1f ms, tv+post %.1f ms\n", name.c_str(),
-                median(f.update_cpu_ms), median(f.tv_post_cpu_ms));
+    std::printf(
+        "%s: CPU time (all threads): update %.1f ms, tv+post %.1f ms, per reference %.1f ms "
+        "(%zu updates and TV + post)\n",
+        name.c_str(), median(f.update_cpu_ms), median(f.tv_post_cpu_ms), median(f.ref_cpu_ms),
+        f.update_cpu_ms.size() / std::max<std::size_t>(1, f.ref_cpu_ms.size()));
     auto line = [&](const char* what, const Quality& q) {
       std::printf("%s %-26s filled %.1f %%  within 2%% %.1f %%  median rel err %.3f %%\n",
                   name.c_str(), what, q.pct(q.filled), q.withinPct(), q.medianErrPct());
@@ -383,10 +398,10 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "depth: update_ms=%.1f update_cpu_ms=%.1f tv_post_ms=%.1f tv_post_cpu_ms=%.1f "
-      "load_avg=%.1f converged_pct=%.1f filled_pct=%.1f within_2pct_pct=%.1f "
+      "ref_cpu_ms=%.1f load_avg=%.1f converged_pct=%.1f filled_pct=%.1f within_2pct_pct=%.1f "
       "median_rel_err_pct=%.3f\n",
       median(f.update_ms), median(f.update_cpu_ms), median(f.tv_post_ms), median(f.tv_post_cpu_ms),
-      load, f.planar.pct(f.planar.converged), f.planar.pct(f.planar.filled), f.planar.withinPct(),
+      median(f.ref_cpu_ms), load, f.planar.pct(f.planar.converged), f.planar.pct(f.planar.filled), f.planar.withinPct(),
       f.planar.medianErrPct());
   return 0;
 }

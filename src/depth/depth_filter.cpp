@@ -9,6 +9,9 @@
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "active_mvs/common/image.h"
 #include "active_mvs/common/parallel_for.h"
@@ -42,78 +45,202 @@ Intrinsics levelIntrinsics(const common::PinholeCamera& cam, const cv::Mat& img,
   return {cam.fx() * s, cam.fy() * s, cam.cx() * s, cam.cy() * s, img.cols, img.rows};
 }
 
-/// A reference patch in integers, ready for ZNCC against source patches.
+/// Widest patch row (2 * 5 + 1 samples) rounded up to whole 8-lane SIMD words.
+constexpr int kRowLanes = 16;
+/// Bytes readable past the right end of every source row (SourceLevel pads its images):
+/// a patch row is read as whole 8-byte words.
+constexpr int kRowPadBytes = kRowLanes;
+
+/// A reference patch in integers, ready for ZNCC against source patches. The zero-mean
+/// values n * r - sum(r) (int16: |n r - sum| <= 121 * 255) make the ZNCC numerator a plain
+/// dot product with the source patch, n sum(r s) - sum(r) sum(s) = sum((n r - sum(r)) s).
 struct RefPatch {
-  int values[121];
+  alignas(16) std::int16_t zm[11][kRowLanes];  // rows of the patch, zero past its width
   int n = 0;
   int sum = 0;
-  double var = 0.0;  // n * sum(r^2) - sum(r)^2
+  double var = 0.0;     // n * sum(r^2) - sum(r)^2
+  float inv_std = 0.f;  // 1 / sqrt(var)
 };
 
-bool loadRefPatch(const cv::Mat& img, int x, int y, int half, RefPatch* p) {
-  int k = 0;
-  long sum = 0, sum2 = 0;
-  for (int dy = -half; dy <= half; ++dy) {
-    const uchar* row = img.ptr<uchar>(y + dy) + x;
-    for (int dx = -half; dx <= half; ++dx) {
-      const int v = row[dx];
-      p->values[k++] = v;
-      sum += v;
-      sum2 += v * v;
-    }
-  }
-  p->n = k;
+/// The patch statistics from its sums; false for a flat patch.
+template <int kHalf>
+bool finishRefPatch(RefPatch* p, long sum, long sum2) {
+  constexpr int kW = 2 * kHalf + 1, kN = kW * kW;
+  p->n = kN;
   p->sum = static_cast<int>(sum);
-  p->var = static_cast<double>(k) * sum2 - static_cast<double>(sum) * sum;
-  return p->var > 1e-6;
+  p->var = static_cast<double>(kN) * sum2 - static_cast<double>(sum) * sum;
+  if (!(p->var > 1e-6)) return false;
+  p->inv_std = static_cast<float>(1.0 / std::sqrt(p->var));
+  return true;
 }
 
-/// A source image with its patch sums (sum and sum of squares over the patch centred on
-/// each pixel), so that a ZNCC costs one dot product.
+/// The patch of `img` (a SourceLevel-style padded view: whole 8-byte words readable past
+/// each row) centred on (x, y). False for a flat patch.
+template <int kHalf>
+bool loadRefPatchFixed(const cv::Mat& img, int x, int y, RefPatch* p) {
+  constexpr int kW = 2 * kHalf + 1, kN = kW * kW;
+  constexpr int kLanes = (kW + 7) & ~7;
+#if defined(__SSE2__)
+  if constexpr (kW <= 8) {
+    // One word per row: sums with madd, then zm = (n * v - sum) masked to the patch width.
+    const __m128i zero = _mm_setzero_si128();
+    const __m128i ones = _mm_set1_epi16(1);
+    alignas(16) std::int16_t mask_lanes[8];
+    for (int c = 0; c < 8; ++c) mask_lanes[c] = c < kW ? -1 : 0;
+    const __m128i mask = _mm_load_si128(reinterpret_cast<const __m128i*>(mask_lanes));
+    __m128i v16[kW];
+    __m128i acc = zero, acc2 = zero;
+    const uchar* row = img.ptr<uchar>(y - kHalf) + (x - kHalf);
+    for (int r = 0; r < kW; ++r, row += img.step[0]) {
+      const __m128i s8 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(row));
+      v16[r] = _mm_and_si128(_mm_unpacklo_epi8(s8, zero), mask);
+      acc = _mm_add_epi32(acc, _mm_madd_epi16(v16[r], ones));
+      acc2 = _mm_add_epi32(acc2, _mm_madd_epi16(v16[r], v16[r]));
+    }
+    acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(1, 0, 3, 2)));
+    acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(2, 3, 0, 1)));
+    acc2 = _mm_add_epi32(acc2, _mm_shuffle_epi32(acc2, _MM_SHUFFLE(1, 0, 3, 2)));
+    acc2 = _mm_add_epi32(acc2, _mm_shuffle_epi32(acc2, _MM_SHUFFLE(2, 3, 0, 1)));
+    const int sum = _mm_cvtsi128_si32(acc), sum2 = _mm_cvtsi128_si32(acc2);
+    if (!finishRefPatch<kHalf>(p, sum, sum2)) return false;
+    const __m128i n16 = _mm_set1_epi16(static_cast<short>(kN));
+    const __m128i sum16 = _mm_set1_epi16(static_cast<short>(sum));
+    for (int r = 0; r < kW; ++r) {
+      const __m128i z = _mm_and_si128(_mm_sub_epi16(_mm_mullo_epi16(v16[r], n16), sum16), mask);
+      _mm_store_si128(reinterpret_cast<__m128i*>(p->zm[r]), z);
+    }
+    return true;
+  }
+#endif
+  long sum = 0, sum2 = 0;
+  for (int dy = -kHalf; dy <= kHalf; ++dy) {
+    const uchar* row = img.ptr<uchar>(y + dy) + x;
+    for (int dx = -kHalf; dx <= kHalf; ++dx) {
+      sum += row[dx];
+      sum2 += row[dx] * row[dx];
+    }
+  }
+  if (!finishRefPatch<kHalf>(p, sum, sum2)) return false;
+  for (int r = 0; r < kW; ++r) {
+    const uchar* row = img.ptr<uchar>(y - kHalf + r) + (x - kHalf);
+    for (int c = 0; c < kW; ++c) p->zm[r][c] = static_cast<std::int16_t>(kN * row[c] - sum);
+    for (int c = kW; c < kLanes; ++c) p->zm[r][c] = 0;
+  }
+  return true;
+}
+
+bool loadRefPatch(const cv::Mat& img, int x, int y, int half, RefPatch* p) {
+  switch (half) {
+    case 1:
+      return loadRefPatchFixed<1>(img, x, y, p);
+    case 2:
+      return loadRefPatchFixed<2>(img, x, y, p);
+    case 3:
+      return loadRefPatchFixed<3>(img, x, y, p);
+    case 4:
+      return loadRefPatchFixed<4>(img, x, y, p);
+    default:
+      return loadRefPatchFixed<5>(img, x, y, p);
+  }
+}
+
+/// A source image with the inverse standard deviation of the patch centred on each pixel,
+/// 1 / sqrt(n sum(s^2) - sum(s)^2) (0: a flat patch, or the image border), so that a ZNCC
+/// costs one dot product and two multiplications. `img` is a view into a buffer with
+/// kRowPadBytes more columns, so that a patch row may be read as whole words.
 struct SourceLevel {
   cv::Mat img;
-  cv::Mat box;     // CV_32F sum of s over the patch
-  cv::Mat box_sq;  // CV_32F sum of s^2 over the patch
+  cv::Mat inv_std;  // CV_32F
 };
+
+/// A copy of img in a buffer kRowPadBytes wider (zeros), as a view of img's size.
+cv::Mat paddedCopy(const cv::Mat& img) {
+  cv::Mat padded;
+  cv::copyMakeBorder(img, padded, 0, 0, 0, kRowPadBytes, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return padded(cv::Rect(0, 0, img.cols, img.rows));
+}
 
 SourceLevel makeSourceLevel(const cv::Mat& img, int half) {
   SourceLevel l;
-  l.img = img;
-  const cv::Size k(2 * half + 1, 2 * half + 1);
-  cv::boxFilter(img, l.box, CV_32F, k, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
-  cv::sqrBoxFilter(img, l.box_sq, CV_32F, k, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  l.img = paddedCopy(img);
+  // Exact integer patch sums: column sums over the patch's rows, then a window along x.
+  const int rows = img.rows, cols = img.cols, w = 2 * half + 1, n = w * w;
+  l.inv_std = cv::Mat(rows, cols, CV_32F, cv::Scalar(0.f));
+  // Column sums over rows [y - half, y + half], slid down the image.
+  std::vector<int> col_sum(cols, 0), col_sum2(cols, 0);
+  for (int yy = 0; yy < 2 * half && yy < rows; ++yy) {
+    const uchar* r = img.ptr<uchar>(yy);
+    for (int x = 0; x < cols; ++x) {
+      col_sum[x] += r[x];
+      col_sum2[x] += r[x] * r[x];
+    }
+  }
+  for (int y = half; y < rows - half; ++y) {
+    const uchar* add = img.ptr<uchar>(y + half);
+    for (int x = 0; x < cols; ++x) {
+      col_sum[x] += add[x];
+      col_sum2[x] += add[x] * add[x];
+    }
+    float* out = l.inv_std.ptr<float>(y);
+    long s = 0, s2 = 0;
+    for (int x = 0; x < w - 1 && x < cols; ++x) {
+      s += col_sum[x];
+      s2 += col_sum2[x];
+    }
+    for (int x = half; x < cols - half; ++x) {
+      s += col_sum[x + half];
+      s2 += col_sum2[x + half];
+      const long var = static_cast<long>(n) * s2 - s * s;
+      out[x] = var > 0 ? static_cast<float>(1.0 / std::sqrt(static_cast<double>(var))) : 0.f;
+      s -= col_sum[x - half];
+      s2 -= col_sum2[x - half];
+    }
+    const uchar* sub = img.ptr<uchar>(y - half);
+    for (int x = 0; x < cols; ++x) {
+      col_sum[x] -= sub[x];
+      col_sum2[x] -= sub[x] * sub[x];
+    }
+  }
   return l;
 }
 
-/// ZNCC of the reference patch against the source patch centred on integer (x, y).
+/// sum over the patch of zm * s, for the source patch centred on integer (x, y).
 template <int kHalf>
-inline float znccIntFixed(const SourceLevel& src, int x, int y, const RefPatch& ref) {
-  int rs = 0, k = 0;
-  for (int dy = -kHalf; dy <= kHalf; ++dy) {
-    const uchar* row = src.img.ptr<uchar>(y + dy) + x;
-    for (int dx = -kHalf; dx <= kHalf; ++dx) rs += row[dx] * ref.values[k++];
+inline int patchDot(const SourceLevel& src, int x, int y, const RefPatch& ref) {
+  constexpr int kW = 2 * kHalf + 1;
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc = _mm_setzero_si128();
+  const uchar* row = src.img.ptr<uchar>(y - kHalf) + (x - kHalf);
+  const std::size_t step = src.img.step[0];
+  for (int r = 0; r < kW; ++r, row += step) {
+    for (int c = 0; c < kW; c += 8) {
+      const __m128i s8 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(row + c));
+      const __m128i s16 = _mm_unpacklo_epi8(s8, zero);
+      const __m128i z = _mm_load_si128(reinterpret_cast<const __m128i*>(&ref.zm[r][c]));
+      acc = _mm_add_epi32(acc, _mm_madd_epi16(s16, z));
+    }
   }
-  const float s_sum = src.box.ptr<float>(y)[x];
-  const float s_sum2 = src.box_sq.ptr<float>(y)[x];
-  const float var_s = static_cast<float>(ref.n) * s_sum2 - s_sum * s_sum;
-  if (var_s < 1e-3f) return -1.f;
-  const float num = static_cast<float>(ref.n) * rs - static_cast<float>(ref.sum) * s_sum;
-  return num / std::sqrt(static_cast<float>(ref.var) * var_s);
+  acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(1, 0, 3, 2)));
+  acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(2, 3, 0, 1)));
+  return _mm_cvtsi128_si32(acc);
+#else
+  int dot = 0;
+  for (int r = 0; r < kW; ++r) {
+    const uchar* row = src.img.ptr<uchar>(y - kHalf + r) + (x - kHalf);
+    for (int c = 0; c < kW; ++c) dot += row[c] * ref.zm[r][c];
+  }
+  return dot;
+#endif
 }
 
-inline float znccInt(const SourceLevel& src, int x, int y, int half, const RefPatch& ref) {
-  switch (half) {
-    case 1:
-      return znccIntFixed<1>(src, x, y, ref);
-    case 2:
-      return znccIntFixed<2>(src, x, y, ref);
-    case 3:
-      return znccIntFixed<3>(src, x, y, ref);
-    case 4:
-      return znccIntFixed<4>(src, x, y, ref);
-    default:
-      return znccIntFixed<5>(src, x, y, ref);
-  }
+/// ZNCC of the reference patch against the source patch centred on integer (x, y); -1 for
+/// a flat source patch.
+template <int kHalf>
+inline float znccIntFixed(const SourceLevel& src, int x, int y, const RefPatch& ref) {
+  const float inv_s = src.inv_std.ptr<float>(y)[x];
+  if (inv_s == 0.f) return -1.f;
+  return static_cast<float>(patchDot<kHalf>(src, x, y, ref)) * inv_s * ref.inv_std;
 }
 
 /// ZNCC against the bilinearly sampled source patch centred on (x, y).
@@ -122,21 +249,20 @@ float znccBilinear(const cv::Mat& src, float x, float y, int half, const RefPatc
   const int y0 = static_cast<int>(std::floor(y));
   const float ax = x - x0, ay = y - y0;
   const float w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
-  int k = 0;
-  double s_sum = 0, s_sum2 = 0, rs = 0;
+  double s_sum = 0, s_sum2 = 0, num = 0;
   for (int dy = -half; dy <= half; ++dy) {
     const uchar* r0 = src.ptr<uchar>(y0 + dy) + x0;
     const uchar* r1 = src.ptr<uchar>(y0 + dy + 1) + x0;
+    const std::int16_t* zm = ref.zm[dy + half];
     for (int dx = -half; dx <= half; ++dx) {
       const float s = w00 * r0[dx] + w01 * r0[dx + 1] + w10 * r1[dx] + w11 * r1[dx + 1];
       s_sum += s;
       s_sum2 += s * s;
-      rs += s * ref.values[k++];
+      num += s * zm[dx + half];  // n sum(r s) - sum(r) sum(s)
     }
   }
   const double var_s = ref.n * s_sum2 - s_sum * s_sum;
   if (var_s < 1e-6) return -1.f;
-  const double num = ref.n * rs - ref.sum * s_sum;
   return static_cast<float>(num / std::sqrt(ref.var * var_s));
 }
 
@@ -212,6 +338,22 @@ inline double triangulate(const PairGeometry& g, const Intrinsics& k, const Eige
   return (fc * bb - fb * bc) / det;
 }
 
+/// ZNCC scores of the n samples (x0, y0) + i (dx, dy), rounded to integer positions.
+template <int kHalf>
+void scanPositions(const SourceLevel& src, const RefPatch& ref, double x0, double y0, double dx,
+                   double dy, int n, float* out) {
+  const int w = src.img.cols, h = src.img.rows;
+  for (int i = 0; i < n; ++i) {
+    // Coordinates are positive here: truncation of x + 0.5 rounds.
+    int x = static_cast<int>(x0 + i * dx + 0.5);
+    int y = static_cast<int>(y0 + i * dy + 0.5);
+    // The shift may move the first or last sample half a pixel past the clipped segment.
+    x = std::clamp(x, kHalf, w - 1 - kHalf);
+    y = std::clamp(y, kHalf, h - 1 - kHalf);
+    out[i] = znccIntFixed<kHalf>(src, x, y, ref);
+  }
+}
+
 /// Samples the segment p0 + i * d (i = 0..n-1, |d|_inf = 1) at rounded positions; scores
 /// into out. p0 is first moved along d (by at most half a step) so that its coordinate on
 /// the major axis is an integer: every sample then lies exactly on the line along that axis
@@ -225,15 +367,22 @@ double scanSegment(const SourceLevel& src, int half, const RefPatch& ref, const 
     shift = (std::round(p0.y()) - p0.y()) / d.y();
   }
   const double x0 = p0.x() + shift * d.x(), y0 = p0.y() + shift * d.y();
-  const int w = src.img.cols, h = src.img.rows;
-  for (int i = 0; i < n; ++i) {
-    // Coordinates are positive here: truncation of x + 0.5 rounds.
-    int x = static_cast<int>(x0 + i * d.x() + 0.5);
-    int y = static_cast<int>(y0 + i * d.y() + 0.5);
-    // The shift may move the first or last sample half a pixel past the clipped segment.
-    x = std::clamp(x, half, w - 1 - half);
-    y = std::clamp(y, half, h - 1 - half);
-    out[i] = znccInt(src, x, y, half, ref);
+  switch (half) {
+    case 1:
+      scanPositions<1>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      break;
+    case 2:
+      scanPositions<2>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      break;
+    case 3:
+      scanPositions<3>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      break;
+    case 4:
+      scanPositions<4>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      break;
+    default:
+      scanPositions<5>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      break;
   }
   return shift;
 }
@@ -696,8 +845,9 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   FilterMaps maps{state_, mu_, sigma2_, a_, b_, count_};
   UpdateStats stats;
   SearchRanges ranges = findSearchRanges(pair, config_, depth, maps);
-  stats.coarse_searched = coarseSearch(pair, config_, gray_[1], &ranges);
-  fineSearchAndUpdate(pair, config_, depth, gray_[0], ranges, &maps, &stats);
+  // The reference patches are read as whole words too.
+  stats.coarse_searched = coarseSearch(pair, config_, paddedCopy(gray_[1]), &ranges);
+  fineSearchAndUpdate(pair, config_, depth, paddedCopy(gray_[0]), ranges, &maps, &stats);
   ++num_updates_;
   stats.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();

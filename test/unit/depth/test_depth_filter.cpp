@@ -1,4 +1,5 @@
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -98,6 +99,47 @@ TEST(DepthFilter, RecoversTexturedPlane) {
   }
   EXPECT_GT(converged, 0.5 * active0);
   EXPECT_GT(good, 0.97 * converged);
+}
+
+// The ZNCC has one code path per patch width (8-lane words for 3x3 to 7x7, two words for
+// 9x9 and 11x11) and the bilinear refinement its own: each recovers the wall.
+TEST(DepthFilter, RecoversTexturedPlaneWithEveryPatchSizeAndBilinearRefinement) {
+  const c::PinholeCamera cam = smallCamera();
+  const auto rects = wall();
+  const c::Transform T_W_R = d::lookAt(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0, 6, 0));
+  const d::SyntheticView ref = d::renderRects(cam, T_W_R, rects);
+  for (const int half : {1, 3, 4, 5}) {
+    for (const bool bilinear : {false, true}) {
+      SCOPED_TRACE("patch_half_px " + std::to_string(half) + (bilinear ? ", bilinear" : ""));
+      d::DepthFilter::Config cfg;
+      cfg.theta_var_m2 = 0.04;
+      cfg.patch_half_px = half;
+      cfg.bilinear_refinement = bilinear;
+      d::DepthFilter filter(cfg, cam, ref.image, 1.0, 30.0);
+      const int active0 = filter.countState(d::kActive);
+      for (int i = 0; i < 8; ++i) {
+        const double ang = (i % 2 == 0 ? 1 : -1) * (6.0 + 2.0 * i) * M_PI / 180.0;
+        const Eigen::Vector3d target(0, 6, 0);
+        const Eigen::Vector3d c_W =
+            target + 6.0 * Eigen::Vector3d(std::sin(ang), -std::cos(ang), 0.05 * (i % 3));
+        const c::Transform T_W_S = d::lookAt(c_W, target);
+        filter.update(d::renderRects(cam, T_W_S, rects).image, T_W_S.inverse() * T_W_R);
+      }
+      int converged = 0, good = 0;
+      for (int y = 0; y < cam.height(); ++y) {
+        for (int x = 0; x < cam.width(); ++x) {
+          if (filter.state().at<uchar>(y, x) != d::kConverged) continue;
+          ++converged;
+          const float truth = ref.depth_m.at<float>(y, x);
+          if (std::abs(filter.mu().at<float>(y, x) - truth) < 0.02 * truth) ++good;
+        }
+      }
+      EXPECT_GT(converged, 0.5 * active0);
+      // 93-99 % measured (the same before the ZNCC became a dot product with precomputed
+      // source norms); the 5x5 default above asks 97 %.
+      EXPECT_GT(good, 0.9 * converged);
+    }
+  }
 }
 
 TEST(DepthFilter, EpipolarSearchFindsTheTrueDepthInOneUpdate) {
