@@ -24,6 +24,7 @@ filter:
 tv:
   enabled: true
   iterations: 25
+  num_threads: 2           # row bands iterated in parallel (same result for any number)
 post:
   interpolate: true
   planar_check: true

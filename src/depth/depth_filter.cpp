@@ -596,40 +596,6 @@ StereoPair makeStereoPair(const cv::Mat& source_gray, const common::Transform& T
   return pair;
 }
 
-// Pass A: each active pixel's search range (mu +- k_sigma sigma within the prior range) and
-// mode, from the length of its epipolar segment.
-SearchRanges findSearchRanges(const StereoPair& pair, const DepthFilter::Config& cfg,
-                              const DepthRange& depth, const FilterMaps& maps) {
-  const int rows = maps.state.rows, cols = maps.state.cols;
-  SearchRanges r;
-  r.z_lo.create(rows, cols, CV_32F);
-  r.z_hi.create(rows, cols, CV_32F);
-  r.mode = cv::Mat(rows, cols, CV_8U, cv::Scalar(kModeNone));
-  parallelFor(rows, cfg.num_threads, [&](int y, int) {
-    const uchar* st = maps.state.ptr<uchar>(y);
-    const float* mu = maps.mu.ptr<float>(y);
-    const float* s2 = maps.sigma2.ptr<float>(y);
-    float* lo = r.z_lo.ptr<float>(y);
-    float* hi = r.z_hi.ptr<float>(y);
-    uchar* md = r.mode.ptr<uchar>(y);
-    for (int x = 0; x < cols; ++x) {
-      if (st[x] != kActive) continue;
-      const double sigma = std::sqrt(static_cast<double>(s2[x]));
-      const double zl = std::max(mu[x] - cfg.k_sigma * sigma, depth.min_m);
-      const double zh = std::min(mu[x] + cfg.k_sigma * sigma, depth.max_m);
-      Eigen::Vector2d p0, p1;
-      if (!(zl < zh) ||
-          !epipolarSegment(pair.g, pair.k0, refRay(pair.k0, x, y), zl, zh, pair.border0, &p0, &p1))
-        continue;
-      lo[x] = static_cast<float>(zl);
-      hi[x] = static_cast<float>(zh);
-      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
-      md[x] = len > cfg.coarse_threshold_px ? kModeWide : kModeNarrow;
-    }
-  });
-  return r;
-}
-
 // Pass B: a half-resolution search for each 2x2 block with a wide pixel, over the union of
 // their ranges; fills ranges->z_coarse. Returns the number of searches.
 int coarseSearch(const StereoPair& pair, const DepthFilter::Config& cfg, const cv::Mat& gray1,
@@ -679,14 +645,12 @@ int coarseSearch(const StereoPair& pair, const DepthFilter::Config& cfg, const c
   return total;
 }
 
-// Pass C, the segment of pixel (x, y) to search at full resolution: its own (narrow), or
-// the coarse match +- fine_radius_px along its epipolar line (wide). False: none.
+// Pass C, the segment of wide pixel (x, y) to search at full resolution: the coarse match
+// +- fine_radius_px along its epipolar line. False: none.
 bool fineSegment(const StereoPair& pair, const DepthFilter::Config& cfg, const SearchRanges& r,
                  int x, int y, const Eigen::Vector3d& f, Eigen::Vector2d* p0, Eigen::Vector2d* p1) {
   const int rows = r.mode.rows, cols = r.mode.cols;
   const double zl = r.z_lo.at<float>(y, x), zh = r.z_hi.at<float>(y, x);
-  if (r.mode.at<uchar>(y, x) == kModeNarrow)
-    return epipolarSegment(pair.g, pair.k0, f, zl, zh, pair.border0, p0, p1);
   const double zc = r.z_coarse.at<float>(y / 2, x / 2);
   if (!(zc >= zl && zc <= zh)) return false;
   Eigen::Vector2d q0, q1;
@@ -736,15 +700,14 @@ Eigen::Vector2d subPixelMatch(const StereoPair& pair, const DepthFilter::Config&
   return qb + offset * d;
 }
 
-// Pass C for pixel (x, y): searches its segment and triangulates the match. True with the
-// depth *z and tau (the depth change for one pixel of disparity, *tau_m) of a measurement.
-bool measurePixel(const StereoPair& pair, const DepthFilter::Config& cfg, const DepthRange& depth,
-                  const cv::Mat& gray0, const SearchRanges& r, int x, int y, float* scores,
-                  FineCounts* counts, double* z, double* tau_m) {
+// Searches the level-0 segment p0-p1 of pixel (x, y) (ray f, range starting at z_lo) and
+// triangulates the match. True with the depth *z and tau (the depth change for one pixel of
+// disparity, *tau_m) of a measurement.
+bool measureSegment(const StereoPair& pair, const DepthFilter::Config& cfg, const DepthRange& depth,
+                    const cv::Mat& gray0, double z_lo, int x, int y, const Eigen::Vector3d& f,
+                    const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, float* scores,
+                    FineCounts* counts, double* z, double* tau_m) {
   const int half = cfg.patch_half_px;
-  const Eigen::Vector3d f = refRay(pair.k0, x, y);
-  Eigen::Vector2d p0, p1;
-  if (!fineSegment(pair, cfg, r, x, y, f, &p0, &p1)) return false;
   RefPatch ref;
   if (!loadRefPatch(gray0, x, y, half, &ref)) return false;
   const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
@@ -752,9 +715,9 @@ bool measurePixel(const StereoPair& pair, const DepthFilter::Config& cfg, const 
   Eigen::Vector2d d = len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
   if (len <= 1e-9) {
     // A point-like segment: still search one pixel either way along the line.
-    const double zl = r.z_lo.at<float>(y, x);
     Eigen::Vector2d q0, q1;
-    if (!epipolarSegment(pair.g, pair.k0, f, zl, zl * kPointSegmentScale + 1e-6, 0.0, &q0, &q1))
+    if (!epipolarSegment(pair.g, pair.k0, f, z_lo, z_lo * kPointSegmentScale + 1e-6, 0.0, &q0,
+                         &q1))
       return false;
     d = q1 - q0;
     if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) return false;
@@ -771,6 +734,17 @@ bool measurePixel(const StereoPair& pair, const DepthFilter::Config& cfg, const 
   const double z1 = triangulate(pair.g, pair.k0, f, q + d / d.norm());
   *tau_m = std::abs(z1 - *z);
   return *tau_m > 0.0 && std::isfinite(*tau_m);
+}
+
+// Pass C for wide pixel (x, y): its segment around the coarse match, then measureSegment.
+bool measureWidePixel(const StereoPair& pair, const DepthFilter::Config& cfg,
+                      const DepthRange& depth, const cv::Mat& gray0, const SearchRanges& r, int x,
+                      int y, float* scores, FineCounts* counts, double* z, double* tau_m) {
+  const Eigen::Vector3d f = refRay(pair.k0, x, y);
+  Eigen::Vector2d p0, p1;
+  if (!fineSegment(pair, cfg, r, x, y, f, &p0, &p1)) return false;
+  return measureSegment(pair, cfg, depth, gray0, r.z_lo.at<float>(y, x), x, y, f, p0, p1, scores,
+                        counts, z, tau_m);
 }
 
 // Pass C, the Bayesian update of pixel (x, y) with measurement z +- tau (PAPER.md IV.A) and
@@ -809,9 +783,68 @@ void fuseMeasurement(const DepthFilter::Config& cfg, const DepthRange& depth, do
   }
 }
 
-// Pass C: full-resolution search of every pixel with a range (its own segment, or around
-// the coarse match), sub-pixel refinement, triangulation and the Bayesian update.
-void fineSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
+void addCounts(const std::vector<FineCounts>& counts, DepthFilter::UpdateStats* stats) {
+  for (const FineCounts& c : counts) {
+    stats->searched += c.searched;
+    stats->matched += c.matched;
+    stats->newly_converged += c.converged;
+    stats->newly_diverged += c.diverged;
+  }
+}
+
+// Pass A: each active pixel's search range (mu +- k_sigma sigma within the prior range) and
+// mode, from the length of its epipolar segment. A narrow pixel (short segment) needs no
+// coarse match: it is searched and updated here, with the segment just computed.
+SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Config& cfg,
+                                   const DepthRange& depth, const cv::Mat& gray0,
+                                   FilterMaps* maps, DepthFilter::UpdateStats* stats) {
+  const int rows = maps->state.rows, cols = maps->state.cols;
+  SearchRanges r;
+  r.z_lo.create(rows, cols, CV_32F);
+  r.z_hi.create(rows, cols, CV_32F);
+  r.mode = cv::Mat(rows, cols, CV_8U, cv::Scalar(kModeNone));
+  std::vector<FineCounts> counts(cfg.num_threads);
+  parallelFor(rows, cfg.num_threads, [&](int y, int thread) {
+    std::vector<float> scores(kMaxSamples);
+    const uchar* st = maps->state.ptr<uchar>(y);
+    const float* mu = maps->mu.ptr<float>(y);
+    const float* s2 = maps->sigma2.ptr<float>(y);
+    float* lo = r.z_lo.ptr<float>(y);
+    float* hi = r.z_hi.ptr<float>(y);
+    uchar* md = r.mode.ptr<uchar>(y);
+    for (int x = 0; x < cols; ++x) {
+      if (st[x] != kActive) continue;
+      const double sigma = std::sqrt(static_cast<double>(s2[x]));
+      // The range as stored (float), so that both passes search the same segment.
+      const double zl =
+          static_cast<float>(std::max(mu[x] - cfg.k_sigma * sigma, depth.min_m));
+      const double zh =
+          static_cast<float>(std::min(mu[x] + cfg.k_sigma * sigma, depth.max_m));
+      const Eigen::Vector3d f = refRay(pair.k0, x, y);
+      Eigen::Vector2d p0, p1;
+      if (!(zl < zh) || !epipolarSegment(pair.g, pair.k0, f, zl, zh, pair.border0, &p0, &p1))
+        continue;
+      lo[x] = static_cast<float>(zl);
+      hi[x] = static_cast<float>(zh);
+      const double len = (p1 - p0).lpNorm<Eigen::Infinity>();
+      if (len > cfg.coarse_threshold_px) {
+        md[x] = kModeWide;
+        continue;
+      }
+      md[x] = kModeNarrow;
+      double z = 0.0, tau = 0.0;
+      if (measureSegment(pair, cfg, depth, gray0, zl, x, y, f, p0, p1, scores.data(),
+                         &counts[thread], &z, &tau))
+        fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
+    }
+  });
+  addCounts(counts, stats);
+  return r;
+}
+
+// Pass C: full-resolution search of every wide pixel around the coarse match, sub-pixel
+// refinement, triangulation and the Bayesian update.
+void wideSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
                          const DepthRange& depth, const cv::Mat& gray0, const SearchRanges& r,
                          FilterMaps* maps, DepthFilter::UpdateStats* stats) {
   std::vector<FineCounts> counts(cfg.num_threads);
@@ -819,18 +852,14 @@ void fineSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
     std::vector<float> scores(kMaxSamples);
     const uchar* md = r.mode.ptr<uchar>(y);
     for (int x = 0; x < r.mode.cols; ++x) {
-      if (md[x] == kModeNone) continue;
+      if (md[x] != kModeWide) continue;
       double z = 0.0, tau = 0.0;
-      if (measurePixel(pair, cfg, depth, gray0, r, x, y, scores.data(), &counts[thread], &z, &tau))
+      if (measureWidePixel(pair, cfg, depth, gray0, r, x, y, scores.data(), &counts[thread], &z,
+                           &tau))
         fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
   });
-  for (const FineCounts& c : counts) {
-    stats->searched += c.searched;
-    stats->matched += c.matched;
-    stats->newly_converged += c.converged;
-    stats->newly_diverged += c.diverged;
-  }
+  addCounts(counts, stats);
 }
 
 }  // namespace
@@ -844,10 +873,11 @@ DepthFilter::UpdateStats DepthFilter::update(const cv::Mat& source_gray,
   const DepthRange depth{min_depth_m_, max_depth_m_};
   FilterMaps maps{state_, mu_, sigma2_, a_, b_, count_};
   UpdateStats stats;
-  SearchRanges ranges = findSearchRanges(pair, config_, depth, maps);
   // The reference patches are read as whole words too.
+  const cv::Mat ref0 = paddedCopy(gray_[0]);
+  SearchRanges ranges = rangesAndNarrowSearch(pair, config_, depth, ref0, &maps, &stats);
   stats.coarse_searched = coarseSearch(pair, config_, paddedCopy(gray_[1]), &ranges);
-  fineSearchAndUpdate(pair, config_, depth, paddedCopy(gray_[0]), ranges, &maps, &stats);
+  wideSearchAndUpdate(pair, config_, depth, ref0, ranges, &maps, &stats);
   ++num_updates_;
   stats.elapsed_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count();

@@ -1,9 +1,14 @@
 #include "active_mvs/depth/tv_regularizer.h"
 
+#include <algorithm>
 #include <cmath>
+#include <condition_variable>
+#include <limits>
+#include <mutex>
 #include <vector>
 
 #include "active_mvs/common/image.h"
+#include "active_mvs/common/parallel_for.h"
 #include "active_mvs/common/validation.h"
 
 namespace active_mvs {
@@ -16,6 +21,8 @@ bool TvRegularizer::Config::isValid(std::string* why) const {
     return common::invalid(why, "iterations must be in [0, 10000]");
   if (!(edge_alpha >= 0.0)) return common::invalid(why, "edge_alpha must be >= 0");
   if (!(edge_beta > 0.0)) return common::invalid(why, "edge_beta must be > 0");
+  if (num_threads < 1 || num_threads > 64)
+    return common::invalid(why, "num_threads must be in [1, 64]");
   return true;
 }
 
@@ -27,6 +34,105 @@ cv::Mat TvRegularizer::edgeWeights(const cv::Mat& gray) const {
   cv::exp(mag, g);
   return g;
 }
+
+namespace {
+
+// Bands of fewer rows than this are not worth a thread.
+constexpr int kMinBandRows = 16;
+
+// A reusable barrier for the band threads of one regularize() call.
+class Barrier {
+ public:
+  explicit Barrier(int n) : n_(n) {}
+  void wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const long gen = generation_;
+    if (++waiting_ == n_) {
+      waiting_ = 0;
+      ++generation_;
+      cv_.notify_all();
+      return;
+    }
+    cv_.wait(lock, [&] { return generation_ != gen; });
+  }
+
+ private:
+  const int n_;
+  int waiting_ = 0;
+  long generation_ = 0;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+};
+
+struct TvStep {
+  float sigma, tau, inv_huber;
+};
+
+// Dual ascent of row y: p <- proj_{|p| <= g}((p + sigma grad u_bar) / (1 + sigma eps)).
+// scratch: 2 * cols floats.
+void dualStep(const TvStep& s, int y, const cv::Mat& u_bar, const cv::Mat& g, cv::Mat* px,
+              cv::Mat* py, float* scratch) {
+  const int rows = u_bar.rows, cols = u_bar.cols;
+  float* gx = scratch;
+  float* gy = scratch + cols;
+  const float* ub = u_bar.ptr<float>(y);
+  const float* gg = g.ptr<float>(y);
+  float* pxr = px->ptr<float>(y);
+  float* pyr = py->ptr<float>(y);
+  for (int x = 0; x + 1 < cols; ++x) gx[x] = ub[x + 1] - ub[x];
+  gx[cols - 1] = 0.f;
+  if (y + 1 < rows) {
+    const float* ub_down = u_bar.ptr<float>(y + 1);
+    for (int x = 0; x < cols; ++x) gy[x] = ub_down[x] - ub[x];
+  } else {
+    for (int x = 0; x < cols; ++x) gy[x] = 0.f;
+  }
+  for (int x = 0; x < cols; ++x) {
+    const float qx = (pxr[x] + s.sigma * gx[x]) * s.inv_huber;
+    const float qy = (pyr[x] + s.sigma * gy[x]) * s.inv_huber;
+    const float n2 = qx * qx + qy * qy;
+    // Both branches computed, one selected (vectorisable); the division is only used where
+    // n2 > g^2 >= 0, so n2 > 0 there.
+    const float shrink = gg[x] / std::sqrt(std::max(n2, std::numeric_limits<float>::min()));
+    const float scale = n2 > gg[x] * gg[x] ? shrink : 1.f;
+    pxr[x] = qx * scale;
+    pyr[x] = qy * scale;
+  }
+}
+
+// Primal descent of row y: u <- (u + tau div p + tau lw f) / (1 + tau lw), then the
+// over-relaxation u_bar = 2 u_new - u_old. div p = p_x(x) - p_x(x-1) + p_y(y) - p_y(y-1),
+// with p(-1) = 0 and p(last) = 0 (the negative adjoint of the forward-difference gradient).
+// scratch: cols floats (past the dual step's).
+void primalStep(const TvStep& s, int y, const cv::Mat& px, const cv::Mat& py, const cv::Mat& tlf,
+                const cv::Mat& inv_den, cv::Mat* u, cv::Mat* u_bar, float* scratch) {
+  const int rows = u->rows, cols = u->cols;
+  float* div = scratch + 2 * cols;
+  const float* pxr = px.ptr<float>(y);
+  const float* pyr = py.ptr<float>(y);
+  const float* pyr_up = y > 0 ? py.ptr<float>(y - 1) : nullptr;
+  const float* tr = tlf.ptr<float>(y);
+  const float* ir = inv_den.ptr<float>(y);
+  float* ur = u->ptr<float>(y);
+  float* ubr = u_bar->ptr<float>(y);
+  div[0] = pxr[0];
+  for (int x = 1; x + 1 < cols; ++x) div[x] = pxr[x] - pxr[x - 1];
+  div[cols - 1] = -pxr[cols - 2];
+  if (y + 1 < rows) {
+    for (int x = 0; x < cols; ++x) div[x] += pyr[x];
+  }
+  if (pyr_up != nullptr) {
+    for (int x = 0; x < cols; ++x) div[x] -= pyr_up[x];
+  }
+  for (int x = 0; x < cols; ++x) {
+    const float u_old = ur[x];
+    const float u_new = (u_old + s.tau * div[x] + tr[x]) * ir[x];
+    ur[x] = u_new;
+    ubr[x] = 2.f * u_new - u_old;
+  }
+}
+
+}  // namespace
 
 cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g_in) const {
   CV_Assert(f.type() == CV_32F && w.type() == CV_32F && w.size() == f.size());
@@ -75,55 +181,31 @@ cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::
       inv_den.at<float>(y, x) = 1.f / (1.f + tau * l);
     }
   }
-  std::vector<float> gx(cols), gy(cols), div(cols);
-  for (int it = 0; it < config_.iterations; ++it) {
-    for (int y = 0; y < rows; ++y) {
-      const float* ub = u_bar.ptr<float>(y);
-      const float* gg = g.ptr<float>(y);
-      float* pxr = px.ptr<float>(y);
-      float* pyr = py.ptr<float>(y);
-      // Dual ascent: p <- proj_{|p| <= g}((p + sigma grad u_bar) / (1 + sigma eps)).
-      for (int x = 0; x + 1 < cols; ++x) gx[x] = ub[x + 1] - ub[x];
-      gx[cols - 1] = 0.f;
-      if (y + 1 < rows) {
-        const float* ub_down = u_bar.ptr<float>(y + 1);
-        for (int x = 0; x < cols; ++x) gy[x] = ub_down[x] - ub[x];
-      } else {
-        for (int x = 0; x < cols; ++x) gy[x] = 0.f;
+  // Rows split into one band per thread. The fused row order needs, at the first row m of
+  // a band, this iteration's p of row m - 1 (the band above) before its primal step, and the
+  // band above needs the previous iteration's u_bar of row m for its last dual step: so the
+  // primal step of each band's first row waits for the first barrier, and the next
+  // iteration for the second. The result is the serial iteration's, bit for bit.
+  const int n_bands = std::max(1, std::min(config_.num_threads, rows / kMinBandRows));
+  std::vector<int> band_begin(n_bands + 1);
+  for (int t = 0; t <= n_bands; ++t) band_begin[t] = static_cast<int>((long)rows * t / n_bands);
+  const TvStep step{sigma, tau, inv_huber};
+  Barrier barrier(n_bands);
+  common::runOnThreads(n_bands, [&](int t) {
+    std::vector<float> scratch(3 * cols);
+    const int b = band_begin[t], e = band_begin[t + 1];
+    for (int it = 0; it < config_.iterations; ++it) {
+      for (int y = b; y < e; ++y) {
+        dualStep(step, y, u_bar, g, &px, &py, scratch.data());
+        if (y > b || t == 0) primalStep(step, y, px, py, tlf, inv_den, &u, &u_bar, scratch.data());
       }
-      for (int x = 0; x < cols; ++x) {
-        const float qx = (pxr[x] + sigma * gx[x]) * inv_huber;
-        const float qy = (pyr[x] + sigma * gy[x]) * inv_huber;
-        const float n2 = qx * qx + qy * qy;
-        const float scale = n2 > gg[x] * gg[x] ? gg[x] / std::sqrt(n2) : 1.f;
-        pxr[x] = qx * scale;
-        pyr[x] = qy * scale;
-      }
-      // Primal descent: u <- (u + tau div p + tau lw f) / (1 + tau lw); over-relaxation.
-      // div p = p_x(x) - p_x(x-1) + p_y(y) - p_y(y-1), with p(-1) = 0 and p(last) = 0 (the
-      // negative adjoint of the forward-difference gradient).
-      const float* pyr_up = y > 0 ? py.ptr<float>(y - 1) : nullptr;
-      const float* tr = tlf.ptr<float>(y);
-      const float* ir = inv_den.ptr<float>(y);
-      float* ur = u.ptr<float>(y);
-      float* ubr = u_bar.ptr<float>(y);
-      div[0] = pxr[0];
-      for (int x = 1; x + 1 < cols; ++x) div[x] = pxr[x] - pxr[x - 1];
-      div[cols - 1] = -pxr[cols - 2];
-      if (y + 1 < rows) {
-        for (int x = 0; x < cols; ++x) div[x] += pyr[x];
-      }
-      if (pyr_up != nullptr) {
-        for (int x = 0; x < cols; ++x) div[x] -= pyr_up[x];
-      }
-      for (int x = 0; x < cols; ++x) {
-        const float u_old = ur[x];
-        const float u_new = (u_old + tau * div[x] + tr[x]) * ir[x];
-        ur[x] = u_new;
-        ubr[x] = 2.f * u_new - u_old;
+      if (n_bands > 1) {
+        barrier.wait();
+        if (t > 0) primalStep(step, b, px, py, tlf, inv_den, &u, &u_bar, scratch.data());
+        barrier.wait();
       }
     }
-  }
+  });
   return u;
 }
 

@@ -85,6 +85,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
     ros_params::read(p, "tv/iterations", &e.tv.iterations);
     ros_params::read(p, "tv/edge_alpha", &e.tv.edge_alpha);
     ros_params::read(p, "tv/edge_beta", &e.tv.edge_beta);
+    ros_params::read(p, "tv/num_threads", &e.tv.num_threads);
     ros_params::read(p, "filter/patch_half_px", &e.filter.patch_half_px);
     ros_params::read(p, "filter/k_sigma", &e.filter.k_sigma);
     ros_params::read(p, "filter/min_zncc", &e.filter.min_zncc);
@@ -134,7 +135,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
                   << ", theta_var " << e.filter.theta_var_m2 << " m^2, a0/b0 " << e.filter.a0 << "/"
                   << e.filter.b0 << ", threads " << e.filter.num_threads << "; tv "
                   << (e.tv_enabled ? "on" : "off") << " (" << e.tv.iterations
-                  << " it); post: interpolate " << (e.post.interpolate ? "on" : "off")
+                  << " it, " << e.tv.num_threads << " threads); post: interpolate " << (e.post.interpolate ? "on" : "off")
                   << ", planar check " << (e.post.planar_check ? "on" : "off") << ", cell "
                   << e.post.grid_cell_px << " px, max edge " << e.post.max_edge_m
                   << " m, f_pl >= " << e.post.min_planarity);

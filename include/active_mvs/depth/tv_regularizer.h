@@ -15,7 +15,8 @@
 namespace active_mvs {
 namespace depth {
 
-/// Weighted Huber-TV denoiser. Stateless apart from its Config; thread safe.
+/// Weighted Huber-TV denoiser. Stateless apart from its Config; thread safe (regularize()
+/// runs on config.num_threads threads internally).
 class TvRegularizer {
  public:
   struct Config {
@@ -24,6 +25,8 @@ class TvRegularizer {
     int iterations = 25;      ///< primal-dual iterations
     double edge_alpha = 0.1;  ///< g = exp(-alpha |grad I|^beta), grey levels / pixel
     double edge_beta = 1.0;
+    /// Threads, each iterating one band of rows (same result for any number).
+    int num_threads = 2;
     bool isValid(std::string* why = nullptr) const;
   };
 

@@ -49,6 +49,33 @@ TEST(TvRegularizer, FillsPixelsWithoutData) {
   EXPECT_NEAR(u.at<float>(24, 24), truth.at<float>(24, 24), 0.05);
 }
 
+// The row bands on threads wait for each other where the serial order needs it: the same
+// result, bit for bit, for any number of threads (also with edge weights and data holes).
+TEST(TvRegularizer, SameResultOnAnyNumberOfThreads) {
+  const cv::Mat truth = planeDepth(96, 80);
+  cv::Mat f = truth.clone();
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0.f, 0.1f);
+  std::uniform_real_distribution<float> unit(0.f, 1.f);
+  cv::Mat w(f.size(), CV_32F), g(f.size(), CV_32F);
+  for (int y = 0; y < f.rows; ++y) {
+    for (int x = 0; x < f.cols; ++x) {
+      f.at<float>(y, x) += noise(rng);
+      w.at<float>(y, x) = unit(rng) < 0.3f ? 0.f : unit(rng);
+      g.at<float>(y, x) = std::exp(-3.f * unit(rng));
+    }
+  }
+  d::TvRegularizer::Config cfg;
+  cfg.iterations = 40;
+  cfg.num_threads = 1;
+  const cv::Mat u1 = d::TvRegularizer(cfg).regularize(f, w, g);
+  for (const int threads : {2, 3, 5}) {
+    cfg.num_threads = threads;
+    const cv::Mat un = d::TvRegularizer(cfg).regularize(f, w, g);
+    EXPECT_EQ(cv::norm(un, u1, cv::NORM_INF), 0.0) << threads << " threads";
+  }
+}
+
 TEST(PostProcessor, PlanarityOfPlanarAndNonPlanarPatches) {
   d::PostProcessor post;
   const cv::Mat plane = planeDepth(96, 64);
