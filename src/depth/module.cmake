@@ -22,7 +22,9 @@ install(TARGETS active_mvs_depth
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-target_compile_options(active_mvs_depth PRIVATE -O3 -fno-math-errno)
+# -fno-trapping-math: no code here traps on floating-point exceptions; lets GCC turn the
+# TV projection's select into vector code (same IEEE results, no reassociation).
+target_compile_options(active_mvs_depth PRIVATE -O3 -fno-math-errno -fno-trapping-math)
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_depth

@@ -37,6 +37,8 @@ cv::Mat TvRegularizer::edgeWeights(const cv::Mat& gray) const {
 
 namespace {
 
+// The smallest squared dual norm divided by (a normal float; below it q is 0 in effect).
+constexpr float kMinNormSq = std::numeric_limits<float>::min();
 // Bands of fewer rows than this are not worth a thread.
 constexpr int kMinBandRows = 16;
 
@@ -91,10 +93,11 @@ void dualStep(const TvStep& s, int y, const cv::Mat& u_bar, const cv::Mat& g, cv
     const float qx = (pxr[x] + s.sigma * gx[x]) * s.inv_huber;
     const float qy = (pyr[x] + s.sigma * gy[x]) * s.inv_huber;
     const float n2 = qx * qx + qy * qy;
-    // Both branches computed, one selected (vectorisable); the division is only used where
-    // n2 > g^2 >= 0, so n2 > 0 there.
-    const float shrink = gg[x] / std::sqrt(std::max(n2, std::numeric_limits<float>::min()));
-    const float scale = n2 > gg[x] * gg[x] ? shrink : 1.f;
+    // min(1, g / |q|) is 1 where |q| <= g, g / |q| where |q| > g: the projection, without
+    // a branch (vectorisable). n2 is kept off 0 (where q = 0 and the scale is irrelevant).
+    const float n2_safe = n2 > kMinNormSq ? n2 : kMinNormSq;
+    const float shrink = gg[x] / std::sqrt(n2_safe);
+    const float scale = shrink < 1.f ? shrink : 1.f;
     pxr[x] = qx * scale;
     pyr[x] = qy * scale;
   }
