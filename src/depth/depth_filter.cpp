@@ -24,6 +24,17 @@ namespace {
 
 constexpr int kMaxSamples = 4096;
 
+/// One score buffer of kMaxSamples per thread, allocated once per update (not per row).
+class ScoreBuffers {
+ public:
+  explicit ScoreBuffers(int n_threads)
+      : buf_(static_cast<std::size_t>(n_threads) * kMaxSamples) {}
+  float* scores(int thread) { return buf_.data() + static_cast<std::size_t>(thread) * kMaxSamples; }
+
+ private:
+  std::vector<float> buf_;
+};
+
 /// CPU time of the whole process (all threads), milliseconds.
 double processCpuMs() {
   timespec ts;
@@ -606,8 +617,9 @@ int coarseSearch(const StereoPair& pair, const DepthFilter::Config& cfg, const c
   ranges->z_coarse = cv::Mat(rows1, cols1, CV_32F, cv::Scalar(kNaN));
   const SearchRanges& r = *ranges;
   std::vector<int> counts(cfg.num_threads, 0);
+  ScoreBuffers scratch(cfg.num_threads);
   parallelFor(rows1, cfg.num_threads, [&](int i, int thread) {
-    std::vector<float> scores(kMaxSamples);
+    float* scores = scratch.scores(thread);
     float* zc = ranges->z_coarse.ptr<float>(i);
     for (int j = 0; j < cols1; ++j) {
       double zl = std::numeric_limits<double>::infinity(), zh = -zl;
@@ -632,9 +644,9 @@ int coarseSearch(const StereoPair& pair, const DepthFilter::Config& cfg, const c
       const int n = std::min(kMaxSamples, static_cast<int>(std::floor(len)) + 1);
       const Eigen::Vector2d d =
           len > 1e-9 ? Eigen::Vector2d((p1 - p0) / len) : Eigen::Vector2d(0, 0);
-      const double shift = scanSegment(pair.src[1], half, ref, p0, d, n, scores.data());
+      const double shift = scanSegment(pair.src[1], half, ref, p0, d, n, scores);
       ++counts[thread];
-      const int best = pickBest(scores.data(), n, static_cast<float>(cfg.min_zncc_coarse),
+      const int best = pickBest(scores, n, static_cast<float>(cfg.min_zncc_coarse),
                                 static_cast<float>(cfg.ambiguity_margin));
       if (best < 0) continue;
       zc[j] = static_cast<float>(triangulate(pair.g, pair.k1, f, p0 + (best + shift) * d));
@@ -804,8 +816,9 @@ SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Co
   r.z_hi.create(rows, cols, CV_32F);
   r.mode = cv::Mat(rows, cols, CV_8U, cv::Scalar(kModeNone));
   std::vector<FineCounts> counts(cfg.num_threads);
+  ScoreBuffers scratch(cfg.num_threads);
   parallelFor(rows, cfg.num_threads, [&](int y, int thread) {
-    std::vector<float> scores(kMaxSamples);
+    float* scores = scratch.scores(thread);
     const uchar* st = maps->state.ptr<uchar>(y);
     const float* mu = maps->mu.ptr<float>(y);
     const float* s2 = maps->sigma2.ptr<float>(y);
@@ -833,7 +846,7 @@ SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Co
       }
       md[x] = kModeNarrow;
       double z = 0.0, tau = 0.0;
-      if (measureSegment(pair, cfg, depth, gray0, zl, x, y, f, p0, p1, scores.data(),
+      if (measureSegment(pair, cfg, depth, gray0, zl, x, y, f, p0, p1, scores,
                          &counts[thread], &z, &tau))
         fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
@@ -848,13 +861,14 @@ void wideSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
                          const DepthRange& depth, const cv::Mat& gray0, const SearchRanges& r,
                          FilterMaps* maps, DepthFilter::UpdateStats* stats) {
   std::vector<FineCounts> counts(cfg.num_threads);
+  ScoreBuffers scratch(cfg.num_threads);
   parallelFor(r.mode.rows, cfg.num_threads, [&](int y, int thread) {
-    std::vector<float> scores(kMaxSamples);
+    float* scores = scratch.scores(thread);
     const uchar* md = r.mode.ptr<uchar>(y);
     for (int x = 0; x < r.mode.cols; ++x) {
       if (md[x] != kModeWide) continue;
       double z = 0.0, tau = 0.0;
-      if (measureWidePixel(pair, cfg, depth, gray0, r, x, y, scores.data(), &counts[thread], &z,
+      if (measureWidePixel(pair, cfg, depth, gray0, r, x, y, scores, &counts[thread], &z,
                            &tau))
         fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
