@@ -7,6 +7,8 @@
 #include <limits>
 #include <set>
 
+#include <opencv2/imgproc.hpp>
+
 #include "active_mvs/common/image.h"
 #include "active_mvs/common/validation.h"
 
@@ -256,8 +258,10 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
         }
       }
     }
+    // Only the converged pixels keep the TV depth: iterate around them only (same values).
+    const cv::Rect converged_box = cv::boundingRect(state == kConverged);
     TvRegularizer tv(config_.tv);
-    smoothed = tv.regularize(filter.mu(), w, tv.edgeWeights(ref.gray));
+    smoothed = tv.regularize(filter.mu(), w, tv.edgeWeights(ref.gray), converged_box);
   }
   cv::Mat variance(ref.gray.size(), CV_32F, cv::Scalar(kNaN));
   for (int y = 0; y < depth.rows; ++y) {

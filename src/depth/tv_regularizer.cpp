@@ -138,6 +138,11 @@ void primalStep(const TvStep& s, int y, const cv::Mat& px, const cv::Mat& py, co
 }  // namespace
 
 cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g_in) const {
+  return regularize(f, w, g_in, cv::Rect(0, 0, f.cols, f.rows));
+}
+
+cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g_in,
+                                  const cv::Rect& needed) const {
   CV_Assert(f.type() == CV_32F && w.type() == CV_32F && w.size() == f.size());
   const int rows = f.rows, cols = f.cols;
   cv::Mat g = g_in.empty() ? cv::Mat(f.size(), CV_32F, cv::Scalar(1.f)) : g_in;
@@ -184,27 +189,42 @@ cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::
       inv_den.at<float>(y, x) = 1.f / (1.f + tau * l);
     }
   }
+  // The region the iterations need: `needed` grown by the distance information travels.
+  const cv::Rect image(0, 0, f.cols, f.rows);
+  const cv::Rect need = needed & image;
+  if (need.empty()) return u;
+  const int margin = config_.iterations + 1;
+  const cv::Rect work =
+      cv::Rect(need.x - margin, need.y - margin, need.width + 2 * margin,
+               need.height + 2 * margin) &
+      image;
+  cv::Mat u_w = u(work), u_bar_w = u_bar(work), g_w = g(work), px_w = px(work), py_w = py(work);
+  cv::Mat tlf_w = tlf(work), inv_den_w = inv_den(work);
+  const int work_rows = work.height, work_cols = work.width;
   // Rows split into one band per thread. The fused row order needs, at the first row m of
   // a band, this iteration's p of row m - 1 (the band above) before its primal step, and the
   // band above needs the previous iteration's u_bar of row m for its last dual step: so the
   // primal step of each band's first row waits for the first barrier, and the next
   // iteration for the second. The result is the serial iteration's, bit for bit.
-  const int n_bands = std::max(1, std::min(config_.num_threads, rows / kMinBandRows));
+  const int n_bands = std::max(1, std::min(config_.num_threads, work_rows / kMinBandRows));
   std::vector<int> band_begin(n_bands + 1);
-  for (int t = 0; t <= n_bands; ++t) band_begin[t] = static_cast<int>((long)rows * t / n_bands);
+  for (int t = 0; t <= n_bands; ++t)
+    band_begin[t] = static_cast<int>(static_cast<long>(work_rows) * t / n_bands);
   const TvStep step{sigma, tau, inv_huber};
   Barrier barrier(n_bands);
   common::runOnThreads(n_bands, [&](int t) {
-    std::vector<float> scratch(3 * cols);
+    std::vector<float> scratch(3 * work_cols);
     const int b = band_begin[t], e = band_begin[t + 1];
     for (int it = 0; it < config_.iterations; ++it) {
       for (int y = b; y < e; ++y) {
-        dualStep(step, y, u_bar, g, &px, &py, scratch.data());
-        if (y > b || t == 0) primalStep(step, y, px, py, tlf, inv_den, &u, &u_bar, scratch.data());
+        dualStep(step, y, u_bar_w, g_w, &px_w, &py_w, scratch.data());
+        if (y > b || t == 0)
+          primalStep(step, y, px_w, py_w, tlf_w, inv_den_w, &u_w, &u_bar_w, scratch.data());
       }
       if (n_bands > 1) {
         barrier.wait();
-        if (t > 0) primalStep(step, b, px, py, tlf, inv_den, &u, &u_bar, scratch.data());
+        if (t > 0)
+          primalStep(step, b, px_w, py_w, tlf_w, inv_den_w, &u_w, &u_bar_w, scratch.data());
         barrier.wait();
       }
     }

@@ -42,6 +42,13 @@ class TvRegularizer {
   /// smoothness term only. Returns u (CV_32F).
   cv::Mat regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g) const;
 
+  /// Same, where u is only needed inside `needed` (pixels, clipped to the image): the
+  /// iterations run over `needed` grown by iterations + 1 pixels only. One iteration moves
+  /// information by at most one pixel, so u inside `needed` is the same, bit for bit, as
+  /// regularize(f, w, g); outside it u is undefined. An empty `needed` returns the start.
+  cv::Mat regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g,
+                     const cv::Rect& needed) const;
+
   /// The energy above for u (same arguments); for tests and diagnostics.
   double energy(const cv::Mat& u, const cv::Mat& f, const cv::Mat& w, const cv::Mat& g) const;
 

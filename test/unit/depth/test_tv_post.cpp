@@ -76,6 +76,32 @@ TEST(TvRegularizer, SameResultOnAnyNumberOfThreads) {
   }
 }
 
+// Iterating only around the pixels that are needed gives them the same values.
+TEST(TvRegularizer, NeededRegionGetsTheFullImageValues) {
+  const cv::Mat truth = planeDepth(120, 90);
+  cv::Mat f = truth.clone(), w(f.size(), CV_32F), g(f.size(), CV_32F);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> noise(0.f, 0.1f);
+  std::uniform_real_distribution<float> unit(0.f, 1.f);
+  for (int y = 0; y < f.rows; ++y) {
+    for (int x = 0; x < f.cols; ++x) {
+      f.at<float>(y, x) += noise(rng);
+      w.at<float>(y, x) = unit(rng) < 0.5f ? 0.f : 1.f;
+      g.at<float>(y, x) = std::exp(-2.f * unit(rng));
+    }
+  }
+  d::TvRegularizer::Config cfg;
+  cfg.iterations = 20;
+  const d::TvRegularizer tv(cfg);
+  const cv::Mat full = tv.regularize(f, w, g);
+  for (const cv::Rect& r : {cv::Rect(40, 30, 20, 15), cv::Rect(0, 0, 10, 10),
+                            cv::Rect(100, 70, 30, 30), cv::Rect(5, 40, 110, 5)}) {
+    const cv::Rect in = r & cv::Rect(0, 0, f.cols, f.rows);
+    const cv::Mat part = tv.regularize(f, w, g, r);
+    EXPECT_EQ(cv::norm(part(in), full(in), cv::NORM_INF), 0.0) << r;
+  }
+}
+
 TEST(PostProcessor, PlanarityOfPlanarAndNonPlanarPatches) {
   d::PostProcessor post;
   const cv::Mat plane = planeDepth(96, 64);
