@@ -139,7 +139,7 @@ struct SceneFigures {
   std::string name;
   std::vector<double> update_ms, tv_post_ms, tv_ms, post_ms, update_cpu_ms, tv_post_cpu_ms;
   std::vector<double> ref_cpu_ms;  // per reference: its updates' and TV + post CPU time
-  Quality planar, none, full;  // paper's planar interpolation, converged only, full WLS
+  Quality planar, none, full;      // paper's planar interpolation, converged only, full WLS
 };
 
 d::DepthEstimator::Config g_config;
@@ -401,7 +401,7 @@ int main(int argc, char** argv) {
       "ref_cpu_ms=%.1f load_avg=%.1f converged_pct=%.1f filled_pct=%.1f within_2pct_pct=%.1f "
       "median_rel_err_pct=%.3f\n",
       median(f.update_ms), median(f.update_cpu_ms), median(f.tv_post_ms), median(f.tv_post_cpu_ms),
-      median(f.ref_cpu_ms), load, f.planar.pct(f.planar.converged), f.planar.pct(f.planar.filled), f.planar.withinPct(),
-      f.planar.medianErrPct());
+      median(f.ref_cpu_ms), load, f.planar.pct(f.planar.converged), f.planar.pct(f.planar.filled),
+      f.planar.withinPct(), f.planar.medianErrPct());
   return 0;
 }

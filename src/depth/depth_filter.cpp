@@ -27,8 +27,7 @@ constexpr int kMaxSamples = 4096;
 /// One score buffer of kMaxSamples per thread, allocated once per update (not per row).
 class ScoreBuffers {
  public:
-  explicit ScoreBuffers(int n_threads)
-      : buf_(static_cast<std::size_t>(n_threads) * kMaxSamples) {}
+  explicit ScoreBuffers(int n_threads) : buf_(static_cast<std::size_t>(n_threads) * kMaxSamples) {}
   float* scores(int thread) { return buf_.data() + static_cast<std::size_t>(thread) * kMaxSamples; }
 
  private:
@@ -728,8 +727,7 @@ bool measureSegment(const StereoPair& pair, const DepthFilter::Config& cfg, cons
   if (len <= 1e-9) {
     // A point-like segment: still search one pixel either way along the line.
     Eigen::Vector2d q0, q1;
-    if (!epipolarSegment(pair.g, pair.k0, f, z_lo, z_lo * kPointSegmentScale + 1e-6, 0.0, &q0,
-                         &q1))
+    if (!epipolarSegment(pair.g, pair.k0, f, z_lo, z_lo * kPointSegmentScale + 1e-6, 0.0, &q0, &q1))
       return false;
     d = q1 - q0;
     if (!(d.lpNorm<Eigen::Infinity>() > 1e-12)) return false;
@@ -808,8 +806,8 @@ void addCounts(const std::vector<FineCounts>& counts, DepthFilter::UpdateStats* 
 // mode, from the length of its epipolar segment. A narrow pixel (short segment) needs no
 // coarse match: it is searched and updated here, with the segment just computed.
 SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Config& cfg,
-                                   const DepthRange& depth, const cv::Mat& gray0,
-                                   FilterMaps* maps, DepthFilter::UpdateStats* stats) {
+                                   const DepthRange& depth, const cv::Mat& gray0, FilterMaps* maps,
+                                   DepthFilter::UpdateStats* stats) {
   const int rows = maps->state.rows, cols = maps->state.cols;
   SearchRanges r;
   r.z_lo.create(rows, cols, CV_32F);
@@ -829,10 +827,8 @@ SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Co
       if (st[x] != kActive) continue;
       const double sigma = std::sqrt(static_cast<double>(s2[x]));
       // The range as stored (float), so that both passes search the same segment.
-      const double zl =
-          static_cast<float>(std::max(mu[x] - cfg.k_sigma * sigma, depth.min_m));
-      const double zh =
-          static_cast<float>(std::min(mu[x] + cfg.k_sigma * sigma, depth.max_m));
+      const double zl = static_cast<float>(std::max(mu[x] - cfg.k_sigma * sigma, depth.min_m));
+      const double zh = static_cast<float>(std::min(mu[x] + cfg.k_sigma * sigma, depth.max_m));
       const Eigen::Vector3d f = refRay(pair.k0, x, y);
       Eigen::Vector2d p0, p1;
       if (!(zl < zh) || !epipolarSegment(pair.g, pair.k0, f, zl, zh, pair.border0, &p0, &p1))
@@ -846,8 +842,8 @@ SearchRanges rangesAndNarrowSearch(const StereoPair& pair, const DepthFilter::Co
       }
       md[x] = kModeNarrow;
       double z = 0.0, tau = 0.0;
-      if (measureSegment(pair, cfg, depth, gray0, zl, x, y, f, p0, p1, scores,
-                         &counts[thread], &z, &tau))
+      if (measureSegment(pair, cfg, depth, gray0, zl, x, y, f, p0, p1, scores, &counts[thread], &z,
+                         &tau))
         fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
   });
@@ -868,8 +864,7 @@ void wideSearchAndUpdate(const StereoPair& pair, const DepthFilter::Config& cfg,
     for (int x = 0; x < r.mode.cols; ++x) {
       if (md[x] != kModeWide) continue;
       double z = 0.0, tau = 0.0;
-      if (measureWidePixel(pair, cfg, depth, gray0, r, x, y, scores, &counts[thread], &z,
-                           &tau))
+      if (measureWidePixel(pair, cfg, depth, gray0, r, x, y, scores, &counts[thread], &z, &tau))
         fuseMeasurement(cfg, depth, z, tau, x, y, maps, &counts[thread]);
     }
   });

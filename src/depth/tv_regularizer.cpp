@@ -194,10 +194,9 @@ cv::Mat TvRegularizer::regularize(const cv::Mat& f, const cv::Mat& w, const cv::
   const cv::Rect need = needed & image;
   if (need.empty()) return u;
   const int margin = config_.iterations + 1;
-  const cv::Rect work =
-      cv::Rect(need.x - margin, need.y - margin, need.width + 2 * margin,
-               need.height + 2 * margin) &
-      image;
+  const cv::Rect work = cv::Rect(need.x - margin, need.y - margin, need.width + 2 * margin,
+                                 need.height + 2 * margin) &
+                        image;
   cv::Mat u_w = u(work), u_bar_w = u_bar(work), g_w = g(work), px_w = px(work), py_w = py(work);
   cv::Mat tlf_w = tlf(work), inv_den_w = inv_den(work);
   const int work_rows = work.height, work_cols = work.width;

@@ -128,14 +128,15 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
     throw std::invalid_argument(why);
   }
   ROS_INFO_STREAM("depth_node: num_sources="
-                  << e.num_sources << " wait_keyframes=" << e.wait_keyframes << " max_pending="
-                  << e.max_pending << " depth range [" << e.min_depth_m << ", " << e.max_depth_m
-                  << "] m, filter: patch " << 2 * e.filter.patch_half_px + 1 << " px, min_zncc "
-                  << e.filter.min_zncc << ", theta_inlier " << e.filter.theta_inlier
-                  << ", theta_var " << e.filter.theta_var_m2 << " m^2, a0/b0 " << e.filter.a0 << "/"
-                  << e.filter.b0 << ", threads " << e.filter.num_threads << "; tv "
-                  << (e.tv_enabled ? "on" : "off") << " (" << e.tv.iterations
-                  << " it, " << e.tv.num_threads << " threads); post: interpolate " << (e.post.interpolate ? "on" : "off")
+                  << e.num_sources << " wait_keyframes=" << e.wait_keyframes
+                  << " max_pending=" << e.max_pending << " depth range [" << e.min_depth_m << ", "
+                  << e.max_depth_m << "] m, filter: patch " << 2 * e.filter.patch_half_px + 1
+                  << " px, min_zncc " << e.filter.min_zncc << ", theta_inlier "
+                  << e.filter.theta_inlier << ", theta_var " << e.filter.theta_var_m2
+                  << " m^2, a0/b0 " << e.filter.a0 << "/" << e.filter.b0 << ", threads "
+                  << e.filter.num_threads << "; tv " << (e.tv_enabled ? "on" : "off") << " ("
+                  << e.tv.iterations << " it, " << e.tv.num_threads
+                  << " threads); post: interpolate " << (e.post.interpolate ? "on" : "off")
                   << ", planar check " << (e.post.planar_check ? "on" : "off") << ", cell "
                   << e.post.grid_cell_px << " px, max edge " << e.post.max_edge_m
                   << " m, f_pl >= " << e.post.min_planarity);
