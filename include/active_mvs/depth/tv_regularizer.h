@@ -15,7 +15,8 @@
 namespace active_mvs {
 namespace depth {
 
-/// Weighted Huber-TV denoiser. Stateless apart from its Config; thread safe.
+/// Weighted Huber-TV denoiser. Stateless apart from its Config; thread safe (regularize()
+/// runs on config.num_threads threads internally).
 class TvRegularizer {
  public:
   struct Config {
@@ -24,6 +25,8 @@ class TvRegularizer {
     int iterations = 25;      ///< primal-dual iterations
     double edge_alpha = 0.1;  ///< g = exp(-alpha |grad I|^beta), grey levels / pixel
     double edge_beta = 1.0;
+    /// Threads, each iterating one band of rows (same result for any number).
+    int num_threads = 2;
     bool isValid(std::string* why = nullptr) const;
   };
 
@@ -38,6 +41,13 @@ class TvRegularizer {
   /// edge weights g (CV_32F, or empty for g = 1). Pixels with w = 0 are filled by the
   /// smoothness term only. Returns u (CV_32F).
   cv::Mat regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g) const;
+
+  /// Same, where u is only needed inside `needed` (pixels, clipped to the image): the
+  /// iterations run over `needed` grown by iterations + 1 pixels only. One iteration moves
+  /// information by at most one pixel, so u inside `needed` is the same, bit for bit, as
+  /// regularize(f, w, g); outside it u is undefined. An empty `needed` returns the start.
+  cv::Mat regularize(const cv::Mat& f, const cv::Mat& w, const cv::Mat& g,
+                     const cv::Rect& needed) const;
 
   /// The energy above for u (same arguments); for tests and diagnostics.
   double energy(const cv::Mat& u, const cv::Mat& f, const cv::Mat& w, const cv::Mat& g) const;
