@@ -1,5 +1,7 @@
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -67,6 +69,35 @@ TEST(DepthFilter, ConfigValidation) {
   EXPECT_NE(why.find("theta_outlier"), std::string::npos);
 }
 
+// Sources on a circle around the wall centre (0, 6, 0), 6-20 degrees of parallax, each one
+// filter update; stats.matched > 0 expected of each when check_matched.
+void updateFromAroundTheWall(const c::PinholeCamera& cam, const std::vector<d::TexturedRect>& rects,
+                             const c::Transform& T_W_R, d::DepthFilter* filter, bool check_matched) {
+  for (int i = 0; i < 8; ++i) {
+    const double ang = (i % 2 == 0 ? 1 : -1) * (6.0 + 2.0 * i) * M_PI / 180.0;
+    const Eigen::Vector3d target(0, 6, 0);
+    const Eigen::Vector3d c_W =
+        target + 6.0 * Eigen::Vector3d(std::sin(ang), -std::cos(ang), 0.05 * (i % 3));
+    const c::Transform T_W_S = d::lookAt(c_W, target);
+    const auto stats = filter->update(d::renderRects(cam, T_W_S, rects).image, T_W_S.inverse() * T_W_R);
+    if (check_matched) EXPECT_GT(stats.matched, 0);
+  }
+}
+
+// (converged pixels, those of them within 2 % of the true depth).
+std::pair<int, int> convergedAndGood(const d::DepthFilter& filter, const cv::Mat& truth_m) {
+  int converged = 0, good = 0;
+  for (int y = 0; y < truth_m.rows; ++y) {
+    for (int x = 0; x < truth_m.cols; ++x) {
+      if (filter.state().at<uchar>(y, x) != d::kConverged) continue;
+      ++converged;
+      const float truth = truth_m.at<float>(y, x);
+      if (std::abs(filter.mu().at<float>(y, x) - truth) < 0.02 * truth) ++good;
+    }
+  }
+  return {converged, good};
+}
+
 TEST(DepthFilter, RecoversTexturedPlane) {
   const c::PinholeCamera cam = smallCamera();
   const auto rects = wall();
@@ -77,26 +108,8 @@ TEST(DepthFilter, RecoversTexturedPlane) {
   d::DepthFilter filter(cfg, cam, ref.image, 1.0, 30.0);
   const int active0 = filter.countState(d::kActive);
   EXPECT_GT(active0, cam.width() * cam.height() / 2);
-  // Sources on a circle around the wall centre, 6-20 degrees of parallax.
-  for (int i = 0; i < 8; ++i) {
-    const double ang = (i % 2 == 0 ? 1 : -1) * (6.0 + 2.0 * i) * M_PI / 180.0;
-    const Eigen::Vector3d target(0, 6, 0);
-    const Eigen::Vector3d c_W =
-        target + 6.0 * Eigen::Vector3d(std::sin(ang), -std::cos(ang), 0.05 * (i % 3));
-    const c::Transform T_W_S = d::lookAt(c_W, target);
-    const d::SyntheticView src = d::renderRects(cam, T_W_S, rects);
-    const auto stats = filter.update(src.image, T_W_S.inverse() * T_W_R);
-    EXPECT_GT(stats.matched, 0);
-  }
-  int converged = 0, good = 0;
-  for (int y = 0; y < cam.height(); ++y) {
-    for (int x = 0; x < cam.width(); ++x) {
-      if (filter.state().at<uchar>(y, x) != d::kConverged) continue;
-      ++converged;
-      const float truth = ref.depth_m.at<float>(y, x);
-      if (std::abs(filter.mu().at<float>(y, x) - truth) < 0.02 * truth) ++good;
-    }
-  }
+  updateFromAroundTheWall(cam, rects, T_W_R, &filter, true);
+  const auto [converged, good] = convergedAndGood(filter, ref.depth_m);
   EXPECT_GT(converged, 0.5 * active0);
   EXPECT_GT(good, 0.97 * converged);
 }
@@ -117,23 +130,8 @@ TEST(DepthFilter, RecoversTexturedPlaneWithEveryPatchSizeAndBilinearRefinement) 
       cfg.bilinear_refinement = bilinear;
       d::DepthFilter filter(cfg, cam, ref.image, 1.0, 30.0);
       const int active0 = filter.countState(d::kActive);
-      for (int i = 0; i < 8; ++i) {
-        const double ang = (i % 2 == 0 ? 1 : -1) * (6.0 + 2.0 * i) * M_PI / 180.0;
-        const Eigen::Vector3d target(0, 6, 0);
-        const Eigen::Vector3d c_W =
-            target + 6.0 * Eigen::Vector3d(std::sin(ang), -std::cos(ang), 0.05 * (i % 3));
-        const c::Transform T_W_S = d::lookAt(c_W, target);
-        filter.update(d::renderRects(cam, T_W_S, rects).image, T_W_S.inverse() * T_W_R);
-      }
-      int converged = 0, good = 0;
-      for (int y = 0; y < cam.height(); ++y) {
-        for (int x = 0; x < cam.width(); ++x) {
-          if (filter.state().at<uchar>(y, x) != d::kConverged) continue;
-          ++converged;
-          const float truth = ref.depth_m.at<float>(y, x);
-          if (std::abs(filter.mu().at<float>(y, x) - truth) < 0.02 * truth) ++good;
-        }
-      }
+      updateFromAroundTheWall(cam, rects, T_W_R, &filter, false);
+      const auto [converged, good] = convergedAndGood(filter, ref.depth_m);
       EXPECT_GT(converged, 0.5 * active0);
       // 93-99 % measured (the same before the ZNCC became a dot product with precomputed
       // source norms); the 5x5 default above asks 97 %.
