@@ -274,10 +274,11 @@ class StopLaunchTest(unittest.TestCase):
         self.assertIn("killing it and its 1 nodes", printed)
 
     def test_a_launch_that_stops_on_sigint_is_left_to_stop_its_nodes(self):
-        # Exits at SIGINT (the default handler) and leaves its node to itself: stop_launch
-        # does not kill what roslaunch is trusted to stop.
+        # Exits at SIGINT (Python's KeyboardInterrupt, set explicitly: a test run in the
+        # background inherits SIGINT ignored) and leaves its node to itself: stop_launch does
+        # not kill what roslaunch is trusted to stop.
         launch, node = self.start(STUBBORN_LAUNCH.replace(
-            "signal.signal(signal.SIGINT, signal.SIG_IGN)", ""))
+            "signal.SIG_IGN", "signal.default_int_handler"))
         _, printed = logged(ms.stop_launch, launch, grace_s=5.0)
         self.assertIsNotNone(launch.poll())
         self.assertTrue(alive(node))
