@@ -121,7 +121,9 @@ TEST_F(BlockFixture, ViewsAreRankedByWhatTheySeeOfTheWholeFrontier) {
     const auto plain = kept.sample(map, clusters[i], 5 + i);
     for (std::size_t k = 0; k < plain.size(); ++k) {
       EXPECT_EQ(plain[k].gain, 0u);
-      if (k > 0) EXPECT_GE(plain[k - 1].seen_fraction, plain[k].seen_fraction);
+      if (k > 0) {
+        EXPECT_GE(plain[k - 1].seen_fraction, plain[k].seen_fraction);
+      }
     }
     EXPECT_GE(best.front().gain, countSeen(map, config.sampling.camera, plain.front().q, frontier));
   }
