@@ -282,6 +282,20 @@ def legend_handles(cmap):
             Patch(facecolor=TARGET_GREY, edgecolor="0.5", label="target footprint")]
 
 
+def read_ply_header(data):
+    """A PLY's header from its bytes: (offset of the first element's data, [(element name,
+    count, [the words after "property" of each of its properties])])."""
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    elements = []
+    for line in data[:end].decode(errors="replace").splitlines():
+        words = line.split()
+        if words[:1] == ["element"]:
+            elements.append((words[1], int(words[2]), []))
+        elif words[:1] == ["property"] and elements:
+            elements[-1][2].append(words[1:])
+    return end, elements
+
+
 def read_ply_mesh(path):
     """The vertex table and the triangles (M x 3 vertex indices) of a binary little-endian
     PLY (what common::writePly and scene_tool export-gt write). Raises ValueError for a face
@@ -290,19 +304,16 @@ def read_ply_mesh(path):
     with open(path, "rb") as f:
         data = f.read()
     vertices, end = read_ply_vertices(path, data=data, with_end=True)
-    header = data[:data.index(b"end_header\n")].decode(errors="replace").splitlines()
     faces, count_type, index_type = 0, None, None
     types = {"uchar": "u1", "uint8": "u1", "int": "<i4", "int32": "<i4", "uint": "<u4",
              "uint32": "<u4"}
-    in_face = False
-    for line in header:
-        words = line.split()
-        if words[:2] == ["element", "face"]:
-            faces, in_face = int(words[2]), True
-        elif words[:1] == ["element"]:
-            in_face = False
-        elif in_face and words[:2] == ["property", "list"]:
-            count_type, index_type = types[words[2]], types[words[3]]
+    for name, count, properties in read_ply_header(data)[1]:
+        if name != "face":
+            continue
+        faces = count
+        for words in properties:
+            if words[0] == "list":
+                count_type, index_type = types[words[1]], types[words[2]]
     if faces == 0 or count_type is None:
         return vertices, np.zeros((0, 3), int)
     dtype = np.dtype([("n", count_type), ("i", index_type, (3,))])
@@ -320,18 +331,13 @@ def read_ply_vertices(path, data=None, with_end=False):
     if data is None:
         with open(path, "rb") as f:
             data = f.read()
-    end = data.index(b"end_header\n") + len(b"end_header\n")
-    header = data[:end].decode(errors="replace").splitlines()
+    end, elements = read_ply_header(data)
     types = {"float": "<f4", "double": "<f8", "uchar": "u1", "int": "<i4", "uint": "<u4"}
-    count, fields, in_vertex = 0, [], False
-    for line in header:
-        words = line.split()
-        if words[:2] == ["element", "vertex"]:
-            count, in_vertex = int(words[2]), True
-        elif words[:1] == ["element"]:
-            in_vertex = False
-        elif in_vertex and words[:1] == ["property"] and words[1] != "list":
-            fields.append((words[2], types[words[1]]))
+    count, fields = 0, []
+    for name, n, properties in elements:
+        if name == "vertex":
+            count = n
+            fields += [(words[1], types[words[0]]) for words in properties if words[0] != "list"]
     dtype = np.dtype(fields)
     vertices = np.frombuffer(data[end:end + count * dtype.itemsize], dtype=dtype)
     return (vertices, end + count * dtype.itemsize) if with_end else vertices
