@@ -524,12 +524,29 @@ def ground_truth_dir(args, scene_file, root):
     return os.path.join(root, "results", "gt", "%s-%s" % (args.scene_name, digest))
 
 
+# What scene_tool export-gt computes; a ground truth exported under another is exported
+# again. 2: samples count as seen only along a line of sight that crosses no triangle (before,
+# the rendered depth's tolerance kept surfaces hidden a few decimetres under others).
+GT_VERSION = "2 line-of-sight"
+GT_VERSION_FILE = "gt_version.txt"
+
+
 def export_ground_truth(scene, scene_file, gt_dir, bin_dir):
-    """gt_dir (scene_tool export-gt, once per scene); returns it."""
-    if not os.path.isfile(os.path.join(gt_dir, "target_points.ply")):
+    """gt_dir (scene_tool export-gt, once per scene and GT_VERSION); returns it."""
+    stamp = os.path.join(gt_dir, GT_VERSION_FILE)
+    current = os.path.isfile(os.path.join(gt_dir, "target_points.ply"))
+    if current:
+        try:
+            with open(stamp) as f:
+                current = f.read().strip() == GT_VERSION
+        except OSError:
+            current = False
+    if not current:
         log("exporting the ground truth of %s" % scene)
         subprocess.run([os.path.join(bin_dir, "scene_tool"), "export-gt", scene_file, gt_dir,
                         "0.05"], check=True)
+        with open(stamp, "w") as f:
+            f.write(GT_VERSION + "\n")
     return gt_dir
 
 

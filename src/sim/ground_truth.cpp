@@ -9,6 +9,7 @@
 #include "active_mvs/common/ply.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
+#include "segment_occlusion.h"
 
 namespace active_mvs {
 namespace sim {
@@ -42,6 +43,12 @@ bool filterVisibleSamples(const Scene& scene, SurfaceSample* sample, std::string
     if (why != nullptr) *why = "visibility: " + reason;
     return false;
   }
+  // The rendered depth only proposes (its tolerance covers pixel quantisation at grazing
+  // angles, and so also keeps a surface a few centimetres to decimetres under another, as in
+  // the valleys where two roofs meet); a segment from the eye to the point, lifted off its
+  // own surface, that crosses no triangle confirms.
+  const internal::SegmentOcclusion occluders(scene, {MeshRole::kTarget, MeshRole::kOther});
+  const double lift_m = 0.01;
   const AlignedBox& box = scene.target_box_W;
   const Eigen::Vector3d c = box.center();
   const double half_diag = 0.5 * box.size().head<2>().norm();
@@ -88,7 +95,9 @@ bool filterVisibleSamples(const Scene& scene, SurfaceSample* sample, std::string
                   best = std::min(best, std::fabs(d - static_cast<float>(p_C.z())));
               }
             }
-            if (best < 0.05 + 0.01 * p_C.z()) seen[i] = 1;
+            if (!(best < 0.05 + 0.01 * p_C.z())) continue;
+            const Eigen::Vector3d lifted = p_W + lift_m * sample->normals_W[i].cast<double>();
+            if (occluders.clear(eye, lifted)) seen[i] = 1;
           }
         }
       }

@@ -12,8 +12,9 @@ list(APPEND AMVS_SIM_SOURCES
   src/sim/geometric_controller.cpp
   src/sim/reference_generator.cpp
   src/sim/vehicle_simulator.cpp
+  src/sim/segment_occlusion.cpp
 )
-set_source_files_properties(src/sim/vehicle_dynamics.cpp PROPERTIES
+set_source_files_properties(src/sim/vehicle_dynamics.cpp src/sim/segment_occlusion.cpp PROPERTIES
   COMPILE_DEFINITIONS BT_USE_DOUBLE_PRECISION)
 list(APPEND AMVS_SIM_SYSTEM_INCLUDES ${AMVS_BULLET_INCLUDE_DIRS} ${AMVS_URDFDOM_INCLUDE_DIRS})
 list(APPEND AMVS_SIM_LINK ${AMVS_BULLET_LINK_LIBRARIES} ${AMVS_URDFDOM_LINK_LIBRARIES})

@@ -582,6 +582,15 @@ class MainTest(MainFixture):
         rc, _ = self.run_main(argv, self.fake_supervise("planner done", 750.0))
         self.assertEqual(rc, 0)
         self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).count("export-gt"), 1)
+        self.assertEqual(read(os.path.join(gt, ms.GT_VERSION_FILE)), ms.GT_VERSION + "\n")
+        # ... and again when it was exported by another version of export-gt.
+        with open(os.path.join(gt, ms.GT_VERSION_FILE), "w") as f:
+            f.write("1\n")
+        os.remove(os.path.join(self.out, "metrics.json"))
+        rc, _ = self.run_main(argv, self.fake_supervise("planner done", 750.0))
+        self.assertEqual(rc, 0)
+        self.assertEqual(read(os.path.join(self.bin, "scene_tool.args")).count("export-gt"), 2)
+        self.assertEqual(read(os.path.join(gt, ms.GT_VERSION_FILE)), ms.GT_VERSION + "\n")
         # The flown path: trajectory.csv (time from the first pose) and the plot.
         self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
                          "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n2.500,1.000,-6.000,1.500\n")

@@ -426,6 +426,50 @@ TEST(GroundTruth, VisibilityFilterDropsSurfacesHiddenInsideTheStructure) {
   EXPECT_GE(sample.points_W.size(), (before - hidden_before) * 99 / 100);
 }
 
+TEST(GroundTruth, VisibilityFilterDropsASurfaceJustUnderAnother) {
+  // Where two roofs meet, each runs on a little under the other: hidden, but within the
+  // rendered depth's tolerance. Here a plate 5 cm under the small house's south roof slope
+  // (45 degrees, from y -2 at 3 m to the ridge at y 0, 5 m), facing the same way.
+  Scene scene;
+  std::string why;
+  ASSERT_TRUE(makeProceduralScene("small", {}, &scene, &why)) << why;
+  const Eigen::Vector3f n = Eigen::Vector3f(0.f, -1.f, 1.f).normalized();
+  const Eigen::Vector3f under = -0.05f * n;
+  Mesh plate;
+  plate.name = "plate_under_the_roof";
+  plate.positions_W = {Eigen::Vector3f(-2.5f, -1.7f, 3.3f) + under,
+                       Eigen::Vector3f(2.5f, -1.7f, 3.3f) + under,
+                       Eigen::Vector3f(2.5f, -0.3f, 4.7f) + under,
+                       Eigen::Vector3f(-2.5f, -0.3f, 4.7f) + under};
+  plate.normals_W.assign(4, n);
+  plate.indices = {0, 1, 2, 0, 2, 3};
+  scene.meshes.push_back(plate);
+  scene.updateTargetBox();
+  SurfaceSample sample = sampleTargetSurface(scene, 0.1);
+  auto on_plate = [&](const Eigen::Vector3f& p) {
+    return std::fabs((p - plate.positions_W[0]).dot(n)) < 1e-3f && std::fabs(p.x()) <= 2.5f &&
+           p.y() > -1.8f && p.y() < -0.2f;
+  };
+  auto on_roof = [&](const Eigen::Vector3f& p) {
+    return std::fabs((p - Eigen::Vector3f(0.f, -2.f, 3.f)).dot(n)) < 1e-3f && p.y() < 0.f;
+  };
+  std::size_t plate_before = 0, roof_before = 0;
+  for (const auto& p : sample.points_W) {
+    plate_before += on_plate(p) ? 1 : 0;
+    roof_before += on_roof(p) ? 1 : 0;
+  }
+  ASSERT_GT(plate_before, 500u);
+  ASSERT_GT(roof_before, 1000u);
+  ASSERT_TRUE(filterVisibleSamples(scene, &sample, &why)) << why;
+  std::size_t plate_after = 0, roof_after = 0;
+  for (const auto& p : sample.points_W) {
+    plate_after += on_plate(p) ? 1 : 0;
+    roof_after += on_roof(p) ? 1 : 0;
+  }
+  EXPECT_EQ(plate_after, 0u);
+  EXPECT_GE(roof_after, roof_before * 99 / 100);
+}
+
 }  // namespace
 }  // namespace sim
 }  // namespace active_mvs
