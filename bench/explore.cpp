@@ -10,7 +10,7 @@
 // target's visible surface was in view (at most 20 m away, facing the camera, not occluded),
 // which bounds the model's completeness from above. Last line:
 // `explore: end=... flight_min=... path_m=... explored=... target_seen=... target_seen3=...
-// global_steps=... plan_s=... wall_s=...`.
+// global_steps=... plan_s=... gtsp_iterations=... wall_s=...` (gtsp_iterations: the median per step).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -118,6 +118,8 @@ int main(int argc, char** argv) {
       setup.planner.ground_band_m = value;
     } else if (name == "surface_distance_m" && std::isfinite(value)) {
       setup.planner.surface_distance_m = value;
+    } else if (name == "gtsp_iterations" && value >= 0.0 && value < 1e9) {
+      setup.planner.gtsp_iterations = static_cast<std::int64_t>(value);
     } else if (name == "gtsp_time_s" && std::isfinite(value)) {
       setup.planner.gtsp_time_s = value;
     } else if (name == "min_distance_m" && std::isfinite(value)) {
@@ -135,7 +137,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
-                   "ground_band_m=, surface_distance_m=, gtsp_time_s=, min_distance_m=, "
+                   "ground_band_m=, surface_distance_m=, gtsp_time_s=, gtsp_iterations=, min_distance_m=, "
                    "max_distance_m=, height_spread_m=, gain_points=, min_cluster_voxels=, "
                    "seen_share=)\n",
                    arg.c_str());
@@ -192,7 +194,7 @@ int main(int argc, char** argv) {
     look_end = now + p::travelTime(circle, pc.motion) + 3.0;
   };
   lookAround(0.0);
-  std::vector<double> plan_s;
+  std::vector<double> plan_s, gtsp_iterations;
   std::string end = "timeout";
   double render_s = 0.0, integrate_s = 0.0, last_report = -1e9;
   const double max_t = max_sim_min * 60.0;
@@ -237,19 +239,21 @@ int main(int argc, char** argv) {
     const p::GlobalPlan plan = planner.planGlobal(map, vehicle.q, t);
     ++global_steps;
     plan_s.push_back(plan.timing.total_s);
+    if (plan.gtsp_iterations > 0) gtsp_iterations.push_back(static_cast<double>(plan.gtsp_iterations));
     if (t - last_report >= 60.0) {
       last_report = t;
       std::size_t seen = 0;
       for (int n : looks) seen += n > 0;
       std::fprintf(stderr,
                    "t=%5.0f s path %5.0f m explored %.3f target seen %.3f: step %d (%s) %s, %zu "
-                   "clusters (%zu in map), %zu views shared, tour %.0f s, %.3f s (clusters %.3f sampling %.3f sharing %.3f gtsp %.3f path %.3f)\n",
+                   "clusters (%zu in map), %zu views shared, tour %.0f s, %.3f s (clusters %.3f sampling %.3f sharing %.3f gtsp %.3f, %lld it, path %.3f)\n",
                    t, vehicle.path_m, map.exploredFraction(),
                    static_cast<double>(seen) / looks.size(), global_steps, p::toString(reason),
                    p::toString(plan.status), plan.clusters.size(), plan.clusters_total,
                    plan.views_shared, plan.tour_time_s, plan.timing.total_s,
                    plan.timing.clusters_s, plan.timing.sampling_s, plan.timing.sharing_s,
-                   plan.timing.gtsp_s, plan.timing.path_s);
+                   plan.timing.gtsp_s, static_cast<long long>(plan.gtsp_iterations),
+                   plan.timing.path_s);
       printFrontierHistogram(map, scene.target_box_W);
     }
     if (plan.status == p::GlobalPlanStatus::kPlanned) {
@@ -295,10 +299,11 @@ int main(int argc, char** argv) {
                render_s, integrate_s, path_replans, planner.regionsGivenUp());
   std::printf(
       "explore: end=%s flight_min=%.2f path_m=%.1f explored=%.3f target_seen=%.3f "
-      "target_seen3=%.3f global_steps=%d plan_s=%.3f wall_s=%.0f\n",
+      "target_seen3=%.3f global_steps=%d plan_s=%.3f gtsp_iterations=%.0f wall_s=%.0f\n",
       end.c_str(), t / 60.0, vehicle.path_m, map.exploredFraction(),
       static_cast<double>(seen) / std::max<std::size_t>(1, looks.size()),
       static_cast<double>(seen3) / std::max<std::size_t>(1, looks.size()), global_steps,
-      active_mvs::bench::median(plan_s), seconds(t_wall));
+      active_mvs::bench::median(plan_s),
+      gtsp_iterations.empty() ? 0.0 : active_mvs::bench::median(gtsp_iterations), seconds(t_wall));
   return end == "done" ? 0 : 1;
 }

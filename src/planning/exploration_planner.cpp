@@ -69,6 +69,8 @@ bool ExplorationPlanner::Config::isValid(std::string* why) const {
     err << "min_cluster_voxels must be >= 1";
   else if (!(gtsp_time_s > 0.0 && gtsp_time_s <= 10.0))
     err << "gtsp_time_s must be in (0, 10]";
+  else if (gtsp_iterations < 0)
+    err << "gtsp_iterations must be >= 0";
   else if (max_path_attempts < 1)
     err << "max_path_attempts must be >= 1";
   else if (max_shared_views < 0 || max_shared_views > 64)
@@ -384,9 +386,11 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
     for (std::size_t j = 0; j < n; ++j)
       if (i != j) problem.cost_matrix[i * n + j] = travelTime(nodes[i], nodes[j], config_.motion);
   GtspSolver::Config solver_config;
+  solver_config.max_iterations = config_.gtsp_iterations;
   const GtspResult result =
       GtspSolver(solver_config).solveFor(problem, config_.gtsp_time_s, config_.seed + step);
   plan.timing.gtsp_s = secondsSince(t);
+  plan.gtsp_iterations = result.iterations;
   if (!result.ok() || result.tour.size() < 2) {
     return finish(GlobalPlanStatus::kNoView,
                   std::string("GTSP failed: ") + toString(result.status) + " " + result.message);

@@ -182,6 +182,9 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::readCount(p, "ours/min_cluster_voxels", &e.min_cluster_voxels, 1);
     ros_params::readCount(p, "ours/min_surface_voxels", &e.min_surface_voxels, 1);
     ros_params::read(p, "ours/gtsp_time_s", &e.gtsp_time_s);
+    int gtsp_iterations = static_cast<int>(e.gtsp_iterations);
+    ros_params::read(p, "ours/gtsp_iterations", &gtsp_iterations);
+    e.gtsp_iterations = gtsp_iterations;
     ros_params::read(p, "ours/max_path_attempts", &e.max_path_attempts);
     ros_params::read(p, "ours/max_shared_views", &e.max_shared_views);
     ros_params::read(p, "ours/gain_points", &e.gain_points);

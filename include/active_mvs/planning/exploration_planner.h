@@ -62,6 +62,7 @@ struct GlobalPlan {
   SamplingStats sampling;        ///< why candidate views were dropped
   std::size_t views_shared = 0;  ///< views added to other clusters' sets (Config::max_shared_views)
   double tour_time_s = 0.0;                           ///< GTSP cost of the tour
+  std::int64_t gtsp_iterations = 0;                   ///< LNS iterations the GTSP ran
   struct Timing {
     double clusters_s = 0.0, sampling_s = 0.0, sharing_s = 0.0, gtsp_s = 0.0, path_s = 0.0,
            total_s = 0.0;
@@ -93,7 +94,11 @@ class ExplorationPlanner {
     /// above it is in the map (the structure not yet in view: the ground leads to it).
     /// 0: the ground counts as surface.
     double ground_band_m = 0.4;
-    double gtsp_time_s = 0.05;            ///< GTSP budget per global step
+    /// GTSP per global step: gtsp_iterations LNS iterations (a tour that does not depend
+    /// on the machine's speed or load, so that a mission is reproducible), stopped earlier
+    /// only by the gtsp_time_s deadline; 0 iterations: the deadline alone stops it.
+    std::int64_t gtsp_iterations = 300;
+    double gtsp_time_s = 0.5;
     int max_path_attempts = 4;            ///< tour views tried in order for a path
     /// A view covers every cluster of which it sees more than the sampler's
     /// min_seen_fraction, not only the one it was sampled for: it joins those clusters' view

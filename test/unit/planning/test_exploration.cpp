@@ -184,6 +184,34 @@ TEST_F(BlockFixture, ViewsDoNotDependOnTheThreadCount) {
   }
 }
 
+TEST_F(BlockFixture, AnIterationBudgetGivesTheSameTourOnAnyMachine) {
+  // With gtsp_iterations the tour depends on the map and the seed only, not on how fast the
+  // solver ran: a deadline of 10 s and one of 5 s (neither reached) give the same tour.
+  // Every frontier counts, small clusters too: more clusters than the solver enumerates.
+  ExplorationPlanner::Config all = config;
+  all.min_cluster_voxels = 1;
+  all.surface_distance_m = 0.0;
+  ExplorationPlanner::Config slow = all, fast = all;
+  slow.gtsp_iterations = fast.gtsp_iterations = 50;
+  slow.gtsp_time_s = 10.0;
+  fast.gtsp_time_s = 5.0;
+  ExplorationPlanner a(slow), b(fast);
+  const GlobalPlan pa = a.planGlobal(map, start, 0.0), pb = b.planGlobal(map, start, 0.0);
+  ASSERT_EQ(pa.status, GlobalPlanStatus::kPlanned) << pa.message;
+  ASSERT_EQ(pb.status, GlobalPlanStatus::kPlanned) << pb.message;
+  ASSERT_GT(pa.clusters.size(), 7u) << "small enough to be solved exactly: no LNS to stop";
+  EXPECT_EQ(pa.gtsp_iterations, 50);
+  EXPECT_EQ(pb.gtsp_iterations, 50);
+  ASSERT_EQ(pa.tour.size(), pb.tour.size());
+  for (std::size_t k = 0; k < pa.tour.size(); ++k) EXPECT_EQ(pa.tour[k].p_W, pb.tour[k].p_W);
+  EXPECT_EQ(pa.tour_time_s, pb.tour_time_s);
+  ExplorationPlanner::Config bad = config;
+  bad.gtsp_iterations = -1;
+  std::string why;
+  EXPECT_FALSE(bad.isValid(&why));
+  EXPECT_NE(why.find("gtsp_iterations"), std::string::npos) << why;
+}
+
 TEST(PathPlanner, GoesAroundAWallAndNeverThroughUnknownSpace) {
   // A wall across x in [-3, 3] at y = 0, seen from both sides so that the space around its
   // ends is known free; a path from y = -3 to y = 3 must go around an end.
