@@ -56,11 +56,11 @@ ours:
                            # of the structure (2 voxels: the ground's own noise); a frontier beside
                            # nothing but the ground is unresolved far ground, which cannot hide the
                            # structure standing on it (counts until something above it is mapped)
-  gtsp_iterations: 300     # GTSP per global step: this many LNS iterations, so that the tour does
-                           # not depend on the machine's load (a 50 ms budget ran 0-150 iterations
-                           # with the mission's nodes on the same 2 cores); about 30-50 ms idle
-  gtsp_time_s: 0.5         # the GTSP's deadline, a safety only (0.1-0.15 s for 300 iterations
-                           # on a machine loaded 5 times over)
+  gtsp_iterations: 150     # GTSP per global step: this many LNS iterations, so that the tour does
+                           # not depend on the machine's load (a 50 ms budget ran a median of 34
+                           # iterations, often none, with other work on the same 2 cores)
+  gtsp_time_s: 0.5         # the GTSP's deadline, a safety only (300 iterations on 75 clusters took
+                           # 0.4 s on a machine loaded 5 times over)
   max_path_attempts: 4     # tour views tried in order for a collision-free path
   max_shared_views: 4      # a view also joins (at most this many) sets of other clusters it sees
                            # (> min_seen_fraction): one stop can cover neighbouring clusters

@@ -97,7 +97,7 @@ class ExplorationPlanner {
     /// GTSP per global step: gtsp_iterations LNS iterations (a tour that does not depend
     /// on the machine's speed or load, so that a mission is reproducible), stopped earlier
     /// only by the gtsp_time_s deadline; 0 iterations: the deadline alone stops it.
-    std::int64_t gtsp_iterations = 300;
+    std::int64_t gtsp_iterations = 150;
     double gtsp_time_s = 0.5;
     int max_path_attempts = 4;            ///< tour views tried in order for a path
     /// A view covers every cluster of which it sees more than the sampler's
