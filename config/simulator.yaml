@@ -43,8 +43,9 @@ controller:
   max_tilt_rad: 0.6
 
 # Lockstep with the pipeline: pause sim time while more than max_keyframes_behind
-# keyframes (slam/keyframe) are not acknowledged on depth/ack (std_msgs/UInt32, id N
-# acknowledges every id <= N); optionally also wait for slam/pose on every image.
+# keyframes (slam/keyframe) are not acknowledged on depth/ack (std_msgs/UInt32, an ack of
+# id N releases one keyframe seen with id N, nothing else); optionally also wait for
+# slam/pose on every image.
 lockstep:
   enabled: false
   max_keyframes_behind: 2

@@ -155,9 +155,17 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);
   targets_sub_ = nh_.subscribe("planner/view_targets", 10, &DepthServer::viewTargetsCallback, this);
-  if (ground_truth_mode_)
+  if (ground_truth_mode_) {
     true_depth_sub_ =
         nh_.subscribe("ground_truth/depth", 10, &DepthServer::trueDepthCallback, this);
+    skipped_pub_ = nh_.advertise<std_msgs::UInt32>("depth/skipped", 100);
+  }
+}
+
+void DepthServer::publishSkipped(std::uint32_t keyframe_id) {
+  std_msgs::UInt32 id;
+  id.data = keyframe_id;
+  skipped_pub_.publish(id);
 }
 
 void DepthServer::trueDepthCallback(const sensor_msgs::ImageConstPtr& msg) {
@@ -186,6 +194,7 @@ void DepthServer::matchTrueDepth() {
                                                             << kf->id << " at t=" << stamp.toSec()
                                                             << " s (" << unmatched_keyframes_
                                                             << " so far)");
+        publishSkipped(kf->id);
         waiting_keyframes_.pop_front();
         continue;
       }
@@ -221,6 +230,7 @@ void DepthServer::matchTrueDepth() {
       ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
                                                           << kf->id << ": " << why << " ("
                                                           << bad_keyframes_ << " skipped so far)");
+      publishSkipped(kf->id);
       continue;
     }
     publish(r);

@@ -328,7 +328,17 @@ void MavSimulatorServer::keyframeCallback(const KeyframeConstPtr& msg) {
 }
 
 void MavSimulatorServer::ackCallback(const std_msgs::UInt32ConstPtr& msg) {
-  gate_.keyframeAcknowledged(msg->data);
+  if (gate_.keyframeAcknowledged(msg->data)) return;
+  // Normal when an ack overtakes its keyframe; otherwise an id nobody published. Wall time:
+  // sim time stands still while the gate pauses it.
+  const ros::WallTime now = ros::WallTime::now();
+  if (last_unmatched_ack_warning_.isZero() || (now - last_unmatched_ack_warning_).toSec() > 5.0) {
+    last_unmatched_ack_warning_ = now;
+    ROS_WARN_STREAM(
+        "mav_simulator: lockstep: ack of keyframe "
+        << msg->data << ", which is not pending (" << gate_.unmatchedAcks()
+        << " such acks so far): it releases nothing (kept in case its keyframe comes later)");
+  }
 }
 
 void MavSimulatorServer::slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg) {
@@ -478,7 +488,9 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
       << " trajectories_accepted=" << sim_->acceptedTrajectories()
       << " trajectories_rejected=" << rejected_trajectories_
       << " lockstep_pending=" << gate_.pending() << " lockstep_waits=" << lockstep_waits_
-      << " lockstep_overrides=" << lockstep_overrides_ << " images_resent=" << images_resent_;
+      << " lockstep_overrides=" << lockstep_overrides_
+      << " lockstep_unmatched_acks=" << gate_.unmatchedAcks()
+      << " images_resent=" << images_resent_;
   if (!last_rejection_.empty()) msg << " last_rejection=\"" << last_rejection_ << "\"";
   status.message = msg.str();
   status_pub_.publish(status);

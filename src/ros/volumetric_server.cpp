@@ -200,6 +200,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/ack", 100);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
+  skipped_sub_ = nh_.subscribe("depth/skipped", 100, &VolumetricServer::skippedCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);
   surfels_sub_ = nh_.subscribe("surfel/surfels", 2, &VolumetricServer::surfelsCallback, this);
   publish(ros::Time::now());  // the empty map, so that the planner starts from something
@@ -229,6 +230,7 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
                              "volumetric_node: rejected depth map of keyframe "
                                  << msg->keyframe_id << ": " << why << " (" << rejected_depth_maps_
                                  << " rejected so far)");
+    acknowledge(msg->keyframe_id);  // done with it: the gate acks exactly this id
     return;
   }
   last_camera_ = camera;
@@ -244,11 +246,20 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
                     << map_->numFrontiers() << " frontier voxels");
   }
   publish(msg->header.stamp);
+  acknowledge(msg->keyframe_id);
+}
+
+void VolumetricServer::acknowledge(std::uint32_t keyframe_id) {
   // For a lockstep gate on the last node to finish a keyframe (ground-truth depth
-  // missions): only integrated maps acknowledge, so a bad id never opens the gate.
+  // missions). An ack releases only the keyframe of its own id (sim::LockstepGate), so a
+  // rejected map with a stray id opens nothing else.
   std_msgs::UInt32 ack;
-  ack.data = msg->keyframe_id;
+  ack.data = keyframe_id;
   ack_pub_.publish(ack);
+}
+
+void VolumetricServer::skippedCallback(const std_msgs::UInt32ConstPtr& msg) {
+  acknowledge(msg->data);  // no depth map will come for it
 }
 
 void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {

@@ -117,14 +117,24 @@ bool LockstepGate::Config::isValid(std::string* why) const {
 }
 
 void LockstepGate::keyframePublished(uint32_t id) {
-  if (static_cast<int64_t>(id) <= last_ack_) return;  // already acknowledged
-  auto it = std::lower_bound(pending_.begin(), pending_.end(), id);
-  if (it == pending_.end() || *it != id) pending_.insert(it, id);
+  const auto early = std::find(early_acks_.begin(), early_acks_.end(), id);
+  if (early != early_acks_.end()) {  // its ack overtook it
+    early_acks_.erase(early);
+    return;
+  }
+  pending_.push_back(id);
 }
 
-void LockstepGate::keyframeAcknowledged(uint32_t id) {
-  last_ack_ = std::max<int64_t>(last_ack_, id);
-  pending_.erase(pending_.begin(), std::upper_bound(pending_.begin(), pending_.end(), id));
+bool LockstepGate::keyframeAcknowledged(uint32_t id) {
+  const auto it = std::find(pending_.begin(), pending_.end(), id);
+  if (it != pending_.end()) {
+    pending_.erase(it);
+    return true;
+  }
+  ++unmatched_acks_;
+  if (early_acks_.size() >= kMaxEarlyAcks) early_acks_.erase(early_acks_.begin());
+  early_acks_.push_back(id);
+  return false;
 }
 
 void LockstepGate::imagePublished(uint64_t stamp_ns) { images_.push_back(stamp_ns); }

@@ -6,7 +6,10 @@
 ///             `planner/view_targets` (ViewTargets).
 /// Publishes:  `depth/depth_map` (DepthMap), `depth/cloud` (PointCloud2, world frame, for
 ///             viewing), `depth/ack` (std_msgs/UInt32: the id of each keyframe once its
-///             arrival has been fully processed, for the simulator's lockstep mode).
+///             arrival has been fully processed, rejected ones included, for the
+///             simulator's lockstep mode: an ack releases that keyframe only);
+///             ground-truth mode: `depth/skipped` (std_msgs/UInt32: the id of each keyframe
+///             no depth map will come for, unmatched or invalid).
 /// Services:   `depth/flush` (std_srvs/Trigger): processes and publishes the references still
 ///             waiting for later keyframes (the end of a mission: scripts/mission calls it
 ///             before it saves the model). The same happens on SIGINT / SIGTERM once
@@ -74,6 +77,9 @@ class DepthServer {
   void shutdownTimer(const ros::WallTimerEvent& event);
   /// Ground-truth mode: publishes every waiting keyframe whose true depth has arrived.
   void matchTrueDepth();
+  /// Ground-truth mode: says on depth/skipped that no depth map will come for keyframe_id
+  /// (volumetric_node, the last to finish a keyframe there, acknowledges it for the gate).
+  void publishSkipped(std::uint32_t keyframe_id);
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
@@ -85,7 +91,7 @@ class DepthServer {
   std::deque<sensor_msgs::ImageConstPtr> true_depths_;
   std::deque<KeyframeConstPtr> waiting_keyframes_;
   std::uint64_t unmatched_keyframes_ = 0;
-  ros::Publisher depth_pub_, cloud_pub_, ack_pub_;
+  ros::Publisher depth_pub_, cloud_pub_, ack_pub_, skipped_pub_;
   std::uint64_t bad_keyframes_ = 0;
   std::uint64_t bad_pose_updates_ = 0;
   std::uint64_t bad_targets_ = 0;

@@ -155,6 +155,8 @@ class MavSimulatorServer {
   nav_msgs::Odometry last_image_odometry_;
   uint32_t images_resent_ = 0;
   uint64_t lockstep_waits_ = 0;
+  /// Wall time of the last warning about an ack whose keyframe the gate had not seen.
+  ros::WallTime last_unmatched_ack_warning_;
   bool collision_reported_ = false;
   std::string last_rejection_;
 };

@@ -22,6 +22,7 @@
 
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/UInt32.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
@@ -70,6 +71,10 @@ class VolumetricServer {
 
  private:
   void depthCallback(const DepthMapConstPtr& msg);
+  /// depth/skipped (ground-truth depth mode): keyframes depth_node has no depth map for.
+  void skippedCallback(const std_msgs::UInt32ConstPtr& msg);
+  /// Publishes volumetric/ack for one keyframe (integrated, rejected or skipped upstream).
+  void acknowledge(std::uint32_t keyframe_id);
   void posesCallback(const KeyframePosesConstPtr& msg);
   void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
   void reinitialize();
@@ -79,7 +84,7 @@ class VolumetricServer {
   ros::NodeHandle nh_, nh_private_;
   Config config_;
   std::unique_ptr<volumetric::VolumetricMap> map_;
-  ros::Subscriber depth_sub_, poses_sub_, surfels_sub_;
+  ros::Subscriber depth_sub_, skipped_sub_, poses_sub_, surfels_sub_;
   ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_, ack_pub_;
   ros::ServiceServer save_srv_;
 

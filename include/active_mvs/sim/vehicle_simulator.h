@@ -5,6 +5,7 @@
 /// dynamics benchmark drive it; rendering is separate.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -99,11 +100,15 @@ class VehicleSimulator {
 /// Lockstep between the simulator and the reconstruction pipeline (docs/simulator.md):
 /// - keyframes: sim time may advance only while at most max_keyframes_behind keyframes
 ///   (seen on `slam/keyframe`) are not yet acknowledged (on `depth/ack`, std_msgs/UInt32:
-///   an ack of id N acknowledges every keyframe with id <= N);
+///   an ack of id N acknowledges one keyframe seen with id N, and nothing else);
 /// - images (optional, max_images_ahead > 0): a new stereo frame may be rendered only while
 ///   at most max_images_ahead published frames are newer than the last one SLAM has
 ///   reported (the stamp of `slam/pose`).
-/// Plain bookkeeping on ids and integer nanosecond stamps, no clock; not thread safe.
+/// Only the ids the gate has seen move it: an ack of an id never seen (0xFFFFFFFF, an id far
+/// ahead) releases nothing; it is remembered, a few at most, in case it overtook its
+/// keyframe (the two topics come over separate connections). Ids need not increase (a SLAM
+/// node that restarts counts from 0 again). Plain bookkeeping on ids and integer nanosecond
+/// stamps, no clock; not thread safe.
 class LockstepGate {
  public:
   struct Config {
@@ -112,20 +117,30 @@ class LockstepGate {
     uint32_t max_images_ahead = 0;  ///< 0: do not wait for SLAM on every image.
     bool isValid(std::string* why) const;
   };
+  /// Acks of unseen ids remembered (the oldest is forgotten first).
+  static constexpr std::size_t kMaxEarlyAcks = 16;
+
   explicit LockstepGate(const Config& config) : config_(config) {}
 
+  /// A keyframe seen on slam/keyframe: pending until an ack of its id (each message with the
+  /// id needs its own ack), unless such an ack came first.
   void keyframePublished(uint32_t id);
-  void keyframeAcknowledged(uint32_t id);
+  /// An ack: releases one pending keyframe with this id and returns true; for an id not
+  /// pending, releases nothing, remembers it as an early ack and returns false.
+  bool keyframeAcknowledged(uint32_t id);
   void imagePublished(uint64_t stamp_ns);
   /// SLAM has processed every image up to stamp_ns.
   void imageProcessed(uint64_t stamp_ns);
-  /// Forgets every pending keyframe and image (a timeout override; ids stay monotonic).
+  /// Forgets every pending keyframe, image and early ack (a timeout override).
   void releaseAll() {
     pending_.clear();
     images_.clear();
+    early_acks_.clear();
   }
   /// Keyframes seen and not acknowledged.
   size_t pending() const { return pending_.size(); }
+  /// Acks so far whose id was not pending when they came.
+  uint64_t unmatchedAcks() const { return unmatched_acks_; }
   /// Images published and not yet processed by SLAM.
   size_t imagesAhead() const { return images_.size(); }
   /// False while the pipeline is more than max_keyframes_behind keyframes behind.
@@ -141,8 +156,9 @@ class LockstepGate {
 
  private:
   Config config_;
-  std::vector<uint32_t> pending_;  // sorted ids
-  int64_t last_ack_ = -1;
+  std::vector<uint32_t> pending_;     // ids in the order seen (a repeated id: once per message)
+  std::vector<uint32_t> early_acks_;  // acks of ids not pending, oldest first
+  uint64_t unmatched_acks_ = 0;
   std::vector<uint64_t> images_;  // stamps in publishing order
 };
 

@@ -239,18 +239,131 @@ TEST(LockstepGate, PausesWhenTooFarBehind) {
   EXPECT_TRUE(gate.mayAdvance());
   gate.keyframePublished(2);
   EXPECT_FALSE(gate.mayAdvance());
-  gate.keyframeAcknowledged(0);
+  EXPECT_TRUE(gate.keyframeAcknowledged(0));
   EXPECT_TRUE(gate.mayAdvance());
   EXPECT_EQ(gate.pending(), 2u);
-  gate.keyframeAcknowledged(5);  // acknowledges everything up to 5
+  // Each keyframe needs its own ack, in any order.
+  EXPECT_TRUE(gate.keyframeAcknowledged(2));
+  EXPECT_EQ(gate.pending(), 1u);
+  EXPECT_TRUE(gate.keyframeAcknowledged(1));
   EXPECT_EQ(gate.pending(), 0u);
-  gate.keyframePublished(4);  // late duplicate of an acknowledged one
-  EXPECT_EQ(gate.pending(), 0u);
+  EXPECT_EQ(gate.unmatchedAcks(), 0u);
   EXPECT_TRUE(gate.mayRenderImage());  // image gating is off by default
   config.enabled = false;
   LockstepGate off(config);
   for (uint32_t i = 0; i < 10; ++i) off.keyframePublished(i);
   EXPECT_TRUE(off.mayAdvance());
+}
+
+// Issue 15 #1: one ack of a large id switched the gate off for the rest of the run (every
+// id below the largest ack counted as done). Only ids the gate has seen move it.
+TEST(LockstepGate, AnAckFarAheadOfWhatWasPublishedReleasesNothing) {
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 1;
+  LockstepGate gate(config);
+  gate.keyframePublished(0);
+  gate.keyframePublished(1);
+  EXPECT_FALSE(gate.keyframeAcknowledged(1000));
+  EXPECT_EQ(gate.pending(), 2u);
+  EXPECT_FALSE(gate.mayAdvance());
+  EXPECT_EQ(gate.unmatchedAcks(), 1u);
+  // Later keyframes below the stray id still hold the gate.
+  EXPECT_TRUE(gate.keyframeAcknowledged(0));
+  EXPECT_TRUE(gate.keyframeAcknowledged(1));
+  for (uint32_t id = 2; id < 4; ++id) gate.keyframePublished(id);
+  EXPECT_EQ(gate.pending(), 2u);
+  EXPECT_FALSE(gate.mayAdvance());
+}
+
+TEST(LockstepGate, AnUnknownIdMovesNothing) {
+  // The reported case: a keyframe id 0xFFFFFFFF nobody published, then a normal flight.
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 2;
+  LockstepGate gate(config);
+  for (uint32_t id = 0; id < 3; ++id) gate.keyframePublished(id);
+  EXPECT_FALSE(gate.keyframeAcknowledged(0xFFFFFFFFu));
+  EXPECT_EQ(gate.pending(), 3u);
+  EXPECT_FALSE(gate.mayAdvance());
+  EXPECT_TRUE(gate.keyframeAcknowledged(0));
+  for (uint32_t id = 3; id < 40; ++id) {
+    gate.keyframePublished(id);
+    EXPECT_EQ(gate.pending(), 3u) << id;
+    EXPECT_FALSE(gate.mayAdvance()) << id;
+    EXPECT_TRUE(gate.keyframeAcknowledged(id - 2)) << id;
+  }
+  EXPECT_EQ(gate.unmatchedAcks(), 1u);
+}
+
+TEST(LockstepGate, ARejectedKeyframeAcknowledgesOnlyItself) {
+  // depth_node acks a keyframe it rejects (e.g. a stray id 0xFFFFFFFF that did come on
+  // slam/keyframe): that ack must not cover the keyframes seen before it.
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 1;
+  LockstepGate gate(config);
+  gate.keyframePublished(7);
+  gate.keyframePublished(8);
+  gate.keyframePublished(0xFFFFFFFFu);
+  EXPECT_TRUE(gate.keyframeAcknowledged(0xFFFFFFFFu));
+  EXPECT_EQ(gate.pending(), 2u);
+  EXPECT_FALSE(gate.mayAdvance());
+  // A later good keyframe with a lower id, acked, does not cover the earlier ones either.
+  gate.keyframePublished(9);
+  EXPECT_TRUE(gate.keyframeAcknowledged(9));
+  EXPECT_EQ(gate.pending(), 2u);
+  // A repeated id (depth_node rejects the duplicate and acks it too): one ack per message.
+  gate.keyframePublished(8);
+  EXPECT_TRUE(gate.keyframeAcknowledged(8));
+  EXPECT_EQ(gate.pending(), 2u);
+  EXPECT_TRUE(gate.keyframeAcknowledged(8));
+  EXPECT_TRUE(gate.keyframeAcknowledged(7));
+  EXPECT_EQ(gate.pending(), 0u);
+}
+
+TEST(LockstepGate, IdsRestartingAtZeroHoldTheGate) {
+  // A SLAM node that starts again counts from 0: its keyframes are new keyframes.
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 1;
+  LockstepGate gate(config);
+  for (uint32_t id = 0; id < 50; ++id) {
+    gate.keyframePublished(id);
+    EXPECT_TRUE(gate.keyframeAcknowledged(id));
+  }
+  gate.keyframePublished(0);
+  gate.keyframePublished(1);
+  EXPECT_EQ(gate.pending(), 2u);
+  EXPECT_FALSE(gate.mayAdvance());
+  EXPECT_TRUE(gate.keyframeAcknowledged(0));
+  EXPECT_TRUE(gate.mayAdvance());
+  EXPECT_TRUE(gate.keyframeAcknowledged(1));
+  EXPECT_EQ(gate.pending(), 0u);
+  EXPECT_EQ(gate.unmatchedAcks(), 0u);
+}
+
+TEST(LockstepGate, AnAckThatOvertakesItsKeyframeCounts) {
+  // slam/keyframe and depth/ack come over separate connections: the ack may be read first.
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_keyframes_behind = 0;
+  LockstepGate gate(config);
+  EXPECT_FALSE(gate.keyframeAcknowledged(5));
+  gate.keyframePublished(5);
+  EXPECT_EQ(gate.pending(), 0u);
+  EXPECT_TRUE(gate.mayAdvance());
+  // Used once: the next keyframe with that id pends.
+  gate.keyframePublished(5);
+  EXPECT_EQ(gate.pending(), 1u);
+  // At most kMaxEarlyAcks are kept, the oldest forgotten first.
+  EXPECT_TRUE(gate.keyframeAcknowledged(5));
+  for (uint32_t id = 100; id < 100 + LockstepGate::kMaxEarlyAcks + 1; ++id)
+    EXPECT_FALSE(gate.keyframeAcknowledged(id));
+  gate.keyframePublished(100);  // forgotten: pends
+  EXPECT_EQ(gate.pending(), 1u);
+  gate.keyframePublished(101);  // still kept: does not
+  EXPECT_EQ(gate.pending(), 1u);
 }
 
 TEST(LockstepGate, WaitsForSlamOnImagesWhenAsked) {
@@ -289,8 +402,8 @@ TEST(LockstepGate, TimeoutOverrideReleasesOnceAndTheGateGoesOn) {
   EXPECT_EQ(gate.imagesAhead(), 0u);
   EXPECT_TRUE(gate.mayAdvance());
   EXPECT_TRUE(gate.mayRenderImage());
-  // An acknowledged id stays acknowledged.
-  gate.keyframePublished(0);
+  // The late ack of a released keyframe releases nothing.
+  EXPECT_FALSE(gate.keyframeAcknowledged(1));
   EXPECT_EQ(gate.pending(), 0u);
   // The override is not lockstep switched off: new keyframes and images hold it again.
   gate.keyframePublished(3);
