@@ -15,9 +15,7 @@ import sys
 import threading
 import time
 import unittest
-import xmlrpc.client
 
-import rosgraph
 import rospkg
 import roslib.packages
 import rospy
@@ -27,25 +25,10 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Image
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
+from status_wait import messages_received
+
 END_S = 6.0
 COMMAND_AT_S = 0.5
-
-
-def messages_received(node, topic):
-    """How many messages of `topic` the node `node` has read off its connections, as its own
-    slave API reports them (getBusStats). roscpp reads every connection in one thread and
-    queues a message's callback right after counting it, so a message published after this
-    count went up reaches the node's callback queues after the one counted."""
-    uri = rosgraph.Master(rospy.get_name()).lookupNode(node)
-    reply = xmlrpc.client.ServerProxy(uri).getBusStats(rospy.get_name())
-    # The slave API says [code, message, [publications, subscriptions, services]]; roscpp
-    # answers [publications, subscriptions] (it fills the reply with the stats themselves).
-    stats = reply[2] if len(reply) == 3 and reply[0] == 1 else reply
-    total = 0
-    for name, connections in stats[1]:  # subscriptions: [topic, [[id, bytes, messages, ...]]]
-        if name == topic:
-            total += sum(c[2] for c in connections)
-    return total
 
 
 class Recorder:
@@ -132,11 +115,13 @@ class DeterminismTest(unittest.TestCase):
         finally:
             proc.terminate()
             proc.wait(timeout=20)
-        # Let the closed connections go, so that the next run waits for its own.
+        # Let the closed connections go, so that the next run waits for its own: an old
+        # connection still counted would let wait_for_connections pass at once.
         deadline = time.time() + 10.0
-        while time.time() < deadline and recorder.odometry_sub.get_num_connections() > 0:
+        while time.time() < deadline and (recorder.odometry_sub.get_num_connections() > 0 or
+                                           recorder.traj_pub.get_num_connections() > 0 or
+                                           recorder.pose_pub.get_num_connections() > 0):
             time.sleep(0.05)
-        time.sleep(0.5)
         with recorder.lock:
             # From the command on (the odometry subscription may connect after the first
             # few messages; the simulator waits on every image from 0.1 s).
@@ -149,7 +134,6 @@ class DeterminismTest(unittest.TestCase):
 
     def test_two_runs_are_bit_identical(self):
         recorder = Recorder()
-        time.sleep(1.0)
         a = self.fly(recorder, 1)
         b = self.fly(recorder, 2)
         # It moved (the command was applied) ...

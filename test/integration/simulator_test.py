@@ -30,9 +30,10 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import UInt32
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from status_wait import counter, wait_for
+from status_wait import counter, messages_received, wait_for
 from active_mvs.msg import Keyframe, MissionStatus
 
+SIMULATOR = "/mav_simulator"  # its node name in simulator.test
 WIDTH, HEIGHT = 376, 240
 START = (0.0, -6.0, 1.5)  # scenes/small.yaml start_pose
 GOAL = (0.5, -5.0, 2.0)
@@ -170,18 +171,34 @@ class SimulatorTest(unittest.TestCase):
         # The clock of that tick has come: the simulator is in its wait now.
         self.assertTrue(wait_for(lambda: self.clock[0] is not None and self.clock[0] >= paused_at,
                                  10.0))
-        self.ack_pub.publish(UInt32(data=1))
-        self.assertTrue(wait_for(lambda: (self.clock[0] - paused_at).to_sec() > 0.5, 20.0),
+        # An ack of an id nobody published (issue 15: it used to acknowledge every id below
+        # it, switching lockstep off) releases nothing. Once the simulator has read it, the
+        # ack of keyframe 0 comes after it in its queue; that one alone lets it go on
+        # (max_keyframes_behind 1) with keyframe 1 still pending.
+        received = messages_received(SIMULATOR, "/depth/ack")
+        self.ack_pub.publish(UInt32(data=0xFFFFFFFF))
+        self.assertTrue(wait_for(lambda: messages_received(SIMULATOR, "/depth/ack") > received,
+                                 10.0))
+        self.ack_pub.publish(UInt32(data=0))
+        self.assertTrue(wait_for(lambda: self.clock[0] is not None and
+                                 (self.clock[0] - paused_at).to_sec() > 0.5, 20.0),
                         "sim time did not resume after depth/ack")
         self.assertTrue(wait_for(lambda: self.statuses[-1].header.stamp > paused_at, 10.0))
-        # What the simulator reported itself: no status after the pause while the keyframes
-        # were pending (it would have one had it stepped on), and one wait for the pause.
+        # What the simulator reported itself: no status after the pause while both keyframes
+        # were pending (it would have one had it stepped on), one wait for the pause, and
+        # keyframe 1 still pending: neither ack covered it.
         later = [s for s in self.statuses[n0:] if s.header.stamp > paused_at]
         self.assertTrue(later)
         for s in later:
-            self.assertEqual(counter(s.message, "lockstep_pending"), 0, s.message)
+            self.assertEqual(counter(s.message, "lockstep_pending"), 1, s.message)
+            self.assertEqual(counter(s.message, "lockstep_unmatched_acks"), 1, s.message)
             self.assertEqual(counter(s.message, "lockstep_waits"),
                              counter(paused.message, "lockstep_waits"), s.message)
+        n1 = len(self.statuses)
+        self.ack_pub.publish(UInt32(data=1))
+        self.assertTrue(wait_for(lambda: any(counter(s.message, "lockstep_pending") == 0
+                                             for s in self.statuses[n1:]), 10.0),
+                        self.statuses[-1].message)
 
     def check_collision_fails_the_mission(self):
         # Through the house front (y = -2): the vehicle stops at the wall, the mission fails.

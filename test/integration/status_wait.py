@@ -1,7 +1,10 @@
-"""Helpers of the simulator's rostests (simulator_test.py, simulator_lockstep_test.py):
-polling a condition on wall time, and reading a counter out of a sim/status message."""
+"""Helpers of the simulator's rostests (simulator_test.py, simulator_lockstep_test.py,
+simulator_determinism_test.py): polling a condition on wall time, reading a counter out of a
+sim/status message, and how many messages of a topic a node has received."""
 import time
+import xmlrpc.client
 
+import rosgraph
 import rospy
 
 
@@ -21,3 +24,20 @@ def counter(message, name):
         if field.startswith(name + "="):
             return int(field[len(name) + 1:])
     raise AssertionError("no %s in %r" % (name, message))
+
+
+def messages_received(node, topic):
+    """How many messages of `topic` the node `node` has read off its connections, as its own
+    slave API reports them (getBusStats). roscpp reads every connection in one thread and
+    queues a message's callback right after counting it, so a message published after this
+    count went up reaches the node's callback queues after the one counted."""
+    uri = rosgraph.Master(rospy.get_name()).lookupNode(node)
+    reply = xmlrpc.client.ServerProxy(uri).getBusStats(rospy.get_name())
+    # The slave API says [code, message, [publications, subscriptions, services]]; roscpp
+    # answers [publications, subscriptions] (it fills the reply with the stats themselves).
+    stats = reply[2] if len(reply) == 3 and reply[0] == 1 else reply
+    total = 0
+    for name, connections in stats[1]:  # subscriptions: [topic, [[id, bytes, messages, ...]]]
+        if name == topic:
+            total += sum(c[2] for c in connections)
+    return total
