@@ -21,6 +21,7 @@
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
+#include <std_msgs/UInt32.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/DepthMap.h"
@@ -145,14 +146,19 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
   ros::Subscriber marker_sub = nh.subscribe<visualization_msgs::MarkerArray>(
       "octomap/frontiers", 10,
       [&](const visualization_msgs::MarkerArrayConstPtr& m) { markers = m; });
+  // volumetric/ack: one per depth map received, rejected ones too, and per skipped keyframe.
+  std::vector<std::uint32_t> acks;
+  ros::Subscriber ack_sub = nh.subscribe<std_msgs::UInt32>(
+      "volumetric/ack", 100, [&](const std_msgs::UInt32ConstPtr& m) { acks.push_back(m->data); });
   ros::Publisher depth_pub = nh.advertise<active_mvs::DepthMap>("depth/depth_map", 10);
+  ros::Publisher skipped_pub = nh.advertise<std_msgs::UInt32>("depth/skipped", 10);
   ros::Publisher poses_pub = nh.advertise<active_mvs::KeyframePoses>("slam/keyframe_poses", 10);
   ros::Publisher surfel_pub = nh.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 10);
   ASSERT_TRUE(waitFor(
       [&] {
         return depth_pub.getNumSubscribers() > 0 && poses_pub.getNumSubscribers() > 0 &&
-               surfel_pub.getNumSubscribers() > 0 && map_sub.getNumPublishers() > 0 &&
-               marker_sub.getNumPublishers() > 0 && maps > 0;
+               surfel_pub.getNumSubscribers() > 0 && skipped_pub.getNumSubscribers() > 0 &&
+               map_sub.getNumPublishers() > 0 && marker_sub.getNumPublishers() > 0 && maps > 0;
       },
       20.0));
   // The node publishes markers only to subscribers it knows of, and logs to /rosout: wait
@@ -160,7 +166,8 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
   ASSERT_TRUE(waitFor(
       [&] {
         return active_mvs_test::publisherConnectedToMe("/volumetric_node", "/octomap/frontiers") &&
-               active_mvs_test::publisherConnectedToMe("/volumetric_node", "/rosout");
+               active_mvs_test::publisherConnectedToMe("/volumetric_node", "/rosout") &&
+               active_mvs_test::publisherConnectedToMe("/volumetric_node", "/volumetric/ack");
       },
       20.0));
 
@@ -288,6 +295,17 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
         waitFor([&] { return !stamps.empty() && stamps.back() == good.header.stamp; }, 10.0))
         << "node dead after bad input";
     EXPECT_EQ(maps, before_bad + 1) << "a malformed input changed the map";
+    // Every depth map acknowledged once, in order, the rejected ones included (an ack
+    // releases only its own keyframe in the simulator's gate); a skipped keyframe too.
+    skipped_pub.publish([] {
+      std_msgs::UInt32 id;
+      id.data = 30;
+      return id;
+    }());
+    const std::vector<std::uint32_t> expected_acks = {0, 1, 2, 10, 11, 12, 13, 14, 15, 20, 30};
+    ASSERT_TRUE(waitFor([&] { return acks.size() >= expected_acks.size(); }, 10.0))
+        << acks.size() << " acks";
+    EXPECT_EQ(acks, expected_acks);
     auto tree = readTree(*last);
     EXPECT_EQ(stateAt(*tree, 0.0, 5.1, 2.0), 2);  // the map was kept
     EXPECT_EQ(stateAt(*tree, 0.0, 3.05, 2.0), 1);
@@ -321,10 +339,26 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     tree = readTree(*last);
     EXPECT_EQ(stateAt(*tree, 0.0, 6.5, 2.0), 2);
     EXPECT_EQ(stateAt(*tree, 0.0, 6.1, 2.0), 1);
+    // The third cloud: once the node has read it (its own count), a depth map sent after it
+    // is handled after it; that map's octomap must be the only map since.
     before = maps;
+    const long clouds = active_mvs_test::messagesReceived("/volumetric_node", "/surfel/surfels");
+    ASSERT_GE(clouds, 3);
     surfel_pub.publish(wallSurfels(7.1, ros::Time(102.0)));
-    waitFor([] { return false; }, 0.5);
-    EXPECT_EQ(maps, before) << "a third cloud re-initialised the map";
+    ASSERT_TRUE(waitFor(
+        [&] {
+          return active_mvs_test::messagesReceived("/volumetric_node", "/surfel/surfels") > clouds;
+        },
+        10.0));
+    const c::Transform T = lookingAlongY({0.0, 0.0, 2.0});
+    active_mvs::DepthMap after = depthMsg(21, T, wallDepth(T, 6.5));
+    after.header.stamp = ros::Time(103.0);
+    depth_pub.publish(after);
+    ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0));
+    EXPECT_EQ(maps, before + 1) << "a third cloud re-initialised the map";
+    EXPECT_EQ(stamps.back(), after.header.stamp);
+    tree = readTree(*last);
+    EXPECT_EQ(stateAt(*tree, 0.0, 7.1, 2.0), 0);  // not from the third cloud
   }
   // The malformed loop closure (ids and poses of different lengths) was rejected, and no
   // map ever carried the stamp of a malformed input.
