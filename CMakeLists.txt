@@ -167,4 +167,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/node_failures.test
               DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node
                            pipeline_monitor_node poisson_mesh eval_model)
+  # planner_node's failed state in both modes (a box too small for the rings, a map that
+  # stays empty).
+  add_rostest(test/integration/planner_failed.test DEPENDENCIES planner_node volumetric_node)
 endif()
