@@ -2,7 +2,9 @@
 """rostest of planner_node in circular mode: it waits for slam/pose, sends one trajectory of
 rings inside the bounding box once start_delay_s of sim time has passed, follows the
 vehicle along it (this test plays the vehicle by publishing slam/pose along the waypoints)
-and says "done" on planner/status at the end; a NaN pose is rejected without harm."""
+and says "done" on planner/status at the end; a NaN pose is rejected without harm. What
+must not have happened yet (a command before start_delay_s, "done" halfway) is checked once
+a status counts a NaN pose sent after the poses in question, not after a sleep."""
 import math
 import sys
 import threading
@@ -52,6 +54,19 @@ class PlannerTest(unittest.TestCase):
         p.pose.orientation.w = 1.0
         self.pose_pub.publish(p)
 
+    def tick_until(self, cond, timeout=10.0):
+        """Advances /clock alone (the vehicle stays put) until cond() holds: the status
+        timer runs on sim time."""
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            with self.lock:
+                if cond():
+                    return True
+            self.t += 0.1
+            self.clock_pub.publish(Clock(clock=rospy.Time.from_sec(self.t)))
+            time.sleep(0.02)
+        return False
+
     def wait_for(self, cond, timeout=10.0):
         deadline = time.time() + timeout
         while time.time() < deadline:
@@ -73,8 +88,13 @@ class PlannerTest(unittest.TestCase):
         for _ in range(10):
             self.send_pose(*start)
             time.sleep(0.02)
-        time.sleep(0.3)
+        # A NaN pose last: once a status counts it, the node has handled the poses before it
+        # (one connection, one callback queue), and a command sent for them would have come.
+        self.send_pose(*start, nan=True)
+        self.assertTrue(self.tick_until(lambda: self.statuses and
+                                        "rejected poses 2" in self.statuses[-1].message))
         with self.lock:
+            self.assertEqual(self.statuses[-1].state, MissionStatus.STATE_WAITING)
             self.assertEqual(self.trajectories, [], "commanded before start_delay_s")
         for _ in range(20):
             self.send_pose(*start)
@@ -94,10 +114,11 @@ class PlannerTest(unittest.TestCase):
         for p in pts[: len(pts) // 2]:
             self.send_pose(p.x, p.y, p.z)
             time.sleep(0.003)
-        time.sleep(0.3)
+        p = pts[len(pts) // 2 - 1]
+        self.send_pose(p.x, p.y, p.z, nan=True)  # handled after the poses before it
+        self.assertTrue(self.tick_until(lambda: "rejected poses 3" in self.statuses[-1].message))
         with self.lock:
             self.assertEqual(self.statuses[-1].state, MissionStatus.STATE_FLYING)
-            self.assertIn("rejected poses 1", self.statuses[-1].message)
         for p in pts[len(pts) // 2:]:
             self.send_pose(p.x, p.y, p.z)
             time.sleep(0.003)
