@@ -170,4 +170,6 @@ if(CATKIN_ENABLE_TESTING)
   # planner_node's failed state in both modes (a box too small for the rings, a map that
   # stays empty).
   add_rostest(test/integration/planner_failed.test DEPENDENCIES planner_node volumetric_node)
+  # depth_node in ground-truth mode: depth maps, depth/skipped and depth/ack per keyframe.
+  add_rostest(test/integration/depth_ground_truth.test DEPENDENCIES depth_node)
 endif()
