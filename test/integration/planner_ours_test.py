@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """rostest of planner_node mode `ours` on the small scene in ground-truth depth mode (the
 whole mission pipeline, lockstep, small images): the planner explores until no reachable,
-viewable frontier is left and says `done` by itself within the wall-time limit; the
-simulator never reports a collision; the saved surfel model covers the house (completeness
+viewable frontier is left and says `done` by itself within a limit of sim time (its own
+flight time: how long the mission takes does not depend on the machine's load; the wall
+limit only stops a test that hangs); the simulator never reports a collision; the saved surfel model covers the house (completeness
 at 0.10 m of the model's points against the scene's ground truth, via scene_tool export-gt and
 eval_model)."""
 import os
@@ -48,7 +49,7 @@ class PlannerOursTest(unittest.TestCase):
                 self.sim_failed = msg.message
 
     def test_explores_the_small_scene_to_done(self):
-        limit = rospy.get_param("~wall_limit_s", 140.0)
+        limit = rospy.get_param("~wall_limit_s", 480.0)
         t0 = time.time()
         last = None
         while time.time() - t0 < limit:
@@ -63,7 +64,10 @@ class PlannerOursTest(unittest.TestCase):
         wall = time.time() - t0
         self.assertIsNotNone(last, "no planner/status")
         self.assertEqual(last.state, MissionStatus.STATE_DONE,
-                         "planner did not finish in %.0f s: %s (%s)" % (wall, last.state, last.message))
+                         "planner did not finish in %.0f s wall (%.0f s flight): %s (%s)" %
+                         (wall, last.flight_time_s, last.state, last.message))
+        self.assertLessEqual(last.flight_time_s, rospy.get_param("~flight_limit_s"),
+                             "done, but only after %.0f s of flight" % last.flight_time_s)
         sys.stderr.write("planner done after %.0f s wall: %.0f s flight, %.1f m, explored %.2f: %s\n"
                          % (wall, last.flight_time_s, last.path_length_m, last.explored_fraction,
                             last.message))
