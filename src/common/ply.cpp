@@ -1,6 +1,7 @@
 #include "active_mvs/common/ply.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -174,6 +175,291 @@ bool hostIsLittleEndian() {
   return b == 1;
 }
 
+/// A PLY header: the body's format and elements, and where the body starts.
+struct Header {
+  Format format = Format::kAscii;
+  bool has_format = false;
+  bool ended = false;  ///< end_header seen
+  std::vector<Element> elements;
+  std::size_t lines = 0;       ///< header lines read, end_header included
+  std::size_t body_start = 0;  ///< offset of the byte after end_header's line
+};
+
+// The rest of a `format` line: the body's encoding. Returns what is wrong, or "".
+std::string readFormat(std::istringstream& s, Header* header) {
+  std::string f, version;
+  s >> f >> version;
+  if (f == "ascii")
+    header->format = Format::kAscii;
+  else if (f == "binary_little_endian")
+    header->format = Format::kBinaryLe;
+  else if (f == "binary_big_endian")
+    header->format = Format::kBinaryBe;
+  else
+    return "unknown format '" + f + "'";
+  header->has_format = true;
+  return "";
+}
+
+// The rest of an `element` line: 'NAME COUNT'. Returns what is wrong, or "".
+std::string readElement(std::istringstream& s, Header* header) {
+  Element e;
+  long long count = -1;
+  s >> e.name >> count;
+  if (e.name.empty() || !s || count < 0) return "expected 'element NAME COUNT'";
+  e.count = static_cast<std::uint64_t>(count);
+  header->elements.push_back(e);
+  return "";
+}
+
+// The rest of a `property` line, 'TYPE NAME' or 'list COUNT_TYPE INDEX_TYPE NAME', added to
+// the last element. Returns what is wrong, or "".
+std::string readProperty(std::istringstream& s, Header* header) {
+  if (header->elements.empty()) return "a property before any element";
+  Property p;
+  std::string t;
+  s >> t;
+  if (t == "list") {
+    std::string ct, it;
+    s >> ct >> it >> p.name;
+    p.is_list = true;
+    if (!parseType(ct, &p.count_type) || !parseType(it, &p.type) || p.name.empty())
+      return "expected 'property list COUNT_TYPE INDEX_TYPE NAME'";
+  } else {
+    s >> p.name;
+    if (!parseType(t, &p.type) || p.name.empty())
+      return "expected 'property TYPE NAME' with a PLY scalar type";
+  }
+  header->elements.back().properties.push_back(p);
+  return "";
+}
+
+// A header line after the first ('\r' stripped), by its keyword. Returns what is wrong, or
+// "".
+std::string readHeaderLine(const std::string& line, Header* header,
+                           std::vector<std::string>* comments) {
+  std::istringstream s(line);
+  std::string keyword;
+  s >> keyword;
+  if (keyword.empty()) return "";
+  if (keyword == "format") return readFormat(s, header);
+  if (keyword == "comment" || keyword == "obj_info") {
+    const std::size_t at = line.find(keyword) + keyword.size();
+    comments->push_back(at < line.size() ? line.substr(at + 1) : std::string());
+    return "";
+  }
+  if (keyword == "element") return readElement(s, header);
+  if (keyword == "property") return readProperty(s, header);
+  if (keyword == "end_header") {
+    header->ended = true;
+    return "";
+  }
+  return "unknown keyword '" + keyword + "'";
+}
+
+// parsePly's first stage: the header, from 'ply' to end_header, its comments into
+// *comments. False with *why (the line and what is wrong with it) for a malformed one.
+bool readHeader(const std::string& bytes, Header* header, std::vector<std::string>* comments,
+                std::string* why) {
+  std::size_t pos = 0;
+  while (pos < bytes.size() && !header->ended) {
+    const std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) break;
+    std::string line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++header->lines;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::string what;
+    if (header->lines == 1) {
+      std::string magic;
+      std::istringstream(line) >> magic;
+      if (magic != "ply") what = "the first line must be 'ply'";
+    } else {
+      what = readHeaderLine(line, header, comments);
+    }
+    if (!what.empty()) {
+      *why = "header line " + std::to_string(header->lines) + ": " + what + " ('" + line + "')";
+      return false;
+    }
+  }
+  if (!header->ended) {
+    *why = "the header has no end_header line";
+    return false;
+  }
+  if (!header->has_format) {
+    *why = "the header has no format line";
+    return false;
+  }
+  header->body_start = pos;
+  return true;
+}
+
+// parsePly's second stage, before anything is allocated: every entry of an element takes
+// at least a byte per property (binary: the sum of its fixed sizes; ascii: two characters a
+// value), so a count the body cannot hold is refused. False with *why for such a count.
+bool checkCounts(const Header& header, std::size_t body_bytes, std::string* why) {
+  assert(header.ended && header.has_format);  // readHeader() first
+  for (const Element& e : header.elements) {
+    std::size_t min_bytes = 0;
+    for (const Property& p : e.properties)
+      min_bytes +=
+          header.format == Format::kAscii ? 2 : typeSize(p.is_list ? p.count_type : p.type);
+    if (min_bytes > 0 && e.count > body_bytes / min_bytes + 1) {
+      std::ostringstream m;
+      m << "element " << e.name << " declares " << e.count << " entries but only " << body_bytes
+        << " bytes follow the header (truncated)";
+      *why = m.str();
+      return false;
+    }
+  }
+  return true;
+}
+
+/// Where the properties that PlyData keeps sit among an element's (-1: absent).
+struct ElementLayout {
+  bool is_vertex = false;
+  bool is_face = false;
+  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, red = -1, green = -1, blue = -1;
+  int vertex_indices = -1;       ///< face: the list of vertex indices
+  std::vector<int> scalar_slot;  ///< per property: its PlyData::vertex_scalars index, or -1
+  bool hasPosition() const { return x >= 0 && y >= 0 && z >= 0; }
+  bool hasNormals() const { return nx >= 0 && ny >= 0 && nz >= 0; }
+  bool hasColors() const { return red >= 0 && green >= 0 && blue >= 0; }
+};
+
+// Finds the known properties of element e; a vertex's other scalar properties get a slot in
+// data->vertex_scalars.
+ElementLayout layoutOf(const Element& e, PlyData* data) {
+  ElementLayout l;
+  l.is_vertex = e.name == "vertex";
+  l.is_face = e.name == "face";
+  l.scalar_slot.assign(e.properties.size(), -1);
+  const std::pair<const char*, int ElementLayout::*> named[] = {
+      {"x", &ElementLayout::x},         {"y", &ElementLayout::y},
+      {"z", &ElementLayout::z},         {"nx", &ElementLayout::nx},
+      {"ny", &ElementLayout::ny},       {"nz", &ElementLayout::nz},
+      {"red", &ElementLayout::red},     {"r", &ElementLayout::red},
+      {"green", &ElementLayout::green}, {"g", &ElementLayout::green},
+      {"blue", &ElementLayout::blue},   {"b", &ElementLayout::blue}};
+  for (std::size_t k = 0; k < e.properties.size(); ++k) {
+    const Property& p = e.properties[k];
+    const int ki = static_cast<int>(k);
+    if (l.is_face && p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index"))
+      l.vertex_indices = ki;
+    if (!l.is_vertex || p.is_list) continue;
+    const auto* known = std::find_if(std::begin(named), std::end(named),
+                                     [&](const auto& n) { return p.name == n.first; });
+    if (known != std::end(named)) {
+      l.*(known->second) = ki;
+    } else {
+      l.scalar_slot[k] = static_cast<int>(data->vertex_scalars.size());
+      data->vertex_scalars.emplace_back(p.name, std::vector<float>());
+    }
+  }
+  return l;
+}
+
+// A face's vertex index list as a fan of triangles. Returns what is wrong, or "".
+std::string addFace(const std::vector<double>& list, PlyData* data) {
+  if (list.size() < 3) return "a face with fewer than 3 vertices";
+  for (double v : list) {
+    if (!(v >= 0.0) || v != std::floor(v) || v >= static_cast<double>(data->positions.size()))
+      return "vertex index " + std::to_string(static_cast<long long>(v)) + " out of range (" +
+             std::to_string(data->positions.size()) + " vertices)";
+  }
+  for (std::size_t t = 1; t + 1 < list.size(); ++t) {
+    data->triangles.push_back({static_cast<std::uint32_t>(list[0]),
+                               static_cast<std::uint32_t>(list[t]),
+                               static_cast<std::uint32_t>(list[t + 1])});
+  }
+  return "";
+}
+
+// A vertex from its property values: position, and normal, colour and scalars where the
+// layout has them. Returns what is wrong, or "".
+std::string addVertex(const ElementLayout& l, const std::vector<double>& values, PlyData* data) {
+  assert(l.is_vertex && l.hasPosition() && values.size() == l.scalar_slot.size());
+  const Eigen::Vector3f p(static_cast<float>(values[l.x]), static_cast<float>(values[l.y]),
+                          static_cast<float>(values[l.z]));
+  if (!p.allFinite()) return "non-finite position";
+  data->positions.push_back(p);
+  if (l.hasNormals())
+    data->normals.emplace_back(static_cast<float>(values[l.nx]), static_cast<float>(values[l.ny]),
+                               static_cast<float>(values[l.nz]));
+  if (l.hasColors()) {
+    auto c = [](double v) {
+      return static_cast<std::uint8_t>(std::min(255.0, std::max(0.0, std::round(v))));
+    };
+    data->colors_rgb.push_back({c(values[l.red]), c(values[l.green]), c(values[l.blue])});
+  }
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    if (l.scalar_slot[k] >= 0)
+      data->vertex_scalars[l.scalar_slot[k]].second.push_back(static_cast<float>(values[k]));
+  }
+  return "";
+}
+
+// One entry of element e: its scalar properties into *values (one per property), its lists
+// read, a face's vertex indices added as triangles, a vertex added. Returns what is wrong,
+// or "".
+std::string readEntry(const Element& e, const ElementLayout& l, BodyReader* in,
+                      std::vector<double>* values, std::vector<double>* list, PlyData* data) {
+  assert(values->size() == e.properties.size() && l.scalar_slot.size() == e.properties.size());
+  for (std::size_t k = 0; k < e.properties.size(); ++k) {
+    const Property& p = e.properties[k];
+    if (!p.is_list) {
+      if (!in->read(p.type, &(*values)[k]))
+        return "cannot read property " + p.name + " (truncated or not a number)";
+      continue;
+    }
+    double n = 0.0;
+    if (!in->read(p.count_type, &n) || !(n >= 0.0) || n != std::floor(n) || n > 1e6)
+      return "bad list length of property " + p.name;
+    list->resize(static_cast<std::size_t>(n));
+    for (double& v : *list) {
+      if (!in->read(p.type, &v)) return "cannot read list " + p.name + " (truncated)";
+    }
+    if (static_cast<int>(k) == l.vertex_indices) {
+      const std::string what = addFace(*list, data);
+      if (!what.empty()) return what;
+    }
+  }
+  return l.is_vertex ? addVertex(l, *values, data) : "";
+}
+
+// parsePly's third stage, once per element in file order: its entries from the body into
+// *data. False with *why (the entry, its line in ascii, what is wrong) for bad data.
+bool readEntries(const Element& e, Format format, BodyReader* in, PlyData* data, std::string* why) {
+  const ElementLayout l = layoutOf(e, data);
+  if (l.is_vertex) {
+    if (!l.hasPosition()) {
+      *why = "element vertex has no x, y and z properties";
+      return false;
+    }
+    data->positions.reserve(e.count);
+    if (l.hasNormals()) data->normals.reserve(e.count);
+    if (l.hasColors()) data->colors_rgb.reserve(e.count);
+    for (auto& [n, v] : data->vertex_scalars) v.reserve(e.count);
+  }
+  std::vector<double> values(e.properties.size(), 0.0);
+  std::vector<double> list;
+  for (std::uint64_t i = 0; i < e.count; ++i) {
+    const std::string what = readEntry(e, l, in, &values, &list, data);
+    if (what.empty()) continue;
+    std::ostringstream m;
+    m << "element " << e.name << " " << i;
+    if (format == Format::kAscii) m << " (line " << in->line() << ")";
+    m << ": " << what;
+    *why = m.str();
+    return false;
+  }
+  if (l.is_face && l.vertex_indices < 0 && e.count > 0) {
+    *why = "element face has no vertex_indices list";
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 const std::vector<float>* PlyData::scalar(const std::string& name) const {
@@ -184,204 +470,21 @@ const std::vector<float>* PlyData::scalar(const std::string& name) const {
 }
 
 bool parsePly(const std::string& bytes, const std::string& name, PlyData* data, std::string* why) {
-  auto fail = [&](const std::string& msg) {
-    if (why != nullptr) *why = name + ": " + msg;
+  auto fail = [&](const std::string& what) {
+    if (why != nullptr) *why = name + ": " + what;
     return false;
   };
   *data = PlyData();
-  // Header.
-  std::size_t pos = 0, line_no = 0;
-  Format format = Format::kAscii;
-  bool have_format = false, ended = false;
-  std::vector<Element> elements;
-  while (pos < bytes.size() && !ended) {
-    std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos) return fail("the header has no end_header line");
-    std::string line = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream s(line);
-    std::string keyword;
-    s >> keyword;
-    auto bad = [&](const std::string& what) {
-      return fail("header line " + std::to_string(line_no) + ": " + what + " ('" + line + "')");
-    };
-    if (line_no == 1) {
-      if (keyword != "ply") return bad("the first line must be 'ply'");
-      continue;
-    }
-    if (keyword.empty()) continue;
-    if (keyword == "format") {
-      std::string f, version;
-      s >> f >> version;
-      if (f == "ascii")
-        format = Format::kAscii;
-      else if (f == "binary_little_endian")
-        format = Format::kBinaryLe;
-      else if (f == "binary_big_endian")
-        format = Format::kBinaryBe;
-      else
-        return bad("unknown format '" + f + "'");
-      have_format = true;
-    } else if (keyword == "comment" || keyword == "obj_info") {
-      const std::size_t at = line.find(keyword) + keyword.size();
-      data->comments.push_back(at < line.size() ? line.substr(at + 1) : std::string());
-    } else if (keyword == "element") {
-      Element e;
-      long long count = -1;
-      s >> e.name >> count;
-      if (e.name.empty() || !s || count < 0) return bad("expected 'element NAME COUNT'");
-      e.count = static_cast<std::uint64_t>(count);
-      elements.push_back(e);
-    } else if (keyword == "property") {
-      if (elements.empty()) return bad("a property before any element");
-      Property p;
-      std::string t;
-      s >> t;
-      if (t == "list") {
-        std::string ct, it;
-        s >> ct >> it >> p.name;
-        p.is_list = true;
-        if (!parseType(ct, &p.count_type) || !parseType(it, &p.type) || p.name.empty())
-          return bad("expected 'property list COUNT_TYPE INDEX_TYPE NAME'");
-      } else {
-        s >> p.name;
-        if (!parseType(t, &p.type) || p.name.empty())
-          return bad("expected 'property TYPE NAME' with a PLY scalar type");
-      }
-      elements.back().properties.push_back(p);
-    } else if (keyword == "end_header") {
-      ended = true;
-    } else {
-      return bad("unknown keyword '" + keyword + "'");
-    }
-  }
-  if (!ended) return fail("the header has no end_header line");
-  if (!have_format) return fail("the header has no format line");
-
-  // Plausibility of the counts before allocating anything: every element takes at least
-  // one byte (binary: the sum of its fixed sizes; ascii: two characters per value).
-  const std::size_t body = bytes.size() - pos;
-  for (const Element& e : elements) {
-    std::size_t min_bytes = 0;
-    for (const Property& p : e.properties)
-      min_bytes += format == Format::kAscii ? 2 : typeSize(p.is_list ? p.count_type : p.type);
-    if (min_bytes > 0 && e.count > body / min_bytes + 1) {
-      std::ostringstream m;
-      m << "element " << e.name << " declares " << e.count << " entries but only " << body
-        << " bytes follow the header (truncated)";
-      return fail(m.str());
-    }
-  }
-
-  BodyReader in(bytes, pos, format);
-  in.setLine(line_no + 1);
+  Header header;
+  std::string what;
+  if (!readHeader(bytes, &header, &data->comments, &what)) return fail(what);
+  if (!checkCounts(header, bytes.size() - header.body_start, &what)) return fail(what);
+  BodyReader in(bytes, header.body_start, header.format);
+  in.setLine(header.lines + 1);
   bool have_vertices = false;
-  for (const Element& e : elements) {
-    const bool is_vertex = e.name == "vertex";
-    const bool is_face = e.name == "face";
-    int ix = -1, iy = -1, iz = -1, inx = -1, iny = -1, inz = -1, ir = -1, ig = -1, ib = -1;
-    int iface = -1;
-    std::vector<int> scalar_slot(e.properties.size(), -1);
-    for (std::size_t k = 0; k < e.properties.size(); ++k) {
-      const Property& p = e.properties[k];
-      const int ki = static_cast<int>(k);
-      if (is_face && p.is_list && (p.name == "vertex_indices" || p.name == "vertex_index"))
-        iface = ki;
-      if (!is_vertex || p.is_list) continue;
-      if (p.name == "x")
-        ix = ki;
-      else if (p.name == "y")
-        iy = ki;
-      else if (p.name == "z")
-        iz = ki;
-      else if (p.name == "nx")
-        inx = ki;
-      else if (p.name == "ny")
-        iny = ki;
-      else if (p.name == "nz")
-        inz = ki;
-      else if (p.name == "red" || p.name == "r")
-        ir = ki;
-      else if (p.name == "green" || p.name == "g")
-        ig = ki;
-      else if (p.name == "blue" || p.name == "b")
-        ib = ki;
-      else {
-        scalar_slot[k] = static_cast<int>(data->vertex_scalars.size());
-        data->vertex_scalars.emplace_back(p.name, std::vector<float>());
-      }
-    }
-    if (is_vertex) {
-      if (ix < 0 || iy < 0 || iz < 0) return fail("element vertex has no x, y and z properties");
-      have_vertices = true;
-      data->positions.reserve(e.count);
-      if (inx >= 0 && iny >= 0 && inz >= 0) data->normals.reserve(e.count);
-      if (ir >= 0 && ig >= 0 && ib >= 0) data->colors_rgb.reserve(e.count);
-      for (auto& [n, v] : data->vertex_scalars) v.reserve(e.count);
-    }
-    const bool has_normals = inx >= 0 && iny >= 0 && inz >= 0;
-    const bool has_colors = ir >= 0 && ig >= 0 && ib >= 0;
-    std::vector<double> values(e.properties.size(), 0.0);
-    std::vector<double> list;
-    for (std::uint64_t i = 0; i < e.count; ++i) {
-      auto bad = [&](const std::string& what) {
-        std::ostringstream m;
-        m << "element " << e.name << " " << i;
-        if (format == Format::kAscii) m << " (line " << in.line() << ")";
-        m << ": " << what;
-        return fail(m.str());
-      };
-      for (std::size_t k = 0; k < e.properties.size(); ++k) {
-        const Property& p = e.properties[k];
-        if (!p.is_list) {
-          if (!in.read(p.type, &values[k]))
-            return bad("cannot read property " + p.name + " (truncated or not a number)");
-          continue;
-        }
-        double n = 0.0;
-        if (!in.read(p.count_type, &n) || !(n >= 0.0) || n != std::floor(n) || n > 1e6)
-          return bad("bad list length of property " + p.name);
-        list.resize(static_cast<std::size_t>(n));
-        for (double& v : list) {
-          if (!in.read(p.type, &v)) return bad("cannot read list " + p.name + " (truncated)");
-        }
-        if (static_cast<int>(k) == iface) {
-          if (list.size() < 3) return bad("a face with fewer than 3 vertices");
-          for (double v : list) {
-            if (!(v >= 0.0) || v != std::floor(v) ||
-                v >= static_cast<double>(data->positions.size()))
-              return bad("vertex index " + std::to_string(static_cast<long long>(v)) +
-                         " out of range (" + std::to_string(data->positions.size()) + " vertices)");
-          }
-          for (std::size_t t = 1; t + 1 < list.size(); ++t) {
-            data->triangles.push_back({static_cast<std::uint32_t>(list[0]),
-                                       static_cast<std::uint32_t>(list[t]),
-                                       static_cast<std::uint32_t>(list[t + 1])});
-          }
-        }
-      }
-      if (!is_vertex) continue;
-      const Eigen::Vector3f p(static_cast<float>(values[ix]), static_cast<float>(values[iy]),
-                              static_cast<float>(values[iz]));
-      if (!p.allFinite()) return bad("non-finite position");
-      data->positions.push_back(p);
-      if (has_normals)
-        data->normals.emplace_back(static_cast<float>(values[inx]), static_cast<float>(values[iny]),
-                                   static_cast<float>(values[inz]));
-      if (has_colors) {
-        auto c = [](double v) {
-          return static_cast<std::uint8_t>(std::min(255.0, std::max(0.0, std::round(v))));
-        };
-        data->colors_rgb.push_back({c(values[ir]), c(values[ig]), c(values[ib])});
-      }
-      for (std::size_t k = 0; k < e.properties.size(); ++k) {
-        if (scalar_slot[k] >= 0)
-          data->vertex_scalars[scalar_slot[k]].second.push_back(static_cast<float>(values[k]));
-      }
-    }
-    if (is_face && iface < 0 && e.count > 0) return fail("element face has no vertex_indices list");
+  for (const Element& e : header.elements) {
+    if (!readEntries(e, header.format, &in, data, &what)) return fail(what);
+    have_vertices = have_vertices || e.name == "vertex";
   }
   if (!have_vertices) return fail("the file has no vertex element");
   return true;
