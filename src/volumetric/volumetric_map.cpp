@@ -24,7 +24,11 @@ namespace {
 
 // OctoMap's leaf key of a coordinate: floor(x / res) + 2^15 (OcTreeBaseImpl::coordToKey, a
 // tree of 16 levels); Impl's constructor checks it against OctoMap's own coordToKey, so that
-// the grid's keys, the ray traversal's and the tree's are the same.
+// the grid's keys, the ray traversal's and the tree's are the same. The map computes its
+// keys itself rather than through coordToKey / coordToKeyChecked: OctoMap's keys are
+// uint16_t (wrapping outside the tree), while the traversal and the range checks need
+// signed keys that may lie beyond it, and Config::isValid needs the key range before there
+// is a tree.
 constexpr int kKeyBase = 32768;
 constexpr int kMaxKey = 2 * kKeyBase - 1;
 
@@ -276,7 +280,8 @@ struct VolumetricMap::Impl {
     const octomap::OcTreeKey origin = tree->coordToKey(octomap::point3d(0.f, 0.f, 0.f));
     const octomap::OcTreeKey below = tree->coordToKey(octomap::point3d(-0.5f * res, 0.f, 0.f));
     if (origin[0] != kKeyBase || origin[2] != kKeyBase || below[0] != kKeyBase - 1)
-      throw std::logic_error("VolumetricMap: OctoMap's key layout is not floor(x / res) + 32768");
+      throw std::logic_error("VolumetricMap: OctoMap's key layout is not floor(x / res) + " +
+                             std::to_string(kKeyBase));
     // The box's last voxel: the one just below its max corner.
     const Eigen::Vector3d top = c.bbox.max_W / res - Eigen::Vector3d::Constant(1e-9);
     box = BoxGrid(keyOf(c.bbox.min_W, inv_res, kKeyBase),
@@ -495,14 +500,15 @@ struct VolumetricMap::Impl {
       num_frontiers = 0;
       return;
     }
-    for (auto it = tree->begin_leafs_bbx(octKey(box.min()), octKey(box.max())), end = tree->end_leafs_bbx();
+    for (auto it = tree->begin_leafs_bbx(octKey(box.min()), octKey(box.max())),
+              end = tree->end_leafs_bbx();
          it != end; ++it) {
       const double half = 0.5 * it.getSize();
       const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
-      const Key lo =
-          keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMax(box.min());
-      const Key hi =
-          keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase).cwiseMin(box.max());
+      const Key lo = keyOf(c - Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase)
+                         .cwiseMax(box.min());
+      const Key hi = keyOf(c + Eigen::Vector3d::Constant(half - 0.5 * res), inv_res, kKeyBase)
+                         .cwiseMin(box.max());
       for (int z = lo.z(); z <= hi.z(); ++z) {
         for (int y = lo.y(); y <= hi.y(); ++y) {
           for (int x = lo.x(); x <= hi.x(); ++x) mirrorNode(box.index(Key(x, y, z)), &*it, nullptr);
@@ -523,8 +529,8 @@ const VolumetricMap::Config& VolumetricMap::config() const { return impl_->confi
 // The rays of one depth map (PAPER.md IV.D: occupied at the measured depth, free along
 // the ray): their end voxels, one ray per distinct end, and the free voxels the rays cross.
 // Each voxel is taken once per map through flags in the map's ray buffer, a cube of
-// 2 ray_half + 1 voxels a side centred on the camera's voxel, whose marked cells are cleared again by
-// clear() (and at the latest when the scan ends, so that no exit leaves marks behind).
+// 2 ray_half + 1 voxels a side centred on the camera's voxel, whose marked cells are cleared again
+// by clear() (and at the latest when the scan ends, so that no exit leaves marks behind).
 class VolumetricMap::Impl::RayScan {
  public:
   RayScan(Impl* m, const Eigen::Vector3d& o_W)
@@ -841,9 +847,9 @@ bool VolumetricMap::isOccupiedNear(const Eigen::Vector3d& p_W, double radius_m,
       const int rx = static_cast<int>(std::floor(std::sqrt(static_cast<double>(rem)) + 1e-9));
       for (int dx = -rx; dx <= rx; ++dx) {
         const Key n = k + Key(dx, dy, dz);
-        const VoxelState s =
-            m.box.contains(n) ? static_cast<VoxelState>(m.grid[m.box.index(n)] & kStateMask)
-                        : m.treeState(n);
+        const VoxelState s = m.box.contains(n)
+                                 ? static_cast<VoxelState>(m.grid[m.box.index(n)] & kStateMask)
+                                 : m.treeState(n);
         if (s == VoxelState::kOccupied) return true;
       }
     }
@@ -918,14 +924,9 @@ std::vector<FrontierCluster> VolumetricMap::frontierClusters() const {
       c.extent_m = std::max(c.extent_m, (p - seed).norm());
       // Direction toward the unknown 6-neighbours.
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
-      for (int axis = 0; axis < 3; ++axis) {
-        for (int sgn = -1; sgn <= 1; sgn += 2) {
-          Key nk = k;
-          nk[axis] += sgn;
-          if (!m.box.contains(nk)) continue;
-          if ((m.grid[m.box.index(nk)] & kStateMask) == 0) n[axis] += sgn;
-        }
-      }
+      m.box.forEachFaceNeighbourStep(queue[q], k, [&](std::size_t j, int axis, int sign) {
+        if ((m.grid[j] & kStateMask) == 0) n[axis] += sign;
+      });
       if (n.squaredNorm() > 0.0) normal_sum += n.normalized();
       for (int dz = -1; dz <= 1; ++dz) {
         for (int dy = -1; dy <= 1; ++dy) {

@@ -45,15 +45,22 @@ class BoxGrid {
                static_cast<int>(yz / dims_.y())) +
            min_;
   }
+  /// Calls f(j, axis, sign) for the cells j of the up to 6 face neighbours of cell i (key k)
+  /// in the grid, j at k + sign * e_axis (axis 0, 1, 2 for x, y, z; sign -1 or +1), in the
+  /// order -x, +x, -y, +y, -z, +z.
+  template <class F>
+  void forEachFaceNeighbourStep(std::size_t i, const Key& k, F&& f) const {
+    if (k.x() > min_.x()) f(i - 1, 0, -1);
+    if (k.x() < max_.x()) f(i + 1, 0, 1);
+    if (k.y() > min_.y()) f(i - stride_y_, 1, -1);
+    if (k.y() < max_.y()) f(i + stride_y_, 1, 1);
+    if (k.z() > min_.z()) f(i - stride_z_, 2, -1);
+    if (k.z() < max_.z()) f(i + stride_z_, 2, 1);
+  }
   /// Calls f(j) for the cells j of the up to 6 face neighbours of cell i (key k) in the grid.
   template <class F>
   void forEachFaceNeighbour(std::size_t i, const Key& k, F&& f) const {
-    if (k.x() > min_.x()) f(i - 1);
-    if (k.x() < max_.x()) f(i + 1);
-    if (k.y() > min_.y()) f(i - stride_y_);
-    if (k.y() < max_.y()) f(i + stride_y_);
-    if (k.z() > min_.z()) f(i - stride_z_);
-    if (k.z() < max_.z()) f(i + stride_z_);
+    forEachFaceNeighbourStep(i, k, [&](std::size_t j, int, int) { f(j); });
   }
   /// True if pred(j) holds for a face neighbour j of cell i (key k) in the grid (stops at
   /// the first).

@@ -1,4 +1,5 @@
 // Unit tests of the volumetric map's grid index arithmetic (BoxGrid).
+#include <algorithm>
 #include <set>
 #include <vector>
 
@@ -64,6 +65,33 @@ TEST(BoxGrid, FaceNeighboursStayInsideTheGrid) {
   }));
   EXPECT_EQ(calls, 6);  // +z is the last one tried
   EXPECT_FALSE(g.anyFaceNeighbour(0, Key(0, 0, 0), [&](std::size_t j) { return j == top; }));
+}
+
+TEST(BoxGrid, FaceNeighbourStepsSayAxisAndSign) {
+  const BoxGrid g(Key(0, 0, 0), Key(3, 2, 2));
+  // Every cell: each neighbour j comes with the step that leads there, in the order -x, +x,
+  // -y, +y, -z, +z, and the same cells as forEachFaceNeighbour.
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const Key k = g.key(i);
+    std::vector<std::size_t> cells, plain;
+    std::vector<int> order;
+    g.forEachFaceNeighbourStep(i, k, [&](std::size_t j, int axis, int sign) {
+      ASSERT_TRUE(axis >= 0 && axis < 3 && (sign == -1 || sign == 1));
+      Key n = k;
+      n[axis] += sign;
+      ASSERT_TRUE(g.contains(n)) << "cell " << k.transpose();
+      EXPECT_EQ(j, g.index(n));
+      cells.push_back(j);
+      order.push_back(2 * axis + (sign > 0 ? 1 : 0));
+    });
+    g.forEachFaceNeighbour(i, k, [&](std::size_t j) { plain.push_back(j); });
+    EXPECT_EQ(cells, plain) << "cell " << k.transpose();
+    EXPECT_TRUE(std::is_sorted(order.begin(), order.end())) << "cell " << k.transpose();
+  }
+  int centre = 0;
+  g.forEachFaceNeighbourStep(g.index(Key(1, 1, 1)), Key(1, 1, 1),
+                             [&](std::size_t, int, int) { ++centre; });
+  EXPECT_EQ(centre, 6);
 }
 
 TEST(BoxGrid, AnInvertedBoxHasOneCell) {
