@@ -55,8 +55,11 @@ Intrinsics levelIntrinsics(const common::PinholeCamera& cam, const cv::Mat& img,
   return {cam.fx() * s, cam.fy() * s, cam.cx() * s, cam.cy() * s, img.cols, img.rows};
 }
 
-/// Widest patch row (2 * 5 + 1 samples) rounded up to whole 8-lane SIMD words.
-constexpr int kRowLanes = 16;
+/// Largest Config::patch_half_px: patches of up to 11 x 11 pixels.
+constexpr int kMaxPatchHalfPx = 5;
+constexpr int kMaxPatchWidth = 2 * kMaxPatchHalfPx + 1;
+/// Widest patch row rounded up to whole 8-lane SIMD words (16).
+constexpr int kRowLanes = (kMaxPatchWidth + 7) & ~7;
 /// Bytes readable past the right end of every source row (SourceLevel pads its images):
 /// a patch row is read as whole 8-byte words.
 constexpr int kRowPadBytes = kRowLanes;
@@ -65,7 +68,7 @@ constexpr int kRowPadBytes = kRowLanes;
 /// values n * r - sum(r) (int16: |n r - sum| <= 121 * 255) make the ZNCC numerator a plain
 /// dot product with the source patch, n sum(r s) - sum(r) sum(s) = sum((n r - sum(r)) s).
 struct RefPatch {
-  alignas(16) std::int16_t zm[11][kRowLanes];  // rows of the patch, zero past its width
+  alignas(16) std::int16_t zm[kMaxPatchWidth][kRowLanes];  // patch rows, zero past its width
   int n = 0;
   int sum = 0;
   double var = 0.0;     // n * sum(r^2) - sum(r)^2
@@ -150,7 +153,8 @@ bool loadRefPatch(const cv::Mat& img, int x, int y, int half, RefPatch* p) {
     case 4:
       return loadRefPatchFixed<4>(img, x, y, p);
     default:
-      return loadRefPatchFixed<5>(img, x, y, p);
+      static_assert(kMaxPatchHalfPx == 5, "one case per patch size up to the largest");
+      return loadRefPatchFixed<kMaxPatchHalfPx>(img, x, y, p);
   }
 }
 
@@ -391,7 +395,8 @@ double scanSegment(const SourceLevel& src, int half, const RefPatch& ref, const 
       scanPositions<4>(src, ref, x0, y0, d.x(), d.y(), n, out);
       break;
     default:
-      scanPositions<5>(src, ref, x0, y0, d.x(), d.y(), n, out);
+      static_assert(kMaxPatchHalfPx == 5, "one case per patch size up to the largest");
+      scanPositions<kMaxPatchHalfPx>(src, ref, x0, y0, d.x(), d.y(), n, out);
       break;
   }
   return shift;
@@ -447,8 +452,9 @@ bool bayesianUpdate(double x, double tau2, double range_m, PixelEstimate* est) {
 }
 
 bool DepthFilter::Config::isValid(std::string* why) const {
-  if (patch_half_px < 1 || patch_half_px > 5)
-    return common::invalid(why, "patch_half_px must be in [1, 5]");
+  if (patch_half_px < 1 || patch_half_px > kMaxPatchHalfPx)
+    return common::invalid(why,
+                           "patch_half_px must be in [1, " + std::to_string(kMaxPatchHalfPx) + "]");
   if (!(k_sigma > 0.0)) return common::invalid(why, "k_sigma must be > 0");
   if (!(min_zncc > -1.0 && min_zncc < 1.0))
     return common::invalid(why, "min_zncc must be in (-1, 1)");
