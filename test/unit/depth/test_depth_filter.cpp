@@ -80,7 +80,9 @@ void updateFromAroundTheWall(const c::PinholeCamera& cam, const std::vector<d::T
         target + 6.0 * Eigen::Vector3d(std::sin(ang), -std::cos(ang), 0.05 * (i % 3));
     const c::Transform T_W_S = d::lookAt(c_W, target);
     const auto stats = filter->update(d::renderRects(cam, T_W_S, rects).image, T_W_S.inverse() * T_W_R);
-    if (check_matched) EXPECT_GT(stats.matched, 0);
+    if (check_matched) {
+      EXPECT_GT(stats.matched, 0);
+    }
   }
 }
 
