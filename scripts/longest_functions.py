@@ -13,7 +13,8 @@ under scripts/, are measured; tests are not. The module of a file is its folder:
 src/<module>/ and include/active_mvs/<module>/ (common, sim, ..., eval, ros), src/nodes/,
 bench/, scripts/.
 
-Usage: longest_functions.py [--rev REV] [--top N] [--root DIR]
+Usage: /usr/bin/python3 scripts/longest_functions.py [--rev REV] [--top N] [--root DIR]
+(not executable, so that catkin_lint does not ask to install it)
   --rev REV   measure the tree of commit REV (git archive) instead of the working tree
   --top N     the N longest functions of each module (default 1)
   --root DIR  the package root (default: the folder above this script)
