@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -70,6 +71,7 @@ constexpr int kMaxDepth = kSahDepth + 40;
 /// Boxes closer than the best distance + this are searched: covers the rounding of the box
 /// and triangle distances, so that pruning never skips a primitive the brute force picks.
 constexpr double kSlackM = 1e-6;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 double halfArea(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   const Eigen::Vector3d e = (hi - lo).cwiseMax(0.0);
@@ -87,26 +89,174 @@ double bound2For(double d2) {
   return d * d;
 }
 
+/// A primitive while the tree is built: its box, the box's centre and its index.
+struct Prim {
+  Eigen::Vector3d lo, hi, centre;
+  std::uint32_t index;
+};
+
+/// The box of primitives [begin, end) and the box of their centres.
+struct Bounds {
+  Eigen::Vector3d lo, hi, centre_lo, centre_hi;
+};
+
+/// The bin of a primitive's centre on each axis: kBins bins over the centres' extent (an
+/// axis without extent has scale 0: every centre in bin 0).
+struct CentroidBins {
+  Eigen::Vector3d lo, scale;
+  int of(const Prim& q, int axis) const {
+    return std::min(kBins - 1, static_cast<int>((q.centre[axis] - lo[axis]) * scale[axis]));
+  }
+};
+
+/// A split of a node's primitives: those whose centre bin on `axis` is below `bin` go
+/// first; its surface area heuristic cost (area x count summed over both sides).
+struct Split {
+  int axis = -1;  ///< -1: none found
+  int bin = 0;
+  double cost = std::numeric_limits<double>::infinity();
+};
+
+/// The primitives' boxes, centres and indices side by side; frees lo and hi.
+std::vector<Prim> makePrims(std::vector<Eigen::Vector3d>* lo, std::vector<Eigen::Vector3d>* hi) {
+  assert(lo->size() == hi->size());
+  std::vector<Prim> prims(lo->size());
+  for (std::size_t i = 0; i < prims.size(); ++i) {
+    prims[i] = {(*lo)[i], (*hi)[i], 0.5 * ((*lo)[i] + (*hi)[i]), static_cast<std::uint32_t>(i)};
+  }
+  lo->clear();
+  lo->shrink_to_fit();
+  hi->clear();
+  hi->shrink_to_fit();
+  return prims;
+}
+
+Bounds boundsOf(const std::vector<Prim>& prims, std::uint32_t begin, std::uint32_t end) {
+  const Eigen::Vector3d empty_lo = Eigen::Vector3d::Constant(kInf), empty_hi = -empty_lo;
+  Bounds b{empty_lo, empty_hi, empty_lo, empty_hi};
+  for (std::uint32_t k = begin; k < end; ++k) {
+    const Prim& q = prims[k];
+    b.lo = b.lo.cwiseMin(q.lo);
+    b.hi = b.hi.cwiseMax(q.hi);
+    b.centre_lo = b.centre_lo.cwiseMin(q.centre);
+    b.centre_hi = b.centre_hi.cwiseMax(q.centre);
+  }
+  return b;
+}
+
+CentroidBins centroidBins(const Bounds& b) {
+  CentroidBins bins{b.centre_lo, Eigen::Vector3d::Zero()};
+  for (int axis = 0; axis < 3; ++axis) {
+    const double extent = b.centre_hi[axis] - b.centre_lo[axis];
+    if (extent > 0.0) bins.scale[axis] = kBins / extent;
+  }
+  return bins;
+}
+
+/// One bin of the surface area heuristic: the box and count of its primitives.
+struct Bin {
+  Eigen::Vector3d lo, hi;
+  std::uint32_t count;
+};
+using AxisBins = std::array<Bin, kBins>;
+
+/// The primitives [begin, end) in their centre bins, on all three axes in one pass.
+std::array<AxisBins, 3> binPrims(const std::vector<Prim>& prims, std::uint32_t begin,
+                                 std::uint32_t end, const CentroidBins& of) {
+  const Eigen::Vector3d empty_lo = Eigen::Vector3d::Constant(kInf), empty_hi = -empty_lo;
+  std::array<AxisBins, 3> bins;
+  for (auto& axis_bins : bins)
+    for (Bin& bin : axis_bins) bin = {empty_lo, empty_hi, 0u};
+  for (std::uint32_t k = begin; k < end; ++k) {
+    const Prim& q = prims[k];
+    for (int axis = 0; axis < 3; ++axis) {
+      Bin& bin = bins[axis][of.of(q, axis)];
+      bin.lo = bin.lo.cwiseMin(q.lo);
+      bin.hi = bin.hi.cwiseMax(q.hi);
+      ++bin.count;
+    }
+  }
+  return bins;
+}
+
+/// The cheapest split between the bins of one axis of a node of `count` primitives, if it
+/// is cheaper than *best.
+void sweepAxis(const AxisBins& axis_bins, int axis, std::uint32_t count, Split* best) {
+  const Eigen::Vector3d empty_lo = Eigen::Vector3d::Constant(kInf), empty_hi = -empty_lo;
+  // right_cost[s]: area x count of bins s..kBins-1.
+  std::array<double, kBins> right_cost{};
+  Eigen::Vector3d r_lo = empty_lo, r_hi = empty_hi;
+  std::uint32_t r_count = 0;
+  for (int b = kBins - 1; b > 0; --b) {
+    r_lo = r_lo.cwiseMin(axis_bins[b].lo);
+    r_hi = r_hi.cwiseMax(axis_bins[b].hi);
+    r_count += axis_bins[b].count;
+    right_cost[b] = r_count > 0 ? halfArea(r_lo, r_hi) * r_count : 0.0;
+  }
+  Eigen::Vector3d l_lo = empty_lo, l_hi = empty_hi;
+  std::uint32_t l_count = 0;
+  for (int split = 1; split < kBins; ++split) {
+    l_lo = l_lo.cwiseMin(axis_bins[split - 1].lo);
+    l_hi = l_hi.cwiseMax(axis_bins[split - 1].hi);
+    l_count += axis_bins[split - 1].count;
+    if (l_count == 0 || l_count == count) continue;
+    const double cost = halfArea(l_lo, l_hi) * l_count + right_cost[split];
+    if (cost < best->cost) *best = {axis, split, cost};
+  }
+}
+
+/// The binned surface area heuristic's best split of primitives [begin, end), over the
+/// axes on which their centres have an extent.
+Split bestSplit(const std::vector<Prim>& prims, std::uint32_t begin, std::uint32_t end,
+                const CentroidBins& of) {
+  assert(end > begin && of.scale.maxCoeff() > 0.0);  // centroidBins() of these first
+  const std::array<AxisBins, 3> bins = binPrims(prims, begin, end, of);
+  Split best;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (of.scale[axis] > 0.0) sweepAxis(bins[axis], axis, end - begin, &best);
+  }
+  return best;
+}
+
+/// Partitions primitives [begin, end) at split s (if any); where that leaves a side empty,
+/// halves them at the median centre of the centres' longest axis instead. Returns where
+/// the second part starts, strictly inside (begin, end) for end - begin >= 2.
+std::uint32_t splitAt(std::vector<Prim>* prims, std::uint32_t begin, std::uint32_t end,
+                      const Split& s, const CentroidBins& of, const Bounds& b) {
+  std::uint32_t mid = begin;
+  if (s.axis >= 0) {
+    const auto it = std::partition(prims->begin() + begin, prims->begin() + end,
+                                   [&](const Prim& q) { return of.of(q, s.axis) < s.bin; });
+    mid = static_cast<std::uint32_t>(it - prims->begin());
+  }
+  if (mid == begin || mid == end) {
+    // Deep, or all centroids in one bin or at one point.
+    int axis = 0;
+    (b.centre_hi - b.centre_lo).maxCoeff(&axis);
+    mid = begin + (end - begin) / 2;
+    std::nth_element(
+        prims->begin() + begin, prims->begin() + mid, prims->begin() + end,
+        [axis](const Prim& x, const Prim& y) { return x.centre[axis] < y.centre[axis]; });
+  }
+  return mid;
+}
+
+/// *v (one entry per primitive) in the primitives' order.
+template <class T>
+void reorder(const std::vector<Prim>& prims, std::vector<T>* v) {
+  std::vector<T> sorted(prims.size());
+  for (std::size_t k = 0; k < prims.size(); ++k) sorted[k] = (*v)[prims[k].index];
+  v->swap(sorted);
+}
+
 }  // namespace
 
 void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::Vector3d> hi) {
   nodes_.clear();
   const std::size_t n = lo.size();
   if (n == 0) return;
-  // The primitives' boxes, centres and indices side by side, partitioned in place.
-  struct Prim {
-    Eigen::Vector3d lo, hi, centre;
-    std::uint32_t index;
-  };
-  std::vector<Prim> prims(n);
-  for (std::size_t i = 0; i < n; ++i)
-    prims[i] = {lo[i], hi[i], 0.5 * (lo[i] + hi[i]), static_cast<std::uint32_t>(i)};
-  lo.clear();
-  lo.shrink_to_fit();
-  hi.clear();
-  hi.shrink_to_fit();
+  std::vector<Prim> prims = makePrims(&lo, &hi);  // partitioned in place from here
   nodes_.reserve(2 * (n / 2 + 1));
-
   struct Task {
     std::uint32_t begin, end;
     int depth;
@@ -114,129 +264,33 @@ void SurfaceDistance::build(std::vector<Eigen::Vector3d> lo, std::vector<Eigen::
     bool second;          ///< not (the first child is always the node right after its parent)
   };
   std::vector<Task> tasks{{0u, static_cast<std::uint32_t>(n), 0, -1, false}};
-  struct Bin {
-    Eigen::Vector3d lo, hi;
-    std::uint32_t count;
-  };
-  const double inf = std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d empty_lo = Eigen::Vector3d::Constant(inf), empty_hi = -empty_lo;
   while (!tasks.empty()) {
     const Task task = tasks.back();
     tasks.pop_back();
     const auto index = static_cast<std::uint32_t>(nodes_.size());
     if (task.second) nodes_[static_cast<std::size_t>(task.parent)].first = index;
-    Node node;
-    node.lo = empty_lo;
-    node.hi = empty_hi;
-    Eigen::Vector3d c_lo = empty_lo, c_hi = empty_hi;
-    for (std::uint32_t k = task.begin; k < task.end; ++k) {
-      const Prim& q = prims[k];
-      node.lo = node.lo.cwiseMin(q.lo);
-      node.hi = node.hi.cwiseMax(q.hi);
-      c_lo = c_lo.cwiseMin(q.centre);
-      c_hi = c_hi.cwiseMax(q.centre);
-    }
+    const Bounds b = boundsOf(prims, task.begin, task.end);
     const std::uint32_t count = task.end - task.begin;
-    if (count <= 2) {
-      node.first = task.begin;
-      node.count = count;
-      nodes_.push_back(node);
-      continue;
-    }
-    // Binned surface area heuristic over the centroids, all three axes in one pass.
-    const double node_area = halfArea(node.lo, node.hi);
-    double best_cost = inf;
-    int best_axis = -1, best_split = 0;
-    Eigen::Vector3d scale = Eigen::Vector3d::Zero();
-    for (int axis = 0; axis < 3; ++axis) {
-      const double extent = c_hi[axis] - c_lo[axis];
-      if (extent > 0.0) scale[axis] = kBins / extent;
-    }
-    auto binOf = [&](const Prim& q, int axis) {
-      return std::min(kBins - 1, static_cast<int>((q.centre[axis] - c_lo[axis]) * scale[axis]));
-    };
-    if (task.depth < kSahDepth && scale.maxCoeff() > 0.0) {
-      std::array<std::array<Bin, kBins>, 3> bins;
-      for (auto& axis_bins : bins)
-        for (Bin& bin : axis_bins) bin = {empty_lo, empty_hi, 0u};
-      for (std::uint32_t k = task.begin; k < task.end; ++k) {
-        const Prim& q = prims[k];
-        for (int axis = 0; axis < 3; ++axis) {
-          Bin& bin = bins[axis][binOf(q, axis)];
-          bin.lo = bin.lo.cwiseMin(q.lo);
-          bin.hi = bin.hi.cwiseMax(q.hi);
-          ++bin.count;
-        }
-      }
-      for (int axis = 0; axis < 3; ++axis) {
-        if (!(scale[axis] > 0.0)) continue;
-        const std::array<Bin, kBins>& axis_bins = bins[axis];
-        // right_cost[s]: area x count of bins s..kBins-1.
-        std::array<double, kBins> right_cost{};
-        Eigen::Vector3d r_lo = empty_lo, r_hi = empty_hi;
-        std::uint32_t r_count = 0;
-        for (int b = kBins - 1; b > 0; --b) {
-          r_lo = r_lo.cwiseMin(axis_bins[b].lo);
-          r_hi = r_hi.cwiseMax(axis_bins[b].hi);
-          r_count += axis_bins[b].count;
-          right_cost[b] = r_count > 0 ? halfArea(r_lo, r_hi) * r_count : 0.0;
-        }
-        Eigen::Vector3d l_lo = empty_lo, l_hi = empty_hi;
-        std::uint32_t l_count = 0;
-        for (int split = 1; split < kBins; ++split) {
-          l_lo = l_lo.cwiseMin(axis_bins[split - 1].lo);
-          l_hi = l_hi.cwiseMax(axis_bins[split - 1].hi);
-          l_count += axis_bins[split - 1].count;
-          if (l_count == 0 || l_count == count) continue;
-          const double cost = halfArea(l_lo, l_hi) * l_count + right_cost[split];
-          if (cost < best_cost) {
-            best_cost = cost;
-            best_axis = axis;
-            best_split = split;
-          }
-        }
-      }
-    }
-    // A leaf when splitting does not pay (one primitive test costs one node visit).
-    if (count <= kMaxLeaf && task.depth < kSahDepth &&
-        (best_axis < 0 || node_area + best_cost >= node_area * count)) {
-      node.first = task.begin;
-      node.count = count;
-      nodes_.push_back(node);
-      continue;
-    }
-    std::uint32_t mid = task.begin;
-    if (best_axis >= 0) {
-      const auto it =
-          std::partition(prims.begin() + task.begin, prims.begin() + task.end,
-                         [&](const Prim& q) { return binOf(q, best_axis) < best_split; });
-      mid = static_cast<std::uint32_t>(it - prims.begin());
-    }
-    if (mid == task.begin || mid == task.end) {
-      // Deep, or all centroids in one bin or at one point: halves at the median of the
-      // longest axis.
-      int axis = 0;
-      (c_hi - c_lo).maxCoeff(&axis);
-      mid = task.begin + count / 2;
-      std::nth_element(
-          prims.begin() + task.begin, prims.begin() + mid, prims.begin() + task.end,
-          [axis](const Prim& x, const Prim& y) { return x.centre[axis] < y.centre[axis]; });
-    }
-    node.count = 0;
-    nodes_.push_back(node);
+    const CentroidBins bins = centroidBins(b);
+    const bool sah = count > 2 && task.depth < kSahDepth && bins.scale.maxCoeff() > 0.0;
+    const Split split = sah ? bestSplit(prims, task.begin, task.end, bins) : Split();
+    // A leaf for two primitives or fewer, and where splitting does not pay (one primitive
+    // test costs one node visit).
+    const double area = halfArea(b.lo, b.hi);
+    const bool leaf = count <= 2 || (count <= kMaxLeaf && task.depth < kSahDepth &&
+                                     (split.axis < 0 || area + split.cost >= area * count));
+    const std::uint32_t mid =
+        leaf ? task.begin : splitAt(&prims, task.begin, task.end, split, bins, b);
+    nodes_.push_back(Node{b.lo, b.hi, leaf ? task.begin : 0u, leaf ? count : 0u});
+    if (leaf) continue;
     tasks.push_back({mid, task.end, task.depth + 1, index, true});
     tasks.push_back({task.begin, mid, task.depth + 1, index, false});
   }
   // The primitives in leaf order.
-  if (is_mesh_) {
-    std::vector<Triangle> sorted(n);
-    for (std::size_t k = 0; k < n; ++k) sorted[k] = triangles_[prims[k].index];
-    triangles_.swap(sorted);
-  } else {
-    std::vector<Eigen::Vector3d> sorted(n);
-    for (std::size_t k = 0; k < n; ++k) sorted[k] = points_[prims[k].index];
-    points_.swap(sorted);
-  }
+  if (is_mesh_)
+    reorder(prims, &triangles_);
+  else
+    reorder(prims, &points_);
 }
 
 double SurfaceDistance::primitiveDistance2(std::uint32_t i, const Eigen::Vector3d& p) const {
