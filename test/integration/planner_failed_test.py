@@ -18,6 +18,7 @@ from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from active_mvs.msg import MissionStatus
+from status_wait import clock_and_pose
 
 WALL_LIMIT_S = 25.0
 
@@ -66,16 +67,9 @@ class PlannerFailedTest(unittest.TestCase):
     def send_pose(self, planner, x, y, z, nan=False):
         """Advances the clock by 0.1 s and sends the vehicle's pose at that time."""
         PlannerFailedTest.t += 0.1
-        stamp = rospy.Time.from_sec(PlannerFailedTest.t)
-        self.clock_pub.publish(Clock(clock=stamp))
-        p = PoseStamped()
-        p.header.stamp = stamp
-        p.header.frame_id = "world"
-        p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, z
-        if nan:
-            p.pose.position.x = float("nan")
-        p.pose.orientation.w = 1.0
-        planner.pose_pub.publish(p)
+        clock, pose = clock_and_pose(PlannerFailedTest.t, x, y, z, nan)
+        self.clock_pub.publish(clock)
+        planner.pose_pub.publish(pose)
 
     def fly_until(self, planner, position, condition):
         """Sends poses (one per 20 ms of wall time) until condition() holds."""

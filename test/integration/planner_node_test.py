@@ -16,6 +16,7 @@ import rostest
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from active_mvs.msg import MissionStatus
+from status_wait import clock_and_pose
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 BOX_MIN = (-32.0, -28.0, 0.0)
@@ -43,16 +44,9 @@ class PlannerTest(unittest.TestCase):
 
     def send_pose(self, x, y, z, nan=False):
         self.t += 0.1
-        stamp = rospy.Time.from_sec(self.t)
-        self.clock_pub.publish(Clock(clock=stamp))
-        p = PoseStamped()
-        p.header.stamp = stamp
-        p.header.frame_id = "world"
-        p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, z
-        if nan:
-            p.pose.position.x = float("nan")
-        p.pose.orientation.w = 1.0
-        self.pose_pub.publish(p)
+        clock, pose = clock_and_pose(self.t, x, y, z, nan)
+        self.clock_pub.publish(clock)
+        self.pose_pub.publish(pose)
 
     def tick_until(self, cond, timeout=10.0):
         """Advances /clock alone (the vehicle stays put) until cond() holds: the status

@@ -1,6 +1,7 @@
-"""Helpers of the simulator's rostests (simulator_test.py, simulator_lockstep_test.py,
-simulator_determinism_test.py): polling a condition on wall time, reading a counter out of a
-sim/status message, and how many messages of a topic a node has received."""
+"""Helpers of the rostests (simulator_test.py, simulator_lockstep_test.py,
+simulator_determinism_test.py, the planner_node tests, ...): polling a condition on wall time,
+reading a counter out of a sim/status message, how many messages of a topic a node has
+received, and a vehicle pose on a simulated clock."""
 import time
 import xmlrpc.client
 
@@ -41,3 +42,19 @@ def messages_received(node, topic):
         if name == topic:
             total += sum(c[2] for c in connections)
     return total
+
+
+def clock_and_pose(t_s, x, y, z, nan=False):
+    """The /clock message for sim time t_s and the vehicle's pose then (world frame, level;
+    with nan, x is NaN), as the planner_node tests send them."""
+    from geometry_msgs.msg import PoseStamped
+    from rosgraph_msgs.msg import Clock
+    stamp = rospy.Time.from_sec(t_s)
+    p = PoseStamped()
+    p.header.stamp = stamp
+    p.header.frame_id = "world"
+    p.pose.position.x, p.pose.position.y, p.pose.position.z = x, y, z
+    if nan:
+        p.pose.position.x = float("nan")
+    p.pose.orientation.w = 1.0
+    return Clock(clock=stamp), p
