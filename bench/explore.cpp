@@ -199,20 +199,19 @@ int main(int argc, char** argv) {
   double render_s = 0.0, integrate_s = 0.0, last_report = -1e9;
   const double max_t = max_sim_min * 60.0;
   double t = 0.0, next_keyframe = 0.0;
-  // AMVS_EXPLORE_TRAJECTORY=FILE: the keyframe poses as CSV (t, x, y, z, yaw, path).
+  // AMVS_EXPLORE_TRAJECTORY=FILE: the keyframe poses as CSV (t, x, y, z, yaw, path, the share
+  // of the target seen so far).
   std::FILE* trajectory = nullptr;
   if (const char* name = std::getenv("AMVS_EXPLORE_TRAJECTORY")) {
     trajectory = std::fopen(name, "w");
-    if (trajectory != nullptr) std::fprintf(trajectory, "t_s,x_m,y_m,z_m,yaw_rad,path_m\n");
+    if (trajectory != nullptr)
+      std::fprintf(trajectory, "t_s,x_m,y_m,z_m,yaw_rad,path_m,target_seen\n");
   }
   for (; t < max_t; t += kDt) {
     vehicle.step(kDt, pc.motion);
     if (t + 1e-9 < next_keyframe) continue;
     next_keyframe += kKeyframePeriod;
     const c::Transform T_W_C = pc.sampling.camera.cameraPose(vehicle.q);
-    if (trajectory != nullptr)
-      std::fprintf(trajectory, "%.1f,%.3f,%.3f,%.3f,%.4f,%.2f\n", t, vehicle.q.p_W.x(),
-                   vehicle.q.p_W.y(), vehicle.q.p_W.z(), vehicle.q.yaw_rad, vehicle.path_m);
     auto t0 = std::chrono::steady_clock::now();
     const s::RenderedView view = renderer->render(T_W_C, true);
     render_s += seconds(t0);
@@ -220,6 +219,12 @@ int main(int argc, char** argv) {
     map.integrateDepth(view.depth_m, cam, T_W_C);
     integrate_s += seconds(t0);
     countLooks(T_W_C, view.depth_m);
+    if (trajectory != nullptr) {
+      const auto seen_now = std::count_if(looks.begin(), looks.end(), [](int n) { return n > 0; });
+      std::fprintf(trajectory, "%.1f,%.3f,%.3f,%.3f,%.4f,%.2f,%.4f\n", t, vehicle.q.p_W.x(),
+                   vehicle.q.p_W.y(), vehicle.q.p_W.z(), vehicle.q.yaw_rad, vehicle.path_m,
+                   static_cast<double>(seen_now) / static_cast<double>(looks.size()));
+    }
     if (map.isSphereInCollision(vehicle.q.p_W, 0.32, false)) {
       end = "collision";
       break;

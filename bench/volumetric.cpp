@@ -85,6 +85,10 @@ c::Transform orbitPose(const Eigen::Vector3d& c_W, const Eigen::Vector3d& target
 int main(int argc, char** argv) {
   int frames = 36;
   v::VolumetricMap::Config cfg;
+  // The exploration box of scenes/church.yaml: the bench's block stands for a building of
+  // the church's size, so the map has the church mission's box voxels to keep.
+  cfg.bbox.min_W = Eigen::Vector3d(-32.0, -28.0, 0.0);
+  cfg.bbox.max_W = Eigen::Vector3d(32.0, 28.0, 36.0);
   bool compare = false;
   std::string image_path;
   for (int i = 1; i < argc; ++i) {

@@ -22,7 +22,7 @@ ray_block:                 # a ray stops at a surface several depth maps confirm
                            # 0.2 m voxel layer spans 1 m of ray below 11 degrees)
 # The exploration box comes from the scene: the launch files load scenes/<scene>.yaml into
 # ~scene (~scene/bounding_box/min, max). bbox/min and bbox/max, if set, override it:
-# bbox: {min: [-32.0, -28.0, 0.0], max: [32.0, 28.0, 36.0]}   # (the church box, the default)
+# bbox: {min: [-32.0, -28.0, 0.0], max: [32.0, 28.0, 36.0]}   # (the church's; no default)
 frontiers:
   max_cluster_extent_m: 4.0  # region growing within 2 m of the seed
   min_cluster_voxels: 10     # smaller clusters are dropped as noise

@@ -92,9 +92,6 @@ bool PlannerServer::Config::isValid(std::string* why) const {
   PlannerMode m;
   if (!plannerModeFromString(mode, &m, &sub))
     err << sub;
-  else if (!box_min_W.allFinite() || !box_max_W.allFinite() ||
-           !(box_min_W.array() < box_max_W.array()).all())
-    err << "bounding_box/min must be below bounding_box/max in x, y and z";
   else if (!(start_delay_s >= 0.0))
     err << "start_delay_s must be >= 0";
   else if (!(goal_tolerance_m > 0.0))
@@ -107,6 +104,11 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "circular/" << sub;
   else if (!exploration.isValid(&sub))
     err << "ours/" << sub;
+  else if (box_min_W.array().isNaN().all() && box_max_W.array().isNaN().all())
+    err << "bounding_box is not set";
+  else if (!box_min_W.allFinite() || !box_max_W.allFinite() ||
+           !(box_min_W.array() < box_max_W.array()).all())
+    err << "bounding_box/min must be below bounding_box/max in x, y and z";
   else if (!map.isValid(&sub))
     err << "map/" << sub;
   else if (!(loop_period_s > 0.0 && loop_period_s <= 60.0))
@@ -134,10 +136,11 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   Config& c = config_;
   const ros::NodeHandle& p = nh_private_;
   auto& e = c.exploration;
+  std::string box_source;
   try {
     ros_params::read(p, "mode", &c.mode);
     // The box from a scene YAML loaded under ~scene (mission.launch), or given directly.
-    ros_params::readExplorationBox(p, "bounding_box", &c.box_min_W, &c.box_max_W);
+    box_source = ros_params::readExplorationBox(p, "bounding_box", &c.box_min_W, &c.box_max_W);
     ros_params::read(p, "start_delay_s", &c.start_delay_s);
     ros_params::read(p, "goal_tolerance_m", &c.goal_tolerance_m);
     ros_params::read(p, "progress_window_m", &c.progress_window_m);
@@ -233,6 +236,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   }
   std::string why;
   if (!c.isValid(&why)) {
+    if (box_source == "default") why += ": " + ros_params::noExplorationBox("bounding_box");
     ROS_FATAL_STREAM("planner_node: parameter " << why);
     throw std::invalid_argument(why);
   }

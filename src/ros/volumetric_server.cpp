@@ -112,14 +112,13 @@ bool fromOctomapMsg(const Octomap& msg, volumetric::VolumetricMap* map, std::str
 }  // namespace volumetric_ros
 
 bool VolumetricServer::Config::isValid(std::string* why) const {
-  if (!map.isValid(why)) return false;
   if (world_frame.empty()) return common::invalid(why, "world_frame must not be empty");
   if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
   if (!(marker_alpha >= 0.0 && marker_alpha <= 1.0))
     return common::invalid(why, "marker_alpha must be in [0, 1]");
   if (reinit_clouds < 1) return common::invalid(why, "reinit_clouds must be >= 1");
   if (log_every_n < 1) return common::invalid(why, "log_every_n must be >= 1");
-  return true;
+  return map.isValid(why);
 }
 
 VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
@@ -127,7 +126,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   Config& c = config_;
   auto& m = c.map;
   const ros::NodeHandle& p = nh_private_;
-  std::string box_source = "default (church)";
+  std::string box_source;
   try {
     ros_params::read(p, "world_frame", &c.world_frame);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
@@ -143,11 +142,9 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "clamping_max", &m.clamping_max);
     ros_params::read(p, "occupancy_threshold", &m.occupancy_threshold);
     ros_params::read(p, "max_range_m", &m.max_range_m);
-    // The exploration box: ~scene/bounding_box, overridden by ~bbox; the church box if
-    // neither is given.
-    const std::string source =
-        ros_params::readExplorationBox(p, "bbox", &m.bbox.min_W, &m.bbox.max_W);
-    if (source != "default") box_source = source;
+    // The exploration box: ~scene/bounding_box, overridden by ~bbox. There is no default:
+    // the space to explore is the scene's.
+    box_source = ros_params::readExplorationBox(p, "bbox", &m.bbox.min_W, &m.bbox.max_W);
     ros_params::read(p, "pixel_stride", &m.pixel_stride);
     ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
     ros_params::read(p, "free_fill/radius_deg", &m.free_fill_radius_deg);
@@ -165,6 +162,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
   }
   std::string why;
   if (!c.isValid(&why)) {
+    if (box_source == "default") why += ": " + ros_params::noExplorationBox("bbox");
     ROS_FATAL_STREAM("volumetric_node: invalid parameter: " << why);
     throw std::invalid_argument(why);
   }

@@ -183,6 +183,8 @@ const char* toString(VoxelState state) {
 }
 
 bool BoundingBox::isValid(std::string* why) const {
+  if (min_W.array().isNaN().all() && max_W.array().isNaN().all())
+    return common::invalid(why, "bbox is not set (no corner given)");
   if (!min_W.allFinite() || !max_W.allFinite())
     return common::invalid(why, "bbox corners must be finite");
   if (!(min_W.array() < max_W.array()).all())

@@ -25,6 +25,9 @@ BAD_PARAMETERS = [
     ("volumetric_node", "reinit_clouds", "0", "reinit_clouds"),
     ("volumetric_node", "bbox/min", "[1.0, 2.0]", "bbox/min"),
     ("planner_node", "goal_tolerance_m", "-1.0", "goal_tolerance_m"),
+    # Valid values, but no exploration box: there is no default, the box is the scene's.
+    ("volumetric_node", "log_every_n", "5", "no exploration box"),
+    ("planner_node", "start_delay_s", "1.0", "bounding_box is not set"),
     ("pipeline_monitor_node", "publish_rate_hz", "0.0", "publish_rate_hz"),
 ]
 

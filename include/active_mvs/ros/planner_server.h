@@ -17,6 +17,7 @@
 #pragma once
 
 #include <deque>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -46,9 +47,10 @@ class PlannerServer {
  public:
   struct Config {
     std::string mode = "circular";
-    /// The exploration box (the scene's bounding_box, world frame).
-    Eigen::Vector3d box_min_W = Eigen::Vector3d(-10, -10, 0);
-    Eigen::Vector3d box_max_W = Eigen::Vector3d(10, 10, 10);
+    /// The exploration box (the scene's bounding_box, world frame). No default: unset (NaN)
+    /// until the scene or ~bounding_box gives it.
+    Eigen::Vector3d box_min_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Eigen::Vector3d box_max_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
     double start_delay_s = 2.0;      ///< sim s after the first pose before the first command
     double goal_tolerance_m = 0.6;   ///< done within this of the last waypoint (camera position)
     double progress_window_m = 2.5;  ///< a waypoint counts as passed this close

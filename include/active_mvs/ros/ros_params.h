@@ -65,6 +65,13 @@ inline void readVector3(const ros::NodeHandle& nh, const std::string& name,
   *value = Eigen::Vector3d(v[0], v[1], v[2]);
 }
 
+/// What to say when a node was given no exploration box (readExplorationBox returned
+/// "default"): there is no default box, the space to explore is the scene's.
+inline std::string noExplorationBox(const std::string& override_ns) {
+  return "no exploration box: load the scene YAML under ~scene (its bounding_box) or give ~" +
+         override_ns + "/min and ~" + override_ns + "/max";
+}
+
 /// The exploration box of a node: the scene file's bounding_box (launch files load the
 /// scene YAML into the node's ~scene), overridden by ~override_ns/min and ~override_ns/max.
 /// Keeps *min / *max where neither is given. Returns where the box came from: "~scene/

@@ -28,11 +28,14 @@ enum class VoxelState : std::uint8_t { kUnknown = 0, kFree = 1, kOccupied = 2 };
 /// "unknown", "free" or "occupied".
 const char* toString(VoxelState state);
 
-/// An axis-aligned box in world, metres.
+/// An axis-aligned box in world, metres. There is no default box: the space to explore is
+/// the scene's (its `bounding_box`), so a default-constructed box is unset (NaN corners)
+/// and invalid until both corners are given.
 struct BoundingBox {
-  Eigen::Vector3d min_W = Eigen::Vector3d(-32.0, -28.0, 0.0);
-  Eigen::Vector3d max_W = Eigen::Vector3d(32.0, 28.0, 36.0);
-  /// True if min < max on every axis and all values are finite.
+  Eigen::Vector3d min_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector3d max_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  /// True if min < max on every axis and all values are finite; why says "bbox is not set"
+  /// for a default-constructed box.
   bool isValid(std::string* why = nullptr) const;
   bool contains(const Eigen::Vector3d& p_W) const {
     return (p_W.array() >= min_W.array()).all() && (p_W.array() <= max_W.array()).all();
@@ -90,7 +93,7 @@ struct ReinitStats {
 class VolumetricMap {
  public:
   struct Config {
-    double resolution_m = 0.2;  ///< leaf size (0.2 m: 16 M box voxels for the church box)
+    double resolution_m = 0.2;  ///< leaf size (0.2 m: 16 M voxels in a 64 x 56 x 36 m box)
     double prob_hit = 0.7;      ///< sensor model, OctoMap defaults
     double prob_miss = 0.4;
     double clamping_min = 0.1192;  ///< occupancy clamping (OctoMap defaults)

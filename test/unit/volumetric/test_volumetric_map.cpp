@@ -69,39 +69,51 @@ struct WallFixture : ::testing::Test {
 
 }  // namespace
 
-TEST(VolumetricConfig, InvalidFieldsAreNamed) {
+TEST(VolumetricConfig, NoDefaultBox) {
+  // The space to explore is the scene's: a default configuration has no box and is refused.
   v::VolumetricMap::Config cfg;
+  std::string why;
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("bbox is not set"), std::string::npos) << why;
+  EXPECT_THROW(v::VolumetricMap{cfg}, std::invalid_argument);
+  cfg.bbox.min_W = Eigen::Vector3d(0.0, 0.0, 0.0);  // one corner only
+  EXPECT_FALSE(cfg.isValid(&why));
+  EXPECT_NE(why.find("finite"), std::string::npos) << why;
+}
+
+TEST(VolumetricConfig, InvalidFieldsAreNamed) {
+  v::VolumetricMap::Config cfg = smallConfig();
   std::string why;
   EXPECT_TRUE(cfg.isValid(&why)) << why;
   cfg.resolution_m = 0.0;
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("resolution_m"), std::string::npos) << why;
   EXPECT_THROW(v::VolumetricMap{cfg}, std::invalid_argument);
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.free_fill_radius_deg = -1.0;
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("free_fill_radius_deg"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.free_fill_margin_m = std::nan("");
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("free_fill_margin_m"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.ray_block_probability = 0.4;  // below the occupancy threshold
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("ray_block_probability"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.bbox.max_W.x() = cfg.bbox.min_W.x();
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("bbox"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.pixel_stride = 0;
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("pixel_stride"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.prob_hit = 0.4;
   EXPECT_FALSE(cfg.isValid(&why));
   EXPECT_NE(why.find("prob_hit"), std::string::npos) << why;
-  cfg = v::VolumetricMap::Config();
+  cfg = smallConfig();
   cfg.free_no_depth_range_m = cfg.max_range_m + 1.0;
   EXPECT_FALSE(cfg.isValid(&why));
 }
