@@ -139,7 +139,8 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_ros_conversions test/unit/ros/test_conversions.cpp
                    test/unit/ros/test_image_conversions.cpp
                    test/unit/ros/test_cloud_conversions.cpp
-                   test/unit/ros/test_trajectory_conversions.cpp)
+                   test/unit/ros/test_trajectory_conversions.cpp
+                   test/unit/ros/test_log_throttle.cpp)
   target_link_libraries(test_ros_conversions active_mvs_ros gtest_main gtest)
 
   # Python unit test of the layering check itself (it must be able to fail).

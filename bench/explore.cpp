@@ -134,13 +134,21 @@ int main(int argc, char** argv) {
       setup.planner.min_cluster_voxels = static_cast<std::size_t>(value);
     } else if (name == "seen_share" && std::isfinite(value)) {
       setup.planner.seen_share = value;
+    } else if (name == "max_views_per_cluster" && value >= 1.0 && value <= 1000.0) {
+      setup.planner.sampling.max_views_per_cluster = static_cast<int>(value);
+    } else if (name == "candidates_per_cluster" && value >= 1.0 && value <= 10000.0) {
+      setup.planner.sampling.candidates_per_cluster = static_cast<int>(value);
+    } else if (name == "max_shared_views" && value >= 0.0 && value <= 1000.0) {
+      setup.planner.max_shared_views = static_cast<int>(value);
     } else {
-      std::fprintf(stderr,
-                   "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
-                   "ground_band_m=, surface_distance_m=, gtsp_time_s=, gtsp_iterations=, min_distance_m=, "
-                   "max_distance_m=, height_spread_m=, gain_points=, min_cluster_voxels=, "
-                   "seen_share=)\n",
-                   arg.c_str());
+      std::fprintf(
+          stderr,
+          "bench explore: unknown argument '%s' (after SCENE MAX_SIM_MIN WIDTH_PX: "
+          "ground_band_m=, surface_distance_m=, gtsp_time_s=, gtsp_iterations=, min_distance_m=, "
+          "max_distance_m=, height_spread_m=, gain_points=, min_cluster_voxels=, "
+          "seen_share=, max_views_per_cluster=, candidates_per_cluster=, "
+          "max_shared_views=)\n",
+          arg.c_str());
       return 2;
     }
     std::printf("bench explore: %s\n", arg.c_str());
@@ -207,6 +215,13 @@ int main(int argc, char** argv) {
     if (trajectory != nullptr)
       std::fprintf(trajectory, "t_s,x_m,y_m,z_m,yaw_rad,path_m,target_seen\n");
   }
+  // AMVS_EXPLORE_STEPS=FILE: per global step, the clusters considered (centroid, voxels) and
+  // the tour's views in order, as CSV rows (t, path, kind, x, y, z, n).
+  std::FILE* steps = nullptr;
+  if (const char* name = std::getenv("AMVS_EXPLORE_STEPS")) {
+    steps = std::fopen(name, "w");
+    if (steps != nullptr) std::fprintf(steps, "t_s,path_m,kind,x_m,y_m,z_m,n\n");
+  }
   for (; t < max_t; t += kDt) {
     vehicle.step(kDt, pc.motion);
     if (t + 1e-9 < next_keyframe) continue;
@@ -245,6 +260,14 @@ int main(int argc, char** argv) {
     ++global_steps;
     plan_s.push_back(plan.timing.total_s);
     if (plan.gtsp_iterations > 0) gtsp_iterations.push_back(static_cast<double>(plan.gtsp_iterations));
+    if (steps != nullptr) {
+      for (const auto& cl : plan.clusters)
+        std::fprintf(steps, "%.1f,%.2f,cluster,%.2f,%.2f,%.2f,%zu\n", t, vehicle.path_m,
+                     cl.centroid_W.x(), cl.centroid_W.y(), cl.centroid_W.z(), cl.voxels_W.size());
+      for (std::size_t k = 0; k < plan.tour.size(); ++k)
+        std::fprintf(steps, "%.1f,%.2f,tour,%.2f,%.2f,%.2f,%zu\n", t, vehicle.path_m,
+                     plan.tour[k].p_W.x(), plan.tour[k].p_W.y(), plan.tour[k].p_W.z(), k);
+    }
     if (t - last_report >= 60.0) {
       last_report = t;
       std::size_t seen = 0;
@@ -291,6 +314,7 @@ int main(int argc, char** argv) {
     seen3 += n >= 3;
   }
   if (trajectory != nullptr) std::fclose(trajectory);
+  if (steps != nullptr) std::fclose(steps);
   printFrontierHistogram(map, scene.target_box_W);
   if (const char* dump = std::getenv("AMVS_EXPLORE_MAP")) {
     std::FILE* f = std::fopen(dump, "wb");

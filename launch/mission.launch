@@ -48,6 +48,8 @@
   </node>
   <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
+    <!-- The box: depth maps taken from outside it (a corrupt pose) are rejected. -->
+    <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
     <param name="theta_var_m2" value="$(arg theta_var_m2)"/>
   </node>
   <node pkg="active_mvs" type="volumetric_node" name="volumetric_node" output="screen"

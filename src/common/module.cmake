@@ -8,6 +8,7 @@ add_library(active_mvs_common
   src/common/image.cpp
   src/common/mvs_heuristics.cpp
   src/common/ply.cpp
+  src/common/atomic_file.cpp
 )
 target_include_directories(active_mvs_common PUBLIC include)
 target_link_libraries(active_mvs_common PUBLIC ${OpenCV_LIBS} Threads::Threads)
@@ -25,6 +26,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/common/test_ply.cpp
     test/unit/common/test_parallel_for.cpp
     test/unit/common/test_validation.cpp
+    test/unit/common/test_atomic_file.cpp
   )
   target_link_libraries(test_common active_mvs_common gtest_main gtest)
 endif()

@@ -9,6 +9,8 @@
 #include <limits>
 #include <sstream>
 
+#include "active_mvs/common/atomic_file.h"
+
 namespace active_mvs {
 namespace common {
 namespace {
@@ -501,29 +503,11 @@ bool readPly(const std::string& path, PlyData* data, std::string* why) {
   return parsePly(s.str(), path, data, why);
 }
 
-bool writePly(const std::string& path, const PlyData& data, std::string* why) {
-  auto fail = [&](const std::string& msg) {
-    if (why != nullptr) *why = path + ": " + msg;
-    return false;
-  };
+namespace {
+
+// The binary PLY of data (checked by writePly) into out.
+bool writePlyBody(const PlyData& data, std::ostream& out) {
   const std::size_t n = data.positions.size();
-  if (!data.normals.empty() && data.normals.size() != n)
-    return fail("normals must be empty or one per vertex");
-  if (!data.colors_rgb.empty() && data.colors_rgb.size() != n)
-    return fail("colours must be empty or one per vertex");
-  for (const auto& [name, values] : data.vertex_scalars) {
-    if (values.size() != n) return fail("vertex property " + name + " must have one per vertex");
-    if (name.empty() || name.find_first_of(" \t\n") != std::string::npos)
-      return fail("bad vertex property name '" + name + "'");
-  }
-  for (const auto& t : data.triangles) {
-    for (std::uint32_t v : t) {
-      if (v >= n) return fail("triangle index " + std::to_string(v) + " out of range");
-    }
-  }
-  if (!hostIsLittleEndian()) return fail("writing needs a little-endian host");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) return fail("cannot open for writing");
   out << "ply\nformat binary_little_endian 1.0\n";
   for (const std::string& c : data.comments) {
     std::string line = c;
@@ -554,9 +538,34 @@ bool writePly(const std::string& path, const PlyData& data, std::string* why) {
       putLe(out, &iv, 4);
     }
   }
-  out.flush();
-  if (!out) return fail("error while writing");
-  return true;
+  return static_cast<bool>(out);
+}
+
+}  // namespace
+
+bool writePly(const std::string& path, const PlyData& data, std::string* why) {
+  auto fail = [&](const std::string& msg) {
+    if (why != nullptr) *why = path + ": " + msg;
+    return false;
+  };
+  const std::size_t n = data.positions.size();
+  if (!data.normals.empty() && data.normals.size() != n)
+    return fail("normals must be empty or one per vertex");
+  if (!data.colors_rgb.empty() && data.colors_rgb.size() != n)
+    return fail("colours must be empty or one per vertex");
+  for (const auto& [name, values] : data.vertex_scalars) {
+    if (values.size() != n) return fail("vertex property " + name + " must have one per vertex");
+    if (name.empty() || name.find_first_of(" \t\n") != std::string::npos)
+      return fail("bad vertex property name '" + name + "'");
+  }
+  for (const auto& t : data.triangles) {
+    for (std::uint32_t v : t) {
+      if (v >= n) return fail("triangle index " + std::to_string(v) + " out of range");
+    }
+  }
+  if (!hostIsLittleEndian()) return fail("writing needs a little-endian host");
+  return writeFileAtomically(
+      path, [&data](std::ostream& out, std::string*) { return writePlyBody(data, out); }, why);
 }
 
 }  // namespace common

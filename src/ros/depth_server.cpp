@@ -16,6 +16,8 @@
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/image_conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
@@ -31,14 +33,12 @@ constexpr double kShutdownSendWaitS = 0.5;    // after the last flushed depth ma
 
 // Mono8 image of a Keyframe (mono8 / rgb8 / bgr8 / ...), or an empty Mat and the reason.
 cv::Mat grayFromImage(const sensor_msgs::Image& image, std::string* why) {
-  cv_bridge::CvImageConstPtr cv;
-  try {
-    cv = cv_bridge::toCvCopy(image, sensor_msgs::image_encodings::MONO8);
-  } catch (const std::exception& e) {
-    *why = std::string("image conversion failed: ") + e.what();
-    return cv::Mat();
-  }
-  return cv->image;
+  namespace enc = sensor_msgs::image_encodings;
+  cv::Mat gray;
+  ros_conv::imageFromMsg(image, "image",
+                         {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8, enc::RGBA8, enc::BGRA8},
+                         enc::MONO8, &gray, why);
+  return gray;
 }
 
 }  // namespace
@@ -118,6 +118,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
     ros_params::readAngleDeg(p, "heuristics/alpha0_deg", &e.heuristics.alpha0_rad);
     ros_params::readAngleDeg(p, "heuristics/sigma_prx_deg", &e.heuristics.sigma_prx_rad);
     ros_params::readAngleDeg(p, "heuristics/sigma_foc_deg", &e.heuristics.sigma_foc_rad);
+    ros_params::rejectUnknown(p);
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("depth_node: " << ex.what());
     throw;
@@ -190,10 +191,10 @@ void DepthServer::matchTrueDepth() {
       if (newer_seen ||
           waiting_keyframes_.size() > static_cast<std::size_t>(config_.ground_truth_buffer)) {
         ++unmatched_keyframes_;
-        ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: no true depth for keyframe "
-                                                            << kf->id << " at t=" << stamp.toSec()
-                                                            << " s (" << unmatched_keyframes_
-                                                            << " so far)");
+        AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: no true depth for keyframe "
+                                                             << kf->id << " at t=" << stamp.toSec()
+                                                             << " s (" << unmatched_keyframes_
+                                                             << " so far)");
         publishSkipped(kf->id);
         waiting_keyframes_.pop_front();
         continue;
@@ -227,9 +228,9 @@ void DepthServer::matchTrueDepth() {
     if (ok) ok = depth::groundTruthDepth(depth, config_.ground_truth, &r.depth, &why);
     if (!ok) {
       ++bad_keyframes_;
-      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
-                                                          << kf->id << ": " << why << " ("
-                                                          << bad_keyframes_ << " skipped so far)");
+      AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
+                                                           << kf->id << ": " << why << " ("
+                                                           << bad_keyframes_ << " skipped so far)");
       publishSkipped(kf->id);
       continue;
     }
@@ -261,9 +262,9 @@ void DepthServer::keyframeCallback(const KeyframeConstPtr& msg) {
   if (ok) ok = estimator_->addKeyframe(kf, &why);
   if (!ok) {
     ++bad_keyframes_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
-                                                        << msg->id << ": " << why << " ("
-                                                        << bad_keyframes_ << " skipped so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: skipped keyframe "
+                                                         << msg->id << ": " << why << " ("
+                                                         << bad_keyframes_ << " skipped so far)");
   } else {
     for (const depth::DepthResult& r : estimator_->processReady()) publish(r);
   }
@@ -282,9 +283,9 @@ void DepthServer::posesCallback(const KeyframePosesConstPtr& msg) {
     std::string why;
     if (!ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
       ++bad_pose_updates_;
-      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: bad pose of keyframe "
-                                                          << msg->ids[i] << ": " << why << " ("
-                                                          << bad_pose_updates_ << " so far)");
+      AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "depth_node: bad pose of keyframe "
+                                                           << msg->ids[i] << ": " << why << " ("
+                                                           << bad_pose_updates_ << " so far)");
       continue;
     }
     ids.push_back(msg->ids[i]);
@@ -303,10 +304,10 @@ void DepthServer::viewTargetsCallback(const ViewTargetsConstPtr& msg) {
     if (!ros_conv::transformFromPose(t.reference_view, &d.T_W_ref, &why) || !p.allFinite() ||
         !n.allFinite()) {
       ++bad_targets_;
-      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                               "depth_node: skipped a view target: "
-                                   << (why.empty() ? "non-finite target or normal" : why) << " ("
-                                   << bad_targets_ << " so far)");
+      AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                                "depth_node: skipped a view target: "
+                                    << (why.empty() ? "non-finite target or normal" : why) << " ("
+                                    << bad_targets_ << " so far)");
       continue;
     }
     d.segment = t.segment;

@@ -14,6 +14,7 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/ros/trajectory_conversions.h"
 #include "active_mvs/sim/renderer.h"
@@ -145,6 +146,7 @@ void MavSimulatorServer::loadConfig() {
   ros_params::readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
   ros_params::read(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
   v.dynamics.seed = c.seed;
+  ros_params::rejectUnknown(p);
 }
 
 MavSimulatorServer::MavSimulatorServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
@@ -313,9 +315,9 @@ void MavSimulatorServer::trajectoryCallback(
   if (!ok) {
     ++rejected_trajectories_;
     last_rejection_ = why;
-    ROS_WARN_STREAM_THROTTLE(1.0, "mav_simulator: rejected command/trajectory: "
-                                      << why << "; holding position (" << rejected_trajectories_
-                                      << " rejected)");
+    AMVS_WARN_STREAM_THROTTLE(1.0, "mav_simulator: rejected command/trajectory: "
+                                       << why << "; holding position (" << rejected_trajectories_
+                                       << " rejected)");
     return;
   }
   ROS_INFO_STREAM("mav_simulator: t=" << sim_->time_s() << " s: following a trajectory of "

@@ -6,6 +6,8 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/log_throttle.h"
+#include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
 
@@ -41,8 +43,14 @@ bool PipelineMonitorServer::Config::isValid(std::string* why) const {
 PipelineMonitorServer::PipelineMonitorServer(const ros::NodeHandle& nh,
                                              const ros::NodeHandle& nh_private)
     : nh_(nh), nh_private_(nh_private) {
-  nh_private_.param("publish_rate_hz", config_.publish_rate_hz, config_.publish_rate_hz);
   std::string why;
+  try {
+    ros_params::read(nh_private_, "publish_rate_hz", &config_.publish_rate_hz);
+    ros_params::rejectUnknown(nh_private_);
+  } catch (const std::invalid_argument& ex) {
+    ROS_FATAL_STREAM("pipeline_monitor: " << ex.what());
+    throw;
+  }
   if (!config_.isValid(&why)) {
     ROS_FATAL_STREAM("pipeline_monitor: invalid parameter: " << why);
     throw std::invalid_argument(why);
@@ -66,8 +74,8 @@ void PipelineMonitorServer::keyframeCallback(const KeyframeConstPtr& msg) {
     if (why.empty()) why = "covisible_ids and covisible_weights differ in length";
     ++rejected_;
     last_rejection_ = "keyframe " + std::to_string(msg->id) + ": " + why;
-    ROS_WARN_STREAM_THROTTLE(1.0, "pipeline_monitor: rejected " << last_rejection_ << " ("
-                                                                 << rejected_ << " rejected)");
+    AMVS_WARN_STREAM_THROTTLE(
+        1.0, "pipeline_monitor: rejected " << last_rejection_ << " (" << rejected_ << " rejected)");
     return;
   }
   ++keyframes_;
@@ -81,7 +89,7 @@ void PipelineMonitorServer::depthMapCallback(const DepthMapConstPtr& msg) {
       !imageMatchesCamera(msg->depth, camera, "depth", &why)) {
     ++rejected_;
     last_rejection_ = "depth map " + std::to_string(msg->keyframe_id) + ": " + why;
-    ROS_WARN_STREAM_THROTTLE(1.0, "pipeline_monitor: rejected " << last_rejection_);
+    AMVS_WARN_STREAM_THROTTLE(1.0, "pipeline_monitor: rejected " << last_rejection_);
     return;
   }
   ++depth_maps_;

@@ -11,6 +11,7 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/ros/trajectory_conversions.h"
 #include "active_mvs/ros/volumetric_server.h"
@@ -230,6 +231,9 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     c.map.max_cluster_extent_m = c.cluster_extent_m;
     c.map.bbox.min_W = c.box_min_W;
     c.map.bbox.max_W = c.box_max_W;
+    // Of the scene file only its box; of the volumetric node's settings (~map) only what
+    // decodes its map.
+    ros_params::rejectUnknown(p, {"scene", "map"});
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("planner_node: " << ex.what());
     throw;
@@ -284,7 +288,7 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   std::string why;
   if (!ros_conv::transformFromPose(msg->pose, &T_W_C, &why)) {
     ++rejected_poses_;
-    ROS_WARN_STREAM_THROTTLE(
+    AMVS_WARN_STREAM_THROTTLE(
         5.0, "planner_node: rejected slam/pose: " << why << " (" << rejected_poses_ << ")");
     return;
   }
@@ -359,8 +363,8 @@ bool PlannerServer::updateMap() {
   std::string why;
   if (!volumetric_ros::fromOctomapMsg(*pending_map_, map_.get(), &why)) {
     ++rejected_maps_;
-    ROS_WARN_STREAM_THROTTLE(5.0, "planner_node: rejected octomap/binary: "
-                                      << why << " (" << rejected_maps_ << " so far)");
+    AMVS_WARN_STREAM_THROTTLE(5.0, "planner_node: rejected octomap/binary: "
+                                       << why << " (" << rejected_maps_ << " so far)");
   } else {
     map_ready_ = true;
     map_decoded_at_ = now;

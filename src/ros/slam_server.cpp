@@ -8,6 +8,7 @@
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
@@ -37,6 +38,7 @@ SlamServer::SlamServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_priv
     ros_params::read(nh_private_, "world_frame", &c.world_frame);
     ros_params::read(nh_private_, "max_odometry_dt_s", &c.max_odometry_dt_s);
     ros_params::read(nh_private_, "warn_period_s", &c.warn_period_s);
+    ros_params::rejectUnknown(nh_private_);
   } catch (const std::invalid_argument& e) {
     ROS_FATAL_STREAM("slam_node: " << e.what());
     throw;
@@ -76,10 +78,10 @@ void SlamServer::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
   queue_.push_back(msg);
   while (static_cast<int>(queue_.size()) > config_.max_queued_images) {
     ++rejected_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "slam_node: dropped an image still waiting for its "
-                             "ground-truth odometry, camera_info or camera mount transform ("
-                                 << rejected_ << " so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "slam_node: dropped an image still waiting for its "
+                              "ground-truth odometry, camera_info or camera mount transform ("
+                                  << rejected_ << " so far)");
     queue_.pop_front();
   }
   processQueue();
@@ -92,7 +94,7 @@ void SlamServer::processQueue() {
 int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   auto reject = [&](const std::string& why) {
     ++rejected_;
-    ROS_WARN_STREAM_THROTTLE(
+    AMVS_WARN_STREAM_THROTTLE(
         config_.warn_period_s,
         "slam_node: skipped an image: " << why << " (" << rejected_ << " skipped so far)");
     return 1;
@@ -128,7 +130,7 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
     return after ? reject("no ground-truth odometry at the image time") : 0;
   }
   if (!camera_info_) {
-    ROS_INFO_STREAM_THROTTLE(config_.warn_period_s, "slam_node: waiting for camera_info");
+    AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s, "slam_node: waiting for camera_info");
     return 0;
   }
   common::PinholeCamera camera;
@@ -150,10 +152,10 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   } catch (const tf2::TransformException& e) {
     // Before the first mount transform arrives, wait; after it, a frame without one is bad input.
     if (mount_seen_) return reject(std::string("no camera mount transform: ") + e.what());
-    ROS_INFO_STREAM_THROTTLE(config_.warn_period_s,
-                             "slam_node: waiting for the camera mount transform ("
-                                 << odom->child_frame_id << " -> " << msg->header.frame_id
-                                 << "): " << e.what());
+    AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s,
+                              "slam_node: waiting for the camera mount transform ("
+                                  << odom->child_frame_id << " -> " << msg->header.frame_id
+                                  << "): " << e.what());
     return 0;
   }
   const common::Transform T_W_C = T_W_B * T_B_C;

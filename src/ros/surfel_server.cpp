@@ -11,6 +11,7 @@
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/image_conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 #include "active_mvs/surfel/ply_io.h"
 
@@ -26,6 +27,9 @@ bool SurfelServer::Config::isValid(std::string* why) const {
   if (!(publish_min_weight >= 0.0) || !std::isfinite(publish_min_weight))
     return common::invalid(why, "publish_min_weight must be >= 0");
   if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
+  const bool box_unset = box_min_W.array().isNaN().all() && box_max_W.array().isNaN().all();
+  if (!box_unset && !(hasBox() && (box_min_W.array() < box_max_W.array()).all()))
+    return common::invalid(why, "bbox/min must be below bbox/max in x, y and z");
   return true;
 }
 
@@ -34,11 +38,13 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
   Config& c = config_;
   surfel::SurfelMap::Config& m = c.map;
   const ros::NodeHandle& p = nh_private_;
+  std::string box_source;
   try {
     ros_params::read(p, "world_frame", &c.world_frame);
     ros_params::read(p, "publish_period_s", &c.publish_period_s);
     ros_params::read(p, "publish_min_weight", &c.publish_min_weight);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
+    box_source = ros_params::readExplorationBox(p, "bbox", &c.box_min_W, &c.box_max_W);
     ros_params::read(p, "sigma_max_m", &m.sigma_max_m);
     ros_params::read(p, "theta_var_m2", &m.theta_var_m2);
     ros_params::read(p, "stride_px", &m.stride_px);
@@ -59,6 +65,7 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
     ros_params::read(p, "min_weight", &m.min_weight);
     ros_params::readCount(p, "max_surfels", &m.max_surfels, 1);
     ros_params::read(p, "num_threads", &m.num_threads);
+    ros_params::rejectUnknown(p, {"scene"});  // of the scene file, only its box
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("surfel_node: " << ex.what());
     throw;
@@ -79,6 +86,14 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
                   << "; inactive after " << m.inactive_frames << " maps, removed below weight "
                   << m.min_weight << "; cap " << m.max_surfels << " surfels; " << m.num_threads
                   << " threads; publish every " << c.publish_period_s << " s");
+  if (c.hasBox()) {
+    ROS_INFO_STREAM("surfel_node: depth maps with the camera outside the box ("
+                    << box_source << ") [" << c.box_min_W.transpose() << "] - ["
+                    << c.box_max_W.transpose() << "] m are rejected");
+  } else {
+    ROS_INFO_STREAM("surfel_node: no exploration box (~scene/bounding_box or ~bbox): camera "
+                    "positions are not checked");
+  }
   map_ = std::make_unique<surfel::SurfelMap>(m);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 1, true);
   save_srv_ = nh_.advertiseService("surfel/save_model", &SurfelServer::saveModel, this);
@@ -115,6 +130,16 @@ void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
                                 {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8},
                                 colour ? enc::RGB8 : enc::MONO8, &f.image, &why);
   }
+  if (ok && config_.hasBox()) {
+    const Eigen::Vector3d c_W = f.T_W_C.translation();
+    if ((c_W.array() < config_.box_min_W.array()).any() ||
+        (c_W.array() > config_.box_max_W.array()).any()) {
+      std::ostringstream m;
+      m << "the camera (" << c_W.transpose() << ") m lies outside the exploration box";
+      why = m.str();
+      ok = false;
+    }
+  }
   surfel::FuseStats st;
   if (ok) {
     st = map_->fuse(f, &why);
@@ -122,10 +147,10 @@ void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
   }
   if (!ok) {
     ++bad_depth_maps_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "surfel_node: rejected the depth map of keyframe "
-                                 << msg->keyframe_id << ": " << why << " (" << bad_depth_maps_
-                                 << " rejected so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "surfel_node: rejected the depth map of keyframe "
+                                  << msg->keyframe_id << ": " << why << " (" << bad_depth_maps_
+                                  << " rejected so far)");
     return;
   }
   ++fused_maps_;
@@ -137,11 +162,11 @@ void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
                   << " surfels; " << st.total_ms << " ms");
   const std::size_t skipped = st.skipped_range + st.skipped_variance + st.skipped_weight;
   if (st.skipped_variance > 0) {
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe "
-                                                        << msg->keyframe_id << ": skipped "
-                                                        << st.skipped_variance
-                                                        << " pixels with a bad variance ("
-                                                        << skipped << " pixels skipped in all)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe "
+                                                         << msg->keyframe_id << ": skipped "
+                                                         << st.skipped_variance
+                                                         << " pixels with a bad variance ("
+                                                         << skipped << " pixels skipped in all)");
   }
   dirty_ = true;
   maybePublish();
@@ -152,10 +177,10 @@ void SurfelServer::posesCallback(const KeyframePosesConstPtr& msg) {
   std::vector<common::Transform> poses;
   if (msg->ids.size() != msg->poses.size()) {
     ++bad_poses_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe_poses with "
-                                                        << msg->ids.size() << " ids and "
-                                                        << msg->poses.size()
-                                                        << " poses: using the common part");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe_poses with "
+                                                         << msg->ids.size() << " ids and "
+                                                         << msg->poses.size()
+                                                         << " poses: using the common part");
   }
   const std::size_t n = std::min(msg->ids.size(), msg->poses.size());
   for (std::size_t i = 0; i < n; ++i) {
@@ -163,9 +188,9 @@ void SurfelServer::posesCallback(const KeyframePosesConstPtr& msg) {
     std::string why;
     if (!ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
       ++bad_poses_;
-      ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: bad pose of keyframe "
-                                                          << msg->ids[i] << ": " << why << " ("
-                                                          << bad_poses_ << " so far)");
+      AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: bad pose of keyframe "
+                                                           << msg->ids[i] << ": " << why << " ("
+                                                           << bad_poses_ << " so far)");
       continue;
     }
     ids.push_back(msg->ids[i]);

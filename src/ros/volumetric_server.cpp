@@ -14,6 +14,7 @@
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/image_conversions.h"
+#include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
 
 namespace active_mvs {
@@ -156,6 +157,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     std::uint32_t min_cluster = static_cast<std::uint32_t>(m.min_cluster_voxels);
     ros_params::readUnsigned(p, "frontiers/min_cluster_voxels", &min_cluster);
     m.min_cluster_voxels = min_cluster;
+    ros_params::rejectUnknown(p, {"scene"});  // of the scene file, only its box
   } catch (const std::invalid_argument& ex) {
     ROS_FATAL_STREAM("volumetric_node: " << ex.what());
     throw;
@@ -224,10 +226,10 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
   }
   if (!ok) {
     ++rejected_depth_maps_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "volumetric_node: rejected depth map of keyframe "
-                                 << msg->keyframe_id << ": " << why << " (" << rejected_depth_maps_
-                                 << " rejected so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "volumetric_node: rejected depth map of keyframe "
+                                  << msg->keyframe_id << ": " << why << " (" << rejected_depth_maps_
+                                  << " rejected so far)");
     acknowledge(msg->keyframe_id);  // done with it: the gate acks exactly this id
     return;
   }
@@ -263,35 +265,48 @@ void VolumetricServer::skippedCallback(const std_msgs::UInt32ConstPtr& msg) {
 void VolumetricServer::posesCallback(const KeyframePosesConstPtr& msg) {
   if (msg->ids.size() != msg->poses.size()) {
     ++rejected_pose_msgs_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "volumetric_node: rejected keyframe poses: "
-                                 << msg->ids.size() << " ids, " << msg->poses.size() << " poses ("
-                                 << rejected_pose_msgs_ << " rejected so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "volumetric_node: rejected keyframe poses: "
+                                  << msg->ids.size() << " ids, " << msg->poses.size() << " poses ("
+                                  << rejected_pose_msgs_ << " rejected so far)");
     return;
   }
   // Every update (bundle adjustment or loop closure) refreshes the poses the next
-  // re-initialisation casts its free rays from.
-  std::size_t good = 0, bad = 0;
+  // re-initialisation casts its free rays from: of the keyframes this node integrated a
+  // depth map of. Poses of other ids are not kept (they would pile up without bound: SLAM
+  // sends every keyframe, and a malformed message any id).
+  std::size_t good = 0, bad = 0, unknown = 0;
   for (std::size_t i = 0; i < msg->ids.size(); ++i) {
+    const auto known = keyframe_T_W_C_.find(msg->ids[i]);
+    if (known == keyframe_T_W_C_.end()) {
+      ++unknown;
+      continue;
+    }
     common::Transform T;
     std::string why;
     if (ros_conv::transformFromPose(msg->poses[i], &T, &why)) {
-      keyframe_T_W_C_[msg->ids[i]] = T;
+      known->second = T;
       ++good;
     } else {
       ++bad;
     }
   }
+  if (unknown > 0) {
+    AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s,
+                              "volumetric_node: ignored " << unknown
+                                                          << " pose(s) of keyframes without a "
+                                                             "depth map here");
+  }
   if (bad > 0) {
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "volumetric_node: skipped " << bad << " invalid keyframe poses");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "volumetric_node: skipped " << bad << " invalid keyframe poses");
   }
   if (!msg->loop_closure) return;  // only loop closures re-initialise (PAPER.md IV.D)
   if (good == 0) {
     ++rejected_pose_msgs_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s,
-                             "volumetric_node: loop closure without a valid pose ignored ("
-                                 << rejected_pose_msgs_ << " rejected so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
+                              "volumetric_node: loop closure without a valid pose ignored ("
+                                  << rejected_pose_msgs_ << " rejected so far)");
     return;
   }
   // surfel_node deforms its surfels on the same message and then publishes them: the next
@@ -307,9 +322,9 @@ void VolumetricServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& m
   std::string why;
   if (!surfelPositions(*msg, &points, &why)) {
     ++rejected_surfel_msgs_;
-    ROS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: rejected surfels: "
-                                                        << why << " (" << rejected_surfel_msgs_
-                                                        << " rejected so far)");
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: rejected surfels: "
+                                                         << why << " (" << rejected_surfel_msgs_
+                                                         << " rejected so far)");
     return;
   }
   surfel_points_W_ = std::move(points);

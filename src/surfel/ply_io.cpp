@@ -1,9 +1,5 @@
 #include "active_mvs/surfel/ply_io.h"
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-
 #include "active_mvs/common/ply.h"
 
 namespace active_mvs {
@@ -34,34 +30,19 @@ common::PlyData toPly(std::size_t count, const ForEach& for_each) {
   return d;
 }
 
-// Writes through PATH.tmp renamed into place, so a reader never sees half a file.
-bool writeAtomically(const std::string& path, const common::PlyData& data, std::string* why) {
-  const std::string tmp = path + ".tmp";
-  if (!common::writePly(tmp, data, why)) {
-    std::remove(tmp.c_str());
-    return false;
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    *why = "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno);
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 bool writePly(const std::string& path, const SurfelMap& map, std::string* why) {
-  return writeAtomically(path, toPly(map.size(), [&map](const auto& f) { map.forEach(f); }), why);
+  return common::writePly(path, toPly(map.size(), [&map](const auto& f) { map.forEach(f); }), why);
 }
 
 bool writePly(const std::string& path, const std::vector<Surfel>& surfels, std::string* why) {
-  return writeAtomically(path,
-                         toPly(surfels.size(),
-                               [&surfels](const auto& f) {
-                                 for (const Surfel& s : surfels) f(s);
-                               }),
-                         why);
+  return common::writePly(path,
+                          toPly(surfels.size(),
+                                [&surfels](const auto& f) {
+                                  for (const Surfel& s : surfels) f(s);
+                                }),
+                          why);
 }
 
 bool readPly(const std::string& path, std::vector<Surfel>* surfels, std::string* why) {

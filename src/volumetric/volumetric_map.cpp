@@ -14,6 +14,7 @@
 #include <octomap/OcTree.h>
 #include <opencv2/imgproc.hpp>
 
+#include "active_mvs/common/atomic_file.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/volumetric/box_grid.h"
 
@@ -1098,11 +1099,13 @@ bool VolumetricMap::fromBinary(const std::string& data, double resolution_m, std
 }
 
 bool VolumetricMap::writeFile(const std::string& path, std::string* why) const {
-  if (!impl_->tree->writeBinaryConst(path)) {
-    if (why) *why = "cannot write " + path;
-    return false;
-  }
-  return true;
+  const octomap::OcTree& tree = *impl_->tree;
+  return common::writeFileAtomically(
+      path,
+      [&tree](std::ostream& out, std::string* write_why) {
+        return tree.writeBinaryConst(out) || common::invalid(write_why, "OctoMap refused to write");
+      },
+      why);
 }
 
 void VolumetricMap::clear() {

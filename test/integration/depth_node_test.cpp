@@ -2,12 +2,18 @@
 // (ground-truth poses, analytic renders with exact depth) plus malformed keyframes, waits
 // for each acknowledgement (lockstep), and checks the depth maps against the true depth;
 // then depth/flush publishes the references still pending.
+#include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/image_encodings.h>
 #include <std_srvs/Trigger.h>
 
@@ -49,6 +55,26 @@ active_mvs::Keyframe toMsg(std::uint32_t id, const c::PinholeCamera& cam, const 
 
 TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
   ros::NodeHandle nh;
+  // depth_node's log lines (depth_node.test logs every skip: warn_period_s 0).
+  std::mutex log_mutex;
+  std::vector<std::string> log_lines;
+  const ros::Subscriber rosout =
+      nh.subscribe<rosgraph_msgs::Log>("/rosout", 100, [&](const rosgraph_msgs::LogConstPtr& m) {
+        std::lock_guard<std::mutex> lock(log_mutex);
+        if (m->name == "/depth_node") log_lines.push_back(m->msg);
+      });
+  auto waitForLog = [&](const std::string& text, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      {
+        std::lock_guard<std::mutex> lock(log_mutex);
+        for (const std::string& line : log_lines)
+          if (line.find(text) != std::string::npos) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return false;
+  };
   active_mvs::test::DepthFeeder feeder(nh);
   ASSERT_TRUE(feeder.waitForConnections()) << "depth_node is not connected";
   auto sendAndWait = [&](const active_mvs::Keyframe& kf) {
@@ -77,6 +103,13 @@ TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
       active_mvs::Keyframe nan_pose = toMsg(102, cam, T, v.image);
       nan_pose.pose.position.x = std::nan("");
       sendAndWait(nan_pose);
+      // A 0x0 image: skipped with its reason (the reason was empty).
+      active_mvs::Keyframe empty = toMsg(103, cam, T, v.image);
+      empty.image.width = empty.image.height = empty.image.step = 0;
+      empty.image.data.clear();
+      sendAndWait(empty);
+      EXPECT_TRUE(waitForLog("skipped keyframe 103: image is empty", 20.0))
+          << "no log line gives the reason for skipping the empty image";
     }
     sendAndWait(toMsg(i, cam, T, v.image));
   }

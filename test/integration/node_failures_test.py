@@ -29,6 +29,12 @@ BAD_PARAMETERS = [
     ("volumetric_node", "log_every_n", "5", "no exploration box"),
     ("planner_node", "start_delay_s", "1.0", "bounding_box is not set"),
     ("pipeline_monitor_node", "publish_rate_hz", "0.0", "publish_rate_hz"),
+    ("pipeline_monitor_node", "publish_rate_hz", "abc", "publish_rate_hz"),
+    # A misspelt name is an error that names it (it started the node with the default).
+    ("depth_node", "num_sorces", "3", "unknown parameter ~num_sorces"),
+    ("slam_node", "keyframe_intervall", "5", "unknown parameter ~keyframe_intervall"),
+    ("surfel_node", "max_surfel", "10", "unknown parameter ~max_surfel"),
+    ("pipeline_monitor_node", "rate_hz", "2.0", "unknown parameter ~rate_hz"),
 ]
 
 

@@ -171,6 +171,9 @@ TEST(SurfelNode, FusesDepthMapsSurvivesBadOnesAndSavesTheModel) {
   bad = probe;
   bad.depth.step = 3;
   EXPECT_TRUE(sendBad(bad, probe)) << "depth step";
+  bad = probe;
+  bad.pose.position.x = 1e7;  // 10,000 km away: outside the exploration box (surfel_node.test)
+  EXPECT_TRUE(sendBad(bad, probe)) << "camera outside the box";
   // A good map (flags declared 8UC1 instead of mono8: accepted too) after them.
   active_mvs::DepthMap good = toMsg(frames[4]);
   good.header.stamp = ros::Time(next_probe_s++);
@@ -251,6 +254,14 @@ TEST(SurfelNode, FusesDepthMapsSurvivesBadOnesAndSavesTheModel) {
   ASSERT_TRUE(ros::service::call("surfel/save_model", srv));
   EXPECT_FALSE(srv.response.success);
   EXPECT_NE(srv.response.message.find("cannot open"), std::string::npos) << srv.response.message;
+  // A full disk is a failure with its cause (and /dev/full stays a device: written in place).
+  if (::access("/dev/full", W_OK) == 0) {
+    srv.request.path = "/dev/full";
+    ASSERT_TRUE(ros::service::call("surfel/save_model", srv));
+    EXPECT_FALSE(srv.response.success);
+    EXPECT_NE(srv.response.message.find("No space left on device"), std::string::npos)
+        << srv.response.message;
+  }
   srv.request.path = "";
   ASSERT_TRUE(ros::service::call("surfel/save_model", srv));
   EXPECT_FALSE(srv.response.success);

@@ -237,6 +237,16 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     srv.request.path = "/nonexistent_dir/x.bt";
     ASSERT_TRUE(ros::service::call("octomap/save", srv));
     EXPECT_FALSE(srv.response.success);
+    EXPECT_NE(srv.response.message.find("No such file or directory"), std::string::npos)
+        << srv.response.message;
+    // A full disk is a failure with its cause, not a success with an empty file.
+    if (::access("/dev/full", W_OK) == 0) {
+      srv.request.path = "/dev/full";
+      ASSERT_TRUE(ros::service::call("octomap/save", srv));
+      EXPECT_FALSE(srv.response.success);
+      EXPECT_NE(srv.response.message.find("No space left on device"), std::string::npos)
+          << srv.response.message;
+    }
     srv.request.path = "";
     ASSERT_TRUE(ros::service::call("octomap/save", srv));
     EXPECT_FALSE(srv.response.success);
@@ -320,9 +330,13 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
     poses.loop_closure = true;
     poses.ids = {0, 1, 2};
     for (const auto& T : views) poses.poses.push_back(active_mvs::ros_conv::poseFromTransform(T));
+    // A keyframe the node has no depth map of: its pose is not kept (nor counted as used).
+    poses.ids.push_back(777);
+    poses.poses.push_back(active_mvs::ros_conv::poseFromTransform(views[0]));
     poses_pub.publish(poses);
     // Different topics: the poses must be handled before the cloud comes.
-    ASSERT_TRUE(waitFor([&] { return logged("volumetric_node: loop closure ("); }, 10.0));
+    ASSERT_TRUE(waitFor([&] { return logged("volumetric_node: loop closure (3 poses)"); }, 10.0));
+    EXPECT_TRUE(logged("ignored 1 pose(s) of keyframes without a depth map here"));
     EXPECT_EQ(maps, before) << "a loop closure alone must not change the map";
     surfel_pub.publish(wallSurfels(6.1, ros::Time(100.0)));
     ASSERT_TRUE(waitFor([&] { return maps > before; }, 10.0)) << "no re-initialisation";

@@ -42,6 +42,8 @@ bool parsePly(const std::string& bytes, const std::string& name, PlyData* data, 
 /// Writes data as binary little-endian PLY: x y z [nx ny nz] [red green blue] [scalars],
 /// then faces as `list uchar int vertex_indices`. Every optional array must be empty or
 /// have one entry per vertex. Returns false (and why) for inconsistent sizes or I/O errors.
+/// Written through a temporary file renamed into place (common::writeFileAtomically): a
+/// reader never sees half a model, and a failed write keeps the file that was there.
 bool writePly(const std::string& path, const PlyData& data, std::string* why);
 
 }  // namespace common

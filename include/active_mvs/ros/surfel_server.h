@@ -10,9 +10,11 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 
+#include <Eigen/Core>
 #include <ros/ros.h>
 
 #include "active_mvs/DepthMap.h"
@@ -31,6 +33,12 @@ class SurfelServer {
     double publish_period_s = 1.0;    ///< wall-clock throttle of surfel/surfels (0: every change)
     double publish_min_weight = 0.0;  ///< surfels lighter than this are not published
     double warn_period_s = 5.0;       ///< throttle of the bad-input warnings
+    /// The exploration box (~scene/bounding_box, or ~bbox; world frame): a depth map whose
+    /// camera lies outside it is rejected (the vehicle flies inside the box; a corrupt pose
+    /// 10,000 km away would put surfels there). Unset (NaN) when neither is given: no check.
+    Eigen::Vector3d box_min_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Eigen::Vector3d box_max_W = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    bool hasBox() const { return box_min_W.allFinite() && box_max_W.allFinite(); }
     bool isValid(std::string* why) const;
   };
 

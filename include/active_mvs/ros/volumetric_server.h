@@ -91,7 +91,8 @@ class VolumetricServer {
   common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
   std::vector<Eigen::Vector3d> surfel_points_W_;  ///< latest surfel positions
   ros::Time surfels_stamp_;
-  /// Latest pose of every keyframe (depth maps, then keyframe pose updates).
+  /// Latest pose of every keyframe integrated (its depth map's, then keyframe pose updates);
+  /// one entry per depth map integrated, poses of other ids are not kept.
   std::map<std::uint32_t, common::Transform> keyframe_T_W_C_;
   int reinit_clouds_left_ = 0;  ///< surfel clouds still to re-initialise from
 

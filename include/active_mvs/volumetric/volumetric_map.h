@@ -232,7 +232,9 @@ class VolumetricMap {
   /// equal config().resolution_m); rebuilds the box grid and the frontiers. On failure
   /// returns false with the reason and leaves the map unchanged.
   bool fromBinary(const std::string& data, double resolution_m, std::string* why = nullptr);
-  /// Saves / loads a .bt file (OcTree::writeBinary format with its header).
+  /// Saves / loads a .bt file (OcTree::writeBinary format with its header). The save goes
+  /// through a temporary file renamed into place (common::writeFileAtomically); a failed
+  /// write (a full disk, a missing folder) returns false with the system's reason.
   bool writeFile(const std::string& path, std::string* why = nullptr) const;
 
   /// Resets to all unknown.

@@ -1,8 +1,12 @@
 // Unit tests of volumetric::VolumetricMap on analytic depth maps of planes (small cameras,
 // small boxes: milliseconds each).
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <sstream>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -142,6 +146,22 @@ TEST_F(WallFixture, FreeInFrontOccupiedAtUnknownBehind) {
               static_cast<double>(box.free + box.occupied) / static_cast<double>(box.total()),
               1e-12);
   EXPECT_GT(box.occupied, 100u);
+}
+
+TEST_F(WallFixture, SavesTheMapOrSaysWhyNot) {
+  const std::string path = "/tmp/amvs_test_volumetric_" + std::to_string(::getpid()) + ".bt";
+  std::string why;
+  ASSERT_TRUE(map.writeFile(path, &why)) << why;
+  octomap::OcTree tree(0.1);
+  ASSERT_TRUE(tree.readBinary(path));
+  EXPECT_EQ(tree.getNumLeafNodes(), map.numLeafNodes());
+  std::remove(path.c_str());
+  EXPECT_FALSE(map.writeFile("/nonexistent_amvs_dir/map.bt", &why));
+  EXPECT_NE(why.find("No such file or directory"), std::string::npos) << why;
+  if (::access("/dev/full", W_OK) == 0) {
+    EXPECT_FALSE(map.writeFile("/dev/full", &why));  // was "success", a 0-byte file
+    EXPECT_NE(why.find("No space left on device"), std::string::npos) << why;
+  }
 }
 
 TEST_F(WallFixture, ExploredFractionGrows) {
