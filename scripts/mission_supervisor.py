@@ -12,6 +12,9 @@ meshes it, evaluates it and writes the results directory:
   trajectory.png        the flown path over the exploration box and the target's footprint,
                         top view and side view, coloured by flight time (matplotlib)
   flight.bag            with --record: what replays the reconstruction (rosbag, lz4)
+  completeness.csv      with --snapshot-min M: accuracy and completeness of the surfel model
+                        every M sim minutes of the flight and at its end (snapshots/: the
+                        index of the saves, each snapshot's eval_model JSON)
   model_view.png        the surfels from above the south-east corner (grey = their colour)
   roslaunch.log         everything the nodes printed
 
@@ -22,6 +25,7 @@ main() is a short driver of one function per step; only those that talk to ROS i
 and the messages, so that test/unit/test_mission_supervisor.py tests the rest without ROS.
 """
 import argparse
+import csv
 import datetime
 import json
 import os
@@ -426,6 +430,17 @@ def positive_seconds(text):
     return value
 
 
+def non_negative_minutes(text):
+    """argparse type of --snapshot-min: a number of minutes >= 0 (0: off)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError("'%s' is not a number of minutes >= 0" % text)
+    return value
+
+
 def image_size(text):
     """argparse type of --image-size: "WxH" in pixels, each in [32, 4096]."""
     parts = text.lower().split("x")
@@ -459,6 +474,13 @@ def parse_args(argv=None):
     ap.add_argument("--depth", default="remode", choices=["remode", "ground_truth"],
                     help="depth maps: REMODE (online MVS) or the simulator's true depth")
     ap.add_argument("--seed", type=int, default=1, help="the planner's seed")
+    ap.add_argument("--snapshot-min", type=non_negative_minutes, default=0.0, metavar="M",
+                    help="save the surfel model every M sim minutes of the flight into "
+                         "<results>/snapshots/ and evaluate each after the flight into "
+                         "completeness.csv (default 0: no snapshots; scripts/experiment uses 1)")
+    ap.add_argument("--keep-snapshots", action="store_true",
+                    help="keep the snapshots' PLY files after their evaluation (deleted by "
+                         "default: up to 70 MB each on the church)")
     ap.add_argument("--record", action="store_true",
                     help="record flight.bag (rosbag, lz4) in the results directory: keyframes, "
                          "poses, camera info, ground truth, the planner's commands and statuses")
@@ -620,6 +642,8 @@ def mission_header(args, stamp):
         header["scene_file"] = args.scene_file
     if args.image_size is not None:
         header["image_size_px"] = list(args.image_size)
+    if args.snapshot_min > 0:
+        header["snapshot_min"] = args.snapshot_min
     return header
 
 
@@ -685,9 +709,10 @@ def progress_line(wall_s, planner, sim, monitor):
 
 
 def follow_mission(watcher, launch, latch, wall0, limit, planner_end_states, clock=time.time,
-                   sleep=time.sleep, progress_s=30.0):
+                   sleep=time.sleep, progress_s=30.0, tick=None):
     """Checks the end condition every second, logs progress every progress_s; returns the end
-    reason."""
+    reason. tick: called with the latest sim/status (or None) every second while the flight
+    goes on (the surfel snapshots, SurfelSnapshots)."""
     last_print = 0.0
     while True:
         with watcher.lock:
@@ -696,6 +721,8 @@ def follow_mission(watcher, launch, latch, wall0, limit, planner_end_states, clo
                                planner_end_states)
         if reason is not None:
             return reason
+        if tick is not None:
+            tick(sim)
         if clock() - last_print > progress_s:
             last_print = clock()
             log(progress_line(clock() - wall0, planner, sim, monitor))
@@ -757,10 +784,172 @@ def save_model_and_map(out, call):
     return saved
 
 
-def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
+# Surfel snapshots during the flight (--snapshot-min): what the completeness-over-time curves
+# of scripts/experiment are made of. Saved by surfel/save_model while the nodes fly, evaluated
+# after the flight (eval_model, the surfels themselves: no Poisson mesh per snapshot).
+SNAPSHOT_DIR = "snapshots"
+SNAPSHOT_INDEX = "index.csv"
+SNAPSHOT_INDEX_FIELDS = ["file", "flight_time_s", "path_length_m", "save_wall_s", "success",
+                         "message"]
+COMPLETENESS_CSV = "completeness.csv"
+COMPLETENESS_FIELDS = ["flight_time_s", "flight_time_min", "path_length_m", "surfels",
+                       "model_points", "accuracy_mean_m", "completeness_5cm_pct",
+                       "completeness_10cm_pct", "completeness_15cm_pct", "model"]
+
+
+def clear_snapshots(snap_dir):
+    """Creates snap_dir, or empties it of what an earlier mission in the same results folder
+    left there (its snapshots, their evaluations, its index); other files stay."""
+    os.makedirs(snap_dir, exist_ok=True)
+    for name in os.listdir(snap_dir):
+        if name == SNAPSHOT_INDEX or (name.startswith(("surfels_", "end")) and
+                                      name.endswith((".ply", ".json"))):
+            os.remove(os.path.join(snap_dir, name))
+
+
+class SurfelSnapshots:
+    """The tick of follow_mission that saves the surfel model (surfel/save_model through call,
+    as save_model_and_map) each time the sim flight time passes a multiple of interval_min
+    minutes: out/snapshots/surfels_<mark>s.ply (mark: that multiple, in sim seconds). Each save
+    is a row of out/snapshots/index.csv (SNAPSHOT_INDEX_FIELDS: the sim flight time and path
+    length of the sim/status that triggered it, the save's wall seconds, its outcome), written
+    as it happens, so that a mission that dies still leaves what it took. One save per tick: a
+    status that jumps several marks gets one snapshot."""
+
+    def __init__(self, out, interval_min, call, clock=time.time):
+        self.dir = os.path.join(out, SNAPSHOT_DIR)
+        self.interval_s = 60.0 * interval_min
+        self.next_s = self.interval_s
+        self.call = call
+        self.clock = clock
+        clear_snapshots(self.dir)
+        self.index = os.path.join(self.dir, SNAPSHOT_INDEX)
+        with open(self.index, "w", newline="") as f:
+            csv.writer(f).writerow(SNAPSHOT_INDEX_FIELDS)
+
+    def __call__(self, sim):
+        if sim is None or not sim.flight_time_s >= self.next_s:
+            return
+        mark = int(sim.flight_time_s // self.interval_s)
+        name = "surfels_%06ds.ply" % round(mark * self.interval_s)
+        t0 = self.clock()
+        try:
+            resp = self.call("surfel/save_model", os.path.join(self.dir, name), 20.0)
+            ok, message = bool(resp.success), resp.message
+        except Exception as e:
+            ok, message = False, str(e)
+        self.next_s = (mark + 1) * self.interval_s
+        with open(self.index, "a", newline="") as f:
+            csv.writer(f).writerow([name, "%.1f" % sim.flight_time_s, "%.2f" % sim.path_length_m,
+                                    "%.3f" % (self.clock() - t0), int(ok), message])
+        if not ok:
+            log("snapshot %s failed: %s" % (name, message))
+
+
+def start_snapshots(out, interval_min, call):
+    """The SurfelSnapshots tick for --snapshot-min interval_min, or None when it is 0."""
+    if not interval_min > 0:
+        return None
+    log("a surfel snapshot every %g sim min into %s/" % (
+        interval_min, os.path.join(out, SNAPSHOT_DIR)))
+    return SurfelSnapshots(out, interval_min, call)
+
+
+def ply_vertex_count(path):
+    """The vertex count in a PLY's header (None if it has none)."""
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    m = re.search(rb"^element vertex (\d+)\s*$", head, re.MULTILINE)
+    return int(m.group(1)) if m else None
+
+
+def eval_quietly(model, gt_dir, json_path, bin_dir):
+    """eval_model MODEL GT_DIR --json json_path, its output kept out of the log; the metrics,
+    or None (after logging eval_model's last words) if it failed."""
+    r = subprocess.run([os.path.join(bin_dir, "eval_model"), model, gt_dir, "--json",
+                        json_path], capture_output=True, text=True)
+    if r.returncode != 0 or not os.path.isfile(json_path):
+        last = (r.stderr.strip() or r.stdout.strip() or "exit status %d" % r.returncode)
+        log("eval_model %s failed: %s" % (os.path.basename(model), last.splitlines()[-1]))
+        return None
+    with open(json_path) as f:
+        return json.load(f)
+
+
+def completeness_row(metrics, flight_time_s, path_length_m, surfels, model):
+    """A row of completeness.csv (COMPLETENESS_FIELDS) from eval_model's metrics."""
+    row = {"flight_time_s": "%.1f" % flight_time_s, "flight_time_min": "%.3f" % (
+        flight_time_s / 60.0), "path_length_m": "%.2f" % path_length_m,
+        "surfels": "" if surfels is None else surfels, "model": model}
+    for key in COMPLETENESS_FIELDS[4:-1]:
+        row[key] = metrics.get(key, "")
+    return row
+
+
+def snapshot_rows(snap_dir):
+    """The rows of snap_dir's index.csv (dicts), [] if there is none."""
+    index = os.path.join(snap_dir, SNAPSHOT_INDEX)
+    if not os.path.isfile(index):
+        return []
+    with open(index, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def evaluate_snapshots(out, gt_dir, bin_dir, result, keep=False, clock=time.time):
+    """After the flight: evaluates every snapshot of out/snapshots/ that was saved, and the
+    final surfel model (out/model_surfels.ply, at the flight time and path of result's last
+    sim/status), against gt_dir, each with eval_model on the surfels (its JSON beside it);
+    writes out/completeness.csv (COMPLETENESS_FIELDS, one row per evaluated model, by flight
+    time); deletes each evaluated snapshot PLY unless keep. Returns the "snapshots" entry of
+    metrics.json: how many were taken, failed, evaluated, the save's wall seconds (mean, max),
+    the evaluation's wall seconds."""
+    snap_dir = os.path.join(out, SNAPSHOT_DIR)
+    index = snapshot_rows(snap_dir)
+    saved = [r for r in index if r["success"] == "1"]
+    save_s = [float(r["save_wall_s"]) for r in index]
+    rows, failed_eval, t0 = [], 0, clock()
+    models = [(os.path.join(snap_dir, r["file"]), float(r["flight_time_s"]),
+               float(r["path_length_m"]), True) for r in saved]
+    sim_end = (result.get("end_status") or {}).get("sim") or {}
+    final = os.path.join(out, "model_surfels.ply")
+    if os.path.isfile(final) and sim_end:
+        models.append((final, sim_end.get("flight_time_s", 0.0),
+                       sim_end.get("path_length_m", 0.0), False))
+    for ply, t, length, is_snapshot in models:
+        if not os.path.isfile(ply):
+            failed_eval += 1
+            log("snapshot %s: the file is missing" % os.path.basename(ply))
+            continue
+        stem = os.path.splitext(os.path.basename(ply))[0] if is_snapshot else "end"
+        metrics = eval_quietly(ply, gt_dir, os.path.join(snap_dir, stem + ".json"), bin_dir)
+        if metrics is None:
+            failed_eval += 1
+            continue
+        rows.append(completeness_row(metrics, t, length, ply_vertex_count(ply),
+                                     os.path.relpath(ply, out)))
+        if is_snapshot and not keep:
+            os.remove(ply)
+    rows.sort(key=lambda r: float(r["flight_time_s"]))
+    with open(os.path.join(out, COMPLETENESS_CSV), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COMPLETENESS_FIELDS)
+        w.writeheader()
+        w.writerows(rows)
+    entry = {"interval_min": result.get("snapshot_min"), "taken": len(saved),
+             "failed_saves": len(index) - len(saved), "evaluated": len(rows),
+             "failed_evaluations": failed_eval,
+             "save_wall_s_mean": round(sum(save_s) / len(save_s), 3) if save_s else None,
+             "save_wall_s_max": round(max(save_s), 3) if save_s else None,
+             "eval_wall_s": round(clock() - t0, 1), "csv": COMPLETENESS_CSV, "kept": keep}
+    log("snapshots: %s" % entry)
+    return entry
+
+
+def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
-    and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
-    CPU seconds by node, flown path). An error is the end reason "supervisor error: ..."."""
+    and the map; adds save_model, save_octomap and end_status to result. With snapshot_min > 0
+    the surfel model is also saved every snapshot_min sim minutes of the flight (out/snapshots/,
+    SurfelSnapshots). Returns (end reason, CPU seconds by node, flown path). An error is the end
+    reason "supervisor error: ..."."""
     end_reason = "timeout"
     cpu = {}
     watcher = None
@@ -772,9 +961,10 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
         watcher = Watcher()
         latch = SignalLatch()
         latch.install()
+        snapshots = start_snapshots(out, snapshot_min, ros_save_service())
         end_reason = follow_mission(watcher, launch, latch, wall0, wall0 + 60.0 * timeout_min,
                                     (MissionStatus.STATE_DONE, MissionStatus.STATE_FAILED),
-                                    progress_s=progress_s)
+                                    progress_s=progress_s, tick=snapshots)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
         result["depth_flush"] = flush_depth(ros_trigger_service())
@@ -951,7 +1141,8 @@ def main(argv=None):
     launch, launch_log = start_launch(args, out)
     try:
         end_reason, cpu, path = supervise(launch, wall0, args.timeout_min, out, result,
-                                          progress_s=args.progress_s)
+                                          progress_s=args.progress_s,
+                                          snapshot_min=args.snapshot_min)
     finally:
         stop_launch(launch)
         launch_log.close()
@@ -962,6 +1153,9 @@ def main(argv=None):
     model = mesh_and_evaluate(out, gt_dir, BIN)
     if model is not None:
         result["model"] = model
+    if args.snapshot_min > 0:
+        result["snapshots"] = evaluate_snapshots(out, gt_dir, BIN, result,
+                                                 keep=args.keep_snapshots)
     plot_results(out, path, info, gt_dir, title="%s / %s" % (args.scene_name, args.planner))
     write_metrics(out, result)
     log(summary_line(args, result))

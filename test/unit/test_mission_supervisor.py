@@ -488,9 +488,11 @@ class MainFixture(unittest.TestCase):
         self.tmp.cleanup()
 
     def fake_supervise(self, end_reason, flight_time_s):
-        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
+        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0,
+                      snapshot_min=0.0):
             launch.wait()
             self.supervised = (timeout_min, out)
+            self.snapshot_min = snapshot_min
             tiny_ply(os.path.join(out, "model_surfels.ply"))
             result["save_model"] = {"success": True, "message": "saved 2 surfels"}
             result["save_octomap"] = {"success": True, "message": "saved"}
@@ -786,7 +788,7 @@ class RecordTest(MainFixture):
                                    "message": "cannot read flight.bag: bad magic"})
 
     def test_mission_records(self):
-        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
+        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0):
             value = self.fake_supervise("planner done", 90.0)(launch, wall0, timeout_min, out,
                                                               result)
             with open(os.path.join(out, "flight.bag"), "wb") as f:
@@ -804,6 +806,169 @@ class RecordTest(MainFixture):
         self.assertTrue(metrics["record"]["success"])
         self.assertEqual(metrics["record"]["mb_per_flight_min"], 1.0)  # 1.5 MB in 1.5 min
         self.assertEqual(list(metrics)[-2:], ["record", "model"])
+
+
+# Fake eval_model MODEL GT --json FILE: completeness at 0.10 m = the model's vertex count (so
+# that each row of completeness.csv shows which file it came from); fails for a model named
+# *bad*.
+EVAL_BY_COUNT = """case "$1" in *bad*) echo "eval_model: cannot read $1" >&2; exit 1;; esac
+n=$(grep -a -m1 '^element vertex' "$1" | cut -d' ' -f3)
+echo "{\\"accuracy_mean_m\\": 0.5, \\"model_points\\": $n, \\"completeness_5cm_pct\\": 1.0, \\"completeness_10cm_pct\\": $n, \\"completeness_15cm_pct\\": 99.0}" > "$4"
+"""
+
+
+def ply_of(path, count):
+    """A PLY header of count vertices (what ply_vertex_count and the fake eval_model read)."""
+    with open(path, "w") as f:
+        f.write("ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+                "end_header\n" % count)
+
+
+def csv_rows(path):
+    import csv
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+class SnapshotTest(unittest.TestCase):
+    """--snapshot-min: the saves during the flight (SurfelSnapshots, the tick of follow_mission)
+    and their evaluation afterwards (evaluate_snapshots: completeness.csv)."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.out = os.path.join(self.tmp.name, "out")
+        self.bin = os.path.join(self.tmp.name, "bin")
+        self.snap = os.path.join(self.out, "snapshots")
+        os.makedirs(self.out)
+        os.makedirs(self.bin)
+        write_tool(self.bin, "eval_model", EVAL_BY_COUNT)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_a_snapshot_each_sim_minute(self):
+        saved = []
+        clock = {"t": 0.0}
+
+        def call(service, path, timeout_s):
+            saved.append((service, os.path.basename(path), timeout_s))
+            clock["t"] += 0.25  # the save's wall time
+            if len(saved) == 2:
+                raise RuntimeError("service surfel/save_model unavailable")
+            return types.SimpleNamespace(success=True, message="wrote 9 surfels")
+
+        tick = ms.SurfelSnapshots(self.out, 1.0, call, clock=lambda: clock["t"])
+        # 185 s passes the 120 and 180 s marks at once: one snapshot, named after the last.
+        for t in (None, 0.0, 30.0, 59.9, 60.0, 61.0, 119.0, 185.0, 200.0, 240.5):
+            tick(None if t is None else status("flying", flight_time_s=t, path_length_m=t / 2))
+        self.assertEqual(saved, [("surfel/save_model", "surfels_000060s.ply", 20.0),
+                                 ("surfel/save_model", "surfels_000180s.ply", 20.0),
+                                 ("surfel/save_model", "surfels_000240s.ply", 20.0)])
+        self.assertEqual(csv_rows(os.path.join(self.snap, "index.csv")), [
+            {"file": "surfels_000060s.ply", "flight_time_s": "60.0", "path_length_m": "30.00",
+             "save_wall_s": "0.250", "success": "1", "message": "wrote 9 surfels"},
+            {"file": "surfels_000180s.ply", "flight_time_s": "185.0", "path_length_m": "92.50",
+             "save_wall_s": "0.250", "success": "0",
+             "message": "service surfel/save_model unavailable"},
+            {"file": "surfels_000240s.ply", "flight_time_s": "240.5", "path_length_m": "120.25",
+             "save_wall_s": "0.250", "success": "1", "message": "wrote 9 surfels"}])
+
+    def test_half_minute_interval_and_off(self):
+        saved = []
+        tick = ms.SurfelSnapshots(self.out, 0.5, lambda s, p, t: saved.append(
+            os.path.basename(p)) or types.SimpleNamespace(success=True, message=""))
+        for t in (29.0, 30.0, 45.0, 60.0):
+            tick(status("flying", flight_time_s=t))
+        self.assertEqual(saved, ["surfels_000030s.ply", "surfels_000060s.ply"])
+        self.assertIsNone(ms.start_snapshots(self.out, 0.0, None))
+
+    def test_an_earlier_missions_snapshots_are_cleared(self):
+        os.makedirs(self.snap)
+        for name in ("surfels_000060s.ply", "surfels_000060s.json", "end.json", "notes.txt"):
+            ply_of(os.path.join(self.snap, name), 1)
+        ms.SurfelSnapshots(self.out, 1.0, None)
+        self.assertEqual(sorted(os.listdir(self.snap)), ["index.csv", "notes.txt"])
+
+    def write_index(self, rows):
+        with open(os.path.join(self.snap, "index.csv"), "w") as f:
+            f.write("file,flight_time_s,path_length_m,save_wall_s,success,message\n")
+            for name, t, count, ok in rows:
+                f.write("%s,%.1f,%.2f,0.5,%d,msg\n" % (name, t, t / 3, ok))
+                if ok and count is not None:
+                    ply_of(os.path.join(self.snap, name), count)
+
+    def evaluate(self, keep=False):
+        result = {"snapshot_min": 1.0, "end_status": {"sim": {
+            "flight_time_s": 150.0, "path_length_m": 61.0}}}
+        entry, out = logged(ms.evaluate_snapshots, self.out, "/gt/small", self.bin, result,
+                            keep=keep)
+        return entry, csv_rows(os.path.join(self.out, "completeness.csv"))
+
+    def test_evaluated_after_the_flight(self):
+        os.makedirs(self.snap)
+        # Written out of order; one save failed; the final model has 7 surfels.
+        self.write_index([("surfels_000120s.ply", 120.0, 5, 1), ("surfels_000060s.ply", 60.0, 3, 1),
+                          ("surfels_000180s.ply", 180.0, None, 0)])
+        ply_of(os.path.join(self.out, "model_surfels.ply"), 7)
+        entry, rows = self.evaluate()
+        self.assertEqual([(r["flight_time_s"], r["surfels"], r["completeness_10cm_pct"],
+                           r["model"]) for r in rows], [
+            ("60.0", "3", "3", "snapshots/surfels_000060s.ply"),
+            ("120.0", "5", "5", "snapshots/surfels_000120s.ply"),
+            ("150.0", "7", "7", "model_surfels.ply")])
+        self.assertEqual(rows[0]["flight_time_min"], "1.000")
+        self.assertEqual(rows[0]["path_length_m"], "20.00")
+        self.assertEqual(rows[2]["path_length_m"], "61.00")
+        self.assertEqual(rows[0]["accuracy_mean_m"], "0.5")
+        # The snapshots' PLYs are deleted once evaluated, their metrics kept; the model stays.
+        self.assertEqual(sorted(os.listdir(self.snap)), [
+            "end.json", "index.csv", "surfels_000060s.json", "surfels_000120s.json"])
+        self.assertTrue(os.path.isfile(os.path.join(self.out, "model_surfels.ply")))
+        eval_wall = entry.pop("eval_wall_s")
+        self.assertGreaterEqual(eval_wall, 0.0)
+        self.assertEqual(entry, {"interval_min": 1.0, "taken": 2, "failed_saves": 1,
+                                 "evaluated": 3, "failed_evaluations": 0,
+                                 "save_wall_s_mean": 0.5, "save_wall_s_max": 0.5,
+                                 "csv": "completeness.csv", "kept": False})
+
+    def test_kept_and_failed_evaluations(self):
+        os.makedirs(self.snap)
+        self.write_index([("surfels_000060s.ply", 60.0, 3, 1), ("bad_000120s.ply", 120.0, 4, 1),
+                          ("surfels_000180s.ply", 180.0, None, 1)])  # saved, then lost
+        entry, rows = self.evaluate(keep=True)
+        self.assertEqual([r["model"] for r in rows], ["snapshots/surfels_000060s.ply"])
+        self.assertTrue(os.path.isfile(os.path.join(self.snap, "surfels_000060s.ply")))
+        self.assertEqual((entry["taken"], entry["evaluated"], entry["failed_evaluations"],
+                          entry["kept"]), (3, 1, 2, True))
+
+    def test_no_snapshot_taken(self):
+        entry, rows = self.evaluate()
+        self.assertEqual(rows, [])
+        self.assertEqual((entry["taken"], entry["evaluated"], entry["save_wall_s_mean"]),
+                         (0, 0, None))
+
+    def test_follow_mission_ticks_while_flying(self):
+        seen = []
+        watcher = types.SimpleNamespace(lock=threading.Lock(), planner=None, sim=None,
+                                        monitor=None)
+        clock = {"t": 0.0}
+
+        def sleep(s):
+            clock["t"] += s
+            watcher.sim = status("flying", flight_time_s=clock["t"])
+            watcher.planner = status("done" if clock["t"] >= 3.0 else "exploring")
+
+        logged(ms.follow_mission, watcher, types.SimpleNamespace(poll=lambda: None),
+               ms.SignalLatch(), 0.0, 100.0, ENDS, clock=lambda: clock["t"], sleep=sleep,
+               tick=lambda sim: seen.append(sim and sim.flight_time_s))
+        self.assertEqual(seen, [None, 1.0, 2.0])  # not after the end
+
+    def test_argument(self):
+        self.assertEqual(ms.parse_args([]).snapshot_min, 0.0)
+        self.assertEqual(ms.parse_args(["--snapshot-min", "0.5"]).snapshot_min, 0.5)
+        for bad in ("-1", "x", "inf"):
+            with contextlib.redirect_stderr(io.StringIO()), self.assertRaises(SystemExit):
+                ms.parse_args(["--snapshot-min", bad])
 
 
 class SceneInfoTest(unittest.TestCase):
@@ -1036,13 +1201,13 @@ class MissionWithFakeRosTest(unittest.TestCase):
             signal.signal(s, h)
         self.tmp.cleanup()
 
-    def fly(self, ros, launch_rc="", master_up=True):
+    def fly(self, ros, launch_rc="", master_up=True, extra=()):
         ros.master_file = os.path.join(self.path_bin, "roslaunch.args" if master_up else "none")
         env = {"PATH": self.path_bin + os.pathsep + os.environ.get("PATH", ""),
                "FAKE_LAUNCH_RC": launch_rc}
         # A short limit, so that a broken end condition fails the test instead of hanging it.
         argv = ["--scene", "small", "--planner", "ours", "--results", self.out,
-                "--timeout-min", "0.25"]
+                "--timeout-min", "0.25"] + list(extra)
         self.plots = []
         with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
                 fake_modules(ros.modules()), mock.patch.dict(os.environ, env), \
@@ -1088,6 +1253,38 @@ class MissionWithFakeRosTest(unittest.TestCase):
         # The watcher keeps a pose every 0.2 m with its sim time: the second is 0.1 m away.
         self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
                          "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n2.000,1.000,-6.000,1.500\n")
+
+    def test_snapshots(self):
+        ros = FakeRos("exploring")
+        service = ros.service
+
+        def done_after_a_snapshot(name, _type):  # the planner ends once a snapshot was saved
+            call = service(name, _type)
+
+            def snapshot_then_done(path=None):
+                if path and os.sep + "snapshots" + os.sep in path:
+                    ros.status["planner/status"].state = "done"
+                return call(path)
+            return snapshot_then_done
+        ros.service = done_after_a_snapshot
+        rc, out, metrics = self.fly(ros, extra=["--snapshot-min", "1"])
+        self.assertEqual(rc, 0, out)
+        self.assertEqual(metrics["end"], "planner done")
+        self.assertEqual(metrics["snapshot_min"], 1.0)
+        # sim/status says 750 s from the start: the 720 s mark, saved before the end's save.
+        snap = os.path.join(self.out, "snapshots", "surfels_000720s.ply")
+        saves = [c for c in ros.calls if c[:2] == ("call", "surfel/save_model")]
+        self.assertEqual(saves[0], ("call", "surfel/save_model", snap))
+        self.assertEqual(len(saves), 2)
+        self.assertFalse(os.path.exists(snap))  # evaluated, then deleted
+        self.assertEqual((metrics["snapshots"]["taken"], metrics["snapshots"]["evaluated"]),
+                         (1, 2))
+        with open(os.path.join(self.out, "completeness.csv")) as f:
+            lines = f.read().splitlines()
+        self.assertEqual(lines[0], ",".join(ms.COMPLETENESS_FIELDS))
+        self.assertEqual(lines[1:], [
+            "750.0,12.500,384.50,2,,0.125,20.5,40.25,60.0,snapshots/surfels_000720s.ply",
+            "750.0,12.500,384.50,2,,0.125,20.5,40.25,60.0,model_surfels.ply"])
 
     def test_planner_failed(self):
         rc, out, metrics = self.fly(FakeRos("failed"))
