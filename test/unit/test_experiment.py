@@ -374,7 +374,8 @@ class PoolTest(TmpDir):
                                   r"4\d\.0 % at 0.10 m; 2 to start, 1 running, about \d s left$")
         self.assertTrue(ends[-1].endswith("0 to start, 0 running, nothing left"), ends[-1])
         table = read(os.path.join(self.out, "table.md"))
-        self.assertIn("| small | Circular | **measured** | 2 of 2 | 11.50 ± 0.71 | 150.0 ± 70.7 |",
+        self.assertIn("| small | Circular | **measured** | 2 of 2 | 11.50 ± 0.71 | "
+                      "150.0 ± 70.7 |",
                       table)
         self.assertTrue(os.path.isfile(os.path.join(self.out, "completeness_over_time.png")))
         self.assertTrue(os.path.isfile(os.path.join(self.out, "trajectories.png")))
