@@ -128,7 +128,7 @@ install(TARGETS active_mvs_ros pipeline_monitor_node bench_camera_projection
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
-                 scripts/run_mission scripts/mission
+                 scripts/run_mission scripts/mission scripts/experiment
         DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_layering.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -150,6 +150,12 @@ if(CATKIN_ENABLE_TESTING)
   # Poisson fallback, metrics.json), with fake tools and no ROS graph.
   catkin_run_tests_target("pyunit" "mission_supervisor" "rosunit-mission_supervisor.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_mission_supervisor.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission_supervisor.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+
+  # Python unit test of scripts/experiment (mission list, resumability, Table I, the -j pool
+  # with a stand-in mission command), no ROS graph.
+  catkin_run_tests_target("pyunit" "experiment" "rosunit-experiment.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_experiment.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-experiment.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 
   # Integration: the message contract in C++ and in Python.

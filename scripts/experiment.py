@@ -407,7 +407,7 @@ def run_pool(todo, jobs, argv_of, walls, out, cwd=ROOT, clock=time.time, poll_s=
             m = pending.pop(0)
             if os.path.exists(m.folder):
                 log("%s: moved the earlier attempt to %s" % (
-                    m.name, os.path.relpath(move_aside(m.folder, out, stamp), cwd)))
+                    m.name, shown(move_aside(m.folder, out, stamp), cwd)))
             os.makedirs(m.folder)
             log_file = open(os.path.join(m.folder, "mission.log"), "w")
             proc = subprocess.Popen(argv_of(m), cwd=cwd, stdout=log_file,
@@ -418,7 +418,7 @@ def run_pool(todo, jobs, argv_of, walls, out, cwd=ROOT, clock=time.time, poll_s=
             running.append((m, proc, clock()))
             log("[start %d/%d] %s (seed %d), %d running; log %s" % (
                 started, total, m.name, m.seed, len(running),
-                os.path.relpath(os.path.join(m.folder, "mission.log"), cwd)))
+                shown(os.path.join(m.folder, "mission.log"), cwd)))
         if forwarder.signal is not None:
             pending = []
         if running:
@@ -523,9 +523,12 @@ def settings_text(args):
     """The missions' settings, for the table's caption."""
     size = ("%dx%d" % args.image_size if args.image_size else
             "376x240" if args.quick else "752x480")
-    return ("depth %s, images %s%s, seeds %d-%d, a surfel snapshot every %g sim min" % (
-        args.depth, size, ", keyframe every 5 frames (--quick)" if args.quick else "",
-        args.seed_base, args.seed_base + args.trials - 1, args.snapshot_min))
+    seeds = ("seed %d" % args.seed_base if args.trials == 1 else
+             "seeds %d-%d" % (args.seed_base, args.seed_base + args.trials - 1))
+    return ("depth %s, images %s%s, %s, %s" % (
+        args.depth, size, ", keyframe every 5 frames (--quick)" if args.quick else "", seeds,
+        "a surfel snapshot every %g sim min" % args.snapshot_min if args.snapshot_min > 0
+        else "no snapshots"))
 
 
 def table_markdown(groups, args, when=None):
@@ -605,6 +608,7 @@ def plot_completeness(ms_list, args, png):
             key = "completeness_%dcm_pct" % cm
             pts = [(p["flight_time_min"], p[key]) for p in points if key in p]
             if pts:
+                pts.insert(0, (0.0, 0.0))  # the model is empty at take-off
                 ax.plot([p[0] for p in pts], [p[1] for p in pts], "-", color=colours[m.planner],
                         linewidth=1.2, alpha=0.8)
                 curves += col == 0
@@ -700,7 +704,7 @@ def plot_trajectories(ms_list, args, png, geometry=scene_geometry):
     paths = {k: read_trajectory(m.folder) for k, m in best.items()}
     t_max = max([p[-1][0] / 60.0 for p in paths.values() if p] + [1.0])
     cmap, norm = colormaps["viridis"], colors.Normalize(0.0, t_max)
-    fig = Figure(figsize=(5.2 * len(args.planners) + 1.2, 4.6 * len(scenes)), dpi=100,
+    fig = Figure(figsize=(max(5.2 * len(args.planners) + 1.2, 8.0), 4.6 * len(scenes)), dpi=100,
                  layout="constrained")
     axes = fig.subplots(len(scenes), len(args.planners), squeeze=False)
     drawn = 0
@@ -728,8 +732,8 @@ def plot_trajectories(ms_list, args, png, geometry=scene_geometry):
                       framealpha=0.85)
     fig.colorbar(LineCollection([], cmap=cmap, norm=norm), ax=axes, shrink=0.8,
                  label="flight time (sim min)")
-    fig.suptitle("Flown paths, top view (x-y), the best trial per scene and planner "
-                 "(completeness at 0.10 m)")
+    fig.suptitle("Flown paths (top view), the best trial per scene and planner by "
+                 "completeness at 0.10 m")
     fig.savefig(png)
     return drawn
 

@@ -425,6 +425,13 @@ class PoolTest(TmpDir):
         self.assertIn("holds another mission: quick False (not True)", out)
         self.assertEqual(self.runs(), [])
 
+    def test_one_experiment_per_folder(self):
+        with ex.experiment_lock(self.out):
+            rc, out = self.fly()
+        self.assertEqual(rc, 2)
+        self.assertIn("another scripts/experiment flies into %s. Nothing was run" % self.out, out)
+        self.assertEqual(self.runs(), [])
+
     def test_a_signal_is_passed_on(self):
         def interrupt():  # once the first two missions have started
             deadline = time.time() + 10.0
