@@ -41,7 +41,7 @@ import sys
 import time
 from collections import namedtuple
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 import mission_supervisor as ms  # noqa: E402
 
@@ -122,9 +122,9 @@ def parse_args(argv=None):
                          "mission)")
     ap.add_argument("-j", "--jobs", type=positive_int, default=1, metavar="N",
                     help="missions flown at once (default 1; each mission uses about 2 cores)")
-    ap.add_argument("--out", default=DEFAULT_OUT,
+    ap.add_argument("--out", default=None,
                     help="the experiment's folder: one results folder per mission, table.md, "
-                         "plots (default results/experiment)")
+                         "plots (default results/experiment in the repository)")
     ap.add_argument("--list", action="store_true",
                     help="print the mission command lines still to fly, one per line (run "
                          "them from the repository root), and exit")
@@ -162,7 +162,7 @@ def parse_args(argv=None):
         ap.error("--all goes with --list")
     # From the caller's directory, as scripts/mission reads them; the missions run from the
     # repository root and are given the paths from there (absolute outside it).
-    args.out = os.path.abspath(args.out)
+    args.out = os.path.realpath(args.out or os.path.join(ROOT, DEFAULT_OUT))
     args.scenes = [os.path.abspath(s) if ms.is_scene_path(s) else s for s in args.scenes]
     return args
 
@@ -170,7 +170,7 @@ def parse_args(argv=None):
 def shown(path, root=ROOT):
     """path as a mission's command line names it: from the repository root if it is inside,
     else absolute."""
-    rel = os.path.relpath(path, root)
+    rel = os.path.relpath(os.path.realpath(path), os.path.realpath(root))
     return path if rel == os.pardir or rel.startswith(os.pardir + os.sep) else rel
 
 
@@ -409,15 +409,22 @@ def run_pool(todo, jobs, argv_of, walls, out, cwd=ROOT, clock=time.time, poll_s=
                 log("%s: moved the earlier attempt to %s" % (
                     m.name, shown(move_aside(m.folder, out, stamp), cwd)))
             os.makedirs(m.folder)
-            log_file = open(os.path.join(m.folder, "mission.log"), "w")
-            proc = subprocess.Popen(argv_of(m), cwd=cwd, stdout=log_file,
-                                    stderr=subprocess.STDOUT, start_new_session=True)
-            log_file.close()
-            forwarder.procs.append(proc)
             started += 1
+            with open(os.path.join(m.folder, "mission.log"), "w") as log_file:
+                try:
+                    proc = subprocess.Popen(argv_of(m), cwd=cwd, stdout=log_file,
+                                            stderr=subprocess.STDOUT, start_new_session=True)
+                except OSError as e:
+                    log("[FAILED %d/%d] %s: cannot start %s: %s" % (
+                        started, total, m.name, argv_of(m)[0], e))
+                    status[m.name] = 127
+                    finished += 1
+                    continue
+            forwarder.procs.append(proc)
             running.append((m, proc, clock()))
-            log("[start %d/%d] %s (seed %d), %d running; log %s" % (
+            log("[start %d/%d] %s (seed %d), %d running, %s; log %s" % (
                 started, total, m.name, m.seed, len(running),
+                left_text(pending, running, walls, jobs, clock),
                 shown(os.path.join(m.folder, "mission.log"), cwd)))
         if forwarder.signal is not None:
             pending = []
@@ -435,13 +442,20 @@ def run_pool(todo, jobs, argv_of, walls, out, cwd=ROOT, clock=time.time, poll_s=
             finished += 1
             if rc == 0:
                 walls.setdefault((m.scene, m.planner), []).append(wall)
-            left = time_left_s(pending, [(r[0], clock() - r[2]) for r in running], walls, jobs)
             log("[%s %d/%d] %s: exit %d after %s wall: %s; %d to start, %d running, %s" % (
                 "done" if rc == 0 else "FAILED", finished, total,
                 m.name, rc, duration(wall), outcome(m), len(pending), len(running),
-                "nothing left" if not pending and not running else
-                "time left unknown" if left is None else "about %s left" % duration(left)))
+                left_text(pending, running, walls, jobs, clock)))
     return status
+
+
+def left_text(pending, running, walls, jobs, clock):
+    """The progress lines' estimate: 'about 2 h 05 min left', 'time left unknown' (no mission
+    finished yet) or 'nothing left'. running: [(mission, process, start time)]."""
+    if not pending and not running:
+        return "nothing left"
+    left = time_left_s(pending, [(r[0], clock() - r[2]) for r in running], walls, jobs)
+    return "time left unknown" if left is None else "about %s left" % duration(left)
 
 
 def prior_walls(ms_list):

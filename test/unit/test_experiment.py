@@ -101,7 +101,7 @@ def write_metrics(folder, scene="church", planner="circular", seed=1, end="plann
 class TmpDir(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
-        self.out = os.path.join(self.tmp.name, "exp")
+        self.out = os.path.join(os.path.realpath(self.tmp.name), "exp")
 
     def tearDown(self):
         self.tmp.cleanup()
@@ -152,7 +152,12 @@ class CommandListTest(TmpDir):
                           30.0, 0.5, True))
 
     def test_a_folder_inside_the_repository_is_named_from_its_root(self):
-        args = ex.parse_args(["--trials", "1", "--scenes", "small", "--planners", "ours"])
+        cwd = os.getcwd()
+        os.chdir(self.tmp.name)  # the default --out is in the repository, from anywhere
+        try:
+            args = ex.parse_args(["--trials", "1", "--scenes", "small", "--planners", "ours"])
+        finally:
+            os.chdir(cwd)
         (m,) = ex.missions(args)
         self.assertEqual(m.folder, os.path.join(ex.ROOT, "results", "experiment",
                                                 "small-ours-trial1"))
@@ -366,7 +371,10 @@ class PoolTest(TmpDir):
         self.assertEqual(len(starts), 4)
         self.assertEqual(len(ends), 4)
         self.assertRegex(starts[0], r"^experiment: \[start 1/4\] small-circular-trial1 \(seed 1"
-                                    r"\), 1 running; log .*small-circular-trial1/mission.log$")
+                                    r"\), 1 running, time left unknown; log .*small-circular-"
+                                    r"trial1/mission.log$")
+        # The third starts when one has finished: an estimate.
+        self.assertRegex(starts[2], r"\[start 3/4\] .* 2 running, about \d s left; log ")
         # The first end knows no mission's time yet... of its own planner it does: 2 to start,
         # 1 running, an estimate; the last says nothing is left.
         self.assertRegex(ends[0], r"\[done 1/4\] small-\w+-trial\d: exit 0 after \d s wall: "
@@ -424,6 +432,16 @@ class PoolTest(TmpDir):
         self.assertEqual(rc, 2)
         self.assertIn("holds another mission: quick False (not True)", out)
         self.assertEqual(self.runs(), [])
+
+    def test_a_command_that_does_not_start(self):
+        os.environ.update(self.env)
+        rc, out = logged(ex.main, ["--out", self.out, "--scenes", "small", "--planners", "ours",
+                                   "--trials", "2", "--mission-cmd", "/no/such/mission"])
+        self.assertEqual(rc, 1)
+        self.assertEqual(len(re.findall(r"\[FAILED \d/2\] small-ours-trial\d: cannot start "
+                                        r"/no/such/mission", out)), 2)
+        self.assertIn("- small / ours: 2 trials not flown or not finished yet", out + read(
+            os.path.join(self.out, "table.md")))
 
     def test_one_experiment_per_folder(self):
         with ex.experiment_lock(self.out):
