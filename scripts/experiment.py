@@ -813,6 +813,45 @@ def report_states(ms_list, args):
     return todo
 
 
+def fly(args, ms_list, states):
+    """Flies the missions of ms_list that are to fly (states: {name: mission_state}) in the
+    local pool; returns the exit status that stops here (2: another sweep's folders, not built,
+    the folder taken), or None, and the Forwarder (its signal, if one came)."""
+    forwarder = Forwarder()
+    conflicts = [(m, states[m.name][1]) for m in ms_list if states[m.name][0] == "conflict"]
+    if conflicts:
+        for m, why in conflicts:
+            log("%s %s" % (m.folder, why))
+        log("another sweep's missions are in %s: use another --out. Nothing was run" % args.out)
+        return 2, forwarder
+    default_cmd = args.mission_cmd == MISSION
+    if default_cmd and not os.path.isfile(os.path.join(ms.BIN, "planner_node")):
+        log("not built yet (run scripts/build or make build). Nothing was run")
+        return 2, forwarder
+    todo = [m for m in ms_list if to_fly(states[m.name][0], args.keep_failed)]
+    log("%d missions, %d finished, %d to fly, up to %d at a time; results in %s" % (
+        len(ms_list), sum(1 for m in ms_list if states[m.name][0] == "done"), len(todo),
+        args.jobs, args.out))
+    previous = forwarder.install()
+    t0 = time.time()
+    try:
+        with experiment_lock(args.out):
+            if todo and default_cmd and args.jobs > 1:
+                prepare_ground_truth(args.scenes)
+            status = run_pool(todo, args.jobs, lambda m: mission_argv(m, args),
+                              prior_walls(ms_list), args.out, forwarder=forwarder)
+    except RuntimeError as e:
+        log("%s. Nothing was run" % e)
+        return 2, forwarder
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    log("flew %d missions in %s wall (-j %d)" % (
+        sum(1 for rc in status.values() if rc is not None), duration(time.time() - t0),
+        args.jobs))
+    return None, forwarder
+
+
 def main(argv=None):
     args = parse_args(argv)
     problems = check_args(args)
@@ -823,8 +862,6 @@ def main(argv=None):
         return 2
     ms_list = missions(args)
     states = {m.name: mission_state(m, args) for m in ms_list}
-    conflicts = [(m, states[m.name][1]) for m in ms_list if states[m.name][0] == "conflict"]
-    default_cmd = args.mission_cmd == MISSION
     if args.list:
         for m in ms_list:
             if args.all or to_fly(states[m.name][0], args.keep_failed):
@@ -837,43 +874,16 @@ def main(argv=None):
     if args.prepare:
         prepare_ground_truth(args.scenes)
         return 0
+    signalled = False
     if not args.table_only:
-        if conflicts:
-            for m, why in conflicts:
-                log("%s %s" % (m.folder, why))
-            log("another sweep's missions are in %s: use another --out. Nothing was run" %
-                args.out)
-            return 2
-        if default_cmd and not os.path.isfile(os.path.join(ms.BIN, "planner_node")):
-            log("not built yet (run scripts/build or make build). Nothing was run")
-            return 2
-        todo = [m for m in ms_list if to_fly(states[m.name][0], args.keep_failed)]
-        log("%d missions, %d finished, %d to fly, up to %d at a time; results in %s" % (
-            len(ms_list), len(ms_list) - len(todo) - sum(
-                1 for m in ms_list if states[m.name][0] == "failed" and args.keep_failed),
-            len(todo), args.jobs, args.out))
-        forwarder = Forwarder()
-        previous = forwarder.install()
-        t0 = time.time()
-        try:
-            with experiment_lock(args.out):
-                if todo and default_cmd and args.jobs > 1:
-                    prepare_ground_truth(args.scenes)
-                status = run_pool(todo, args.jobs, lambda m: mission_argv(m, args),
-                                  prior_walls(ms_list), args.out, forwarder=forwarder)
-        except RuntimeError as e:
-            log("%s. Nothing was run" % e)
-            return 2
-        finally:
-            for s, h in previous.items():
-                signal.signal(s, h)
-        log("flew %d missions in %s wall (-j %d)" % (
-            sum(1 for rc in status.values() if rc is not None), duration(time.time() - t0),
-            args.jobs))
+        rc, forwarder = fly(args, ms_list, states)
+        if rc is not None:
+            return rc
+        signalled = forwarder.signal is not None
     groups = write_outputs(ms_list, args)
     finished = sum(len(g["done"]) for g in groups.values())
     log("%d of %d missions finished" % (finished, len(ms_list)))
-    if not args.table_only and forwarder.signal is not None:
+    if signalled:
         return 130
     return 0 if finished == len(ms_list) else 1
 

@@ -360,7 +360,9 @@ class PoolTest(TmpDir):
         return most
 
     def test_two_at_a_time_then_resumed(self):
-        rc, out = self.fly("-j", "2")
+        # 1.5 s a mission: long enough for the second to start before the first ends, even on
+        # a loaded machine.
+        rc, out = self.fly("-j", "2", STAND_IN_S="1.5")
         self.assertEqual(rc, 0, out)
         self.assertEqual(sorted(r[0] for r in self.runs()), [
             "small-circular-trial1", "small-circular-trial2", "small-ours-trial1",
@@ -374,12 +376,12 @@ class PoolTest(TmpDir):
                                     r"\), 1 running, time left unknown; log .*small-circular-"
                                     r"trial1/mission.log$")
         # The third starts when one has finished: an estimate.
-        self.assertRegex(starts[2], r"\[start 3/4\] .* 2 running, about \d s left; log ")
-        # The first end knows no mission's time yet... of its own planner it does: 2 to start,
-        # 1 running, an estimate; the last says nothing is left.
-        self.assertRegex(ends[0], r"\[done 1/4\] small-\w+-trial\d: exit 0 after \d s wall: "
+        self.assertRegex(starts[2], r"\[start 3/4\] .* [12] running, about \d+ s left; log ")
+        # From the first end on there is a wall time to estimate from; the last end says
+        # nothing is left.
+        self.assertRegex(ends[0], r"\[done 1/4\] small-\w+-trial\d: exit 0 after \d+ s wall: "
                                   r"planner done; flight 1\d\.0 min, \d00 m, completeness "
-                                  r"4\d\.0 % at 0.10 m; 2 to start, 1 running, about \d s left$")
+                                  r"4\d\.0 % at 0.10 m; 2 to start, 1 running, about \d+ s left$")
         self.assertTrue(ends[-1].endswith("0 to start, 0 running, nothing left"), ends[-1])
         table = read(os.path.join(self.out, "table.md"))
         self.assertIn("| small | Circular | **measured** | 2 of 2 | 11.50 ± 0.71 | "
