@@ -686,9 +686,7 @@ def scene_geometry(scene, root=ROOT, bin_dir=None):
     the simulator's loader (scene_tool info) when built, else the YAML's bounding_box; the
     triangles from its exported ground truth."""
     bin_dir = bin_dir or ms.BIN
-    ns = argparse.Namespace(scene_name=ms.scene_name(scene), scene_file=os.path.abspath(scene)
-                            if ms.is_scene_path(scene) else None)
-    scene_file = ns.scene_file or os.path.join(root, "scenes", scene + ".yaml")
+    _, scene_file, gt_dir = scene_gt(scene, root)
     box, target_box = None, None
     try:
         info = ms.scene_info(scene_file, bin_dir)
@@ -699,7 +697,7 @@ def scene_geometry(scene, root=ROOT, bin_dir=None):
             bb = (yaml.safe_load(f) or {}).get("bounding_box", {})
         box = (bb["min"], bb["max"])
     try:
-        target = ms.target_triangles(ms.ground_truth_dir(ns, scene_file, root))
+        target = ms.target_triangles(gt_dir)
     except (OSError, ValueError):
         target = None
     return box, target_box, target
@@ -772,17 +770,32 @@ def write_outputs(ms_list, args):
 
 # ---- the driver ------------------------------------------------------------------------
 
+def scene_gt(scene, root=ROOT):
+    """(results name, scene file, ground-truth folder) of a scene name or PATH.yaml."""
+    ns = argparse.Namespace(scene_name=ms.scene_name(scene),
+                            scene_file=os.path.abspath(scene) if ms.is_scene_path(scene)
+                            else None)
+    scene_file = ns.scene_file or os.path.join(root, "scenes", scene + ".yaml")
+    return ns.scene_name, scene_file, ms.ground_truth_dir(ns, scene_file, root)
+
+
+def gt_current(gt_dir):
+    """Whether gt_dir holds a ground truth of the version scripts/mission exports (else the
+    first mission of the scene exports it)."""
+    try:
+        with open(os.path.join(gt_dir, ms.GT_VERSION_FILE)) as f:
+            version = f.read().strip()
+    except OSError:
+        return False
+    return version == ms.GT_VERSION and os.path.isfile(os.path.join(gt_dir, "target_points.ply"))
+
+
 def prepare_ground_truth(scenes, root=ROOT, bin_dir=None):
     """Exports the ground truth of each scene that has none of the current version (what each
     mission would do on its own, at once for parallel missions of one scene)."""
     bin_dir = bin_dir or ms.BIN
     for scene in scenes:
-        ns = argparse.Namespace(scene_name=ms.scene_name(scene),
-                                scene_file=os.path.abspath(scene) if ms.is_scene_path(scene)
-                                else None)
-        scene_file = ns.scene_file or os.path.join(root, "scenes", scene + ".yaml")
-        ms.export_ground_truth(ns.scene_name, scene_file,
-                               ms.ground_truth_dir(ns, scene_file, root), bin_dir)
+        ms.export_ground_truth(*scene_gt(scene, root), bin_dir)
 
 
 @contextlib.contextmanager
@@ -866,6 +879,11 @@ def main(argv=None):
         for m in ms_list:
             if args.all or to_fly(states[m.name][0], args.keep_failed):
                 print(mission_line(m, args))
+        missing = [ms.scene_name(s) for s in args.scenes if not gt_current(scene_gt(s)[2])]
+        if missing:  # on stderr: stdout is the list
+            print("experiment: no current ground truth of %s: run scripts/experiment --prepare "
+                  "before missions of one scene start at once" % ", ".join(missing),
+                  file=sys.stderr)
         return 0
     if args.dry_run:
         todo = report_states(ms_list, args)

@@ -180,6 +180,34 @@ class CommandListTest(TmpDir):
         self.assertEqual(trials(["--keep-failed"]), [3, 4])
         self.assertEqual(trials(["--all"]), [1, 2, 3, 4])
 
+    def test_list_says_when_a_ground_truth_is_missing(self):
+        gt = os.path.join(self.tmp.name, "gt")
+        self.assertFalse(ex.gt_current(gt))
+        os.makedirs(gt)
+        with open(os.path.join(gt, "target_points.ply"), "w") as f:
+            f.write("ply\n")
+        with open(os.path.join(gt, ms.GT_VERSION_FILE), "w") as f:
+            f.write("1 rendered depth\n")  # an older export
+        self.assertFalse(ex.gt_current(gt))
+        with open(os.path.join(gt, ms.GT_VERSION_FILE), "w") as f:
+            f.write(ms.GT_VERSION + "\n")
+        self.assertTrue(ex.gt_current(gt))
+        # A scene file of its own has not been exported: a note on stderr, the list on stdout.
+        barn = os.path.join(self.tmp.name, "barn.yaml")
+        with open(barn, "w") as f:
+            f.write("name: barn\n")
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            rc, out = logged(ex.main, ["--out", self.out, "--scenes", barn, "--planners", "ours",
+                                       "--trials", "1", "--list"])
+        self.assertEqual(rc, 0)
+        self.assertEqual(out.splitlines(), [
+            "scripts/mission --scene %s --planner ours --seed 1 --results %s "
+            "--timeout-min 180 --snapshot-min 1" % (barn, os.path.join(self.out,
+                                                                       "barn-ours-trial1"))])
+        self.assertIn("no current ground truth of barn: run scripts/experiment --prepare",
+                      err.getvalue())
+
     def test_bad_arguments(self):
         for argv, why in (
                 (["--planners", "nbv"], "planner 'nbv' does not exist"),
