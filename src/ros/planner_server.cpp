@@ -577,7 +577,8 @@ void PlannerServer::globalStep(planning::ReplanReason reason) {
 }
 
 void PlannerServer::publishMarkers(const planning::GlobalPlan& plan) {
-  if (markers_pub_.getNumSubscribers() == 0) return;
+  // Built and latched whether or not anybody listens (the plan is small beside its planning): a
+  // viewer that connects later (scripts/screenshot at a mission's end) gets the last plan.
   visualization_msgs::MarkerArray array;
   std_msgs::Header header;
   header.stamp = last_stamp_;

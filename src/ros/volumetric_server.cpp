@@ -193,8 +193,16 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
                   << c.reinit_clouds << " surfel clouds after a loop closure");
 
   binary_pub_ = nh_.advertise<Octomap>("octomap/binary", 1, true);
-  occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("octomap/occupied", 1);
-  frontiers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("octomap/frontiers", 1);
+  // A viewer that connects late (rviz, scripts/screenshot at a mission's end, when no depth map
+  // comes any more) is sent the current map at once, only to itself.
+  occupied_pub_ = nh_.advertise<sensor_msgs::PointCloud2>(
+      "octomap/occupied", 1, [this](const ros::SingleSubscriberPublisher& sub) {
+        if (config_.publish_occupied) sub.publish(occupiedCloud());
+      });
+  frontiers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(
+      "octomap/frontiers", 1, [this](const ros::SingleSubscriberPublisher& sub) {
+        if (config_.publish_frontiers) sub.publish(frontierMarkers());
+      });
   save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/ack", 100);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
@@ -360,47 +368,59 @@ bool VolumetricServer::save(SaveModel::Request& req, SaveModel::Response& res) {
 }
 
 void VolumetricServer::publish(const ros::Time& stamp) {
-  std_msgs::Header header;
-  header.stamp = stamp;
-  header.frame_id = config_.world_frame;
-  binary_pub_.publish(volumetric_ros::toOctomapMsg(*map_, header));
-
+  published_stamp_ = stamp;
+  binary_pub_.publish(volumetric_ros::toOctomapMsg(*map_, mapHeader()));
   if (config_.publish_occupied && occupied_pub_.getNumSubscribers() > 0) {
-    occupied_pub_.publish(ros_conv::cloudFromPoints(map_->occupiedVoxels(false), header));
+    occupied_pub_.publish(occupiedCloud());
   }
-
   if (config_.publish_frontiers && frontiers_pub_.getNumSubscribers() > 0) {
-    const std::vector<volumetric::FrontierCluster> clusters = map_->frontierClusters();
-    visualization_msgs::MarkerArray array;
-    visualization_msgs::Marker clear;
-    clear.header = header;
-    clear.ns = "frontiers";
-    clear.action = visualization_msgs::Marker::DELETEALL;
-    array.markers.push_back(clear);
-    const double s = config_.map.resolution_m;
-    for (std::size_t i = 0; i < clusters.size(); ++i) {
-      visualization_msgs::Marker mk;
-      mk.header = header;
-      mk.ns = "frontiers";
-      mk.id = static_cast<int>(i);
-      mk.type = visualization_msgs::Marker::CUBE_LIST;
-      mk.action = visualization_msgs::Marker::ADD;
-      mk.pose.orientation.w = 1.0;
-      mk.scale.x = mk.scale.y = mk.scale.z = s;
-      mk.color = colour(i, config_.marker_alpha);
-      mk.points.reserve(clusters[i].voxels_W.size());
-      for (const Eigen::Vector3d& p : clusters[i].voxels_W) {
-        geometry_msgs::Point q;
-        q.x = p.x();
-        q.y = p.y();
-        q.z = p.z();
-        mk.points.push_back(q);
-      }
-      array.markers.push_back(mk);
-    }
-    last_marker_count_ = clusters.size();
-    frontiers_pub_.publish(array);
+    frontiers_pub_.publish(frontierMarkers());
   }
+}
+
+std_msgs::Header VolumetricServer::mapHeader() const {
+  std_msgs::Header header;
+  header.stamp = published_stamp_;
+  header.frame_id = config_.world_frame;
+  return header;
+}
+
+sensor_msgs::PointCloud2 VolumetricServer::occupiedCloud() const {
+  return ros_conv::cloudFromPoints(map_->occupiedVoxels(false), mapHeader());
+}
+
+visualization_msgs::MarkerArray VolumetricServer::frontierMarkers() {
+  const std_msgs::Header header = mapHeader();
+  const std::vector<volumetric::FrontierCluster> clusters = map_->frontierClusters();
+  visualization_msgs::MarkerArray array;
+  visualization_msgs::Marker clear;
+  clear.header = header;
+  clear.ns = "frontiers";
+  clear.action = visualization_msgs::Marker::DELETEALL;
+  array.markers.push_back(clear);
+  const double s = config_.map.resolution_m;
+  for (std::size_t i = 0; i < clusters.size(); ++i) {
+    visualization_msgs::Marker mk;
+    mk.header = header;
+    mk.ns = "frontiers";
+    mk.id = static_cast<int>(i);
+    mk.type = visualization_msgs::Marker::CUBE_LIST;
+    mk.action = visualization_msgs::Marker::ADD;
+    mk.pose.orientation.w = 1.0;
+    mk.scale.x = mk.scale.y = mk.scale.z = s;
+    mk.color = colour(i, config_.marker_alpha);
+    mk.points.reserve(clusters[i].voxels_W.size());
+    for (const Eigen::Vector3d& p : clusters[i].voxels_W) {
+      geometry_msgs::Point q;
+      q.x = p.x();
+      q.y = p.y();
+      q.z = p.z();
+      mk.points.push_back(q);
+    }
+    array.markers.push_back(mk);
+  }
+  last_marker_count_ = clusters.size();
+  return array;
 }
 
 }  // namespace active_mvs

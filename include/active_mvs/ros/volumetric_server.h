@@ -22,7 +22,9 @@
 
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Header.h>
 #include <std_msgs/UInt32.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
@@ -79,7 +81,12 @@ class VolumetricServer {
   void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
   void reinitialize();
   bool save(SaveModel::Request& req, SaveModel::Response& res);
+  /// octomap/binary, and octomap/occupied and octomap/frontiers where subscribed, stamped
+  /// stamp. A subscriber that connects later is sent the last two at once.
   void publish(const ros::Time& stamp);
+  std_msgs::Header mapHeader() const;  ///< the world frame, the stamp of the last publish()
+  sensor_msgs::PointCloud2 occupiedCloud() const;   ///< occupied voxel centres (world, m)
+  visualization_msgs::MarkerArray frontierMarkers();  ///< DELETEALL, then a cube list per cluster
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
@@ -101,6 +108,7 @@ class VolumetricServer {
   std::uint64_t rejected_surfel_msgs_ = 0;
   std::uint64_t reinits_ = 0;
   std::size_t last_marker_count_ = 0;
+  ros::Time published_stamp_;  ///< of the last publish()
 };
 
 }  // namespace active_mvs
