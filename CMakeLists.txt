@@ -128,7 +128,7 @@ install(TARGETS active_mvs_ros pipeline_monitor_node bench_camera_projection
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
-                 scripts/run_mission scripts/mission
+                 scripts/run_mission scripts/mission scripts/screenshot
         DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_layering.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -151,6 +151,14 @@ if(CATKIN_ENABLE_TESTING)
   catkin_run_tests_target("pyunit" "mission_supervisor" "rosunit-mission_supervisor.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_mission_supervisor.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission_supervisor.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+
+  # Python unit test of scripts/screenshot's pieces (view configs, camera fit, content test,
+  # Xvfb's failures), no ROS and no display.
+  catkin_run_tests_target("pyunit" "screenshot" "rosunit-screenshot.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_screenshot.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-screenshot.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  # scripts/screenshot with real rviz under Xvfb on published data: the PNGs are not blank.
+  add_rostest(test/integration/screenshot.test)
 
   # Integration: the message contract in C++ and in Python.
   add_rostest_gtest(pipeline_monitor_test test/integration/pipeline_monitor.test

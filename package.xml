@@ -49,6 +49,7 @@
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>

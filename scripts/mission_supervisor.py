@@ -13,6 +13,8 @@ meshes it, evaluates it and writes the results directory:
                         top view and side view, coloured by flight time (matplotlib)
   flight.bag            with --record: what replays the reconstruction (rosbag, lz4)
   model_view.png        the surfels from above the south-east corner (grey = their colour)
+  screenshots/*.png     rviz's views of the model, the map, the path and the planner's
+                        markers, taken at the end while the nodes still run (scripts/screenshot)
   roslaunch.log         everything the nodes printed
 
 --scene takes a name under scenes/ (church, capitol, small) or the path of a scene YAML
@@ -757,6 +759,38 @@ def save_model_and_map(out, call):
     return saved
 
 
+SCREENSHOT = os.path.join(ROOT, "scripts", "screenshot")
+
+
+def take_screenshots(out, path, program=None, limit_s=480.0):
+    """screenshots/*.png in out: scripts/screenshot (real rviz under Xvfb) on the mission's
+    master while the nodes still run, the flown path (trajectory.csv, written for it) drawn.
+    Returns the "screenshots" entry of metrics.json; a failure ("screenshots missing: ...") is
+    logged and recorded, not raised. Past limit_s its process group (rviz, Xvfb) is killed."""
+    folder = os.path.join(out, "screenshots")
+    csv = os.path.join(out, "trajectory.csv")
+    try:
+        write_trajectory_csv(path, csv)
+        with subprocess.Popen([program or SCREENSHOT, "--out", folder, "--path", csv],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              start_new_session=True) as proc:
+            try:
+                text = proc.communicate(timeout=limit_s)[0]
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                text = proc.communicate()[0] + "still running after %.0f s: killed" % limit_s
+        lines = [l for l in text.splitlines() if l.strip()]
+        entry = {"success": proc.returncode == 0,
+                 "message": lines[-1].replace("screenshot: ", "", 1) if lines else
+                 "scripts/screenshot exited %d, saying nothing" % proc.returncode}
+    except Exception as e:
+        entry = {"success": False, "message": str(e)}
+    entry["files"] = sorted(f for f in os.listdir(folder) if f.endswith(".png")) \
+        if os.path.isdir(folder) else []
+    log(("screenshots: " if entry["success"] else "screenshots missing: ") + entry["message"])
+    return entry
+
+
 def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
     and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
@@ -784,6 +818,7 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
                                     "sim": status_dict(watcher.sim),
                                     "monitor": status_dict(watcher.monitor)}
             path = list(watcher.path)
+        result["screenshots"] = take_screenshots(out, path)
     except Exception as e:
         end_reason = "supervisor error: %s" % e
         log(end_reason)

@@ -51,6 +51,8 @@ BACKGROUND_RGB = (48, 48, 48)
 CONTENT_TOLERANCE = 24
 # A view shows something once this many pixels are drawn (a 1280x800 frame has 1 M pixels).
 MIN_CONTENT_PX = 300
+# A topic that nobody publishes after this long (s) is not waited for any more.
+UNPUBLISHED_S = 5.0
 # The vertical field of view of rviz's orbit camera (rad): its default.
 FOVY_RAD = 0.785398
 
@@ -266,8 +268,7 @@ def start_xvfb(size, timeout_s, log_file):
         proc = subprocess.Popen(
             [xvfb, "-displayfd", str(write_fd), "-screen", "0", "%dx%dx24" % tuple(size),
              "-nolisten", "tcp", "+extension", "GLX", "-noreset"],
-            pass_fds=(write_fd,), stdout=log_file, stderr=subprocess.STDOUT,
-            preexec_fn=os.setsid)
+            pass_fds=(write_fd,), stdout=log_file, stderr=subprocess.STDOUT)
     except OSError as e:
         raise ScreenshotError("Xvfb failed to start: %s" % e)
     finally:
@@ -280,10 +281,15 @@ def start_xvfb(size, timeout_s, log_file):
             ready = select.select([read_fd], [], [], max(left, 0.0))[0] if left > 0 else []
             chunk = os.read(read_fd, 64) if ready else b""
             if not chunk:
+                if ready:  # the pipe closed: Xvfb is on its way out
+                    try:
+                        proc.wait(timeout=5.0)
+                    except subprocess.TimeoutExpired:
+                        pass
+                why = ("it exited (%s): %s" % (proc.returncode, tail(log_file.name))
+                       if proc.poll() is not None else "no display within %.0f s" % timeout_s)
                 stop(proc)
-                raise ScreenshotError("Xvfb failed to start: %s" % (
-                    "it exited (%s)" % proc.returncode if proc.returncode is not None
-                    else "no display within %.0f s" % timeout_s))
+                raise ScreenshotError("Xvfb failed to start: " + why)
             text += chunk
     finally:
         os.close(read_fd)
@@ -291,12 +297,13 @@ def start_xvfb(size, timeout_s, log_file):
 
 
 def stop(proc, grace_s=5.0):
-    """SIGINT to proc's process group, SIGKILL after grace_s; waits for it."""
+    """SIGINT to proc, SIGKILL after grace_s; waits for it. (Xvfb and rviz stay in our
+    process group, so that a caller that kills the group on a time limit ends them too.)"""
     if proc is None or proc.poll() is not None:
         return
     for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGKILL, 10.0)):
         try:
-            os.killpg(proc.pid, sig)
+            proc.send_signal(sig)
         except OSError:
             pass
         try:
@@ -373,11 +380,14 @@ class Ros:
     def _callback(self, topic):
         def cb(raw):
             self.seen[topic] += 1
-            if raw._connection_header.get("type") == "sensor_msgs/PointCloud2":
-                try:
+            kind = raw._connection_header.get("type")
+            try:
+                if kind == "sensor_msgs/PointCloud2":
                     self.points[topic] = cloud_xyz(raw._buff)
-                except Exception:
-                    pass
+                elif kind == "visualization_msgs/MarkerArray":
+                    self.points[topic] = marker_xyz(raw._buff)
+            except Exception:
+                pass  # drawn all the same; the camera is fitted to the others
         return cb
 
     def published_topics(self):
@@ -386,15 +396,24 @@ class Ros:
         except Exception:
             return set()
 
-    def wait_for(self, topics, timeout_s):
-        """Waits until each topic had a message; returns the topics that had none, with why."""
-        deadline = time.time() + timeout_s
-        while time.time() < deadline and not all(self.seen.get(t) for t in topics):
+    def wait_for(self, topics, timeout_s, unpublished_s=UNPUBLISHED_S):
+        """Waits until each topic had a message; returns the topics that had none, with why.
+        A topic that nobody publishes is given up after unpublished_s (a planner without
+        markers), one that is published but silent after timeout_s."""
+        t0 = time.time()
+        missing = {}
+        while True:
+            pending = [t for t in topics if not self.seen.get(t) and t not in missing]
+            if not pending:
+                return missing
+            elapsed = time.time() - t0
+            published = self.published_topics() if elapsed > unpublished_s else None
+            for t in pending:
+                if published is not None and "/" + t not in published:
+                    missing[t] = "nobody publishes %s" % t
+                elif elapsed > timeout_s:
+                    missing[t] = "no message on %s within %.0f s" % (t, timeout_s)
             time.sleep(0.2)
-        published = self.published_topics()
-        return {t: ("nobody publishes %s" % t if "/" + t not in published else
-                    "no message on %s within %.0f s" % (t, timeout_s))
-                for t in topics if not self.seen.get(t)}
 
     def subscribed(self, node, topics):
         """Whether node has subscribed to every topic (the master's system state)."""
@@ -429,6 +448,24 @@ def cloud_xyz(buff):
     return np.stack([table["x"], table["y"], table["z"]], axis=1).astype(float)
 
 
+def marker_xyz(buff):
+    """The points (and the positions of point-less markers) of a serialized
+    visualization_msgs/MarkerArray, N x 3, ignoring the markers' own poses (ours are identity)."""
+    import numpy as np
+    from visualization_msgs.msg import Marker, MarkerArray
+    msg = MarkerArray()
+    msg.deserialize(buff)
+    pts = []
+    for m in msg.markers:
+        if m.action != Marker.ADD:
+            continue
+        if m.points:
+            pts += [(p.x, p.y, p.z) for p in m.points]
+        else:
+            pts.append((m.pose.position.x, m.pose.position.y, m.pose.position.z))
+    return np.asarray(pts, float).reshape(-1, 3)
+
+
 def grab(display):
     """The X display's root window as an H x W x 3 uint8 array."""
     import numpy as np
@@ -448,8 +485,7 @@ def take_view(name, view, cfg_file, display, ros, timeout_s, png, tmp):
         try:
             rviz = subprocess.Popen([os.environ.get("AMVS_RVIZ", "rviz"), "-d", cfg_file, "--fullscreen",
                                      "--disable-anti-aliasing", "__name:=" + node],
-                                    stdout=out, stderr=subprocess.STDOUT, env=env,
-                                    preexec_fn=os.setsid)
+                                    stdout=out, stderr=subprocess.STDOUT, env=env)
         except OSError as e:
             return "rviz failed to start: %s" % e
     try:

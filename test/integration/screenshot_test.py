@@ -139,7 +139,7 @@ class ScreenshotTest(unittest.TestCase):
         print("screenshot: model and planner in %.1f s" % wall_s)
         model = self.image("model")
         self.assertGreater(shot.content_pixels(model), 3000)
-        self.assertGreater(shot.distinct_colours(model), 3)
+        self.assertGreaterEqual(shot.distinct_colours(model), 3)  # flat colours: no anti-aliasing
         # All three walls are seen from the south-east (the blue one through the gap).
         for name, colour in WALLS.items():
             self.assertGreater(colour_pixels(model, colour), 300, name)

@@ -21,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 import types
 import unittest
 from unittest import mock
@@ -1007,6 +1008,91 @@ sys.exit(5)
 """
 
 
+# Fake scripts/screenshot: records its arguments and whether the fake roslaunch in
+# {launch_dir} still runs, writes model.png, prints two lines and exits with {rc}.
+SHOT_TOOL = """out="$2"
+mkdir -p "$out"
+state="launch stopped"
+if pgrep -f "{launch_dir}/roslaunch -p" > /dev/null; then state="launch running"; fi
+echo "$@" "$state" > "$out/args"
+printf 'PNG' > "$out/model.png"
+echo "screenshot: Xvfb on :7 (1280x800)"
+echo "screenshot: {saved}"
+exit {rc}
+"""
+
+
+class TakeScreenshotsTest(unittest.TestCase):
+    """take_screenshots(): scripts/screenshot's outcome in metrics.json and the log, its
+    failures never raised, a hung one killed with what it started."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.addCleanup(self.tmp.cleanup)
+        self.out = self.tmp.name
+        self.path = [(3.0, 0.0, -6.0, 1.5), (4.0, 1.0, -6.0, 1.5)]
+
+    def tool(self, script):
+        write_tool(self.out, "fake_screenshot", script)
+        return os.path.join(self.out, "fake_screenshot")
+
+    def test_saved(self):
+        program = self.tool(SHOT_TOOL.format(rc=0, saved="5 of 5 views saved in x",
+                                             launch_dir="/nonexistent"))
+        entry, out = logged(ms.take_screenshots, self.out, self.path, program)
+        self.assertEqual(entry, {"success": True, "message": "5 of 5 views saved in x",
+                                 "files": ["model.png"]})
+        self.assertIn("mission: screenshots: 5 of 5 views saved in x\n", out)
+        # The path it draws was written for it.
+        self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
+                         "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n1.000,1.000,-6.000,1.500\n")
+
+    def test_some_views_missing(self):
+        program = self.tool(SHOT_TOOL.format(
+            rc=1, saved="4 of 5 views saved in x; planner missing: nobody publishes "
+                        "planner/markers", launch_dir="/nonexistent"))
+        entry, out = logged(ms.take_screenshots, self.out, self.path, program)
+        self.assertFalse(entry["success"])
+        self.assertEqual(entry["files"], ["model.png"])
+        self.assertIn("mission: screenshots missing: 4 of 5 views saved in x; planner missing: "
+                      "nobody publishes planner/markers\n", out)
+
+    def test_rviz_or_xvfb_failing_is_logged_not_raised(self):
+        program = self.tool('echo "screenshot: no screenshots: Xvfb failed to start: it '
+                            'exited (1)"\nexit 2\n')
+        entry, out = logged(ms.take_screenshots, self.out, self.path, program)
+        self.assertEqual(entry, {"success": False, "files": [],
+                                 "message": "no screenshots: Xvfb failed to start: it exited (1)"})
+        self.assertIn("mission: screenshots missing: no screenshots: Xvfb failed to start", out)
+
+    def test_no_program(self):
+        entry, out = logged(ms.take_screenshots, self.out, self.path,
+                            os.path.join(self.out, "none"))
+        self.assertFalse(entry["success"])
+        self.assertIn("none", entry["message"])
+        self.assertIn("mission: screenshots missing: ", out)
+
+    def test_silent_failure(self):
+        entry, _ = logged(ms.take_screenshots, self.out, self.path, self.tool("exit 3\n"))
+        self.assertEqual(entry["message"], "scripts/screenshot exited 3, saying nothing")
+
+    def test_a_hung_screenshot_is_killed_with_its_children(self):
+        # It starts a child (as it starts Xvfb and rviz) and hangs.
+        pid_file = os.path.join(self.out, "child.pid")
+        program = self.tool('sleep 60 &\necho $! > "%s"\necho "screenshot: Xvfb on :7"\n'
+                            'wait\n' % pid_file)
+        entry, out = logged(ms.take_screenshots, self.out, self.path, program, limit_s=2.0)
+        self.assertFalse(entry["success"])
+        self.assertEqual(entry["message"], "still running after 2 s: killed")
+        with open(pid_file) as f:
+            child = int(f.read())
+        for _ in range(50):  # reaped by init once killed
+            if not alive(child):
+                break
+            time.sleep(0.1)
+        self.assertFalse(alive(child))
+
+
 class MissionWithFakeRosTest(unittest.TestCase):
     """main() with supervise() itself: the ROS modules faked, a fake roslaunch that runs until
     the supervisor stops it, fake poisson_mesh / eval_model / scene_tool."""
@@ -1044,9 +1130,14 @@ class MissionWithFakeRosTest(unittest.TestCase):
         argv = ["--scene", "small", "--planner", "ours", "--results", self.out,
                 "--timeout-min", "0.25"]
         self.plots = []
+        # scripts/screenshot: a stand-in that says whether the launch still ran (SHOT_TOOL).
+        screenshot = os.path.join(self.bin, "screenshot")
+        write_tool(self.bin, "screenshot", SHOT_TOOL.format(
+            rc=0, saved="1 of 1 views saved", launch_dir=self.path_bin))
         with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
                 fake_modules(ros.modules()), mock.patch.dict(os.environ, env), \
-                mock.patch.object(ms, "plot_trajectory", plot_stand_in(self.plots)):
+                mock.patch.object(ms, "plot_trajectory", plot_stand_in(self.plots)), \
+                mock.patch.object(ms, "SCREENSHOT", screenshot):
             try:
                 rc, out = logged(ms.main, argv)
             finally:
@@ -1084,6 +1175,13 @@ class MissionWithFakeRosTest(unittest.TestCase):
             ("wait", "octomap/save", 10.0),
             ("call", "octomap/save", os.path.join(self.out, "octomap.bt"))])
         self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
+        # The screenshots were taken before the launch was stopped, the path drawn.
+        self.assertEqual(metrics["screenshots"], {
+            "success": True, "message": "1 of 1 views saved", "files": ["model.png"]})
+        self.assertEqual(read(os.path.join(self.out, "screenshots", "args")).split(), [
+            "--out", os.path.join(self.out, "screenshots"),
+            "--path", os.path.join(self.out, "trajectory.csv"), "launch", "running"])
+        self.assertIn("mission: screenshots: 1 of 1 views saved\n", out)
         self.assertEqual(read(os.path.join(self.out, "octomap.bt")), "octomap")
         # The watcher keeps a pose every 0.2 m with its sim time: the second is 0.1 m away.
         self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
