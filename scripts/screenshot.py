@@ -184,17 +184,31 @@ def view_config(base, view, focal, distance_m, size):
     return cfg
 
 
-def fit_camera(points, size, yaw_rad, pitch_rad, margin=1.15):
-    """(focal point, distance) of an orbit camera that sees points (N x 3, m) from yaw and
-    pitch, in a size (w, h) image with the vertical field of view FOVY_RAD: the focal point is
-    the centre of the points' extent (2nd to 98th percentile, so that a few strays do not
-    shrink the model), the distance fits its bounding sphere as seen, with a margin."""
+def extent(points):
+    """(lo, hi) of points (N x 3, m): the 2nd and 98th percentiles where there are many (so
+    that a few strays do not shrink the model), the whole extent of a few (a path's corners);
+    None if there is no finite point."""
     import numpy as np
     p = np.asarray(points, float).reshape(-1, 3)
     p = p[np.all(np.isfinite(p), axis=1)]
     if len(p) == 0:
+        return None
+    if len(p) < 200:
+        return p.min(axis=0), p.max(axis=0)
+    return np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
+
+
+def fit_camera(point_sets, size, yaw_rad, pitch_rad, margin=1.15):
+    """(focal point, distance) of an orbit camera that sees every set of points (each N x 3,
+    m; a cloud, a path) from yaw and pitch, in a size (w, h) image with the vertical field of
+    view FOVY_RAD: the focal point is the centre of the union of their extents (see extent),
+    the distance fits that box as seen, with a margin."""
+    import numpy as np
+    boxes = [b for b in (extent(p) for p in point_sets) if b is not None]
+    if not boxes:
         return [0.0, 0.0, 0.0], 20.0
-    lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
     centre = 0.5 * (lo + hi)
     # The extent's corners in the camera's frame: right and up are what the image spans.
     forward = -np.array([math.cos(pitch_rad) * math.cos(yaw_rad),
@@ -571,11 +585,8 @@ def gather(ros, args):
 def camera_of(ros, view, args):
     """The focal point and distance of a view: the arguments, or fitted to its first
     required topic's points (and the model's, where the view draws the model too)."""
-    import numpy as np
-    pts = [np.asarray(ros.points[t], float).reshape(-1, 3)
-           for t in view.required + view.optional if t in ros.points]
-    focal, distance = fit_camera(np.concatenate(pts) if pts else [], args.size, view.yaw_rad,
-                                 view.pitch_rad)
+    pts = [ros.points[t] for t in view.required + view.optional if t in ros.points]
+    focal, distance = fit_camera(pts, args.size, view.yaw_rad, view.pitch_rad)
     return args.focal or focal, args.distance or distance
 
 

@@ -2,12 +2,12 @@
 """rostest of scripts/screenshot (test/integration/screenshot.test): this node publishes a
 small coloured surfel cloud on surfel/surfels (latched PointCloud2: a red, a green and a blue
 wall of a box), occupied voxels on octomap/occupied and planner markers (a yellow line strip
-and orange points) on planner/markers, then runs scripts/screenshot with real rviz under Xvfb
-and checks that each PNG exists, has the asked size and shows the data: enough pixels off the
-background, many distinct colours, and the walls' own colours where rviz drew them. Then the
-failure paths: a view whose topic nobody publishes is reported missing by name (exit 1, the
-other view still saved), and an Xvfb or an rviz that cannot start is an exit 2 naming it,
-within the time limit.
+and orange points) on planner/markers, writes a flown path, then runs scripts/screenshot with
+real rviz under Xvfb and checks that each PNG exists, has the asked size and shows the data:
+enough pixels off the background, distinct colours, and the walls', the path's and the
+markers' own colours where rviz drew them. Then the failure paths: a view without data is
+reported missing by name (exit 1, the other views still saved), and an Xvfb or an rviz that
+cannot start is an exit 2 naming it, within the time limit.
 """
 import os
 import struct
@@ -100,14 +100,22 @@ def colour_pixels(rgb, colour, tolerance=60):
     return int((np.abs(rgb.astype(int) - np.asarray(colour)).max(axis=2) < tolerance).sum())
 
 
-def run_screenshot(out, views, extra_env=None, timeout_s=TIMEOUT_S):
+def run_screenshot(out, views, extra_env=None, timeout_s=TIMEOUT_S, extra_args=()):
     env = dict(os.environ, PATH="/usr/bin:" + os.environ.get("PATH", ""))
     env.update(extra_env or {})
     t0 = time.time()
     r = subprocess.run([SCREENSHOT, "--out", out, "--views", views, "--size",
-                        "%dx%d" % SIZE, "--timeout-s", timeout_s], env=env,
+                        "%dx%d" % SIZE, "--timeout-s", timeout_s] + list(extra_args), env=env,
                        capture_output=True, text=True, timeout=300)
     return r, time.time() - t0
+
+
+def write_path(path):
+    """A square flown path around the walls (trajectory.csv's format), 10 m across."""
+    with open(path, "w") as f:
+        f.write("t_s,x_m,y_m,z_m\n")
+        for t, (x, y) in enumerate(((-5, -5), (5, -5), (5, 5), (-5, 5), (-5, -4))):
+            f.write("%d,%d,%d,1.5\n" % (t, x, y))
 
 
 class ScreenshotTest(unittest.TestCase):
@@ -133,28 +141,35 @@ class ScreenshotTest(unittest.TestCase):
         self.assertEqual(im.size, SIZE)
         return np.asarray(im.convert("RGB"))
 
-    def test_views_are_drawn_by_rviz(self):
-        r, wall_s = run_screenshot(self.out, "model,planner")
+    def test_the_model_and_the_path_are_drawn_by_rviz(self):
+        csv = os.path.join(self.out, "trajectory.csv")
+        write_path(csv)
+        r, wall_s = run_screenshot(self.out, "model,trajectory", extra_args=["--path", csv])
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        print("screenshot: model and planner in %.1f s" % wall_s)
+        print("screenshot: model and trajectory in %.1f s" % wall_s)
         model = self.image("model")
         self.assertGreater(shot.content_pixels(model), 3000)
         self.assertGreaterEqual(shot.distinct_colours(model), 3)  # flat colours: no anti-aliasing
         # All three walls are seen from the south-east (the blue one through the gap).
         for name, colour in WALLS.items():
             self.assertGreater(colour_pixels(model, colour), 300, name)
+        # From above: the path (rviz's Path display, 255 200 0) around the walls.
+        trajectory = self.image("trajectory")
+        self.assertGreater(colour_pixels(trajectory, (255, 200, 0), 40), 300)
+        self.assertGreater(colour_pixels(trajectory, WALLS["green"]), 100)
+
+    def test_the_map_and_the_markers_are_drawn_a_view_without_data_named(self):
+        # No --path: the trajectory view has nothing to draw; the others still do.
+        r, _ = run_screenshot(self.out, "octomap,planner,trajectory")
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+        self.assertIn("trajectory missing: no flown path (--path trajectory.csv)", r.stdout)
+        self.assertFalse(os.path.exists(os.path.join(self.out, "trajectory.png")))
+        octomap = self.image("octomap")
+        self.assertGreater(shot.content_pixels(octomap), 3000)
+        self.assertGreater(shot.distinct_colours(octomap), 5)  # coloured by height
         planner = self.image("planner")
         self.assertGreater(colour_pixels(planner, (255, 230, 25)), 100)  # the tour
         self.assertGreater(colour_pixels(planner, (255, 153, 0), 40), 50)  # the clusters
-
-    def test_a_view_without_data_is_named_and_the_others_saved(self):
-        # No --path: the trajectory view has nothing to draw; the octomap view still does.
-        r, _ = run_screenshot(self.out, "octomap,trajectory", timeout_s="20")
-        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
-        self.assertIn("trajectory missing: no flown path (--path trajectory.csv)", r.stdout)
-        octomap = self.image("octomap")
-        self.assertGreater(shot.content_pixels(octomap), 3000)
-        self.assertFalse(os.path.exists(os.path.join(self.out, "trajectory.png")))
 
     def test_no_xvfb_is_exit_2_naming_it(self):
         r, wall_s = run_screenshot(self.out, "model", {"AMVS_XVFB": "/bin/false"})

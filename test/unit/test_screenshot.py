@@ -97,7 +97,7 @@ class FitCameraTest(unittest.TestCase):
         size = (1280, 800)
         pts = self.box([-18.0, -14.0, 0.0], [18.0, 14.0, 30.0])
         for name, view in shot.VIEWS.items():
-            focal, distance = shot.fit_camera(pts, size, view.yaw_rad, view.pitch_rad)
+            focal, distance = shot.fit_camera([pts], size, view.yaw_rad, view.pitch_rad)
             np.testing.assert_allclose(focal, [0.0, 0.0, 15.0], atol=1.5)
             u, v = project(pts, focal, distance, view.yaw_rad, view.pitch_rad, size)
             self.assertLessEqual(max(np.abs(u).max(), np.abs(v).max()), 1.0, name)
@@ -107,17 +107,28 @@ class FitCameraTest(unittest.TestCase):
         pts = self.box([-5.0, -5.0, 0.0], [5.0, 5.0, 6.0])
         strays = np.array([[400.0, 0.0, 0.0], [0.0, -300.0, 50.0]])
         view = shot.VIEWS["model"]
-        clean = shot.fit_camera(pts, (640, 400), view.yaw_rad, view.pitch_rad)
-        noisy = shot.fit_camera(np.vstack([pts, strays]), (640, 400), view.yaw_rad,
+        clean = shot.fit_camera([pts], (640, 400), view.yaw_rad, view.pitch_rad)
+        noisy = shot.fit_camera([np.vstack([pts, strays])], (640, 400), view.yaw_rad,
                                 view.pitch_rad)
         np.testing.assert_allclose(noisy[0], clean[0], atol=0.5)
         self.assertAlmostEqual(noisy[1], clean[1], delta=0.1 * clean[1])
 
+    def test_a_path_of_a_few_points_widens_the_view(self):
+        # A flown path (a few poses) around a model: all of it in the picture.
+        size, view = (640, 400), shot.VIEWS["trajectory"]
+        model = self.box([-2.0, -2.0, 0.0], [2.0, 2.0, 3.0])
+        path = [(-5.0, -5.0, 1.0), (5.0, -5.0, 2.0), (5.0, 5.0, 3.0), (-5.0, 5.0, 2.0)]
+        focal, distance = shot.fit_camera([model, path], size, view.yaw_rad, view.pitch_rad)
+        u, v = project(path, focal, distance, view.yaw_rad, view.pitch_rad, size)
+        self.assertLessEqual(max(np.abs(u).max(), np.abs(v).max()), 1.0)
+        self.assertGreater(max(np.abs(u).max(), np.abs(v).max()), 0.6)
+
     def test_no_points(self):
-        self.assertEqual(shot.fit_camera(np.zeros((0, 3)), (640, 400), 0.0, 0.5),
+        self.assertEqual(shot.fit_camera([np.zeros((0, 3))], (640, 400), 0.0, 0.5),
                          ([0.0, 0.0, 0.0], 20.0))
         nan = np.full((3, 3), np.nan)
-        self.assertEqual(shot.fit_camera(nan, (640, 400), 0.0, 0.5), ([0.0, 0.0, 0.0], 20.0))
+        self.assertEqual(shot.fit_camera([nan, []], (640, 400), 0.0, 0.5),
+                         ([0.0, 0.0, 0.0], 20.0))
 
 
 class PictureTest(unittest.TestCase):
