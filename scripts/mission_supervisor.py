@@ -780,6 +780,8 @@ def take_screenshots(out, path, program=None, limit_s=480.0):
                 os.killpg(proc.pid, signal.SIGKILL)
                 text = proc.communicate()[0] + "still running after %.0f s: killed" % limit_s
         lines = [l for l in text.splitlines() if l.strip()]
+        for line in lines[:-1]:
+            log(line)
         entry = {"success": proc.returncode == 0,
                  "message": lines[-1].replace("screenshot: ", "", 1) if lines else
                  "scripts/screenshot exited %d, saying nothing" % proc.returncode}

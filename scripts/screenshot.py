@@ -15,9 +15,9 @@ Each view is one rviz config made from rviz/active_mvs.rviz: its displays switch
 its orbit camera (yaw and pitch per view; focal point and distance fitted to the data, or
 --focal / --distance), the window full screen on an Xvfb screen of --size. rviz is started
 once per view; the PNG is taken (Pillow's X11 grab) once rviz has subscribed to the view's
-topics and two grabs a second apart agree and show more than MIN_CONTENT_PX pixels that are
-not the background. Nothing waits blindly: every wait is bounded by --timeout-s and says what
-did not come.
+topics and two grabs a second apart agree (SETTLED_FRACTION) and show more than
+MIN_CONTENT_PX pixels that are not the background. Nothing waits blindly: every wait is
+bounded by --timeout-s and says what did not come.
 
 AMVS_XVFB and AMVS_RVIZ name other programs to run instead of Xvfb and rviz (the tests'
 failing stand-ins).
@@ -53,6 +53,8 @@ CONTENT_TOLERANCE = 24
 MIN_CONTENT_PX = 300
 # A topic that nobody publishes after this long (s) is not waited for any more.
 UNPUBLISHED_S = 5.0
+# Two grabs agree when at most this fraction of the drawn pixels differ between them.
+SETTLED_FRACTION = 0.01
 # The vertical field of view of rviz's orbit camera (rad): its default.
 FOVY_RAD = 0.785398
 
@@ -528,7 +530,7 @@ def settle(view, topics, node, rviz, rviz_log, display, ros, timeout_s, png):
         except Exception as e:
             return "cannot grab the X display %s: %s" % (display, e)
         drawn = content_pixels(frame)
-        if drawn >= MIN_CONTENT_PX and previous is not None and (frame == previous).all():
+        if drawn >= MIN_CONTENT_PX and previous is not None and settled(previous, frame, drawn):
             save_png(frame, png)
             return None
         previous = frame
@@ -541,6 +543,14 @@ def settle(view, topics, node, rviz, rviz_log, display, ros, timeout_s, png):
         return None
     return "rviz drew nothing from %s within %.0f s (%d pixels off the background)" % (
         ", ".join(topics), timeout_s, drawn)
+
+
+def settled(previous, frame, drawn):
+    """Whether two grabs a second apart agree: at most SETTLED_FRACTION of the drawn pixels
+    changed (a live system adds a few surfels a second; a cloud rviz is still drawing changes
+    much more)."""
+    changed = int((previous != frame).any(axis=2).sum())
+    return changed <= SETTLED_FRACTION * drawn
 
 
 def save_png(rgb, png):

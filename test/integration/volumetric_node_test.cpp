@@ -224,6 +224,26 @@ TEST(VolumetricNode, MapsWallsRejectsBadInputAndReinitialises) {
   EXPECT_GT(cubes, 20u);
 
   {
+    // A viewer that connects late (rviz at a mission's end, when no depth map comes any more)
+    // is sent the current occupied voxels and frontiers at once, and no new map is made.
+    const int maps_before = maps;
+    const std::size_t marker_count = markers->markers.size();
+    marker_sub.shutdown();  // a fresh connection below, as a new viewer has
+    sensor_msgs::PointCloud2ConstPtr occupied;
+    visualization_msgs::MarkerArrayConstPtr late_markers;
+    ros::Subscriber occupied_sub = nh.subscribe<sensor_msgs::PointCloud2>(
+        "octomap/occupied", 1, [&](const sensor_msgs::PointCloud2ConstPtr& m) { occupied = m; });
+    ros::Subscriber late_sub = nh.subscribe<visualization_msgs::MarkerArray>(
+        "octomap/frontiers", 1,
+        [&](const visualization_msgs::MarkerArrayConstPtr& m) { late_markers = m; });
+    ASSERT_TRUE(waitFor([&] { return occupied && late_markers; }, 10.0));
+    EXPECT_EQ(maps, maps_before);
+    EXPECT_EQ(occupied->header.frame_id, "world");
+    EXPECT_GT(occupied->width * occupied->height, 50u);  // the wall, 0.2 m voxels
+    EXPECT_EQ(late_markers->markers.size(), marker_count);
+  }
+
+  {
     // octomap/save writes a .bt file that OctoMap reads back.
     active_mvs::SaveModel srv;
     srv.request.path = "/tmp/volumetric_node_test_" + std::to_string(::getpid()) + ".bt";

@@ -1042,7 +1042,9 @@ class TakeScreenshotsTest(unittest.TestCase):
         entry, out = logged(ms.take_screenshots, self.out, self.path, program)
         self.assertEqual(entry, {"success": True, "message": "5 of 5 views saved in x",
                                  "files": ["model.png"]})
-        self.assertIn("mission: screenshots: 5 of 5 views saved in x\n", out)
+        # Each line it printed goes to the mission's log; the last is the entry's message.
+        self.assertIn("mission: screenshot: Xvfb on :7 (1280x800)\n"
+                      "mission: screenshots: 5 of 5 views saved in x\n", out)
         # The path it draws was written for it.
         self.assertEqual(read(os.path.join(self.out, "trajectory.csv")),
                          "t_s,x_m,y_m,z_m\n0.000,0.000,-6.000,1.500\n1.000,1.000,-6.000,1.500\n")

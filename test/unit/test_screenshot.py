@@ -144,6 +144,17 @@ class PictureTest(unittest.TestCase):
         self.assertEqual(shot.distinct_colours(img), 2)
 
 
+    def test_settled(self):
+        a = np.full((100, 100, 3), shot.BACKGROUND_RGB, np.uint8)
+        a[:50] = (200, 200, 200)  # 5000 drawn pixels
+        b = a.copy()
+        b[60, :40] = (255, 0, 0)  # 40 new ones: 0.8 %, a live model growing
+        self.assertTrue(shot.settled(a, b, shot.content_pixels(b)))
+        b[70, :20] = (0, 255, 0)  # 60 of 5060: more than 1 %
+        self.assertFalse(shot.settled(a, b, shot.content_pixels(b)))
+        self.assertTrue(shot.settled(a, a, shot.content_pixels(a)))
+
+
 class PathCsvTest(unittest.TestCase):
     def write(self, text):
         tmp = tempfile.TemporaryDirectory()
