@@ -499,8 +499,9 @@ def take_view(name, view, cfg_file, display, ros, timeout_s, png, tmp):
     topics = [t for t in view.required + view.optional if ros.seen.get(t)]
     with open(rviz_log, "w") as out:
         try:
-            rviz = subprocess.Popen([os.environ.get("AMVS_RVIZ", "rviz"), "-d", cfg_file, "--fullscreen",
-                                     "--disable-anti-aliasing", "__name:=" + node],
+            rviz = subprocess.Popen([os.environ.get("AMVS_RVIZ", "rviz"), "-d", cfg_file,
+                                     "--fullscreen", "--disable-anti-aliasing",
+                                     "__name:=" + node],
                                     stdout=out, stderr=subprocess.STDOUT, env=env)
         except OSError as e:
             return "rviz failed to start: %s" % e
@@ -606,15 +607,14 @@ def run(args, tmp):
     os.makedirs(args.out, exist_ok=True)
     ros = Ros(args.timeout_s)
     xvfb = None
+    xvfb_log = open(os.path.join(tmp, "xvfb.log"), "w")
     try:
         results = dict(gather(ros, args))
         if len(results) == len(args.views):
             raise ScreenshotError("no data for any view: " + "; ".join(
                 "%s: %s" % kv for kv in results.items()))
-        xvfb_log = open(os.path.join(tmp, "xvfb.log"), "w")
         xvfb, display = start_xvfb(args.size, args.timeout_s, xvfb_log)
         log("Xvfb on %s (%dx%d)" % ((display,) + tuple(args.size)))
-        rviz_failures = 0
         for name in args.views:
             if name in results:
                 continue
@@ -631,12 +631,12 @@ def run(args, tmp):
                                       tmp)
             log("%s: %s (%.0f s)" % (name, "saved " + png if results[name] is None
                                      else results[name], time.time() - t0))
-            if results[name] is not None and results[name].startswith("rviz failed to start"):
-                rviz_failures += 1
-                if rviz_failures == 1 and all(r is not None for r in results.values()):
-                    raise ScreenshotError(results[name])  # rviz cannot start: no point going on
+            failed_to_start = (results[name] or "").startswith("rviz failed to start")
+            if failed_to_start and all(r is not None for r in results.values()):
+                raise ScreenshotError(results[name])  # rviz cannot start: no point going on
     finally:
         stop(xvfb)
+        xvfb_log.close()
         ros.close()
     return results
 
