@@ -85,7 +85,7 @@ class VolumetricServer {
   /// stamp. A subscriber that connects later is sent the last two at once.
   void publish(const ros::Time& stamp);
   std_msgs::Header mapHeader() const;  ///< the world frame, the stamp of the last publish()
-  sensor_msgs::PointCloud2 occupiedCloud() const;   ///< occupied voxel centres (world, m)
+  sensor_msgs::PointCloud2 occupiedCloud() const;     ///< occupied voxel centres (world, m)
   visualization_msgs::MarkerArray frontierMarkers();  ///< DELETEALL, then a cube list per cluster
 
   ros::NodeHandle nh_, nh_private_;
