@@ -779,6 +779,9 @@ def take_screenshots(out, path, program=None, limit_s=480.0):
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 text = proc.communicate()[0] + "still running after %.0f s: killed" % limit_s
+            except BaseException:  # a second Ctrl-C aborts: rviz and Xvfb with it
+                os.killpg(proc.pid, signal.SIGKILL)
+                raise
         lines = [l for l in text.splitlines() if l.strip()]
         for line in lines[:-1]:
             log(line)

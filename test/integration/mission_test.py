@@ -3,8 +3,8 @@
 supervisor, with the whole pipeline in lockstep (mav_simulator, slam_node, depth_node in
 ground-truth mode, surfel_node, volumetric_node, planner_node, pipeline_monitor) on a private
 ROS master, then the save services, poisson_mesh and eval_model. Checks the results folder
-and metrics.json of a flight to the end, and of a flight stopped by SIGINT (Ctrl-C) in the
-air: the model so far is saved and evaluated, with the cause.
+and metrics.json of a flight to the end (with rviz's screenshots), and of a flight stopped by
+SIGINT (Ctrl-C) in the air: the model so far is saved and evaluated, with the cause.
 
 188x120 images, a keyframe every 5 frames: about a minute of wall time per mission.
 
@@ -82,6 +82,11 @@ class MissionTest(unittest.TestCase):
         model = metrics["model"]
         self.assertLess(model["accuracy_mean_m"], 0.05)
         self.assertGreater(model["completeness_10cm_pct"], 80.0)
+        # rviz's screenshots, taken before the launch stopped (Circular: no planner markers).
+        shots = metrics["screenshots"]
+        self.assertEqual(shots["files"], ["model.png", "model_top.png", "octomap.png",
+                                          "trajectory.png"], shots)
+        self.assertIn("planner missing: nobody publishes planner/markers", shots["message"])
 
     def test_ctrl_c_in_the_air_saves_and_evaluates_the_model_so_far(self):
         # A progress line every second: the signal comes within a few seconds of flight.
@@ -98,7 +103,7 @@ class MissionTest(unittest.TestCase):
                 break
         else:
             self.fail("no progress line with keyframes:\n" + "".join(lines[-40:]))
-        rest, _ = mission.communicate(timeout=300)
+        rest, _ = mission.communicate(timeout=600)  # saves, screenshots, Poisson, evaluation
         log = "".join(lines) + rest
         # Interrupted before the planner finished: exit status 1, yet everything saved.
         self.assertEqual(mission.returncode, 1, log[-3000:])
