@@ -187,4 +187,4 @@ class ScreenshotTest(unittest.TestCase):
 
 if __name__ == "__main__":
     import rostest
-    rostest.rosrun("active_mvs", "screenshot", ScreenshotTest)
+    rostest.rosrun("active_mvs", "screenshot_rviz", ScreenshotTest)
