@@ -4,20 +4,20 @@ the ROS environment):
 
   model.png        the surfel model (surfel/surfels), oblique from the south-east
   model_top.png    the surfel model from above
-  octomap.png      the OctoMap: occupied voxels (octomap/occupied, coloured by height) and the
-                   frontier clusters (octomap/frontiers)
+  octomap.png      the OctoMap: occupied voxels (octomap/occupied, grey-blue boxes) and the
+                   frontier clusters (octomap/frontiers, a colour per cluster)
   trajectory.png   the flown path (--path CSV, published as a nav_msgs/Path on
                    screenshot/flown_path) over the surfel model, from above
   planner.png      the planner's markers (planner/markers: clusters, views, tour, path) over the
                    surfel model
 
 Each view is one rviz config made from rviz/active_mvs.rviz: its displays switched on or off,
-its orbit camera (yaw and pitch per view; focal point and distance fitted to the data, or
---focal / --distance), the window full screen on an Xvfb screen of --size. rviz is started
-once per view; the PNG is taken (Pillow's X11 grab) once rviz has subscribed to the view's
-topics and two grabs a second apart agree (SETTLED_FRACTION) and show more than
-MIN_CONTENT_PX pixels that are not the background. Nothing waits blindly: every wait is
-bounded by --timeout-s and says what did not come.
+its orbit camera (yaw and pitch per view; focal point and distance fitted to the data, the
+surfels' ground apron left out, or --focal / --distance), the window full screen on an Xvfb
+screen of --size. rviz is started once per view; the PNG is taken (Pillow's X11 grab) once
+rviz has subscribed to the view's topics and two grabs a second apart agree
+(SETTLED_FRACTION) and show more than MIN_CONTENT_PX pixels that are not the background.
+Nothing waits blindly: every wait is bounded by --timeout-s and says what did not come.
 
 AMVS_XVFB and AMVS_RVIZ name other programs to run instead of Xvfb and rviz (the tests'
 failing stand-ins).
@@ -51,6 +51,8 @@ BACKGROUND_RGB = (48, 48, 48)
 CONTENT_TOLERANCE = 24
 # A view shows something once this many pixels are drawn (a 1280x800 frame has 1 M pixels).
 MIN_CONTENT_PX = 300
+# The camera is fitted to the surfels above this band over the lowest ones (the ground).
+GROUND_BAND_M = 0.5
 # A topic that nobody publishes after this long (s) is not waited for any more.
 UNPUBLISHED_S = 5.0
 # Two grabs agree when at most this fraction of the drawn pixels differ between them.
@@ -198,6 +200,20 @@ def extent(points):
     if len(p) < 200:
         return p.min(axis=0), p.max(axis=0)
     return np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
+
+
+def above_ground(points, band_m=GROUND_BAND_M, min_share=0.1):
+    """The points of a model above its ground: those higher than band_m over the lowest ones
+    (2nd percentile of z), if at least min_share of them are; else all. A mission's model has
+    a wide apron of ground around the structure, which would otherwise set the camera's
+    distance."""
+    import numpy as np
+    p = np.asarray(points, float).reshape(-1, 3)
+    p = p[np.all(np.isfinite(p), axis=1)]
+    if len(p) < 200:
+        return p
+    high = p[p[:, 2] > np.percentile(p[:, 2], 2) + band_m]
+    return high if len(high) >= min_share * len(p) else p
 
 
 def fit_camera(point_sets, size, yaw_rad, pitch_rad, margin=1.15):
@@ -596,7 +612,8 @@ def gather(ros, args):
 def camera_of(ros, view, args):
     """The focal point and distance of a view: the arguments, or fitted to its first
     required topic's points (and the model's, where the view draws the model too)."""
-    pts = [ros.points[t] for t in view.required + view.optional if t in ros.points]
+    pts = [above_ground(ros.points[t]) if t == "surfel/surfels" else ros.points[t]
+           for t in view.required + view.optional if t in ros.points]
     focal, distance = fit_camera(pts, args.size, view.yaw_rad, view.pitch_rad)
     return args.focal or focal, args.distance or distance
 

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """rostest of scripts/screenshot (test/integration/screenshot.test): this node publishes a
 small coloured surfel cloud on surfel/surfels (latched PointCloud2: a red, a green and a blue
-wall of a box), occupied voxels on octomap/occupied and planner markers (a yellow line strip
+wall of a box), occupied voxels on octomap/occupied, a frontier cluster on octomap/frontiers
+and planner markers (a yellow line strip
 and orange points) on planner/markers, writes a flown path, then runs scripts/screenshot with
 real rviz under Xvfb and checks that each PNG exists, has the asked size and shows the data:
 enough pixels off the background, distinct colours, and the walls', the path's and the
@@ -77,6 +78,27 @@ def occupied_cloud():
     return msg
 
 
+def frontier_markers():
+    """One frontier cluster as volumetric_node sends it: DELETEALL, then a magenta cube list
+    (0.2 m cubes) on top of the block of occupied voxels."""
+    out = MarkerArray()
+    clear = Marker()
+    clear.header.frame_id = "world"
+    clear.ns, clear.action = "frontiers", Marker.DELETEALL
+    out.markers.append(clear)
+    m = Marker()
+    m.header.frame_id = "world"
+    m.ns, m.id, m.type, m.action = "frontiers", 0, Marker.CUBE_LIST, Marker.ADD
+    m.pose.orientation.w = 1.0
+    m.scale.x = m.scale.y = m.scale.z = 0.2
+    m.color = ColorRGBA(1.0, 0.0, 1.0, 1.0)
+    for x in np.arange(-0.9, 1.0, 0.2):
+        for y in np.arange(-0.9, 1.0, 0.2):
+            m.points.append(Point(x, y, 2.1))
+    out.markers.append(m)
+    return out
+
+
 def planner_markers():
     """A yellow line strip (the tour) and orange points (clusters)."""
     out = MarkerArray()
@@ -124,8 +146,10 @@ class ScreenshotTest(unittest.TestCase):
         rospy.init_node("screenshot_test", disable_signals=True)
         cls.pubs = [rospy.Publisher("surfel/surfels", PointCloud2, queue_size=1, latch=True),
                     rospy.Publisher("octomap/occupied", PointCloud2, queue_size=1, latch=True),
+                    rospy.Publisher("octomap/frontiers", MarkerArray, queue_size=1, latch=True),
                     rospy.Publisher("planner/markers", MarkerArray, queue_size=1, latch=True)]
-        for pub, msg in zip(cls.pubs, (walls_cloud(), occupied_cloud(), planner_markers())):
+        for pub, msg in zip(cls.pubs, (walls_cloud(), occupied_cloud(), frontier_markers(),
+                                       planner_markers())):
             pub.publish(msg)
 
     def setUp(self):
@@ -164,9 +188,11 @@ class ScreenshotTest(unittest.TestCase):
         self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
         self.assertIn("trajectory missing: no flown path (--path trajectory.csv)", r.stdout)
         self.assertFalse(os.path.exists(os.path.join(self.out, "trajectory.png")))
+        # The occupied block (grey-blue boxes, shaded) with the magenta frontier on its top.
         octomap = self.image("octomap")
         self.assertGreater(shot.content_pixels(octomap), 3000)
-        self.assertGreater(shot.distinct_colours(octomap), 5)  # coloured by height
+        self.assertGreater(colour_pixels(octomap, (150, 160, 185), 50), 1000)
+        self.assertGreater(colour_pixels(octomap, (255, 0, 255), 80), 500)
         planner = self.image("planner")
         self.assertGreater(colour_pixels(planner, (255, 230, 25)), 100)  # the tour
         self.assertGreater(colour_pixels(planner, (255, 153, 0), 40), 50)  # the clusters

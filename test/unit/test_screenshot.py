@@ -123,6 +123,16 @@ class FitCameraTest(unittest.TestCase):
         self.assertLessEqual(max(np.abs(u).max(), np.abs(v).max()), 1.0)
         self.assertGreater(max(np.abs(u).max(), np.abs(v).max()), 0.6)
 
+    def test_the_ground_apron_is_left_out(self):
+        rng = np.random.default_rng(5)
+        ground = np.column_stack([rng.uniform(-30, 30, (20000, 2)), rng.normal(0, 0.03, 20000)])
+        house = self.box([-4.0, -3.0, 0.0], [4.0, 3.0, 6.0], n=5000)
+        kept = shot.above_ground(np.vstack([ground, house]))
+        self.assertGreater(len(kept), 4000)
+        self.assertLess(np.abs(kept[:, :2]).max(), 4.01)
+        # A flat model (all of it near its lowest points) is kept whole.
+        self.assertEqual(len(shot.above_ground(ground)), len(ground))
+
     def test_no_points(self):
         self.assertEqual(shot.fit_camera([np.zeros((0, 3))], (640, 400), 0.0, 0.5),
                          ([0.0, 0.0, 0.0], 20.0))
