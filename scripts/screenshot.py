@@ -13,11 +13,12 @@ the ROS environment):
 
 Each view is one rviz config made from rviz/active_mvs.rviz: its displays switched on or off,
 its orbit camera (yaw and pitch per view; focal point and distance fitted to the data, the
-surfels' ground apron left out, or --focal / --distance), the window full screen on an Xvfb
-screen of --size. rviz is started once per view; the PNG is taken (Pillow's X11 grab) once
-rviz has subscribed to the view's topics and two grabs a second apart agree
-(SETTLED_FRACTION) and show more than MIN_CONTENT_PX pixels that are not the background.
-Nothing waits blindly: every wait is bounded by --timeout-s and says what did not come.
+model's and the map's ground apron left out, or --focal / --distance), the window full
+screen on an Xvfb screen of --size. rviz is started once per view; the PNG is taken
+(Pillow's X11 grab) once rviz has subscribed to the view's topics and two grabs a second
+apart agree (SETTLED_FRACTION) and show more than MIN_CONTENT_PX pixels that are not the
+background. Nothing waits blindly: every wait is bounded by --timeout-s and says what did
+not come.
 
 AMVS_XVFB and AMVS_RVIZ name other programs to run instead of Xvfb and rviz (the tests'
 failing stand-ins).
@@ -51,8 +52,10 @@ BACKGROUND_RGB = (48, 48, 48)
 CONTENT_TOLERANCE = 24
 # A view shows something once this many pixels are drawn (a 1280x800 frame has 1 M pixels).
 MIN_CONTENT_PX = 300
-# The camera is fitted to the surfels above this band over the lowest ones (the ground).
+# The camera is fitted to the surfels and occupied voxels above this band over the lowest ones
+# (the ground).
 GROUND_BAND_M = 0.5
+GROUNDED_TOPICS = ("surfel/surfels", "octomap/occupied")  # the clouds with a ground apron
 # A topic that nobody publishes after this long (s) is not waited for any more.
 UNPUBLISHED_S = 5.0
 # Two grabs agree when at most this fraction of the drawn pixels differ between them.
@@ -612,7 +615,7 @@ def gather(ros, args):
 def camera_of(ros, view, args):
     """The focal point and distance of a view: the arguments, or fitted to its first
     required topic's points (and the model's, where the view draws the model too)."""
-    pts = [above_ground(ros.points[t]) if t == "surfel/surfels" else ros.points[t]
+    pts = [above_ground(ros.points[t]) if t in GROUNDED_TOPICS else ros.points[t]
            for t in view.required + view.optional if t in ros.points]
     focal, distance = fit_camera(pts, args.size, view.yaw_rad, view.pitch_rad)
     return args.focal or focal, args.distance or distance
@@ -636,6 +639,10 @@ def run(args, tmp):
             if name in results:
                 continue
             view = VIEWS[name]
+            empty = [t for t in view.required if t in ros.points and not len(ros.points[t])]
+            if empty:  # e.g. a finished planner's last markers: all deleted
+                log("%s: %s holds nothing to draw; the view shows the rest" % (
+                    name, ", ".join(empty)))
             focal, distance = camera_of(ros, view, args)
             cfg_file = os.path.join(tmp, name + ".rviz")
             try:
