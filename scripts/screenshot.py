@@ -612,6 +612,17 @@ def gather(ros, args):
             for n in args.views if any(t in missing for t in VIEWS[n].required)}
 
 
+def drawable(ros, topic):
+    """Whether topic's latest message has something to draw: a cloud or markers with a point,
+    a path with two; a topic without a message has not, one whose points were not read (an
+    unknown type) has."""
+    if not ros.seen.get(topic):
+        return False
+    if topic not in ros.points:
+        return True
+    return len(ros.points[topic]) >= (2 if topic == PATH_TOPIC else 1)
+
+
 def camera_of(ros, view, args):
     """The focal point and distance of a view: the arguments, or fitted to its first
     required topic's points (and the model's, where the view draws the model too)."""
@@ -639,10 +650,14 @@ def run(args, tmp):
             if name in results:
                 continue
             view = VIEWS[name]
-            empty = [t for t in view.required if t in ros.points and not len(ros.points[t])]
-            if empty:  # e.g. a finished planner's last markers: all deleted
+            empty = [t for t in view.required + view.optional if not drawable(ros, t)]
+            if all(t in empty for t in view.required + view.optional if ros.seen.get(t)):
+                results[name] = "nothing to draw: %s hold no points" % ", ".join(empty)
+                log("%s: %s" % (name, results[name]))
+                continue  # rviz would draw nothing: no need to wait for it
+            if any(t in empty for t in view.required):  # a finished planner: all deleted
                 log("%s: %s holds nothing to draw; the view shows the rest" % (
-                    name, ", ".join(empty)))
+                    name, ", ".join(t for t in view.required if t in empty)))
             focal, distance = camera_of(ros, view, args)
             cfg_file = os.path.join(tmp, name + ".rviz")
             try:

@@ -165,6 +165,22 @@ class PictureTest(unittest.TestCase):
         self.assertTrue(shot.settled(a, a, shot.content_pixels(a)))
 
 
+class DrawableTest(unittest.TestCase):
+    def test_drawable(self):
+        import types
+        ros = types.SimpleNamespace(
+            seen={"surfel/surfels": 1, "octomap/occupied": 1, "planner/markers": 0,
+                  shot.PATH_TOPIC: 1, "octomap/frontiers": 2},
+            points={"surfel/surfels": np.zeros((5, 3)), "octomap/occupied": np.zeros((0, 3)),
+                    shot.PATH_TOPIC: [(0.0, 0.0, 1.0)]})
+        self.assertTrue(shot.drawable(ros, "surfel/surfels"))
+        self.assertFalse(shot.drawable(ros, "octomap/occupied"))  # an empty map
+        self.assertFalse(shot.drawable(ros, "planner/markers"))  # no message
+        self.assertFalse(shot.drawable(ros, shot.PATH_TOPIC))  # one pose is no line
+        self.assertTrue(shot.drawable(ros, "octomap/frontiers"))  # points not read
+        self.assertFalse(shot.drawable(ros, "none"))
+
+
 class PathCsvTest(unittest.TestCase):
     def write(self, text):
         tmp = tempfile.TemporaryDirectory()
