@@ -778,7 +778,7 @@ def take_screenshots(out, path, program=None, limit_s=480.0):
                 text = proc.communicate(timeout=limit_s)[0]
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
-                text = proc.communicate()[0] + "still running after %.0f s: killed" % limit_s
+                text = proc.communicate()[0] + "\nstill running after %.0f s: killed" % limit_s
             except BaseException:  # a second Ctrl-C aborts: rviz and Xvfb with it
                 os.killpg(proc.pid, signal.SIGKILL)
                 raise
@@ -798,8 +798,9 @@ def take_screenshots(out, path, program=None, limit_s=480.0):
 
 def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
-    and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
-    CPU seconds by node, flown path). An error is the end reason "supervisor error: ..."."""
+    and the map, takes the screenshots; adds save_model, save_octomap, end_status and
+    screenshots to result. Returns (end reason, CPU seconds by node, flown path). An error is
+    the end reason "supervisor error: ..."."""
     end_reason = "timeout"
     cpu = {}
     watcher = None
