@@ -635,7 +635,6 @@ def camera_of(ros, view, args):
 def run(args, tmp):
     """Takes the views; returns {view: None (saved) or why not}."""
     base = load_base(args.config)
-    os.makedirs(args.out, exist_ok=True)
     ros = Ros(args.timeout_s)
     xvfb = None
     xvfb_log = open(os.path.join(tmp, "xvfb.log"), "w")
@@ -644,6 +643,7 @@ def run(args, tmp):
         if len(results) == len(args.views):
             raise ScreenshotError("no data for any view: " + "; ".join(
                 "%s: %s" % kv for kv in results.items()))
+        os.makedirs(args.out, exist_ok=True)
         xvfb, display = start_xvfb(args.size, args.timeout_s, xvfb_log)
         log("Xvfb on %s (%dx%d)" % ((display,) + tuple(args.size)))
         for name in args.views:
