@@ -128,7 +128,7 @@ install(TARGETS active_mvs_ros pipeline_monitor_node bench_camera_projection
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
-                 scripts/run_mission scripts/mission
+                 scripts/run_mission scripts/mission scripts/replay
         DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 catkin_install_python(PROGRAMS scripts/check_layering.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -152,6 +152,12 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_mission_supervisor.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission_supervisor.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 
+  # Python unit test of the replay's bag checks (missing, truncated, foreign bags; topics,
+  # types, message definitions, cameras) and the replay supervisor's pieces, no roscore.
+  catkin_run_tests_target("pyunit" "replay_bag" "rosunit-replay_bag.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/unit/test_replay_bag.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-replay_bag.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+
   # Integration: the message contract in C++ and in Python.
   add_rostest_gtest(pipeline_monitor_test test/integration/pipeline_monitor.test
                     test/integration/pipeline_monitor_test.cpp)
@@ -172,4 +178,13 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/planner_failed.test DEPENDENCIES planner_node volumetric_node)
   # depth_node in ground-truth mode: depth maps, depth/skipped and depth/ack per keyframe.
   add_rostest(test/integration/depth_ground_truth.test DEPENDENCIES depth_node)
+  # Replay of the committed short bag (test/data/replay_small.bag) through replay.launch: every
+  # keyframe played and acknowledged, the surfels on the target.
+  add_rostest(test/integration/replay.test DEPENDENCIES depth_node surfel_node volumetric_node
+                                                       scene_tool)
+  # scripts/replay end to end on the same bag (metrics.json, the model files) and its exit
+  # status 2 on a missing, truncated and foreign bag.
+  catkin_run_tests_target("pyunit" "replay_script" "rosunit-replay_script.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/replay_script_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-replay_script.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
 endif()

@@ -11,7 +11,8 @@
          depth_params:="{num_sources: 6, 'filter/min_zncc': 0.7}"
        The scene (the box of surfel_node and volumetric_node) is not in the bag: give the
        mission's (scripts/replay reads it from the metrics.json beside the bag). -->
-  <arg name="bag"/>
+  <!-- Required (the player stops, naming it, without one). -->
+  <arg name="bag" default=""/>
   <arg name="scene" default="church"/>
   <arg name="scene_file" default="$(find active_mvs)/scenes/$(arg scene).yaml"/>
   <arg name="theta_var_m2" default="0.04"/>

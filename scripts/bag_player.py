@@ -94,7 +94,8 @@ class Player:
         import rospy
         from active_mvs.msg import MissionStatus
         self.rospy = rospy
-        self.bag_path = os.path.abspath(os.path.expanduser(rospy.get_param("~bag", "")))
+        raw = str(rospy.get_param("~bag", ""))
+        self.bag_path = os.path.abspath(os.path.expanduser(raw)) if raw else ""
         self.ack_timeout_s = float(rospy.get_param("~ack_timeout_s", 300.0))
         self.connect_timeout_s = float(rospy.get_param("~connect_timeout_s", 120.0))
         self.max_maps_ahead = int(rospy.get_param("~max_maps_ahead", 4))
@@ -163,7 +164,7 @@ class Player:
         import roslib.message
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import UInt32
-        if not self.bag_path or not rospy.has_param("~bag"):
+        if not self.bag_path:
             return self.fail("no ~bag parameter (replay.launch bag:=/path/flight.bag)")
         try:
             summary = rb.read_bag_contents(self.bag_path, rb.message_md5sums())

@@ -58,7 +58,7 @@ def check_topics(topics, md5sums=None):
         if topic not in table:
             others = ", ".join(sorted(table)) or "none"
             problems.append("no %s (%s) topic: the keyframes depth_node replays (the bag's "
-                            "topics: %s); is it a flight.bag of scripts/mission --record?" % (
+                            "topics: %s; scripts/mission --record writes it)" % (
                                 topic, want, others))
         elif table[topic][2] == 0:
             problems.append("%s holds no message" % topic)
