@@ -167,7 +167,7 @@ class Player:
         if not self.bag_path:
             return self.fail("no ~bag parameter (replay.launch bag:=/path/flight.bag)")
         try:
-            summary = rb.read_bag_contents(self.bag_path, rb.message_md5sums())
+            summary = rb.read_bag_contents(self.bag_path, rb.message_md5sums)
         except rb.BagError as e:
             return self.fail(str(e))
         rospy.loginfo("bag_player: %s: %d keyframes (ids %d-%d, %d missing), %s, %.1f s of "

@@ -224,13 +224,16 @@ def topic_table(bag):
 
 
 def read_bag_contents(path, md5sums=None):
-    """Opens and checks a bag for replay: its topics (check_topics) and every keyframe
+    """Opens and checks a bag for replay: its topics (check_topics; md5sums: a dict, or a
+    function returning it, e.g. message_md5sums, called once the bag is open) and every keyframe
     (KeyframeCheck). Returns a summary dict (topics with counts, keyframes, first and last id,
     gaps, camera, start and end time, duration); raises BagError listing every problem found.
     Reading the keyframes reads their whole payload: a bag cut inside its data fails here."""
     bag = open_bag(path)
     try:
         topics = topic_table(bag)
+        if callable(md5sums):  # only for a bag that opened (it needs the built messages)
+            md5sums = md5sums()
         problems = check_topics(topics, md5sums)
         if problems:
             raise BagError("%s cannot be replayed: %s" % (path, "; ".join(problems)))

@@ -246,7 +246,7 @@ def main(argv=None):
     try:
         scene, scene_file, by_path = resolve_scene(args.scene, mission, ROOT)
         overrides = rb.depth_overrides(args.depth_param, depth_known_keys(ROOT))
-        summary = rb.read_bag_contents(args.bag, rb.message_md5sums())
+        summary = rb.read_bag_contents(args.bag, rb.message_md5sums)
         info = ms.scene_info(scene_file, ms.BIN)
     except (ValueError, rb.BagError) as e:
         log("%s. Nothing was replayed." % e)
