@@ -757,6 +757,15 @@ def save_model_and_map(out, call):
     return saved
 
 
+def sim_time_s(rospy):
+    """rospy's clock now (sim time under /use_sim_time) in s, or None without one."""
+    get_time = getattr(rospy, "get_time", None)
+    try:
+        return round(float(get_time()), 3) if get_time is not None else None
+    except Exception:
+        return None
+
+
 def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
     and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
@@ -777,6 +786,12 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
                                     progress_s=progress_s)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
+        # The model is what the pipeline had at this sim time: a replay of the recorded
+        # flight (scripts/replay) stops its keyframes here (the recorder goes on until the
+        # launch shuts down).
+        flush_t = sim_time_s(rospy)
+        if flush_t is not None:
+            result["flush_sim_time_s"] = flush_t
         result["depth_flush"] = flush_depth(ros_trigger_service())
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:

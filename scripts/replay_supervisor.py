@@ -53,6 +53,9 @@ def parse_args(argv=None):
     ap.add_argument("--depth-param", action="append", default=[], metavar="KEY=VALUE",
                     help="a depth_node parameter of config/depth.yaml, e.g. num_sources=6 or "
                          "filter/min_zncc=0.7 (repeatable)")
+    ap.add_argument("--whole-bag", action="store_true",
+                    help="play the whole bag; by default a bag beside its mission's metrics.json "
+                         "is played up to where the mission saved its model (flush_sim_time_s)")
     ap.add_argument("--timeout-min", type=float, default=60.0, help="wall-clock limit")
     ap.add_argument("--progress-s", type=ms.positive_seconds, default=30.0, metavar="S")
     return ap.parse_args(argv)
@@ -103,9 +106,20 @@ def depth_params_arg(overrides):
     return yaml.safe_dump(overrides, default_flow_style=True, width=10 ** 6).strip()
 
 
-def launch_arguments(bag, scene_file, theta_var_m2, overrides):
+def replay_until(mission, whole_bag):
+    """The recorded sim time (s) to stop at: the mission's flush_sim_time_s (its model is what
+    the pipeline had then), or None for the whole bag (--whole-bag, or no such entry)."""
+    if whole_bag or not mission:
+        return None
+    t = mission.get("flush_sim_time_s")
+    return float(t) if isinstance(t, (int, float)) and t >= 0 else None
+
+
+def launch_arguments(bag, scene_file, theta_var_m2, overrides, until_s=None):
     args = ["bag:=" + os.path.abspath(bag), "scene_file:=" + scene_file,
             "depth_params:=" + depth_params_arg(overrides)]
+    if until_s is not None:
+        args.append("until_s:=%.3f" % until_s)
     if theta_var_m2 is not None:
         args.append("theta_var_m2:=%g" % theta_var_m2)
     return args
@@ -272,8 +286,13 @@ def main(argv=None):
     if mission:
         result["mission"] = {k: mission.get(k) for k in ("planner", "depth", "quick", "seed",
                                                          "image_size_px", "wall_time_s")}
+    until_s = replay_until(mission, args.whole_bag)
+    result["until_s"] = until_s
+    if until_s is not None:
+        log("playing up to t=%.2f s, where the mission saved its model (--whole-bag: all)" %
+            until_s)
     launch, launch_log = start_launch(launch_arguments(args.bag, scene_file, args.theta_var_m2,
-                                                       overrides), out)
+                                                       overrides, until_s), out)
     try:
         end, cpu = supervise(launch, wall0, args, out, result)
     finally:

@@ -290,6 +290,14 @@ class SupervisorTest(unittest.TestCase):
         self.assertFalse(any(a.startswith("theta_var_m2") for a in
                              rs.launch_arguments("b.bag", "/s.yaml", None, {})))
 
+    def test_replay_stops_where_the_mission_saved(self):
+        self.assertEqual(rs.replay_until({"flush_sim_time_s": 149.7}, False), 149.7)
+        self.assertIsNone(rs.replay_until({"flush_sim_time_s": 149.7}, True))  # --whole-bag
+        self.assertIsNone(rs.replay_until({"scene": "small"}, False))  # an older mission
+        self.assertIsNone(rs.replay_until(None, False))
+        self.assertIn("until_s:=149.700",
+                      rs.launch_arguments("b.bag", "/s.yaml", None, {}, 149.7))
+
     def test_bad_bag_exits_2_and_launches_nothing(self):
         with tempfile.TemporaryDirectory() as tmp:
             with open(os.path.join(tmp, "metrics.json"), "w") as f:
