@@ -130,7 +130,7 @@ install(DIRECTORY launch config rviz scenes DESTINATION ${CATKIN_PACKAGE_SHARE_D
 install(PROGRAMS scripts/setup_deps scripts/build scripts/test scripts/lint scripts/bench
                  scripts/run_mission scripts/mission scripts/replay
         DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-catkin_install_python(PROGRAMS scripts/check_layering.py
+catkin_install_python(PROGRAMS scripts/check_layering.py scripts/bag_player.py
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
