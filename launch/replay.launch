@@ -21,16 +21,16 @@
   <!-- Wall seconds one keyframe may take in depth_node before the replay gives up. -->
   <arg name="ack_timeout_s" default="300.0"/>
   <arg name="connect_timeout_s" default="120.0"/>
-  <!-- Sim time (s) after which the bag is not played (the mission's flush_sim_time_s: where
-       it saved its model; the recorder went on until the launch shut down); -1: all of it. -->
-  <arg name="until_s" default="-1"/>
+  <!-- The last keyframe played (the mission's flush_after_keyframe_id: what its model held
+       when it was saved; the recorder went on until the launch shut down); -1: all of them. -->
+  <arg name="until_keyframe_id" default="-1"/>
 
   <param name="/use_sim_time" value="true"/>
   <node pkg="active_mvs" type="bag_player.py" name="bag_player" output="screen" required="true">
     <param name="bag" value="$(arg bag)"/>
     <param name="ack_timeout_s" value="$(arg ack_timeout_s)"/>
     <param name="connect_timeout_s" value="$(arg connect_timeout_s)"/>
-    <param name="until_s" value="$(arg until_s)"/>
+    <param name="until_keyframe_id" value="$(arg until_keyframe_id)"/>
     <!-- depth_node's maps reach surfel_node, volumetric_node and the player; the surfels
          reach volumetric_node. -->
     <param name="wait_for" value="depth_node:depth/depth_map:3 surfel_node:surfel/surfels:1"/>

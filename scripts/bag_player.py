@@ -21,8 +21,8 @@ keyframe (launch/replay.launch starts it beside depth_node, surfel_node and volu
 
 Parameters: ~bag (path), ~ack_timeout_s (300: one keyframe, wall), ~connect_timeout_s (120),
 ~max_maps_ahead (4), ~wait_for, ~flush_at_end (true), ~status_every (10 keyframes),
-~until_s (-1: the whole bag; else the recorded sim time after which nothing is played: where
-the mission saved its model, metrics.json's flush_sim_time_s).
+~until_keyframe_id (-1: the whole bag; else the last keyframe played: the one the mission's
+depth_node had taken when the mission saved its model, metrics.json's flush_after_keyframe_id).
 """
 import os
 import sys
@@ -105,8 +105,8 @@ class Player:
             "~wait_for", "depth_node:depth/depth_map:3 surfel_node:surfel/surfels:1"))
         self.flush_at_end = bool(rospy.get_param("~flush_at_end", True))
         self.status_every = max(1, int(rospy.get_param("~status_every", 10)))
-        # The recorded time (sim s) after which nothing is played; < 0: the whole bag.
-        self.until_s = float(rospy.get_param("~until_s", -1.0))
+        # The last keyframe played (the mission's flush_after_keyframe_id); < 0: the whole bag.
+        self.until_id = int(rospy.get_param("~until_keyframe_id", -1))
         self.MissionStatus = MissionStatus
         self.status_pub = rospy.Publisher("replay/status", MissionStatus, queue_size=1,
                                           latch=True)
@@ -224,13 +224,13 @@ class Player:
             for topic, raw, t in bag.read_messages(topics=names, raw=True):
                 if not self.alive():
                     return "shut down while playing"
-                if self.until_s >= 0 and t.to_sec() > self.until_s:
-                    rospy.loginfo("bag_player: stopped at t=%.2f s (~until_s), %d keyframes "
-                                  "played" % (self.until_s, self.played_keyframes))
-                    break
                 name = rb.topic_name(topic)
                 msg = classes[name]()
                 msg.deserialize(raw[1])
+                if name == rb.KEYFRAME_TOPIC and 0 <= self.until_id < msg.id:
+                    rospy.loginfo("bag_player: stopped after keyframe %d (~until_keyframe_id), "
+                                  "%d keyframes played" % (self.until_id, self.played_keyframes))
+                    break
                 if t0 is None:
                     t0 = t
                 if last_t is None or t > last_t:

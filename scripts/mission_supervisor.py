@@ -383,10 +383,17 @@ class Watcher:
         self.sim = None
         self.monitor = None
         self.path = []
+        self.last_ack = None  # the latest keyframe id depth_node acknowledged (depth/ack)
+        from std_msgs.msg import UInt32
+        rospy.Subscriber("depth/ack", UInt32, self._ack, queue_size=100)
         rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
         rospy.Subscriber("sim/status", MissionStatus, self._set("sim"))
         rospy.Subscriber("monitor/status", MissionStatus, self._set("monitor"))
         rospy.Subscriber("ground_truth/odometry", Odometry, self._odom, queue_size=50)
+
+    def _ack(self, msg):
+        with self.lock:
+            self.last_ack = msg.data if self.last_ack is None else max(self.last_ack, msg.data)
 
     def _set(self, name):
         def cb(msg):
@@ -757,15 +764,6 @@ def save_model_and_map(out, call):
     return saved
 
 
-def sim_time_s(rospy):
-    """rospy's clock now (sim time under /use_sim_time) in s, or None without one."""
-    get_time = getattr(rospy, "get_time", None)
-    try:
-        return round(float(get_time()), 3) if get_time is not None else None
-    except Exception:
-        return None
-
-
 def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
     and the map; adds save_model, save_octomap and end_status to result. Returns (end reason,
@@ -786,13 +784,16 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
                                     progress_s=progress_s)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
-        # The model is what the pipeline had at this sim time: a replay of the recorded
-        # flight (scripts/replay) stops its keyframes here (the recorder goes on until the
-        # launch shuts down).
-        flush_t = sim_time_s(rospy)
-        if flush_t is not None:
-            result["flush_sim_time_s"] = flush_t
-        result["depth_flush"] = flush_depth(ros_trigger_service())
+        trigger = ros_trigger_service()
+
+        def flush_call(service, timeout_s):
+            resp = trigger(service, timeout_s)
+            # depth_node answers after the keyframes it already took: the model holds the
+            # keyframes up to this one (the recorder goes on until the launch shuts down).
+            with watcher.lock:
+                result["flush_after_keyframe_id"] = watcher.last_ack
+            return resp
+        result["depth_flush"] = flush_depth(flush_call)
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),

@@ -55,7 +55,8 @@ def parse_args(argv=None):
                          "filter/min_zncc=0.7 (repeatable)")
     ap.add_argument("--whole-bag", action="store_true",
                     help="play the whole bag; by default a bag beside its mission's metrics.json "
-                         "is played up to where the mission saved its model (flush_sim_time_s)")
+                         "is played up to where the mission saved its model "
+                         "(flush_after_keyframe_id)")
     ap.add_argument("--timeout-min", type=float, default=60.0, help="wall-clock limit")
     ap.add_argument("--progress-s", type=ms.positive_seconds, default=30.0, metavar="S")
     return ap.parse_args(argv)
@@ -107,19 +108,19 @@ def depth_params_arg(overrides):
 
 
 def replay_until(mission, whole_bag):
-    """The recorded sim time (s) to stop at: the mission's flush_sim_time_s (its model is what
-    the pipeline had then), or None for the whole bag (--whole-bag, or no such entry)."""
+    """The last keyframe id to play: the mission's flush_after_keyframe_id (its model held the
+    keyframes up to it), or None for the whole bag (--whole-bag, or no such entry)."""
     if whole_bag or not mission:
         return None
-    t = mission.get("flush_sim_time_s")
-    return float(t) if isinstance(t, (int, float)) and t >= 0 else None
+    kf = mission.get("flush_after_keyframe_id")
+    return kf if isinstance(kf, int) and not isinstance(kf, bool) and kf >= 0 else None
 
 
-def launch_arguments(bag, scene_file, theta_var_m2, overrides, until_s=None):
+def launch_arguments(bag, scene_file, theta_var_m2, overrides, until_id=None):
     args = ["bag:=" + os.path.abspath(bag), "scene_file:=" + scene_file,
             "depth_params:=" + depth_params_arg(overrides)]
-    if until_s is not None:
-        args.append("until_s:=%.3f" % until_s)
+    if until_id is not None:
+        args.append("until_keyframe_id:=%d" % until_id)
     if theta_var_m2 is not None:
         args.append("theta_var_m2:=%g" % theta_var_m2)
     return args
@@ -286,13 +287,13 @@ def main(argv=None):
     if mission:
         result["mission"] = {k: mission.get(k) for k in ("planner", "depth", "quick", "seed",
                                                          "image_size_px", "wall_time_s")}
-    until_s = replay_until(mission, args.whole_bag)
-    result["until_s"] = until_s
-    if until_s is not None:
-        log("playing up to t=%.2f s, where the mission saved its model (--whole-bag: all)" %
-            until_s)
+    until_id = replay_until(mission, args.whole_bag)
+    result["until_keyframe_id"] = until_id
+    if until_id is not None:
+        log("playing up to keyframe %d, where the mission saved its model (--whole-bag: all)" %
+            until_id)
     launch, launch_log = start_launch(launch_arguments(args.bag, scene_file, args.theta_var_m2,
-                                                       overrides, until_s), out)
+                                                       overrides, until_id), out)
     try:
         end, cpu = supervise(launch, wall0, args, out, result)
     finally:

@@ -916,7 +916,8 @@ class FakeRos:
         self.status = {
             "planner/status": status(planner_state, "no cluster left"),
             "sim/status": status(sim_state, sim_message, flight_time_s=750.0, path_length_m=384.5),
-            "monitor/status": status("ok", "all nodes alive")}
+            "monitor/status": status("ok", "all nodes alive"),
+            "depth/ack": types.SimpleNamespace(data=41)}
         self.send_signal = send_signal
         self.finished = threading.Event()  # set when main() has returned: no signal after it
 
@@ -937,9 +938,12 @@ class FakeRos:
         nav_msg.Odometry = "Odometry"
         std, std_srv = types.ModuleType("std_srvs"), types.ModuleType("std_srvs.srv")
         std_srv.Trigger = "Trigger"
+        std_msgs, std_msg = types.ModuleType("std_msgs"), types.ModuleType("std_msgs.msg")
+        std_msg.UInt32 = "UInt32"
         return {"rospy": rospy, "rosgraph": rosgraph, "active_mvs": pkg, "active_mvs.msg": msg,
                 "active_mvs.srv": srv, "nav_msgs": nav, "nav_msgs.msg": nav_msg,
-                "std_srvs": std, "std_srvs.srv": std_srv}
+                "std_srvs": std, "std_srvs.srv": std_srv, "std_msgs": std_msgs,
+                "std_msgs.msg": std_msg}
 
     def subscriber(self, topic, _type, cb, queue_size=None):
         if topic == "ground_truth/odometry":
@@ -1067,6 +1071,8 @@ class MissionWithFakeRosTest(unittest.TestCase):
             "surfels": 0, "explored_fraction": 0.0, "message": sim_message})
         self.assertEqual(metrics["end_status"]["monitor"]["message"], "all nodes alive")
         self.assertEqual(metrics["model"], dict(EVAL_METRICS, evaluated="model_mesh.ply"))
+        # The last depth/ack before the flush: where a replay of the flight stops.
+        self.assertEqual(metrics["flush_after_keyframe_id"], 41)
 
     def test_done(self):
         ros = FakeRos("done")

@@ -291,12 +291,13 @@ class SupervisorTest(unittest.TestCase):
                              rs.launch_arguments("b.bag", "/s.yaml", None, {})))
 
     def test_replay_stops_where_the_mission_saved(self):
-        self.assertEqual(rs.replay_until({"flush_sim_time_s": 149.7}, False), 149.7)
-        self.assertIsNone(rs.replay_until({"flush_sim_time_s": 149.7}, True))  # --whole-bag
+        self.assertEqual(rs.replay_until({"flush_after_keyframe_id": 301}, False), 301)
+        self.assertIsNone(rs.replay_until({"flush_after_keyframe_id": 301}, True))  # --whole-bag
+        self.assertIsNone(rs.replay_until({"flush_after_keyframe_id": None}, False))
         self.assertIsNone(rs.replay_until({"scene": "small"}, False))  # an older mission
         self.assertIsNone(rs.replay_until(None, False))
-        self.assertIn("until_s:=149.700",
-                      rs.launch_arguments("b.bag", "/s.yaml", None, {}, 149.7))
+        self.assertIn("until_keyframe_id:=301",
+                      rs.launch_arguments("b.bag", "/s.yaml", None, {}, 301))
 
     def test_bad_bag_exits_2_and_launches_nothing(self):
         with tempfile.TemporaryDirectory() as tmp:
