@@ -787,12 +787,14 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0):
         trigger = ros_trigger_service()
 
         def flush_call(service, timeout_s):
-            resp = trigger(service, timeout_s)
-            # depth_node answers after the keyframes it already took: the model holds the
-            # keyframes up to this one (the recorder goes on until the launch shuts down).
+            # The model holds the keyframes depth_node had taken when it flushed, where a
+            # replay of the recorded flight stops (the recorder goes on until the launch shuts
+            # down). The latest depth/ack before the call: taken after the answer, it counted
+            # acks of keyframes that depth_node took after the flush (the simulator still
+            # runs), which reach this process before the answer does.
             with watcher.lock:
                 result["flush_after_keyframe_id"] = watcher.last_ack
-            return resp
+            return trigger(service, timeout_s)
         result["depth_flush"] = flush_depth(flush_call)
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
