@@ -389,10 +389,17 @@ class Watcher:
         self.sim = None
         self.monitor = None
         self.path = []
+        self.last_ack = None  # the latest keyframe id depth_node acknowledged (depth/ack)
+        from std_msgs.msg import UInt32
+        rospy.Subscriber("depth/ack", UInt32, self._ack, queue_size=100)
         rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
         rospy.Subscriber("sim/status", MissionStatus, self._set("sim"))
         rospy.Subscriber("monitor/status", MissionStatus, self._set("monitor"))
         rospy.Subscriber("ground_truth/odometry", Odometry, self._odom, queue_size=50)
+
+    def _ack(self, msg):
+        with self.lock:
+            self.last_ack = msg.data if self.last_ack is None else max(self.last_ack, msg.data)
 
     def _set(self, name):
         def cb(msg):
@@ -1007,7 +1014,18 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                                     progress_s=progress_s, tick=snapshots)
         log("end: " + end_reason)
         cpu = node_cpu_seconds(launch.pid)
-        result["depth_flush"] = flush_depth(ros_trigger_service())
+        trigger = ros_trigger_service()
+
+        def flush_call(service, timeout_s):
+            # The model holds the keyframes depth_node had taken when it flushed, where a
+            # replay of the recorded flight stops (the recorder goes on until the launch shuts
+            # down). The latest depth/ack before the call: taken after the answer, it counted
+            # acks of keyframes that depth_node took after the flush (the simulator still
+            # runs), which reach this process before the answer does.
+            with watcher.lock:
+                result["flush_after_keyframe_id"] = watcher.last_ack
+            return trigger(service, timeout_s)
+        result["depth_flush"] = flush_depth(flush_call)
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),
