@@ -450,16 +450,18 @@ def non_negative_minutes(text):
     return value
 
 
-def image_size(text):
-    """argparse type of --image-size: "WxH" in pixels, each in [32, 4096]."""
+def image_size(text, min_px=32, example="376x240"):
+    """argparse type of --image-size: "WxH" in pixels, each in [min_px, 4096] (scripts/screenshot
+    uses it with its own bounds)."""
     parts = text.lower().split("x")
     try:
         size = tuple(int(p) for p in parts)
     except ValueError:
         size = ()
-    if len(size) != 2 or not all(32 <= v <= 4096 for v in size):
+    if len(size) != 2 or not all(min_px <= v <= 4096 for v in size):
         raise argparse.ArgumentTypeError(
-            "'%s' is not WIDTHxHEIGHT in pixels, each in [32, 4096] (e.g. 376x240)" % text)
+            "'%s' is not WIDTHxHEIGHT in pixels, each in [%d, 4096] (e.g. %s)" %
+            (text, min_px, example))
     return size
 
 

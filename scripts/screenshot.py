@@ -42,6 +42,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import mission_supervisor  # noqa: E402  (the --size reader)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE_CONFIG = os.path.join(ROOT, "rviz", "active_mvs.rviz")
 PATH_TOPIC = "screenshot/flown_path"
@@ -92,16 +95,8 @@ class ScreenshotError(Exception):
 # ---------------------------------------------------------------------------------- arguments
 
 def image_size(text):
-    """argparse type of --size: "WxH" in pixels, each in [64, 4096]."""
-    parts = text.lower().split("x")
-    try:
-        size = tuple(int(p) for p in parts)
-    except ValueError:
-        size = ()
-    if len(size) != 2 or not all(64 <= v <= 4096 for v in size):
-        raise argparse.ArgumentTypeError(
-            "'%s' is not WIDTHxHEIGHT in pixels, each in [64, 4096] (e.g. 1280x800)" % text)
-    return size
+    """argparse type of --size: "WxH" in pixels, each in [64, 4096] (the mission's reader)."""
+    return mission_supervisor.image_size(text, 64, "1280x800")
 
 
 def view_list(text):
