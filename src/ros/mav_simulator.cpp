@@ -256,9 +256,14 @@ void MavSimulatorServer::advertiseTopics() {
   right_pub_ = nh_.advertise<sensor_msgs::Image>("stereo/right/image_raw", 5);
   left_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("stereo/left/camera_info", 5);
   right_info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("stereo/right/camera_info", 5);
-  odometry_pub_ = nh_.advertise<nav_msgs::Odometry>("ground_truth/odometry", 20);
-  if (config_.publish_depth)
-    depth_pub_ = nh_.advertise<sensor_msgs::Image>("ground_truth/depth", 5);
+  // In lockstep the simulator runs ahead of slam_node by up to max_images_ahead images, and
+  // as fast as that allows: 10 odometry messages per image at 100 Hz and 10 Hz. A queue
+  // shorter than that run-ahead drops odometry whenever slam_node is slow to read (a loaded
+  // machine), and the image between dropped messages gets no pose: which frames become
+  // keyframes then depends on the load. 2 sim seconds of odometry cover the run-ahead.
+  odometry_pub_ = nh_.advertise<nav_msgs::Odometry>("ground_truth/odometry", 200);
+  if (config_.publish_depth)  // a depth map per image: as many as images may be ahead, and more
+    depth_pub_ = nh_.advertise<sensor_msgs::Image>("ground_truth/depth", 20);
   status_pub_ = nh_.advertise<MissionStatus>("sim/status", 5, true);
 }
 

@@ -164,9 +164,11 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   pose.header.frame_id = config_.world_frame;
   pose.pose = ros_conv::poseFromTransform(T_W_C);
   pose_pub_.publish(pose);
+  if (!last_frame_stamp_.isZero() && stamp <= last_frame_stamp_) return 1;  // sent again
 
   slam::GroundTruthKeyframer::Decision d;
   if (!keyframer_->addFrame(T_W_C, camera, &d, &why)) return reject(why);
+  last_frame_stamp_ = stamp;
   if (!d.is_keyframe) return 1;
   Keyframe kf;
   kf.header.stamp = stamp;

@@ -140,6 +140,7 @@ bool LockstepGate::keyframeAcknowledged(uint32_t id) {
 void LockstepGate::imagePublished(uint64_t stamp_ns) { images_.push_back(stamp_ns); }
 
 void LockstepGate::imageProcessed(uint64_t stamp_ns) {
+  image_processed_ = true;
   images_.erase(images_.begin(), std::upper_bound(images_.begin(), images_.end(), stamp_ns));
 }
 

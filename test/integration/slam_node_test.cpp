@@ -186,6 +186,31 @@ TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
       EXPECT_EQ(keyframes[k]->covisible_ids.size(), keyframes[k]->covisible_weights.size());
     }
   }
+
+  // The simulator sends an image again when it has waited long for its pose: the node
+  // publishes that pose again but does not count the image as another frame, so the frames
+  // after it become keyframes as if it had come once.
+  std::vector<ros::Time> taken = pose_stamps;
+  const ros::Time last(1.0 + 0.1 * 12);
+  sendFrame(last, T_W_B.at(last), false);
+  ASSERT_TRUE(rx.waitFor([&] { return rx.pose_stamps.size() > taken.size(); }, 20.0))
+      << "no pose for the image sent again";
+  for (int i = 13; i < 16; ++i) {
+    c::Transform T = c::Transform::Identity();
+    T.translation() = Eigen::Vector3d(0.3 * i, 0.0, 2.0);
+    const ros::Time stamp(1.0 + 0.1 * i);
+    sendFrame(stamp, T, false);
+    ASSERT_TRUE(rx.waitFor([&] { return hasPose(stamp); }, 20.0)) << "no pose of frame " << i;
+    taken.push_back(stamp);
+  }
+  // Of three more frames, one is a keyframe (every 3rd); counting the repeated image would
+  // make it another of the three.
+  const std::size_t expected_after = (taken.size() + 2) / 3;
+  ASSERT_TRUE(rx.waitFor([&] { return rx.keyframes.size() >= expected_after; }, 10.0));
+  std::lock_guard<std::mutex> lock(rx.mutex);
+  ASSERT_EQ(rx.keyframes.size(), expected_after);
+  for (std::size_t k = 0; k < rx.keyframes.size(); ++k)
+    EXPECT_EQ(rx.keyframes[k]->header.stamp, taken[3 * k]) << "keyframe " << k;
 }
 
 int main(int argc, char** argv) {

@@ -67,6 +67,10 @@ class SlamServer {
   std::deque<nav_msgs::OdometryConstPtr> odometry_;
   std::deque<sensor_msgs::ImageConstPtr> queue_;
   std::uint64_t rejected_ = 0;
+  /// The stamp of the newest image given to the keyframer: an image no newer (the simulator
+  /// sends the last one again when it has waited long for its pose) gets its pose published
+  /// again but is not counted as another frame.
+  ros::Time last_frame_stamp_;
   bool mount_seen_ = false;  ///< a camera mount transform was found once
 };
 

@@ -103,7 +103,12 @@ class VehicleSimulator {
 ///   an ack of id N acknowledges one keyframe seen with id N, and nothing else);
 /// - images (optional, max_images_ahead > 0): a new stereo frame may be rendered only while
 ///   at most max_images_ahead published frames are newer than the last one SLAM has
-///   reported (the stamp of `slam/pose`).
+///   reported (the stamp of `slam/pose`); until SLAM has reported its first image, only
+///   that one may be ahead. The first image's odometry can be published before slam_node's
+///   subscription to it connects (another node's subscription let the clock start): SLAM
+///   then rejects it, and the simulator sends it again with its odometry (waitForPipeline).
+///   Were the next images rendered meanwhile, the frame counting of the keyframes (every N-th
+///   image) would start one image later in some runs than in others.
 /// Only the ids the gate has seen move it: an ack of an id never seen (0xFFFFFFFF, an id far
 /// ahead) releases nothing; it is remembered, a few at most, in case it overtook its
 /// keyframe (the two topics come over separate connections). Ids need not increase (a SLAM
@@ -136,6 +141,7 @@ class LockstepGate {
     pending_.clear();
     images_.clear();
     early_acks_.clear();
+    image_processed_ = true;
   }
   /// Keyframes seen and not acknowledged.
   size_t pending() const { return pending_.size(); }
@@ -150,7 +156,7 @@ class LockstepGate {
   /// False while SLAM lags more than max_images_ahead images (always true when off).
   bool mayRenderImage() const {
     return !config_.enabled || config_.max_images_ahead == 0 ||
-           images_.size() < config_.max_images_ahead;
+           images_.size() < (image_processed_ ? config_.max_images_ahead : 1u);
   }
   const Config& config() const { return config_; }
 
@@ -160,6 +166,7 @@ class LockstepGate {
   std::vector<uint32_t> early_acks_;  // acks of ids not pending, oldest first
   uint64_t unmatched_acks_ = 0;
   std::vector<uint64_t> images_;  // stamps in publishing order
+  bool image_processed_ = false;  // SLAM has reported an image
 };
 
 }  // namespace sim

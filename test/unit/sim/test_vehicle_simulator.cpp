@@ -373,14 +373,31 @@ TEST(LockstepGate, WaitsForSlamOnImagesWhenAsked) {
   LockstepGate gate(config);
   EXPECT_TRUE(gate.mayRenderImage());
   gate.imagePublished(100);
+  // Until SLAM has reported its first image, that one alone may be ahead.
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.imageProcessed(100);
   EXPECT_TRUE(gate.mayRenderImage());
   gate.imagePublished(200);
+  EXPECT_TRUE(gate.mayRenderImage());
+  gate.imagePublished(300);
   EXPECT_FALSE(gate.mayRenderImage());
-  gate.imageProcessed(150);  // covers the first one only
+  gate.imageProcessed(250);  // covers the first one only
   EXPECT_TRUE(gate.mayRenderImage());
   EXPECT_EQ(gate.imagesAhead(), 1u);
-  gate.imageProcessed(200);
+  gate.imageProcessed(300);
   EXPECT_EQ(gate.imagesAhead(), 0u);
+}
+
+TEST(LockstepGate, AnOverrideAtTheStartLetsImagesAhead) {
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_images_ahead = 2;
+  LockstepGate gate(config);
+  gate.imagePublished(100);
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.releaseAll();  // the timeout override: the first image counts as reported
+  gate.imagePublished(200);
+  EXPECT_TRUE(gate.mayRenderImage());
 }
 
 TEST(LockstepGate, TimeoutOverrideReleasesOnceAndTheGateGoesOn) {
