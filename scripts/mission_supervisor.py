@@ -29,6 +29,7 @@ and the messages, so that test/unit/test_mission_supervisor.py tests the rest wi
 import argparse
 import csv
 import datetime
+import hashlib
 import json
 import os
 import re
@@ -390,6 +391,7 @@ class Watcher:
         self.monitor = None
         self.path = []
         self.last_ack = None  # the latest keyframe id depth_node acknowledged (depth/ack)
+        self.acked = set()  # every keyframe id it acknowledged
         from std_msgs.msg import UInt32
         rospy.Subscriber("depth/ack", UInt32, self._ack, queue_size=100)
         rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
@@ -400,6 +402,7 @@ class Watcher:
     def _ack(self, msg):
         with self.lock:
             self.last_ack = msg.data if self.last_ack is None else max(self.last_ack, msg.data)
+            self.acked.add(msg.data)
 
     def _set(self, name):
         def cb(msg):
@@ -492,6 +495,9 @@ def parse_args(argv=None):
     ap.add_argument("--keep-snapshots", action="store_true",
                     help="keep the snapshots' PLY files after their evaluation (deleted by "
                          "default: up to 70 MB each on the church)")
+    ap.add_argument("--screenshots", default="true", choices=["true", "false"],
+                    help="take rviz's screenshots at the end (default true; false saves "
+                         "about a minute per mission, e.g. in tests and sweeps)")
     ap.add_argument("--record", action="store_true",
                     help="record flight.bag (rosbag, lz4) in the results directory: keyframes, "
                          "poses, camera info, ground truth, the planner's commands and statuses")
@@ -551,9 +557,7 @@ def ground_truth_dir(args, scene_file, root):
     edited file, do not share a stale ground truth."""
     if args.scene_file is None:
         return os.path.join(root, "results", "gt", args.scene_name)
-    import hashlib
-    with open(scene_file, "rb") as f:
-        digest = hashlib.sha256(f.read()).hexdigest()[:8]
+    digest = file_sha256(scene_file)[:8]
     return os.path.join(root, "results", "gt", "%s-%s" % (args.scene_name, digest))
 
 
@@ -776,6 +780,29 @@ def flush_depth(call, settle_s=1.0):
     return flushed
 
 
+def keyframe_record(acked, last_id):
+    """The keyframes of the model: the ids depth_node acknowledged up to last_id (the last one
+    before the flush), their count and the SHA-256 of the sorted list (one decimal id a line), so
+    that two flights can be compared for the same keyframes (metrics.json's keyframes)."""
+    ids = sorted(i for i in acked if last_id is not None and i <= last_id)
+    text = "".join("%d\n" % i for i in ids)
+    return {"count": len(ids), "first_id": ids[0] if ids else None,
+            "last_id": ids[-1] if ids else None,
+            "ids_sha256": hashlib.sha256(text.encode()).hexdigest()}
+
+
+def file_sha256(path):
+    """The SHA-256 of a file's bytes (hex), or None if it cannot be read."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                digest.update(block)
+    except OSError:
+        return None
+    return digest.hexdigest()
+
+
 def save_model_and_map(out, call):
     """Saves the surfel model (surfel/save_model: model_surfels.ply) and the volumetric map
     (octomap/save: octomap.bt) while the nodes still run. Returns the save_model and
@@ -788,6 +815,8 @@ def save_model_and_map(out, call):
         try:
             resp = call(service, os.path.join(out, name), timeout_s)
             saved[key] = {"success": resp.success, "message": resp.message}
+            if resp.success:
+                saved[key]["sha256"] = file_sha256(os.path.join(out, name))
         except Exception as e:
             saved[key] = {"success": False, "message": str(e)}
         if key == "save_model":
@@ -992,7 +1021,8 @@ def take_screenshots(out, path, program=None, limit_s=480.0):
     return entry
 
 
-def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0):
+def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0,
+              screenshots=True):
     """Follows the mission until its end, then reads the nodes' CPU time and saves the model
     and the map, takes the screenshots; adds save_model, save_octomap, end_status and
     screenshots to result. With snapshot_min > 0 the surfel model is also saved every
@@ -1026,6 +1056,7 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
             # runs), which reach this process before the answer does.
             with watcher.lock:
                 result["flush_after_keyframe_id"] = watcher.last_ack
+                result["keyframes"] = keyframe_record(watcher.acked, watcher.last_ack)
             return trigger(service, timeout_s)
         result["depth_flush"] = flush_depth(flush_call)
         result.update(save_model_and_map(out, ros_save_service()))
@@ -1034,7 +1065,8 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                                     "sim": status_dict(watcher.sim),
                                     "monitor": status_dict(watcher.monitor)}
             path = list(watcher.path)
-        result["screenshots"] = take_screenshots(out, path)
+        result["screenshots"] = (take_screenshots(out, path) if screenshots else
+                                 {"success": False, "message": "not taken (--screenshots false)"})
     except Exception as e:
         end_reason = "supervisor error: %s" % e
         log(end_reason)
@@ -1203,7 +1235,8 @@ def main(argv=None):
     try:
         end_reason, cpu, path = supervise(launch, wall0, args.timeout_min, out, result,
                                           progress_s=args.progress_s,
-                                          snapshot_min=args.snapshot_min)
+                                          snapshot_min=args.snapshot_min,
+                                          screenshots=args.screenshots == "true")
     finally:
         stop_launch(launch)
         launch_log.close()

@@ -10,6 +10,7 @@ ground-truth names), --record (the launch arguments, the "record" entry), and tr
   /usr/bin/python3 test/unit/test_mission_supervisor.py      (make test runs it through rosunit)
 """
 import contextlib
+import hashlib
 import io
 import json
 import os
@@ -314,12 +315,36 @@ class SaveTest(unittest.TestCase):
         self.assertEqual(calls, [("surfel/save_model", "/r/model_surfels.ply", 20.0),
                                  ("octomap/save", "/r/octomap.bt", 10.0)])
         self.assertEqual(list(saved), ["save_model", "save_octomap"])
-        self.assertEqual(saved["save_model"], {"success": True, "message": "saved 12 surfels"})
+        # The service said it saved, but /r/model_surfels.ply cannot be read: no hash.
+        self.assertEqual(saved["save_model"],
+                         {"success": True, "message": "saved 12 surfels", "sha256": None})
         self.assertEqual(saved["save_octomap"], {
             "success": False,
             "message": "timeout exceeded while waiting for service /octomap/save"})
         self.assertEqual(out, "mission: save_model: {'success': True, 'message': "
-                              "'saved 12 surfels'}\n")
+                              "'saved 12 surfels', 'sha256': None}\n")
+
+    def test_a_saved_file_gets_its_hash(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            def call(service, path, timeout_s):
+                with open(path, "wb") as f:
+                    f.write(b"ply\n" if service == "surfel/save_model" else b"bt")
+                return types.SimpleNamespace(success=True, message="saved")
+
+            saved, _ = logged(ms.save_model_and_map, tmp, call)
+        self.assertEqual(saved["save_model"]["sha256"],
+                         hashlib.sha256(b"ply\n").hexdigest())
+        self.assertEqual(saved["save_octomap"]["sha256"], hashlib.sha256(b"bt").hexdigest())
+
+    def test_keyframe_record(self):
+        # Ids after the flush's last one are not in the model; the hash is of the sorted list.
+        record = ms.keyframe_record({7, 3, 5, 9}, 7)
+        self.assertEqual(record, {"count": 3, "first_id": 3, "last_id": 7,
+                                  "ids_sha256": hashlib.sha256(b"3\n5\n7\n").hexdigest()})
+        self.assertEqual(ms.keyframe_record({1, 2}, 2), ms.keyframe_record({2, 1}, 2))
+        self.assertNotEqual(ms.keyframe_record({1, 2}, 2)["ids_sha256"],
+                            ms.keyframe_record({1, 3}, 3)["ids_sha256"])
+        self.assertEqual(ms.keyframe_record(set(), None)["count"], 0)
 
 
 class MeshAndEvaluateTest(unittest.TestCase):
@@ -490,10 +515,11 @@ class MainFixture(unittest.TestCase):
 
     def fake_supervise(self, end_reason, flight_time_s):
         def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0,
-                      snapshot_min=0.0):
+                      snapshot_min=0.0, screenshots=True):
             launch.wait()
             self.supervised = (timeout_min, out)
             self.snapshot_min = snapshot_min
+            self.screenshots = screenshots
             tiny_ply(os.path.join(out, "model_surfels.ply"))
             result["save_model"] = {"success": True, "message": "saved 2 surfels"}
             result["save_octomap"] = {"success": True, "message": "saved"}
@@ -1322,8 +1348,12 @@ class MissionWithFakeRosTest(unittest.TestCase):
         self.assertEqual(metrics["node_cpu_s"], {})  # the fake roslaunch has no children
         self.assertEqual(metrics["flight_time_min"], 12.5)
         self.assertEqual(metrics["path_length_m"], 384.5)
-        self.assertEqual(metrics["save_model"], {"success": True, "message": "saved 2 surfels"})
-        self.assertEqual(metrics["save_octomap"], {"success": True, "message": "saved"})
+        model_hash = ms.file_sha256(os.path.join(self.out, "model_surfels.ply"))
+        self.assertRegex(model_hash, "^[0-9a-f]{64}$")
+        self.assertEqual(metrics["save_model"],
+                         {"success": True, "message": "saved 2 surfels", "sha256": model_hash})
+        self.assertEqual(metrics["save_octomap"], {"success": True, "message": "saved",
+                                                   "sha256": hashlib.sha256(b"octomap").hexdigest()})
         self.assertEqual(metrics["end_status"]["sim"], {
             "state": sim_state, "flight_time_s": 750.0, "path_length_m": 384.5, "keyframes": 0,
             "surfels": 0, "explored_fraction": 0.0, "message": sim_message})
@@ -1331,6 +1361,16 @@ class MissionWithFakeRosTest(unittest.TestCase):
         self.assertEqual(metrics["model"], dict(EVAL_METRICS, evaluated="model_mesh.ply"))
         # The last depth/ack before the flush: where a replay of the flight stops.
         self.assertEqual(metrics["flush_after_keyframe_id"], 41)
+        self.assertEqual(metrics["keyframes"], ms.keyframe_record({41}, 41))
+
+    def test_no_screenshots_when_asked(self):
+        ros = FakeRos("done")
+        rc, out, metrics = self.fly(ros, extra=["--screenshots", "false"])
+        self.assertEqual(rc, 0, out)
+        self.check(metrics, "planner done", False)
+        self.assertEqual(metrics["screenshots"],
+                         {"success": False, "message": "not taken (--screenshots false)"})
+        self.assertFalse(os.path.exists(os.path.join(self.out, "screenshots")))
 
     def test_done(self):
         ros = FakeRos("done")
