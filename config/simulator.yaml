@@ -51,6 +51,8 @@ lockstep:
   max_keyframes_behind: 2
   max_images_ahead: 0         # 0: off; N: render only while < N images await slam/pose
   timeout_s: 0.0              # wall s before giving up waiting (0: wait forever)
+  hold_after_done_s: -1.0     # sim s after the planner's done / failed (planner/status stamp)
+                              # at which sim time stops: the same end on any machine (< 0: off)
 
 world_frame: world
 body_frame: base_link

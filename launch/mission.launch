@@ -34,6 +34,10 @@
     <arg name="image_height_px" value="$(arg image_height_px)"/>
     <!-- slam_node sees every image (else which frames become keyframes depends on the load) -->
     <arg name="max_images_ahead" value="2"/>
+    <!-- The world stops 2 sim s after the planner's done (its slam/pose reaches the simulator
+         and the planner together; the status comes within a few images): the model then holds
+         the same keyframes however late the supervisor saves it. -->
+    <arg name="hold_after_done_s" value="2.0"/>
     <!-- True depth is instant: the volumetric map is the last to finish a keyframe. -->
     <arg name="ack_topic" value="$(eval 'volumetric/ack' if depth == 'ground_truth' else 'depth/ack')"/>
   </include>

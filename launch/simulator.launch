@@ -13,6 +13,7 @@
   <!-- Lockstep: render only while fewer than this many images await slam/pose (0: off), and
        the topic whose acks open the keyframe gate (the node that finishes a keyframe last). -->
   <arg name="max_images_ahead" default="0"/>
+  <arg name="hold_after_done_s" default="-1.0"/>
   <arg name="ack_topic" default="depth/ack"/>
   <param name="/use_sim_time" value="true"/>
   <group ns="$(arg namespace)">
@@ -27,6 +28,7 @@
       <param name="image_width_px" value="$(arg image_width_px)"/>
       <param name="image_height_px" value="$(arg image_height_px)"/>
       <param name="lockstep/max_images_ahead" value="$(arg max_images_ahead)"/>
+      <param name="lockstep/hold_after_done_s" value="$(arg hold_after_done_s)"/>
       <remap from="depth/ack" to="$(arg ack_topic)"/>
     </node>
   </group>

@@ -15,6 +15,8 @@ string STATE_PAUSED=paused
 # The pipeline monitor: waiting for a first keyframe, then running (STATE_WAITING,
 # STATE_RUNNING).
 string STATE_RUNNING=running
+# header.stamp: the sim time the status describes; the planner's done: that of the pose at which
+# it decided (the simulator's lockstep/hold_after_done_s counts from it).
 Header header
 # One of the STATE_ constants above, of the publishing node's set.
 string state

@@ -96,6 +96,8 @@ bool MavSimulatorServer::Config::isValid(std::string* why) const {
     err << "motion_blur/samples must be in [2, 64], got " << motion_blur_samples;
   else if (!(lockstep_timeout_s >= 0.0))
     err << "lockstep/timeout_s must be >= 0";
+  else if (!(hold_after_done_s < 3600.0))
+    err << "lockstep/hold_after_done_s must be < 3600 s (< 0: off)";
   else if (world_frame.empty() || body_frame.empty() || left_frame.empty() || right_frame.empty())
     err << "frame names must not be empty";
   if (err.tellp() == 0) return true;
@@ -145,6 +147,7 @@ void MavSimulatorServer::loadConfig() {
   ros_params::readUnsigned(p, "lockstep/max_keyframes_behind", &c.lockstep.max_keyframes_behind);
   ros_params::readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
   ros_params::read(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
+  ros_params::read(p, "lockstep/hold_after_done_s", &c.hold_after_done_s);
   v.dynamics.seed = c.seed;
   ros_params::rejectUnknown(p);
 }
@@ -286,6 +289,9 @@ void MavSimulatorServer::subscribeTopics() {
   if (config_.lockstep.max_images_ahead > 0) {
     slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
   }
+  if (config_.hold_after_done_s >= 0.0)
+    planner_status_sub_ =
+        nh_.subscribe("planner/status", 10, &MavSimulatorServer::plannerStatusCallback, this);
 }
 
 void MavSimulatorServer::publishStaticTransforms() {
@@ -474,6 +480,25 @@ void MavSimulatorServer::publishImages(const ros::Time& stamp) {
   gate_.imagePublished(stamp.toNSec());
 }
 
+void MavSimulatorServer::plannerStatusCallback(const MissionStatusConstPtr& msg) {
+  const bool over =
+      msg->state == MissionStatus::STATE_DONE || msg->state == MissionStatus::STATE_FAILED;
+  if (!over) {
+    hold_until_s_ = std::numeric_limits<double>::infinity();  // planning again
+    return;
+  }
+  if (std::isfinite(hold_until_s_)) return;
+  const double decided_s = msg->header.stamp.isZero() ? sim_->time_s() : msg->header.stamp.toSec();
+  hold_until_s_ = decided_s + config_.hold_after_done_s;
+  if (sim_->time_s() > hold_until_s_) {
+    ROS_WARN_STREAM("mav_simulator: the planner's "
+                    << msg->state << " (at t=" << decided_s << " s) came at t=" << sim_->time_s()
+                    << " s, later than the hold of " << config_.hold_after_done_s
+                    << " s after it: holding now (the end depends on the machine's load)");
+    hold_until_s_ = sim_->time_s();
+  }
+}
+
 void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
   MissionStatus status;
   status.header.stamp = stamp;
@@ -485,6 +510,9 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
     status.state = simStateName(SimState::kFailed);
     msg << "collision with the " << (c.with_ground ? "ground" : "scene") << " at t=" << c.time_s
         << " s, contact (" << c.p_W.transpose() << "); ";
+  } else if (holding_) {
+    status.state = simStateName(SimState::kPaused);
+    msg << "holding: the planner is done; ";
   } else if (!gate_.mayAdvance() || !gate_.mayRenderImage()) {
     status.state = simStateName(SimState::kPaused);
   } else {
@@ -542,6 +570,18 @@ void MavSimulatorServer::run() {
       pace_wall = ros::WallTime::now();
       pace_sim_s = sim_->time_s();
     }
+    if (sim_->time_s() + sim_->dt_s() > hold_until_s_ + 1e-9) {
+      // The mission is over (Config::hold_after_done_s): the world stops here.
+      if (!holding_) {
+        holding_ = true;
+        ROS_INFO_STREAM("mav_simulator: the planner is done: sim time holds at " << sim_->time_s()
+                                                                                 << " s");
+        publishStatus(simTime());
+      }
+      ros::WallDuration(0.01).sleep();
+      continue;
+    }
+    holding_ = false;
     if (image_tick && config_.lockstep.enabled) trajectory_queue_.callAvailable();
     sim_->step();
     const uint64_t tick = sim_->ticks();

@@ -628,7 +628,10 @@ void PlannerServer::statusTimer(const ros::TimerEvent&) { publishStatus(); }
 
 void PlannerServer::publishStatus() {
   MissionStatus s;
-  s.header.stamp = ros::Time::now();
+  // Done: the stamp of the pose at which the planner decided, the same in every run of the
+  // mission (the simulator's lockstep/hold_after_done_s counts from it).
+  s.header.stamp =
+      state_ == PlannerState::kDone && !done_stamp_.isZero() ? done_stamp_ : ros::Time::now();
   s.state = toString(state_);
   const bool started = state_ != PlannerState::kWaiting;
   if (mode_ == PlannerMode::kCircular) {

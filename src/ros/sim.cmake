@@ -37,4 +37,9 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_simulator_lockstep.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator_lockstep.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator_lockstep.test"
     DEPENDENCIES mav_simulator_node)
+  # lockstep/hold_after_done_s: the planner's done stops sim time after the hold.
+  catkin_run_tests_target("rostest" "test_integration_simulator_hold.test"
+    "rostest-test_integration_simulator_hold.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_simulator_hold.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/simulator_hold.test"
+    DEPENDENCIES mav_simulator_node)
 endif()

@@ -6,14 +6,11 @@ pending before it (its own status stream says so: every status after the pause c
 override). The override is one-shot: the next unacknowledged keyframes pause it again."""
 import functools
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Image
 
 import status_wait
 from status_wait import counter
@@ -27,23 +24,10 @@ wait_for = functools.partial(status_wait.wait_for, step_s=0.01)
 
 class LockstepTimeoutTest(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.statuses = []
-        self.clock = [None]
-        rospy.Subscriber("sim/status", MissionStatus, self.on_status, queue_size=1000)
-        rospy.Subscriber("/clock", Clock, lambda m: self.clock.__setitem__(0, m.clock),
-                         queue_size=10)
-        # Sim time starts in lockstep once the left image has a subscriber.
-        rospy.Subscriber("stereo/left/image_raw", Image, lambda m: None, queue_size=1)
+        self.sim = status_wait.LockstepSim()
+        self.lock, self.statuses, self.clock = self.sim.lock, self.sim.statuses, self.sim.clock
+        self.since = self.sim.since
         self.keyframe_pub = rospy.Publisher("slam/keyframe", Keyframe, queue_size=10)
-
-    def on_status(self, msg):
-        with self.lock:
-            self.statuses.append(msg)
-
-    def since(self, n):
-        with self.lock:
-            return list(self.statuses[n:])
 
     def pause(self, ids):
         """Publishes keyframes `ids`; returns (the paused status, the wall time they were sent)."""

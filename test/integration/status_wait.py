@@ -58,3 +58,31 @@ def clock_and_pose(t_s, x, y, z, nan=False):
         p.pose.position.x = float("nan")
     p.pose.orientation.w = 1.0
     return Clock(clock=stamp), p
+
+
+class LockstepSim:
+    """What a rostest of mav_simulator in lockstep listens to: every sim/status (statuses, under
+    lock), the latest /clock (clock[0]), and a subscriber on the left image, since sim time
+    starts in lockstep only once that has one."""
+
+    def __init__(self):
+        import threading
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Image
+        from active_mvs.msg import MissionStatus
+        self.lock = threading.Lock()
+        self.statuses = []
+        self.clock = [None]
+        rospy.Subscriber("sim/status", MissionStatus, self._on_status, queue_size=1000)
+        rospy.Subscriber("/clock", Clock, lambda m: self.clock.__setitem__(0, m.clock),
+                         queue_size=10)
+        rospy.Subscriber("stereo/left/image_raw", Image, lambda m: None, queue_size=1)
+
+    def _on_status(self, msg):
+        with self.lock:
+            self.statuses.append(msg)
+
+    def since(self, n):
+        """The statuses from the n-th on."""
+        with self.lock:
+            return list(self.statuses[n:])

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -21,6 +22,7 @@
 #include <trajectory_msgs/MultiDOFJointTrajectory.h>
 
 #include "active_mvs/Keyframe.h"
+#include "active_mvs/MissionStatus.h"
 #include "active_mvs/common/pinhole_camera.h"
 #include "active_mvs/sim/reference_generator.h"
 #include "active_mvs/sim/vehicle_simulator.h"
@@ -65,6 +67,12 @@ class MavSimulatorServer {
     int motion_blur_samples = 8;
     uint32_t seed = 1;                ///< image noise and dynamics disturbance
     double lockstep_timeout_s = 0.0;  ///< wall s to wait before overriding; 0: forever
+    /// Lockstep only: when `planner/status` says done or failed (its stamp: the sim time of
+    /// the planner's decision), sim time stops this many sim seconds after that stamp, so
+    /// that a mission ends with the same keyframes on any machine however late its end is
+    /// noticed (the supervisor saves the model meanwhile). < 0: off (the vehicle flies on, e.g.
+    /// home with the planner's return_home).
+    double hold_after_done_s = -1.0;
     std::string world_frame = "world";
     std::string body_frame = "base_link";
     std::string left_frame = "camera_left_optical";
@@ -108,6 +116,8 @@ class MavSimulatorServer {
   void keyframeCallback(const KeyframeConstPtr& msg);
   void ackCallback(const std_msgs::UInt32ConstPtr& msg);
   void slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg);
+  /// Config::hold_after_done_s: sets hold_until_s_ from the planner's done or failed status.
+  void plannerStatusCallback(const MissionStatusConstPtr& msg);
   /// In lockstep mode, blocks (spinning) until the pipeline is connected: a subscriber on
   /// stereo/left/image_raw (and a publisher on slam/pose with max_images_ahead > 0).
   bool waitForSubscribers();
@@ -137,7 +147,10 @@ class MavSimulatorServer {
   /// before the answer that opens the gate then takes effect at the same tick in every run,
   /// however the processes are scheduled.
   ros::CallbackQueue trajectory_queue_;
-  ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_;
+  ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_, planner_status_sub_;
+  /// Sim time does not pass this (Config::hold_after_done_s); infinite while not holding.
+  double hold_until_s_ = std::numeric_limits<double>::infinity();
+  bool holding_ = false;
   ros::Publisher clock_pub_, left_pub_, right_pub_, left_info_pub_, right_info_pub_;
   ros::Publisher odometry_pub_, depth_pub_, status_pub_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
