@@ -43,6 +43,7 @@
   <depend>urdfdom</depend>
   <depend>bullet</depend>
   <depend>assimp</depend>
+  <depend>tinyxml2</depend>
   <depend>yaml-cpp</depend>
   <depend>libosmesa6-dev</depend>
 

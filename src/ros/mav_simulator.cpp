@@ -186,6 +186,9 @@ sim::CollisionMesh MavSimulatorServer::loadScene() {
   std::string why;
   scene_.reset(new sim::Scene);
   if (!sim::loadScene(config_.scene_path, scene_.get(), &why)) failStartup("scene", why);
+  for (const std::string& note : scene_->notes) {
+    ROS_INFO("scene %s: %s", config_.scene_path.c_str(), note.c_str());
+  }
   // Collisions: every mesh but the ground, which is a Bullet plane.
   const sim::TriangleSoup soup =
       sim::mergeMeshes(*scene_, {sim::MeshRole::kTarget, sim::MeshRole::kOther});

@@ -21,6 +21,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "active_mvs/sim/scene.h"
+#include "scene_internal.h"
 
 namespace active_mvs {
 namespace sim {
@@ -85,6 +86,8 @@ cv::Mat decodeTga(const std::vector<unsigned char>& b) {
 }  // namespace internal
 
 namespace {
+
+using internal::MeshFileImport;
 
 constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                                   aiProcess_GenSmoothNormals | aiProcess_FlipUVs |
@@ -518,7 +521,8 @@ std::string dirOf(const std::string& path) {
 /// Loads the diffuse texture of a material into the scene; returns its index, -1 if the
 /// material has none, -2 on error (message in *why).
 int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::string& base_dir,
-                        const std::string& source, Scene* scene, std::string* why) {
+                        const std::vector<std::string>& texture_dirs, const std::string& source,
+                        Scene* scene, std::string* why) {
   if (mat->GetTextureCount(aiTextureType_DIFFUSE) == 0) return -1;
   aiString tex_path;
   if (mat->GetTexture(aiTextureType_DIFFUSE, 0, &tex_path) != AI_SUCCESS) return -1;
@@ -553,11 +557,22 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
       *why = source + ": " + material + " texture '" + name + "': no directory to look it up in";
       return -2;
     }
-    const std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
+    std::string path = (!name.empty() && name[0] == '/') ? name : base_dir + "/" + name;
+    if (!fileExists(path) && !name.empty() && name[0] != '/') {
+      // Where Gazebo looks too: the model's materials/textures/, by path, then by file name.
+      const std::size_t slash = name.find_last_of('/');
+      const std::string file = slash == std::string::npos ? name : name.substr(slash + 1);
+      for (std::size_t i = 0; i < 2 * texture_dirs.size() && !fileExists(path); ++i) {
+        const std::string candidate = texture_dirs[i / 2] + "/" + (i % 2 == 0 ? name : file);
+        if (fileExists(candidate)) path = candidate;
+      }
+    }
     if (fileExists(path)) bgr = readImage(path);
     if (bgr.empty()) {
+      std::string also;
+      for (const std::string& dir : texture_dirs) also += (also.empty() ? "" : ", ") + dir + "/";
       *why = source + ": " + material + " texture (map_Kd / diffuse): cannot read image '" + path +
-             "'";
+             "'" + (also.empty() ? std::string() : " (nor found in " + also + ")");
       return -2;
     }
     name = path;
@@ -576,24 +591,42 @@ int loadMaterialTexture(const aiScene* ai, const aiMaterial* mat, const std::str
   return static_cast<int>(scene->textures.size()) - 1;
 }
 
+/// The rotation U from the importer's coordinates to z up. Assimp converts every COLLADA
+/// document from its <up_axis> (X_UP, Z_UP) to Y_UP (and applies its <unit meter>), so a
+/// COLLADA file's own axis is honoured by rotating that y-up output back to z up.
+Eigen::Matrix3d upRotation(UpAxis up_axis, bool collada) {
+  Eigen::Matrix3d U = Eigen::Matrix3d::Identity();
+  if (up_axis == UpAxis::kYUp || (up_axis == UpAxis::kFromFile && collada)) {
+    U << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // y up -> z up (x stays)
+  }
+  return U;
+}
+
+MeshFileImport importOf(const MeshPlacement& placement) {
+  MeshFileImport import;
+  import.A_W_Z = placement.T_W_M;
+  import.scale_F = placement.scale;
+  import.role = placement.role;
+  import.up_axis = placement.up_axis;
+  return import;
+}
+
 bool convertScene(const aiScene* ai, const std::string& source, const std::string& base_dir,
-                  const MeshPlacement& placement, Scene* scene, std::string* why) {
+                  const MeshFileImport& placement, bool collada, Scene* scene, std::string* why) {
   if (ai == nullptr || ai->mNumMeshes == 0) {
     *why = source + ": the model has no meshes";
     return false;
   }
-  if (!placement.scale.allFinite() || (placement.scale.array() == 0.0).any() ||
-      !common::isValidTransform(placement.T_W_M)) {
-    *why = source + ": placement: scale must be finite and non-zero, pose a rigid transform";
+  // Scale in the file frame, then its up axis -> z up, then the placement's affine map.
+  const Eigen::Matrix3d A = placement.A_W_Z.linear() * upRotation(placement.up_axis, collada) *
+                            placement.scale_F.asDiagonal();
+  const Eigen::Vector3d t = placement.A_W_Z.translation();
+  if (!placement.scale_F.allFinite() || (placement.scale_F.array() == 0.0).any() ||
+      !A.allFinite() || !t.allFinite() || !(std::abs(A.determinant()) > 1e-18)) {
+    *why = source + ": placement: scale must be finite and non-zero, the pose invertible";
     return false;
   }
-  Eigen::Matrix3d R_zup = Eigen::Matrix3d::Identity();
-  if (placement.y_up) R_zup << 1, 0, 0, 0, 0, -1, 0, 1, 0;  // y up -> z up (x stays)
-  // Scale in the model frame, then y-up -> z-up, then the placement's rotation.
-  const Eigen::Matrix3d A =
-      placement.T_W_M.linear() * R_zup * placement.scale.asDiagonal();  // scale in the model frame
   const Eigen::Matrix3d A_normal = A.inverse().transpose();
-  const Eigen::Vector3d t = placement.T_W_M.translation();
   const bool mirror = A.determinant() < 0.0;
   std::size_t total_vertices = 0;
   std::size_t added = 0;
@@ -618,7 +651,8 @@ bool convertScene(const aiScene* ai, const std::string& source, const std::strin
         if (!mesh.color_rgb.allFinite()) mesh.color_rgb.setConstant(0.7f);
         mesh.color_rgb = mesh.color_rgb.cwiseMax(0.f).cwiseMin(1.f);
       }
-      const int tex = loadMaterialTexture(ai, mat, base_dir, source, scene, why);
+      const int tex =
+          loadMaterialTexture(ai, mat, base_dir, placement.texture_dirs, source, scene, why);
       if (tex == -2) return false;
       if (tex >= 0 && am->HasTextureCoords(0)) {
         mesh.texture = tex;
@@ -671,7 +705,9 @@ bool convertScene(const aiScene* ai, const std::string& source, const std::strin
 
 }  // namespace
 
-bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Scene* scene,
+namespace internal {
+
+bool importMeshFile(const std::string& path, const MeshFileImport& import, Scene* scene,
                     std::string* why) {
   std::string reason;
   std::ifstream in(path, std::ios::binary);
@@ -690,8 +726,9 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
     if (why != nullptr) *why = path + ": " + header_why;
     return false;
   }
-  if (hasExtension(path, ".dae") ||
-      looksLikeCollada(head.data(), std::min<std::size_t>(file_size, head.size()))) {
+  const bool collada = hasExtension(path, ".dae") ||
+                       looksLikeCollada(head.data(), std::min<std::size_t>(file_size, head.size()));
+  if (collada) {
     in.seekg(0, std::ios::beg);
     const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     if (!colladaPlausible(doc.data(), doc.size(), &header_why)) {
@@ -703,11 +740,18 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
   const aiScene* ai = postProcess(&importer, importer.ReadFile(path, kReadFlags), &reason);
   if (ai == nullptr) {
     reason = path + ": cannot load the model: " + reason;
-  } else if (convertScene(ai, path, dirOf(path), placement, scene, &reason)) {
+  } else if (convertScene(ai, path, dirOf(path), import, collada, scene, &reason)) {
     return true;
   }
   if (why != nullptr) *why = reason;
   return false;
+}
+
+}  // namespace internal
+
+bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Scene* scene,
+                    std::string* why) {
+  return internal::importMeshFile(path, importOf(placement), scene, why);
 }
 
 bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext_hint,
@@ -723,9 +767,9 @@ bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext
     if (why != nullptr) *why = source + ": " + reason;
     return false;
   }
-  if ((hasExtension("." + ext_hint, ".dae") ||
-       looksLikeCollada(static_cast<const char*>(data), size)) &&
-      !colladaPlausible(static_cast<const char*>(data), size, &reason)) {
+  const bool collada = hasExtension("." + ext_hint, ".dae") ||
+                       looksLikeCollada(static_cast<const char*>(data), size);
+  if (collada && !colladaPlausible(static_cast<const char*>(data), size, &reason)) {
     if (why != nullptr) *why = source + ": " + reason;
     return false;
   }
@@ -734,7 +778,7 @@ bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext
       &importer, importer.ReadFileFromMemory(data, size, kReadFlags, ext_hint.c_str()), &reason);
   if (ai == nullptr) {
     reason = source + ": cannot load the model: " + reason;
-  } else if (convertScene(ai, source, base_dir, placement, scene, &reason)) {
+  } else if (convertScene(ai, source, base_dir, importOf(placement), collada, scene, &reason)) {
     return true;
   }
   if (why != nullptr) *why = reason;

@@ -130,6 +130,58 @@ TriangleSoup mergeMeshes(const Scene& scene, const std::vector<MeshRole>& roles)
   return soup;
 }
 
+bool SceneDefaultsConfig::isValid(std::string* why) const {
+  using common::invalid;
+  if (!(margin_fraction >= 0.0)) return invalid(why, "margin_fraction must be >= 0");
+  if (!(min_margin_m > 0.0 && min_margin_m <= max_margin_m))
+    return invalid(why, "min_margin_m must be in (0, max_margin_m]");
+  if (!(ceiling_fraction >= 0.0)) return invalid(why, "ceiling_fraction must be >= 0");
+  if (!(min_ceiling_m > 0.0 && min_ceiling_m <= max_ceiling_m))
+    return invalid(why, "min_ceiling_m must be in (0, max_ceiling_m]");
+  if (!(start_inset_m > 0.0 && start_inset_m < min_margin_m))
+    return invalid(why, "start_inset_m must be in (0, min_margin_m)");
+  if (!(start_height_m > 0.0 && std::isfinite(start_height_m)))
+    return invalid(why, "start_height_m must be > 0");
+  return true;
+}
+
+bool defaultBoundingBox(const Scene& scene, const SceneDefaultsConfig& config, AlignedBox* box,
+                        std::string* why) {
+  if (!config.isValid(why)) return false;
+  const AlignedBox& target = scene.target_box_W;
+  if (scene.targetTriangleCount() == 0 || !target.isValid(false)) {
+    return common::invalid(why, "no target meshes to default it from");
+  }
+  const Eigen::Vector3d size = target.size();
+  const double margin_m = std::clamp(config.margin_fraction * size.maxCoeff(), config.min_margin_m,
+                                     config.max_margin_m);
+  const double ceiling_m =
+      std::clamp(config.ceiling_fraction * size.z(), config.min_ceiling_m, config.max_ceiling_m);
+  box->min_W = target.min_W - Eigen::Vector3d(margin_m, margin_m, 0.0);
+  box->max_W = target.max_W + Eigen::Vector3d(margin_m, margin_m, ceiling_m);
+  if (scene.ground.enabled) box->min_W.z() = std::min(target.min_W.z(), scene.ground.height_m);
+  return true;
+}
+
+bool defaultStartPose(const Scene& scene, const AlignedBox& box, const SceneDefaultsConfig& config,
+                      common::Transform* T_W_B, std::string* why) {
+  if (!config.isValid(why)) return false;
+  const Eigen::Vector3d c = scene.target_box_W.center();
+  const Eigen::Vector3d p(c.x(), box.min_W.y() + config.start_inset_m,
+                          box.min_W.z() + config.start_height_m);
+  if (!box.contains(p) || scene.target_box_W.contains(p)) {
+    return common::invalid(why, "the default start (" + std::to_string(config.start_inset_m) +
+                                    " m inside the bounding_box's south edge) is not between "
+                                    "the box's edge and the target");
+  }
+  *T_W_B = common::Transform::Identity();
+  T_W_B->linear() =
+      Eigen::AngleAxisd(std::atan2(c.y() - p.y(), c.x() - p.x()), Eigen::Vector3d::UnitZ())
+          .toRotationMatrix();
+  T_W_B->translation() = p;
+  return true;
+}
+
 namespace internal {
 
 Mesh makeGroundMesh(const GroundPlane& ground) {

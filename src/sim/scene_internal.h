@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "active_mvs/sim/scene.h"
@@ -72,6 +73,29 @@ cv::Mat paintStucco(double w_m, double h_m, double texel_m, const Eigen::Vector3
                     double contrast, const std::vector<Opening>& openings, std::uint64_t seed);
 /// Grass and gravel ground tile of side tile_m (tiles seamlessly).
 cv::Mat paintGround(double tile_m, double texel_m, double contrast, std::uint64_t seed);
+
+/// A mesh file placed by a general affine map (what a Gazebo model's poses and scales
+/// compose to): p_W = A_W_Z * U * (scale_F .* p_F), U the rotation from the file's up
+/// axis to z up (MeshPlacement::up_axis). appendMeshFile is this with A_W_Z = T_W_M.
+struct MeshFileImport {
+  Eigen::Affine3d A_W_Z = Eigen::Affine3d::Identity();  ///< invertible
+  Eigen::Vector3d scale_F = Eigen::Vector3d::Ones();    ///< in the file's own axes
+  MeshRole role = MeshRole::kTarget;
+  UpAxis up_axis = UpAxis::kFromFile;
+  /// Searched, in order, for a texture that is not found next to the model file (by its
+  /// path as the material gives it, then by its file name).
+  std::vector<std::string> texture_dirs;
+};
+
+/// appendMeshFile with a general placement and extra texture directories.
+bool importMeshFile(const std::string& path, const MeshFileImport& import, Scene* scene,
+                    std::string* why);
+
+/// appendGazeboModel on the text of its SDF file: sdf_path names it in messages and
+/// resolves relative URIs, `folder` is the model folder (model://). For the fuzz target.
+bool appendGazeboSdf(const std::string& sdf_text, const std::string& sdf_path,
+                     const std::string& folder, const MeshPlacement& placement, Scene* scene,
+                     std::string* why);
 
 /// Decodes a TGA image (types 2, 3, 10, 11; 8, 24 or 32 bits per pixel) to BGR (CV_8UC3);
 /// an empty Mat for other types or a truncated buffer. OpenCV cannot read TGA.

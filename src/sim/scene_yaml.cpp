@@ -175,9 +175,15 @@ void parseGround(const YAML::Node& node, const std::string& base_dir, Scene* sce
 
 void parseMesh(const YAML::Node& node, const std::string& field, const std::string& base_dir,
                Scene* scene) {
-  checkKeys(node, field, {"file", "position", "rpy_deg", "yaw_deg", "scale", "y_up", "role"});
-  if (!node["file"]) throw FieldError{field + ".file", "missing"};
-  const std::string path = resolve(base_dir, getString(node["file"], field + ".file"));
+  checkKeys(node, field,
+            {"file", "model", "position", "rpy_deg", "yaw_deg", "scale", "y_up", "role"});
+  if (!node["file"] && !node["model"]) {
+    throw FieldError{field + ".file",
+                     "missing (give a mesh file, or `model:` a Gazebo model folder)"};
+  }
+  if (node["file"] && node["model"]) throw FieldError{field, "give file or model, not both"};
+  const std::string key = node["file"] ? "file" : "model";
+  const std::string path = resolve(base_dir, getString(node[key], field + "." + key));
   MeshPlacement placement;
   YAML::Node pose;
   for (const char* k : {"position", "rpy_deg", "yaw_deg"}) {
@@ -191,7 +197,10 @@ void parseMesh(const YAML::Node& node, const std::string& field, const std::stri
     if ((placement.scale.array().abs() < 1e-9).any())
       throw FieldError{field + ".scale", "must be non-zero"};
   }
-  placement.y_up = getBool(node, "y_up", field + ".y_up", false);
+  // Without y_up a COLLADA file's own <up_axis> decides; y_up overrides it.
+  if (node["y_up"]) {
+    placement.up_axis = getBool(node, "y_up", field + ".y_up", false) ? UpAxis::kYUp : UpAxis::kZUp;
+  }
   if (node["role"]) {
     const std::string role = getString(node["role"], field + ".role");
     if (role == "target") {
@@ -203,7 +212,42 @@ void parseMesh(const YAML::Node& node, const std::string& field, const std::stri
     }
   }
   std::string why;
-  if (!appendMeshFile(path, placement, scene, &why)) throw FieldError{field + ".file", why};
+  const bool ok = key == "model" ? appendGazeboModel(path, placement, scene, &why)
+                                 : appendMeshFile(path, placement, scene, &why);
+  if (!ok) throw FieldError{field + "." + key, why};
+}
+
+std::string vectorText(const Eigen::Vector3d& v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return s.str();
+}
+
+/// A bounding box and start pose from the target's extent where the YAML gives none
+/// (a generator has already given its own); each choice goes into scene->notes.
+void applyDefaults(bool default_start, Scene* scene) {
+  const SceneDefaultsConfig config;
+  std::string why;
+  if (!scene->bounding_box_W.isValid(true)) {
+    if (!defaultBoundingBox(*scene, config, &scene->bounding_box_W, &why)) {
+      throw FieldError{"bounding_box", "missing, and " + why};
+    }
+    scene->notes.push_back("bounding_box (default: the target's extent + margins): min " +
+                           vectorText(scene->bounding_box_W.min_W) + " max " +
+                           vectorText(scene->bounding_box_W.max_W));
+  }
+  if (default_start) {
+    if (!defaultStartPose(*scene, scene->bounding_box_W, config, &scene->T_W_B_start, &why)) {
+      throw FieldError{"start_pose", "missing, and " + why};
+    }
+    const Eigen::Matrix3d R = scene->T_W_B_start.linear();
+    std::ostringstream yaw;
+    yaw.precision(6);
+    yaw << std::atan2(R(1, 0), R(0, 0)) / kDegToRad;
+    scene->notes.push_back("start_pose (default: at the box's south edge, facing the target): " +
+                           vectorText(scene->T_W_B_start.translation()) + ", yaw_deg " + yaw.str());
+  }
 }
 
 void parseRoot(const YAML::Node& root, const std::string& base_dir, Scene* scene) {
@@ -262,13 +306,16 @@ void parseRoot(const YAML::Node& root, const std::string& base_dir, Scene* scene
   }
   if (!root["generator"] && !root["meshes"])
     throw FieldError{"meshes", "a scene needs meshes or a generator"};
-  if (!scene->bounding_box_W.isValid(true)) throw FieldError{"bounding_box", "missing"};
-  if (!root["generator"] && !have_start) throw FieldError{"start_pose", "missing"};
-  if (scene->ground.enabled) scene->meshes.push_back(internal::makeGroundMesh(scene->ground));
   scene->updateTargetBox();
   if (root["target_box"]) scene->target_box_W = getBox(root["target_box"], "target_box");
+  const bool default_box = !scene->bounding_box_W.isValid(true);
+  applyDefaults(!root["generator"] && !have_start, scene);
+  if (scene->ground.enabled) scene->meshes.push_back(internal::makeGroundMesh(scene->ground));
   if (!scene->bounding_box_W.contains(scene->T_W_B_start.translation())) {
-    throw FieldError{"start_pose.position", "is outside the bounding_box"};
+    throw FieldError{"start_pose.position",
+                     default_box ? "is outside the default bounding_box (the target's extent + "
+                                   "margins): give a bounding_box"
+                                 : "is outside the bounding_box"};
   }
   std::string why;
   if (!scene->isValid(&why)) throw FieldError{"", why};

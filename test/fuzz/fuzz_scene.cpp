@@ -3,6 +3,8 @@
 //   'o' 'p' 'd' 's' 'f': a mesh file (OBJ, PLY, COLLADA, STL, OFF) through appendMeshMemory
 //   't':                 a TGA texture through internal::decodeTga
 //   'P':                 a PLY file through common::parsePly (models, ground truth, surfels)
+//   'g':                 a Gazebo model.sdf through internal::appendGazeboSdf (the model
+//                        folder: the assimp-testmodels directory, so URIs can name real models)
 //   anything else:       scene YAML through parseScene (relative paths resolve in the
 //                        assimp-testmodels directory, so seeds can name real models)
 // The loaders must return false with a message, never crash, hang or leak.
@@ -69,7 +71,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   bool ok = false;
-  if (ext != nullptr) {
+  if (mode == 'g') {
+    const std::string folder = "/usr/share/assimp/models";
+    ok = internal::appendGazeboSdf(std::string(reinterpret_cast<const char*>(payload), n),
+                                   folder + "/model.sdf", folder, MeshPlacement(), &scene, &why);
+  } else if (ext != nullptr) {
     ok = appendMeshMemory(payload, n, ext, "", MeshPlacement(), &scene, &why);
   } else {
     ok = parseScene(std::string(reinterpret_cast<const char*>(payload), n),

@@ -91,6 +91,9 @@ struct Scene {
   AlignedBox bounding_box_W;  ///< the space the planner may explore (and fly in)
   AlignedBox target_box_W;    ///< bounds of the target structure (meshes with kTarget)
   common::Transform T_W_B_start = common::Transform::Identity();  ///< vehicle start pose
+  /// What the loader chose by itself (a bounding box or start pose defaulted from the
+  /// target, a Gazebo visual it skipped), one line each: tools and nodes print them.
+  std::vector<std::string> notes;
   Eigen::Vector3f sky_rgb{0.72f, 0.80f, 0.90f};                   ///< background colour in [0, 1]
   Eigen::Vector3d sun_direction_W{0.35, -0.55, 0.75};  ///< towards the sun (normalised on use)
 
@@ -125,13 +128,23 @@ bool loadScene(const std::string& yaml_path, Scene* scene, std::string* why);
 bool parseScene(const std::string& yaml_text, const std::string& base_dir,
                 const std::string& source_name, Scene* scene, std::string* why);
 
-/// How a mesh file is placed into the world: p_W = T_W_M * (scale .* p_M).
+/// Which axis of a model file's coordinates (as assimp delivers them) points up.
+enum class UpAxis : std::uint8_t {
+  /// The file says: a COLLADA document's own <up_axis> (assimp converts every COLLADA
+  /// document to Y up, so its output is rotated back to Z up); other formats are taken as z-up.
+  kFromFile = 0,
+  kYUp = 1,  ///< the importer's coordinates are y-up: rotate y-up to z-up (YAML `y_up: true`)
+  kZUp = 2,  ///< the importer's coordinates are z-up: no rotation (YAML `y_up: false`)
+};
+
+/// How a mesh file is placed into the world: p_W = T_W_M * U * (scale .* p_M), U the
+/// rotation from the file's up axis (up_axis) to z up. A COLLADA document's <unit meter>
+/// is always applied (by assimp) before `scale`.
 struct MeshPlacement {
   common::Transform T_W_M = common::Transform::Identity();
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();
   MeshRole role = MeshRole::kTarget;
-  /// Model files are often y-up (COLLADA, many OBJ); true rotates y-up to z-up first.
-  bool y_up = false;
+  UpAxis up_axis = UpAxis::kFromFile;
 };
 
 /// Loads every mesh of a model file (through assimp; triangulated, normals generated if
@@ -147,6 +160,53 @@ bool appendMeshFile(const std::string& path, const MeshPlacement& placement, Sce
 bool appendMeshMemory(const void* data, std::size_t size, const std::string& ext_hint,
                       const std::string& base_dir, const MeshPlacement& placement, Scene* scene,
                       std::string* why);
+
+/// Loads the <visual> meshes of a Gazebo model folder (model.config naming the SDF file,
+/// default model.sdf) and appends them to *scene: every link's visuals with a <mesh>, each
+/// placed by the model, link and visual <pose>s and the mesh <scale>, then by `placement`
+/// (its scale applies in the model frame; its up_axis overrides the mesh files' own).
+/// URIs: model://NAME/... is the folder itself when NAME is its name, else a sibling folder
+/// NAME or one in GAZEBO_MODEL_PATH; file:// and relative paths are relative to the SDF file.
+/// A texture not found next to its mesh is looked up in the model's materials/textures/.
+/// Non-mesh visuals are skipped with a line in scene->notes. Errors name the file and the
+/// element (e.g. "barn/model.sdf: link 'base' visual 'walls': mesh uri '...': ...").
+bool appendGazeboModel(const std::string& folder, const MeshPlacement& placement, Scene* scene,
+                       std::string* why);
+
+/// Defaults of a scene without a `bounding_box` / `start_pose`, from the target's extent.
+struct SceneDefaultsConfig {
+  /// Horizontal margin around the target: half the target's larger side (or its height),
+  /// so that a 90-degree camera sees a whole facade from the box's edge, within
+  /// [min_margin_m, max_margin_m]: at least the view sampler's minimum distance plus
+  /// clearance and room to turn, at most the distance beyond which the 20 m sensing range
+  /// no longer covers the facade (the planner samples views up to 14 m away).
+  double margin_fraction = 0.5;
+  double min_margin_m = 5.0;
+  double max_margin_m = 14.0;
+  /// Ceiling above the target's top: ceiling_fraction of its height in [min, max]: room
+  /// to fly over the roof with the vehicle's clearance and look down on it.
+  double ceiling_fraction = 0.2;
+  double min_ceiling_m = 2.0;
+  double max_ceiling_m = 6.0;
+  /// The start pose: this far inside the box's south (-y) edge, this high above the floor,
+  /// facing the target's centre.
+  double start_inset_m = 2.0;
+  double start_height_m = 2.0;
+
+  bool isValid(std::string* why = nullptr) const;
+};
+
+/// The exploration box around scene.target_box_W (floor: the ground plane if enabled, else
+/// the target's bottom) with the margins of `config`. False (with *why) if the scene has no
+/// target triangles.
+bool defaultBoundingBox(const Scene& scene, const SceneDefaultsConfig& config, AlignedBox* box,
+                        std::string* why);
+
+/// A start pose inside `box`, config.start_inset_m from its south edge, above the floor, at
+/// the target's x centre, yawed to face the target centre. False (with *why) if that point
+/// is not outside the target box.
+bool defaultStartPose(const Scene& scene, const AlignedBox& box, const SceneDefaultsConfig& config,
+                      common::Transform* T_W_B, std::string* why);
 
 /// Parameters of a procedural generator: name -> number, as given in the scene YAML's
 /// `generator:` map (everything but `type`). Unknown names are an error.

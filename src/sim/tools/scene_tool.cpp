@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
                 t.min_W.y(), t.min_W.z(), t.max_W.x(), t.max_W.y(), t.max_W.z());
     const Eigen::Vector3d s = scene.T_W_B_start.translation();
     std::printf("start        [%.2f %.2f %.2f]\n", s.x(), s.y(), s.z());
+    for (const std::string& note : scene.notes) std::printf("note: %s\n", note.c_str());
     return 0;
   }
   if (cmd == "export-gt") {

@@ -92,7 +92,7 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     std::string why;
     MeshPlacement placement;
     placement.scale << 1.0, 2.0, 3.0;
-    placement.y_up = true;
+    placement.up_axis = UpAxis::kYUp;
     ASSERT_TRUE(appendMeshFile(kModels + "/OBJ/box.obj", placement, &scene, &why)) << why;
     scene.updateTargetBox();
     EXPECT_TRUE(scene.target_box_W.size().isApprox(Eigen::Vector3d(1, 3, 2), 1e-6))
@@ -120,7 +120,7 @@ TEST(SceneMeshes, LoadsObjPlyAndColladaModels) {
     Scene scene;
     std::string why;
     MeshPlacement placement;
-    placement.y_up = true;
+    placement.up_axis = UpAxis::kYUp;
     ASSERT_TRUE(appendMeshFile(kModels + "/Collada/sphere.dae", placement, &scene, &why)) << why;
     EXPECT_GT(scene.triangleCount(), 100u);
     EXPECT_TRUE(scene.isValid(&why) || why.find("bounding_box") != std::string::npos) << why;
