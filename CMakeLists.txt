@@ -185,6 +185,11 @@ if(CATKIN_ENABLE_TESTING)
   catkin_run_tests_target("pyunit" "mission" "rosunit-mission.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/mission_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  # Determinism: the small mission with REMODE depth twice, the second beside a CPU hog; the
+  # same keyframe ids and the same surfel model (issue 15 #7).
+  catkin_run_tests_target("pyunit" "determinism" "rosunit-determinism.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/determinism_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-determinism.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   # Failure paths: each node's invalid-parameter exit, the exit codes of the eval tools.
   add_rostest(test/integration/node_failures.test
               DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node

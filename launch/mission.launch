@@ -8,6 +8,11 @@
        lz4) for replaying the reconstruction without simulator and planner. -->
   <arg name="scene" default="church"/>
   <arg name="scene_file" default="$(find active_mvs)/scenes/$(arg scene).yaml"/>
+  <!-- The exploration box, "[x, y, z]" each (metres, world), over the scene file's
+       bounding_box: scripts/mission passes the box the simulator's loader gives the scene
+       (`scene_tool info`), which a scene without a bounding_box has from its target's extent. -->
+  <arg name="bbox_min" default=""/>
+  <arg name="bbox_max" default=""/>
   <arg name="planner" default="circular"/>
   <arg name="headless" default="true"/>
   <arg name="real_time_factor" default="0.0"/>
@@ -54,12 +59,16 @@
     <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
     <!-- The box: depth maps taken from outside it (a corrupt pose) are rejected. -->
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <rosparam if="$(eval bbox_min != '')" param="bbox/min" subst_value="true">$(arg bbox_min)</rosparam>
+    <rosparam if="$(eval bbox_max != '')" param="bbox/max" subst_value="true">$(arg bbox_max)</rosparam>
     <param name="theta_var_m2" value="$(arg theta_var_m2)"/>
   </node>
   <node pkg="active_mvs" type="volumetric_node" name="volumetric_node" output="screen"
         required="true">
     <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <rosparam if="$(eval bbox_min != '')" param="bbox/min" subst_value="true">$(arg bbox_min)</rosparam>
+    <rosparam if="$(eval bbox_max != '')" param="bbox/max" subst_value="true">$(arg bbox_max)</rosparam>
     <!-- True depth maps: a pixel without depth saw nothing within range, so its ray is free. -->
     <param if="$(eval depth == 'ground_truth')" name="free_no_depth_range_m" value="20.0"/>
     <!-- ... and every pixel has depth: every 2nd pixel is still < 0.1 m apart at 20 m. -->
@@ -68,6 +77,8 @@
   <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/planner.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
+    <rosparam if="$(eval bbox_min != '')" param="bounding_box/min" subst_value="true">$(arg bbox_min)</rosparam>
+    <rosparam if="$(eval bbox_max != '')" param="bounding_box/max" subst_value="true">$(arg bbox_max)</rosparam>
     <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml" ns="map"/>
     <param name="mode" value="$(arg planner)"/>
     <param name="ours/camera/width_px" value="$(arg image_width_px)"/>

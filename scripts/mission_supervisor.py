@@ -590,13 +590,17 @@ def export_ground_truth(scene, scene_file, gt_dir, bin_dir):
 BAG_NAME = "flight.bag"
 
 
-def launch_arguments(args, out=""):
+def launch_arguments(args, out="", box=None):
     """The name:=value arguments of mission.launch (out: the results directory, where
-    --record's bag goes)."""
+    --record's bag goes; box: (min, max), the exploration box the simulator's loader gives
+    the scene, which the nodes then use whether or not the file has one)."""
     launch_args = ["scene:=" + args.scene_name, "planner:=" + args.planner,
                    "headless:=" + args.headless, "depth:=" + args.depth, "seed:=%d" % args.seed]
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
+    if box is not None:
+        launch_args += ["bbox_%s:=[%s]" % (name, ",".join("%g" % v for v in corner))
+                        for name, corner in zip(("min", "max"), box)]
     size = args.image_size or ((376, 240) if args.quick else None)
     if size is not None:
         launch_args += ["image_width_px:=%d" % size[0], "image_height_px:=%d" % size[1]]
@@ -607,13 +611,13 @@ def launch_arguments(args, out=""):
     return launch_args
 
 
-def start_launch(args, out):
+def start_launch(args, out, box=None):
     """Starts roslaunch mission.launch on a private master (a free port; ROS_MASTER_URI of
     this process too), its output in roslaunch.log. Returns (process, open log file)."""
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
     os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
-    launch_args = launch_arguments(args, out)
+    launch_args = launch_arguments(args, out, box)
     launch_log = open(os.path.join(out, "roslaunch.log"), "w")
     launch = subprocess.Popen(["roslaunch", "-p", str(port), "active_mvs", "mission.launch"] +
                               launch_args, stdout=launch_log, stderr=subprocess.STDOUT, env=env,
@@ -713,6 +717,46 @@ def end_condition(planner, sim, launch_rc, signal_name, now, limit, planner_end_
     if planner is not None and planner.state in planner_end_states:
         return "planner " + planner.state
     return None
+
+
+# Wall seconds to wait, at the planner's end, for the simulator's hold with the pipeline
+# quiet (wait_for_idle_hold).
+HOLD_WAIT_S = 60.0
+
+
+def sim_counter(message, name):
+    """The integer `name=N` of a sim/status message, or None."""
+    m = re.search(r"(?:^|\s)%s=(\d+)" % re.escape(name), message)
+    return int(m.group(1)) if m else None
+
+
+def holding(sim):
+    """True when sim/status says the simulator holds at the mission's end
+    (lockstep/hold_after_done_s): no image or keyframe comes any more."""
+    return sim is not None and "holding" in sim.message
+
+
+def wait_for_idle_hold(watcher, timeout_s, settle_s=2.0, clock=time.time, sleep=time.sleep):
+    """Waits (at most timeout_s) until the simulator holds and the pipeline has gone quiet:
+    the simulator's count of keyframes not yet answered (`lockstep_pending`) and the depth
+    node's last ack have not changed for settle_s. Returns whether that came. The depth
+    node's flush before that would race its last keyframes, and two runs would save
+    different models. (The count need not reach 0: an ack sent before the simulator's
+    subscription had connected leaves its keyframe pending for ever.)"""
+    deadline = clock() + timeout_s
+    last, since = None, None
+    while True:
+        with watcher.lock:
+            sim, ack = watcher.sim, watcher.last_ack
+        if holding(sim):
+            state = (sim_counter(sim.message, "lockstep_pending"), ack)
+            if state != last:
+                last, since = state, clock()
+            elif clock() - since >= settle_s:
+                return True
+        if clock() >= deadline:
+            return False
+        sleep(0.1)
 
 
 def progress_line(wall_s, planner, sim, monitor):
@@ -1045,6 +1089,14 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                                     (MissionStatus.STATE_DONE, MissionStatus.STATE_FAILED),
                                     progress_s=progress_s, tick=snapshots)
         log("end: " + end_reason)
+        if end_reason.startswith("planner "):
+            # mission.launch holds the world 2 sim s after the planner's end; the pipeline
+            # answers its last keyframes within seconds.
+            if wait_for_idle_hold(watcher, HOLD_WAIT_S):
+                log("the simulator holds and the pipeline is quiet: saving")
+            else:
+                log("the simulator did not hold with the pipeline quiet within %.0f s: "
+                    "saving now (the model may differ from another run's)" % HOLD_WAIT_S)
         cpu = node_cpu_seconds(launch.pid)
         trigger = ros_trigger_service()
 
@@ -1231,7 +1283,7 @@ def main(argv=None):
                                  ground_truth_dir(args, scene_file, ROOT), BIN)
     result = mission_header(args, stamp)
     wall0 = time.time()
-    launch, launch_log = start_launch(args, out)
+    launch, launch_log = start_launch(args, out, info["bounding_box"])
     try:
         end_reason, cpu, path = supervise(launch, wall0, args.timeout_min, out, result,
                                           progress_s=args.progress_s,

@@ -574,11 +574,17 @@ void MavSimulatorServer::run() {
       pace_sim_s = sim_->time_s();
     }
     if (sim_->time_s() + sim_->dt_s() > hold_until_s_ + 1e-9) {
-      // The mission is over (Config::hold_after_done_s): the world stops here.
+      // The mission is over (Config::hold_after_done_s): the world stops here. The status
+      // every 0.2 wall s: its lockstep_pending shows the pipeline answering its last
+      // keyframes (the supervisor saves the model once that has settled).
+      const ros::WallTime now = ros::WallTime::now();
       if (!holding_) {
         holding_ = true;
         ROS_INFO_STREAM("mav_simulator: the planner is done: sim time holds at " << sim_->time_s()
                                                                                  << " s");
+      }
+      if (holding_status_wall_.isZero() || (now - holding_status_wall_).toSec() >= 0.2) {
+        holding_status_wall_ = now;
         publishStatus(simTime());
       }
       ros::WallDuration(0.01).sleep();

@@ -301,6 +301,40 @@ class ExitCodeTest(unittest.TestCase):
         self.assertEqual(ms.exit_code({"end": "supervisor error: x", "model": model}), 1)
 
 
+class IdleHoldTest(unittest.TestCase):
+    def status(self, message):
+        return types.SimpleNamespace(state="paused", message=message)
+
+    def test_counter_and_holding(self):
+        self.assertEqual(ms.sim_counter("images=3 lockstep_pending=12 x=1", "lockstep_pending"), 12)
+        self.assertIsNone(ms.sim_counter("images=3", "lockstep_pending"))
+        self.assertTrue(ms.holding(self.status("holding: the planner is done; lockstep_pending=2")))
+        self.assertFalse(ms.holding(self.status("position (0 0 1) lockstep_pending=0")))
+        self.assertFalse(ms.holding(None))
+
+    def test_waits_for_the_hold_and_a_quiet_pipeline(self):
+        watcher = types.SimpleNamespace(lock=threading.Lock(), sim=None, last_ack=7)
+        now = [0.0]
+        # Flying, then holding with 3 pending, then 2 (an ack came), then quiet.
+        timeline = {0.5: ("hovering; lockstep_pending=0", 7),
+                    1.0: ("holding: a; lockstep_pending=3", 7),
+                    1.5: ("holding: a; lockstep_pending=2", 8)}
+
+        def sleep(dt):
+            now[0] = round(now[0] + dt, 6)
+            if now[0] in timeline:
+                message, ack = timeline[now[0]]
+                watcher.sim, watcher.last_ack = self.status(message), ack
+        self.assertTrue(ms.wait_for_idle_hold(watcher, 10.0, settle_s=2.0,
+                                              clock=lambda: now[0], sleep=sleep))
+        self.assertAlmostEqual(now[0], 3.5)  # 2 s after the last change
+        # Never holding: False at the deadline.
+        watcher.sim, now[0] = self.status("hovering; lockstep_pending=0"), 0.0
+        self.assertFalse(ms.wait_for_idle_hold(watcher, 1.0, clock=lambda: now[0],
+                                               sleep=lambda dt: now.__setitem__(0, now[0] + dt)))
+        self.assertGreaterEqual(now[0], 1.0)
+
+
 class SaveTest(unittest.TestCase):
     def test_both_saved_and_a_failure_recorded(self):
         calls = []
@@ -428,6 +462,9 @@ class PiecesTest(unittest.TestCase):
         self.assertEqual(ms.launch_arguments(ms.parse_args(
             ["--scene", "small", "--quick", "--image-size", "188X120"]))[5:], [
             "image_width_px:=188", "image_height_px:=120", "keyframe_interval:=5"])
+        # The loader's box goes to the nodes, over the scene file's (which may have none).
+        self.assertEqual(ms.launch_arguments(ms.parse_args([]), "", ([-8, -8.5, 0], [8, 8, 7.25]))[5:],
+                         ["bbox_min:=[-8,-8.5,0]", "bbox_max:=[8,8,7.25]"])
         self.assertEqual(ms.launch_arguments(ms.parse_args(["--image-size", "640x480"]))[5:], [
             "image_width_px:=640", "image_height_px:=480"])
 
@@ -597,8 +634,8 @@ class MainTest(MainFixture):
         self.assertEqual(launched[0], "-p")
         self.assertEqual(launched[2:], [
             "active_mvs", "mission.launch", "scene:=small", "planner:=ours", "headless:=true",
-            "depth:=remode", "seed:=3", "image_width_px:=376", "image_height_px:=240",
-            "keyframe_interval:=5"])
+            "depth:=remode", "seed:=3", "bbox_min:=[-8,-8,0]", "bbox_max:=[8,8,7]",
+            "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"])
         self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
         self.assertEqual(self.args_of_eval()[:2], [os.path.join(self.out, "model_mesh.ply"), gt])
         self.assertRegex(out.splitlines()[-1], "^" + re.escape(
@@ -815,7 +852,8 @@ class RecordTest(MainFixture):
                                    "message": "cannot read flight.bag: bad magic"})
 
     def test_mission_records(self):
-        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0):
+        def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot_min=0.0,
+                      screenshots=True):
             value = self.fake_supervise("planner done", 90.0)(launch, wall0, timeout_min, out,
                                                               result)
             with open(os.path.join(out, "flight.bag"), "wb") as f:
@@ -1334,7 +1372,8 @@ class MissionWithFakeRosTest(unittest.TestCase):
         with mock.patch.object(ms, "ROOT", self.root), mock.patch.object(ms, "BIN", self.bin), \
                 fake_modules(ros.modules()), mock.patch.dict(os.environ, env), \
                 mock.patch.object(ms, "plot_trajectory", plot_stand_in(self.plots)), \
-                mock.patch.object(ms, "SCREENSHOT", screenshot):
+                mock.patch.object(ms, "SCREENSHOT", screenshot), \
+                mock.patch.object(ms, "HOLD_WAIT_S", 0.3):
             try:
                 rc, out = logged(ms.main, argv)
             finally:

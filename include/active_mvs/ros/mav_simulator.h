@@ -151,6 +151,7 @@ class MavSimulatorServer {
   /// Sim time does not pass this (Config::hold_after_done_s); infinite while not holding.
   double hold_until_s_ = std::numeric_limits<double>::infinity();
   bool holding_ = false;
+  ros::WallTime holding_status_wall_;  ///< the last sim/status while holding
   ros::Publisher clock_pub_, left_pub_, right_pub_, left_info_pub_, right_info_pub_;
   ros::Publisher odometry_pub_, depth_pub_, status_pub_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
