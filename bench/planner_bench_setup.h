@@ -46,7 +46,6 @@ inline bool setUpPlannerBench(const char* bench_name, const std::string& scene_n
   out->map.bbox.min_W = out->scene.bounding_box_W.min_W;
   out->map.bbox.max_W = out->scene.bounding_box_W.max_W;
   out->map.free_no_depth_range_m = out->map.max_range_m;  // true depth: no depth = nothing
-  out->planner.ground_band_m = 0.0;  // as mission.launch with true depth: the ground is resolved
   out->map.max_cluster_extent_m = cluster_extent_m;
   return true;
 }

@@ -25,8 +25,12 @@ ours:
     radius_m: 0.7          # rotor tips 0.32 m (URDF) + 0.38 m (about two 0.2 m voxels) for tracking error
     min_altitude_m: 1.0    # above the box floor (the ground)
   sampling:                # views of a frontier cluster (PAPER.md V.A, GlobalSampling)
-    min_distance_m: 3.0    # horizontal distance to the cluster centroid
-    max_distance_m: 14.0   # the sensing range (20 m) less the cluster's extent and a margin
+    min_distance_m: 6.0    # horizontal distance to the cluster centroid: at 6 m the camera's
+                           # 65 degree vertical view spans 8 m of wall; closer views see a strip
+    near_distance_m: 3.0   # ... and at 3-6 m when no cluster has a view at 6-18 m (a small
+                           # building in a small box)
+    max_distance_m: 18.0   # the sensing range (20 m) less 2 m: each ray-cast frontier voxel is
+                           # checked against the range itself (countSeen)
     height_spread_m: 3.0   # +- around the centroid's height
     cone_half_angle_deg: 70.0  # most candidates on the side the frontier faces away from
     cone_share: 0.75

@@ -84,10 +84,6 @@
     <param name="ours/camera/width_px" value="$(arg image_width_px)"/>
     <param name="ours/camera/height_px" value="$(arg image_height_px)"/>
     <param name="ours/seed" value="$(arg seed)"/>
-    <!-- True depth resolves the ground wherever it is in range: the ground band exists for
-         MVS's unresolved far ground (docs/planner.md), and with true depth it made the church
-         flight longer (scripts/bench explore: 802 m against 551 m). -->
-    <param if="$(eval depth == 'ground_truth')" name="ours/ground_band_m" value="0.0"/>
   </node>
   <node pkg="active_mvs" type="pipeline_monitor_node" name="pipeline_monitor" output="screen">
     <rosparam command="load" file="$(find active_mvs)/config/pipeline_monitor.yaml"/>

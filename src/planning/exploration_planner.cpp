@@ -339,10 +339,25 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
     gain_points = subsample(all_voxels, static_cast<std::size_t>(config_.gain_points));
   }
   const std::vector<Eigen::Vector3d>* gain = gain_points.empty() ? nullptr : &gain_points;
-  common::parallelFor(plan.clusters.size(), config_.num_threads, [&](std::size_t i, int) {
-    plan.views[i] = sampler_.sample(
-        map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i, &stats[i], gain);
-  });
+  auto sampleAll = [&](bool nearer) {
+    common::parallelFor(plan.clusters.size(), config_.num_threads, [&](std::size_t i, int) {
+      plan.views[i] =
+          sampler_.sample(map, plan.clusters[i], config_.seed * 1000003ULL + step * 7919ULL + i,
+                          &stats[i], gain, nearer);
+    });
+  };
+  sampleAll(false);
+  // At the working distance (sampling min .. max_distance_m) while any cluster has a view
+  // there; only when none has, nearer (near_distance_m .. min_distance_m): a building too
+  // small for its box to hold views at the working distance. Per cluster, nearer views
+  // would send the vehicle close to walls it sees better from farther away (scripts/bench
+  // explore church: 414 and 475 m against 399 and 411 m).
+  const auto anyViews = [&plan] {
+    return std::any_of(plan.views.begin(), plan.views.end(),
+                       [](const std::vector<ClusterView>& v) { return !v.empty(); });
+  };
+  if (!anyViews() && config_.sampling.near_distance_m < config_.sampling.min_distance_m)
+    sampleAll(true);
   for (const SamplingStats& s : stats) plan.sampling += s;
   plan.timing.sampling_s = secondsSince(t);
   t = std::chrono::steady_clock::now();

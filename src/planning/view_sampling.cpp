@@ -96,6 +96,8 @@ bool ViewSampler::Config::isValid(std::string* why) const {
   else if (!(min_distance_m > 0.0 && max_distance_m >= min_distance_m &&
              std::isfinite(max_distance_m)))
     err << "distances must satisfy 0 < min_distance_m <= max_distance_m";
+  else if (!(near_distance_m > 0.0 && std::isfinite(near_distance_m)))
+    err << "near_distance_m must be > 0 (>= min_distance_m: no nearer views)";
   else if (!(height_spread_m >= 0.0 && std::isfinite(height_spread_m)))
     err << "height_spread_m must be >= 0";
   else if (!(cone_half_angle_rad > 0.0 && cone_half_angle_rad <= M_PI))
@@ -117,7 +119,8 @@ bool ViewSampler::Config::isValid(std::string* why) const {
 std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& map,
                                              const volumetric::FrontierCluster& cluster,
                                              std::uint64_t seed, SamplingStats* stats,
-                                             const std::vector<Eigen::Vector3d>* gain_points_W) const {
+                                             const std::vector<Eigen::Vector3d>* gain_points_W,
+                                             bool nearer) const {
   std::vector<ClusterView> views;
   SamplingStats local;
   if (cluster.voxels_W.empty() || !cluster.centroid_W.allFinite()) return views;
@@ -129,6 +132,8 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
   const bool has_side = n_xy.norm() > 0.2;
   const double back_yaw = has_side ? std::atan2(-n_xy.y(), -n_xy.x()) : 0.0;
   Rng rng(seed);
+  const double r_min = nearer ? config_.near_distance_m : config_.min_distance_m;
+  const double r_max = nearer ? config_.min_distance_m : config_.max_distance_m;
   for (int k = 0; k < config_.candidates_per_cluster; ++k) {
     double azimuth;
     if (has_side && rng.uniform() < config_.cone_share)
@@ -136,8 +141,8 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
     else
       azimuth = 2.0 * M_PI * rng.uniform();
     // Uniform in the annulus's area.
-    const double r2_min = config_.min_distance_m * config_.min_distance_m;
-    const double r2_max = config_.max_distance_m * config_.max_distance_m;
+    const double r2_min = r_min * r_min;
+    const double r2_max = r_max * r_max;
     const double r = std::sqrt(r2_min + rng.uniform() * (r2_max - r2_min));
     const double dz = (2.0 * rng.uniform() - 1.0) * config_.height_spread_m;
     ClusterView v;

@@ -85,9 +85,12 @@ class ViewSampler {
     Clearance clearance;
     /// Candidate positions: at a horizontal distance in [min, max] from the cluster centroid,
     /// on the side the frontier faces away from (its normal points into the unknown), at a
-    /// height within +- height_spread_m of the centroid's.
-    double min_distance_m = 3.0;
-    double max_distance_m = 14.0;
+    /// height within +- height_spread_m of the centroid's. With `nearer` (sample()), at
+    /// near_distance_m .. min_distance_m instead: ExplorationPlanner samples there when no
+    /// cluster has a view at the working distance (a small building in a small box).
+    double min_distance_m = 6.0;
+    double max_distance_m = 18.0;
+    double near_distance_m = 3.0;
     double height_spread_m = 3.0;
     /// Half-angle of the cone around the direction opposite to the cluster normal from
     /// which most candidates come; the rest come from all around.
@@ -109,10 +112,12 @@ class ViewSampler {
   /// that counts), the feasible views are ranked by how many of those points they see
   /// (ClusterView::gain), then by the share of their own cluster seen: of the views that
   /// cover the cluster, the ones that resolve the most of the rest of the frontier too.
+  /// nearer: at near_distance_m .. min_distance_m instead of min .. max_distance_m.
   std::vector<ClusterView> sample(const volumetric::VolumetricMap& map,
                                   const volumetric::FrontierCluster& cluster, std::uint64_t seed,
                                   SamplingStats* stats = nullptr,
-                                  const std::vector<Eigen::Vector3d>* gain_points_W = nullptr) const;
+                                  const std::vector<Eigen::Vector3d>* gain_points_W = nullptr,
+                                  bool nearer = false) const;
 
  private:
   Config config_;

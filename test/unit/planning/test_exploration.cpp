@@ -93,6 +93,54 @@ TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
   EXPECT_GT(views_total, 0u);
 }
 
+TEST_F(BlockFixture, NearerViewsOnlyWhenNoClusterHasOneAtTheWorkingDistance) {
+  const auto clusters = map.frontierClusters();
+  ASSERT_FALSE(clusters.empty());
+  // A working distance beyond the box: no view there; nearer (1.5 .. 40 m) there are.
+  ExplorationPlanner::Config far = config;
+  far.sampling.min_distance_m = 40.0;
+  far.sampling.max_distance_m = 50.0;
+  far.sampling.near_distance_m = 40.0;  // no nearer views
+  for (std::size_t i = 0; i < clusters.size(); ++i)
+    EXPECT_TRUE(ViewSampler(far.sampling).sample(map, clusters[i], 5 + i).empty());
+  EXPECT_EQ(ExplorationPlanner(far).planGlobal(map, start, 0.0).status, GlobalPlanStatus::kNoView);
+  far.sampling.near_distance_m = 1.5;
+  std::size_t near_views = 0;
+  for (std::size_t i = 0; i < clusters.size(); ++i) {
+    for (const ClusterView& v :
+         ViewSampler(far.sampling).sample(map, clusters[i], 5 + i, nullptr, nullptr, true)) {
+      ++near_views;
+      const double d = (v.q.p_W - clusters[i].centroid_W).head<2>().norm();
+      EXPECT_GE(d, 1.5 - 1e-9);
+      EXPECT_LE(d, 40.0 + 1e-9);
+    }
+  }
+  EXPECT_GT(near_views, 0u);
+  // The planner falls back to them, and counts both rounds of candidates.
+  const GlobalPlan plan = ExplorationPlanner(far).planGlobal(map, start, 0.0);
+  EXPECT_EQ(plan.status, GlobalPlanStatus::kPlanned) << plan.message;
+  std::size_t clusters_with_views = 0;
+  for (const auto& v : plan.views) clusters_with_views += v.empty() ? 0 : 1;
+  EXPECT_GT(clusters_with_views, 0u);
+  EXPECT_EQ(
+      plan.sampling.candidates,
+      2 * plan.clusters.size() * static_cast<std::size_t>(far.sampling.candidates_per_cluster));
+  // While some cluster has a view at the working distance, no cluster gets nearer ones: the
+  // plan is the one without nearer views.
+  ExplorationPlanner::Config usual = config, only_far = config;
+  usual.sampling.near_distance_m = 0.5;
+  only_far.sampling.near_distance_m = only_far.sampling.min_distance_m;
+  const GlobalPlan a = ExplorationPlanner(usual).planGlobal(map, start, 0.0);
+  const GlobalPlan b = ExplorationPlanner(only_far).planGlobal(map, start, 0.0);
+  ASSERT_EQ(a.status, GlobalPlanStatus::kPlanned) << a.message;
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (std::size_t i = 0; i < a.views.size(); ++i) {
+    ASSERT_EQ(a.views[i].size(), b.views[i].size());
+    for (std::size_t k = 0; k < a.views[i].size(); ++k)
+      EXPECT_EQ(a.views[i][k].q.p_W, b.views[i][k].q.p_W);
+  }
+}
+
 TEST_F(BlockFixture, ViewsAreRankedByWhatTheySeeOfTheWholeFrontier) {
   const auto clusters = map.frontierClusters();
   ASSERT_GE(clusters.size(), 2u);
