@@ -14,6 +14,7 @@ add_library(active_mvs_planning
   src/planning/view_sampling.cpp
   src/planning/path_planner.cpp
   src/planning/exploration_planner.cpp
+  src/planning/inspection_planner.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
 target_include_directories(active_mvs_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
@@ -44,6 +45,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_cmaes.cpp
     test/unit/planning/test_circular_planner.cpp
     test/unit/planning/test_exploration.cpp
+    test/unit/planning/test_inspection.cpp
   )
   target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
