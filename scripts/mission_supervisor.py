@@ -392,8 +392,10 @@ class Watcher:
         self.path = []
         self.last_ack = None  # the latest keyframe id depth_node acknowledged (depth/ack)
         self.acked = set()  # every keyframe id it acknowledged
+        self.surfel_received = 0  # depth maps surfel_node has handled (surfel/received)
         from std_msgs.msg import UInt32
         rospy.Subscriber("depth/ack", UInt32, self._ack, queue_size=100)
+        rospy.Subscriber("surfel/received", UInt32, self._received, queue_size=10)
         rospy.Subscriber("planner/status", MissionStatus, self._set("planner"))
         rospy.Subscriber("sim/status", MissionStatus, self._set("sim"))
         rospy.Subscriber("monitor/status", MissionStatus, self._set("monitor"))
@@ -403,6 +405,14 @@ class Watcher:
         with self.lock:
             self.last_ack = msg.data if self.last_ack is None else max(self.last_ack, msg.data)
             self.acked.add(msg.data)
+
+    def _received(self, msg):
+        with self.lock:
+            self.surfel_received = max(self.surfel_received, msg.data)
+
+    def received(self):
+        with self.lock:
+            return self.surfel_received
 
     def _set(self, name):
         def cb(msg):
@@ -809,15 +819,36 @@ def ros_trigger_service():
     return call
 
 
-def flush_depth(call, settle_s=1.0):
+def flush_total(message):
+    """The count of depth maps depth_node has published in all, from its depth/flush answer
+    ("published 3 pending depth maps; 301 depth maps in all"); None if the answer has none."""
+    m = re.search(r"(\d+) depth maps in all", message or "")
+    return int(m.group(1)) if m else None
+
+
+def flush_depth(call, received=None, timeout_s=30.0, settle_s=1.0, clock=time.time,
+                sleep=time.sleep):
     """Asks depth_node for the depth maps of the references it still holds (waiting for later
-    keyframes), so that surfel_node and volumetric_node fuse them before the saves, which they
-    answer after the messages already queued. Returns the depth_flush entry of metrics.json; a
-    failure is recorded, not raised: the model so far is still saved."""
+    keyframes), so that surfel_node and volumetric_node fuse them before the saves. The maps and
+    the answer travel on separate connections, so with `received` (the count surfel_node reports
+    on surfel/received) it waits, at most timeout_s, until surfel_node has handled as many depth
+    maps as depth_node says it published in all; without it, settle_s. Returns the depth_flush
+    entry of metrics.json; a failure is recorded, not raised: the model so far is still saved."""
     try:
         resp = call("depth/flush", 10.0)
         flushed = {"success": resp.success, "message": resp.message}
-        time.sleep(settle_s)  # for the flushed maps to reach the subscribers
+        total = flush_total(resp.message)
+        if received is None or total is None:
+            sleep(settle_s)  # for the flushed maps to reach the subscribers
+        else:
+            deadline = clock() + timeout_s
+            while received() < total and clock() < deadline:
+                sleep(0.05)
+            flushed["published"] = total
+            flushed["surfel_received"] = received()
+            if flushed["surfel_received"] < total:
+                log("surfel_node has received %d of the %d depth maps after %.0f s: saving "
+                    "anyway" % (flushed["surfel_received"], total, timeout_s))
     except Exception as e:
         flushed = {"success": False, "message": str(e)}
     log("depth/flush: %s" % flushed)
@@ -1110,7 +1141,7 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                 result["flush_after_keyframe_id"] = watcher.last_ack
                 result["keyframes"] = keyframe_record(watcher.acked, watcher.last_ack)
             return trigger(service, timeout_s)
-        result["depth_flush"] = flush_depth(flush_call)
+        result["depth_flush"] = flush_depth(flush_call, watcher.received)
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),

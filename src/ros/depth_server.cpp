@@ -327,7 +327,11 @@ std::size_t DepthServer::flush() {
 bool DepthServer::flushService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   const std::size_t n = flush();
   res.success = true;
-  res.message = "published " + std::to_string(n) + " pending depth maps";
+  // The total lets the mission wait until surfel_node has received every depth map
+  // (surfel/received) before it saves: the maps and this answer travel on separate
+  // connections.
+  res.message = "published " + std::to_string(n) + " pending depth maps; " +
+                std::to_string(published_) + " depth maps in all";
   ROS_INFO_STREAM("depth_node: depth/flush: " << res.message);
   return true;
 }

@@ -6,6 +6,7 @@
 
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
+#include <std_msgs/UInt32.h>
 
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/cloud_conversions.h"
@@ -97,6 +98,7 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
   map_ = std::make_unique<surfel::SurfelMap>(m);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 1, true);
   save_srv_ = nh_.advertiseService("surfel/save_model", &SurfelServer::saveModel, this);
+  received_pub_ = nh_.advertise<std_msgs::UInt32>("surfel/received", 1, true);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &SurfelServer::depthCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &SurfelServer::posesCallback, this);
   if (c.publish_period_s > 0.0) {
@@ -106,27 +108,34 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
 }
 
 void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
+  fuseDepth(*msg);
+  std_msgs::UInt32 count;
+  count.data = ++received_maps_;
+  received_pub_.publish(count);
+}
+
+void SurfelServer::fuseDepth(const DepthMap& msg) {
   surfel::DepthFrame f;
-  f.keyframe_id = msg->keyframe_id;
-  f.stamp_s = msg->header.stamp.toSec();
+  f.keyframe_id = msg.keyframe_id;
+  f.stamp_s = msg.header.stamp.toSec();
   std::string why;
-  bool ok = ros_conv::cameraFromCameraInfo(msg->camera_info, &f.camera, &why) &&
-            ros_conv::transformFromPose(msg->pose, &f.T_W_C, &why);
+  bool ok = ros_conv::cameraFromCameraInfo(msg.camera_info, &f.camera, &why) &&
+            ros_conv::transformFromPose(msg.pose, &f.T_W_C, &why);
   if (ok) {
-    ok = ros_conv::imageFromMsg(msg->depth, "depth", {enc::TYPE_32FC1}, enc::TYPE_32FC1,
-                                &f.depth_m, &why);
+    ok = ros_conv::imageFromMsg(msg.depth, "depth", {enc::TYPE_32FC1}, enc::TYPE_32FC1, &f.depth_m,
+                                &why);
   }
   if (ok) {
-    ok = ros_conv::imageFromMsg(msg->variance, "variance", {enc::TYPE_32FC1}, enc::TYPE_32FC1,
+    ok = ros_conv::imageFromMsg(msg.variance, "variance", {enc::TYPE_32FC1}, enc::TYPE_32FC1,
                                 &f.variance_m2, &why);
   }
   if (ok) {
-    ok = ros_conv::imageFromMsg(msg->flags, "flags", {enc::MONO8, enc::TYPE_8UC1}, enc::MONO8,
+    ok = ros_conv::imageFromMsg(msg.flags, "flags", {enc::MONO8, enc::TYPE_8UC1}, enc::MONO8,
                                 &f.flags, &why);
   }
-  if (ok && !msg->image.data.empty()) {
-    const bool colour = msg->image.encoding == enc::RGB8 || msg->image.encoding == enc::BGR8;
-    ok = ros_conv::imageFromMsg(msg->image, "image",
+  if (ok && !msg.image.data.empty()) {
+    const bool colour = msg.image.encoding == enc::RGB8 || msg.image.encoding == enc::BGR8;
+    ok = ros_conv::imageFromMsg(msg.image, "image",
                                 {enc::MONO8, enc::TYPE_8UC1, enc::RGB8, enc::BGR8},
                                 colour ? enc::RGB8 : enc::MONO8, &f.image, &why);
   }
@@ -149,21 +158,21 @@ void SurfelServer::depthCallback(const DepthMapConstPtr& msg) {
     ++bad_depth_maps_;
     AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s,
                               "surfel_node: rejected the depth map of keyframe "
-                                  << msg->keyframe_id << ": " << why << " (" << bad_depth_maps_
+                                  << msg.keyframe_id << ": " << why << " (" << bad_depth_maps_
                                   << " rejected so far)");
     return;
   }
   ++fused_maps_;
-  last_stamp_ = msg->header.stamp;
+  last_stamp_ = msg.header.stamp;
   ROS_INFO_STREAM("surfel_node: keyframe "
-                  << msg->keyframe_id << ": " << st.measurements << " measurements, " << st.fused
+                  << msg.keyframe_id << ": " << st.measurements << " measurements, " << st.fused
                   << " fused, " << st.created << " new, " << st.removed << " removed, "
                   << st.evicted + st.dropped_cap << " over the cap; " << map_->size()
                   << " surfels; " << st.total_ms << " ms");
   const std::size_t skipped = st.skipped_range + st.skipped_variance + st.skipped_weight;
   if (st.skipped_variance > 0) {
     AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: keyframe "
-                                                         << msg->keyframe_id << ": skipped "
+                                                         << msg.keyframe_id << ": skipped "
                                                          << st.skipped_variance
                                                          << " pixels with a bad variance ("
                                                          << skipped << " pixels skipped in all)");

@@ -335,6 +335,42 @@ class IdleHoldTest(unittest.TestCase):
         self.assertGreaterEqual(now[0], 1.0)
 
 
+class FlushTest(unittest.TestCase):
+    def test_total_from_the_answer(self):
+        self.assertEqual(ms.flush_total("published 3 pending depth maps; 301 depth maps in all"),
+                         301)
+        self.assertIsNone(ms.flush_total("flushed 0 references"))
+        self.assertIsNone(ms.flush_total(None))
+
+    def test_waits_until_surfel_node_has_every_depth_map(self):
+        now = [0.0]
+        count = {"n": 295}
+
+        def sleep(dt):
+            now[0] = round(now[0] + dt, 6)
+            if now[0] >= 0.5:
+                count["n"] = 298  # the flushed maps arrive after the answer
+
+        def call(service, timeout_s):
+            return types.SimpleNamespace(
+                success=True, message="published 3 pending depth maps; 298 depth maps in all")
+        entry = ms.flush_depth(call, lambda: count["n"], clock=lambda: now[0], sleep=sleep)
+        self.assertEqual((entry["published"], entry["surfel_received"]), (298, 298))
+        self.assertGreaterEqual(now[0], 0.5)
+        self.assertLess(now[0], 1.0)
+        # A map that never arrives: saved anyway at the deadline, the shortfall recorded.
+        now[0], count["n"] = 0.0, 10
+        entry = ms.flush_depth(call, lambda: 10, timeout_s=2.0, clock=lambda: now[0],
+                               sleep=lambda dt: now.__setitem__(0, now[0] + dt))
+        self.assertEqual(entry["surfel_received"], 10)
+        self.assertGreaterEqual(now[0], 2.0)
+        # A failing call is recorded, not raised.
+
+        def broken(service, timeout_s):
+            raise RuntimeError("no service depth/flush")
+        self.assertFalse(ms.flush_depth(broken, lambda: 0)["success"])
+
+
 class SaveTest(unittest.TestCase):
     def test_both_saved_and_a_failure_recorded(self):
         calls = []
@@ -1147,7 +1183,8 @@ class FakeRos:
             "planner/status": status(planner_state, "no cluster left"),
             "sim/status": status(sim_state, sim_message, flight_time_s=750.0, path_length_m=384.5),
             "monitor/status": status("ok", "all nodes alive"),
-            "depth/ack": types.SimpleNamespace(data=41)}
+            "depth/ack": types.SimpleNamespace(data=41),
+            "surfel/received": types.SimpleNamespace(data=42)}
         self.send_signal = send_signal
         self.finished = threading.Event()  # set when main() has returned: no signal after it
 
@@ -1199,7 +1236,8 @@ class FakeRos:
         def call(path=None):
             if name == "depth/flush":
                 self.calls.append(("call", name))
-                return types.SimpleNamespace(success=True, message="flushed 0 references")
+                return types.SimpleNamespace(
+                    success=True, message="published 0 pending depth maps; 42 depth maps in all")
             self.calls.append(("call", name, path))
             if name == "surfel/save_model":
                 tiny_ply(path)
@@ -1401,6 +1439,9 @@ class MissionWithFakeRosTest(unittest.TestCase):
         # The last depth/ack before the flush: where a replay of the flight stops.
         self.assertEqual(metrics["flush_after_keyframe_id"], 41)
         self.assertEqual(metrics["keyframes"], ms.keyframe_record({41}, 41))
+        # Saved once surfel_node had every depth map depth_node published.
+        self.assertEqual(metrics["depth_flush"]["published"], 42)
+        self.assertEqual(metrics["depth_flush"]["surfel_received"], 42)
 
     def test_no_screenshots_when_asked(self):
         ros = FakeRos("done")

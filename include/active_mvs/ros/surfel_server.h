@@ -5,7 +5,10 @@
 /// Subscribes: `depth/depth_map` (DepthMap), `slam/keyframe_poses` (KeyframePoses).
 /// Publishes:  `surfel/surfels` (sensor_msgs/PointCloud2, latched, frame world, float32 fields
 ///             x y z normal_x normal_y normal_z rgb radius weight; rgb packed as in PCL),
-///             after a fusion or a pose update, at most every publish_period_s.
+///             after a fusion or a pose update, at most every publish_period_s;
+///             `surfel/received` (std_msgs/UInt32, latched): how many depth maps it has
+///             handled, fused or rejected, after each one (the mission waits for depth_node's
+///             total before it saves).
 /// Service:    `surfel/save_model` (SaveModel): writes the model as PLY (surfel/ply_io.h).
 #pragma once
 
@@ -51,6 +54,7 @@ class SurfelServer {
 
  private:
   void depthCallback(const DepthMapConstPtr& msg);
+  void fuseDepth(const DepthMap& msg);
   void posesCallback(const KeyframePosesConstPtr& msg);
   bool saveModel(SaveModel::Request& req, SaveModel::Response& res);
   void timerCallback(const ros::WallTimerEvent&);
@@ -68,6 +72,8 @@ class SurfelServer {
   ros::Time last_stamp_;
   bool dirty_ = false;
   std::uint64_t fused_maps_ = 0;
+  std::uint32_t received_maps_ = 0;
+  ros::Publisher received_pub_;
   std::uint64_t bad_depth_maps_ = 0;
   std::uint64_t bad_poses_ = 0;
   std::uint64_t published_ = 0;
