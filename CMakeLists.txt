@@ -87,8 +87,8 @@ include(src/slam/module.cmake OPTIONAL)
 include(src/depth/module.cmake OPTIONAL)
 include(src/surfel/module.cmake OPTIONAL)
 include(src/volumetric/module.cmake OPTIONAL)
-include(src/planning/module.cmake OPTIONAL)
 include(src/eval/module.cmake OPTIONAL)
+include(src/planning/module.cmake OPTIONAL)
 
 # The ROS layer: conversions and the node servers.
 # The message formats (conversions, cloud_conversions, trajectory_conversions) use the plain
@@ -114,8 +114,8 @@ include(src/ros/slam.cmake OPTIONAL)
 include(src/ros/depth.cmake OPTIONAL)
 include(src/ros/surfel.cmake OPTIONAL)
 include(src/ros/volumetric.cmake OPTIONAL)
-include(src/ros/planning.cmake OPTIONAL)
 include(src/ros/eval.cmake OPTIONAL)
+include(src/ros/planning.cmake OPTIONAL)
 
 # Benchmarks: figures, not pass/fail (scripts/bench NAME runs bench_NAME).
 add_executable(bench_camera_projection bench/camera_projection.cpp)

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Enforces the module dependency rule of docs/architecture.md.
 
-The core modules, in order: common, sim, slam, depth, surfel, volumetric, planning, eval.
+The core modules, in order: common, sim, slam, depth, surfel, volumetric, eval, planning.
 A core file (include/active_mvs/<module>/ or src/<module>/) may include only headers of
 its own module or of modules listed before it, never a later module, never the ROS
 layer (active_mvs/ros/), never generated messages (active_mvs/<Msg>.h), and never a ROS
@@ -14,7 +14,7 @@ import os
 import re
 import sys
 
-MODULES = ["common", "sim", "slam", "depth", "surfel", "volumetric", "planning", "eval"]
+MODULES = ["common", "sim", "slam", "depth", "surfel", "volumetric", "eval", "planning"]
 
 # Header prefixes that belong to ROS (roscpp, message packages, ROS-only libraries).
 ROS_PREFIXES = (

@@ -464,6 +464,17 @@ bool ExplorationPlanner::replanPath(const volumetric::VolumetricMap& map, const 
   return true;
 }
 
+bool ExplorationPlanner::setLocalPath(const std::vector<Eigen::Vector3d>& path_W,
+                                      const std::vector<ViewPose>& waypoints, double now_s) {
+  if (!has_plan_ || path_W.empty() || waypoints.empty() ||
+      (path_W.back() - plan_.q_nbv.p_W).norm() > 1e-6)
+    return false;
+  plan_.path_W = path_W;
+  plan_.waypoints = waypoints;
+  plan_time_s_ = now_s;
+  return true;
+}
+
 ReplanReason ExplorationPlanner::check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
                                        double now_s) const {
   if (!has_plan_) return ReplanReason::kNoPlan;

@@ -1,9 +1,12 @@
 # Module `planning`: the planner's solvers (GTSP large-neighbourhood search, CMA-ES), the
 # GTSPLIB reader and the planners built on them: the Circular baseline and the paper's
-# planner (view sampling, collision-free paths through OMPL, the exploration loop). No ROS.
+# planner (view sampling, collision-free paths through OMPL, the exploration loop, the target
+# surfaces of PAPER.md V.B on eval's screened Poisson mesher, the inspection tour, the CMA-ES
+# trajectory optimiser and the local planner that joins them). No ROS.
 # See docs/solvers.md and docs/planner.md. (Eigen comes from the top-level
 # include_directories; std::thread needs no extra library with glibc >= 2.34.)
 # OMPL (Debian libompl-dev) stays private: its headers are only in path_planner.cpp.
+# eval comes before planning (docs/architecture.md): CMakeLists.txt includes it first.
 find_package(ompl REQUIRED)
 add_library(active_mvs_planning
   src/planning/gtsp.cpp
@@ -15,11 +18,14 @@ add_library(active_mvs_planning
   src/planning/path_planner.cpp
   src/planning/exploration_planner.cpp
   src/planning/inspection_planner.cpp
+  src/planning/target_surface.cpp
+  src/planning/trajectory_optimizer.cpp
+  src/planning/local_planner.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
 target_include_directories(active_mvs_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
-target_link_libraries(active_mvs_planning PUBLIC active_mvs_volumetric active_mvs_common
-  PRIVATE ${OMPL_LIBRARIES})
+target_link_libraries(active_mvs_planning PUBLIC active_mvs_eval active_mvs_surfel
+  active_mvs_volumetric active_mvs_common PRIVATE ${OMPL_LIBRARIES})
 
 # Command-line tool: gtsp_solve FILE --time S --seed N
 add_executable(gtsp_solve src/planning/gtsp_solve_main.cpp)
@@ -46,6 +52,9 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_circular_planner.cpp
     test/unit/planning/test_exploration.cpp
     test/unit/planning/test_inspection.cpp
+    test/unit/planning/test_target_surface.cpp
+    test/unit/planning/test_trajectory_optimizer.cpp
+    test/unit/planning/test_local_planner.cpp
   )
   target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
@@ -59,4 +68,15 @@ target_compile_definitions(bench_planner PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURREN
 add_executable(bench_explore bench/explore.cpp)
 target_link_libraries(bench_explore active_mvs_planning active_mvs_sim)
 target_compile_definitions(bench_explore PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-install(TARGETS bench_planner bench_explore RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# Benchmark: target surface extraction (PAPER.md V.B) on a surfel model,
+# bench_target_surface MODEL_SURFELS.ply [OUT_POINTS.ply] (docs/planner.md).
+add_executable(bench_target_surface bench/target_surface.cpp)
+target_link_libraries(bench_target_surface active_mvs_planning)
+# Benchmark (bench_trajopt): CMA-ES trajectory optimisation of local path segments (PAPER.md
+# V.D) on a synthetic box world; last line `trajopt: segments=... solve_s_median=...`.
+add_executable(bench_trajopt bench/trajopt.cpp)
+target_link_libraries(bench_trajopt active_mvs_planning)
+target_include_directories(bench_trajopt PRIVATE test/unit/planning)
+install(TARGETS bench_planner bench_explore bench_target_surface bench_trajopt
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -48,6 +48,15 @@ class CheckLayeringTest(unittest.TestCase):
         self.assertEqual(rc, 1)
         self.assertIn("comes after it", err)
 
+    def test_module_order(self):
+        # planning comes after eval (its target surfaces mesh through eval's PoissonMesher),
+        # so planning may include eval and eval may not include planning.
+        rc, err = run_on({"src/planning/a.cpp": '#include "active_mvs/eval/poisson_mesher.h"\n'})
+        self.assertEqual(rc, 0, err)
+        rc, err = run_on({"src/eval/a.cpp": '#include "active_mvs/planning/gtsp.h"\n'})
+        self.assertEqual(rc, 1)
+        self.assertIn("comes after it", err)
+
     def test_ros_layer_in_core_fails(self):
         rc, err = run_on({"src/eval/a.cpp": '#include "active_mvs/ros/conversions.h"\n'})
         self.assertEqual(rc, 1)

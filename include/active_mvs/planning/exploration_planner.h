@@ -155,6 +155,13 @@ class ExplorationPlanner {
   bool replanPath(const volumetric::VolumetricMap& map, const ViewPose& q_curr, double now_s,
                   std::string* why);
 
+  /// Puts a local path from q_curr to the current q_NBV in the slot (part 2's inspection
+  /// path xi*_local): the loop flies and checks it as it would the global path, and the
+  /// next periodic re-plan comes theta_time after now_s. False when there is no plan or the
+  /// path does not end at q_NBV.
+  bool setLocalPath(const std::vector<Eigen::Vector3d>& path_W,
+                    const std::vector<ViewPose>& waypoints, double now_s);
+
   /// What the loop should do now (kNone: keep flying the current path).
   ReplanReason check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
                      double now_s) const;

@@ -114,6 +114,23 @@ inline void lookAround(const BoxWorld& world, const ViewCamera& vc, const Eigen:
   for (int k = 0; k < steps; ++k) observe(world, vc, {p, 2.0 * M_PI * k / steps}, map);
 }
 
+// The block world's map after a look-around from each of 12 points of a 6 m ring around the
+// block at 1.5 m (the space around it known free), built once per test binary: the
+// integration is most of a test's time.
+inline const volumetric::VolumetricMap& blockRingMap() {
+  static const volumetric::VolumetricMap map = [] {
+    volumetric::VolumetricMap m(blockMapConfig());
+    const BoxWorld world = blockWorld();
+    const ViewCamera camera = smallViewCamera();
+    for (int k = 0; k < 12; ++k) {
+      const double a = 2.0 * M_PI * k / 12;
+      lookAround(world, camera, Eigen::Vector3d(6.0 * std::cos(a), 6.0 * std::sin(a), 1.5), &m, 4);
+    }
+    return m;
+  }();
+  return map;
+}
+
 }  // namespace test
 }  // namespace planning
 }  // namespace active_mvs

@@ -26,25 +26,8 @@ InspectionPlanner::Config smallConfig() {
   return c;
 }
 
-// The block seen from a ring around it, so that the space around it is known free (built
-// once: the integration is most of the tests' time).
-const volumetric::VolumetricMap& ringMap() {
-  static const volumetric::VolumetricMap map = [] {
-    volumetric::VolumetricMap m(test::blockMapConfig());
-    const test::BoxWorld world = test::blockWorld();
-    const ViewCamera camera = smallConfig().camera;
-    for (int k = 0; k < 12; ++k) {
-      const double a = 2.0 * M_PI * k / 12;
-      const Eigen::Vector3d p(6.0 * std::cos(a), 6.0 * std::sin(a), 1.5);
-      test::lookAround(world, camera, p, &m, 4);
-    }
-    return m;
-  }();
-  return map;
-}
-
 struct InspectionFixture : ::testing::Test {
-  InspectionFixture() : world(test::blockWorld()), map(ringMap()) {}
+  InspectionFixture() : world(test::blockWorld()), map(test::blockRingMap()) {}
   test::BoxWorld world;
   const volumetric::VolumetricMap& map;
   // The middle of the block's south face (y = -1.5) and of its east face (x = 2).
