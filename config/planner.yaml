@@ -98,3 +98,48 @@ ours:
   max_look_arounds: 3           # ... at most this often in all, then failed
   return_home: false       # when done: false hovers, true flies back to the start
   done_confirmations: 2    # consecutive "nothing left" steps before done
+  # Part 2 (PAPER.md V.B-V.D, docs/planner.md): on the way to q_NBV, every theta_time, an
+  # inspection path through reference views of the low-confidence surfaces, refined for MVS.
+  inspection:
+    enabled: true          # false: part 1 only (exploration), the ablation of docs/mission.md
+    min_distance_m: 3.0    # working distance of a reference view from its target: nearer than the
+    max_distance_m: 8.0    # global views, the MVS depth error grows with the distance squared
+    max_incidence_deg: 60.0  # the inverted frustum: views within 60 deg of the target's normal
+    candidates_per_target: 32
+    max_views_per_target: 4
+    gamma: 1.3             # PAPER.md V.C: a view whose detour q_curr -> view -> q_NBV exceeds 1.3 x
+                           # the direct distance is rejected
+    max_targets: 6         # at most this many targets per local path, the least confident first
+    gtsp_iterations: 100
+    gtsp_time_s: 0.1
+    pass_tolerance_m: 1.0  # a reference view counts as flown through this close
+    visit_radius_m: 1.5    # a target this close to an inspected one's position ...
+    max_visits: 1          # ... after this many inspections is given up on
+  surface:                 # the tentative surface (V.B), rebuilt in a background thread
+    period_s: 10.0         # sim s between rebuilds (theta_time)
+    downsample_voxel_m: 0.3
+    poisson_cell_m: 0.5    # a 1-2 m patch spans 2-4 Poisson cells; a 1 m hole is closed
+    max_poisson_depth: 7
+    poisson_tiles: 1       # slabs meshed one after another (PCL's Poisson is not thread-safe)
+    trim_distance_m: 0.75
+    sample_spacing_m: 0.25
+    neighbour_radius_m: 0.25
+    cluster_radius_m: 1.0  # patches of about 2 m, the footprint of one view at working distance
+    cluster_normal_deg: 45.0
+    min_cluster_points: 4
+    theta_thr_conf: 3.0    # theta_thr-conf: a patch below the weight of about three fused depth
+                           # maps (each adds sigma_max - sigma, 0.8-1.0) is a target
+    min_surfels: 50
+  trajectory:              # CMA-ES on each segment between reference views (V.D, Eqs. 6-7)
+    optimize: true         # false: the joined inspection path (the ablation without CMA-ES)
+    control_points: 2      # free (x, y, z, yaw) points per segment
+    sample_interval_s: 1.0 # the q_i of Eq. 7: one per keyframe (10 frames at 10 Hz)
+    gamma_prime: 1.5       # B_s = gamma' TIME(shortest segment)
+    search_radius_m: 3.0
+    max_evaluations: 300
+    time_budget_s: 0.25
+    occlusion: true
+    occlusion_margin_m: 0.4
+    alpha0_deg: 15.0       # Eq. 2 (the paper: 15 degrees), as config/depth.yaml
+    sigma_prx_deg: 10.0
+    sigma_foc_deg: 20.0    # Eq. 4

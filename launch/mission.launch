@@ -14,6 +14,9 @@
   <arg name="bbox_min" default=""/>
   <arg name="bbox_max" default=""/>
   <arg name="planner" default="circular"/>
+  <!-- Ablations of planner ours (docs/mission.md): no_cmaes flies the inspection paths as
+       joined (no CMA-ES), explore is part 1 only (no inspection); empty: the whole planner. -->
+  <arg name="ablation" default=""/>
   <arg name="headless" default="true"/>
   <arg name="real_time_factor" default="0.0"/>
   <arg name="lockstep" default="true"/>
@@ -84,6 +87,8 @@
     <param name="ours/camera/width_px" value="$(arg image_width_px)"/>
     <param name="ours/camera/height_px" value="$(arg image_height_px)"/>
     <param name="ours/seed" value="$(arg seed)"/>
+    <param if="$(eval ablation == 'no_cmaes')" name="ours/trajectory/optimize" value="false"/>
+    <param if="$(eval ablation == 'explore')" name="ours/inspection/enabled" value="false"/>
   </node>
   <node pkg="active_mvs" type="pipeline_monitor_node" name="pipeline_monitor" output="screen">
     <rosparam command="load" file="$(find active_mvs)/config/pipeline_monitor.yaml"/>

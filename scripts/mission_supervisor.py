@@ -437,8 +437,12 @@ def status_dict(msg):
             "message": msg.message}
 
 
-# The planners planner_node runs (its PlannerMode names).
-PLANNERS = ["circular", "ours"]
+# The planners a mission flies: planner_node's modes (its PlannerMode names) and the
+# ablations of mode ours (docs/mission.md): ours-no-cmaes flies the inspection paths as
+# joined, without the CMA-ES refinement (ours/trajectory/optimize false); ours-explore is
+# part 1 only, exploration without inspection (ours/inspection/enabled false).
+PLANNERS = ["circular", "ours", "ours-no-cmaes", "ours-explore"]
+ABLATIONS = {"ours-no-cmaes": ("ours", "no_cmaes"), "ours-explore": ("ours", "explore")}
 
 
 def positive_seconds(text):
@@ -604,8 +608,11 @@ def launch_arguments(args, out="", box=None):
     """The name:=value arguments of mission.launch (out: the results directory, where
     --record's bag goes; box: (min, max), the exploration box the simulator's loader gives
     the scene, which the nodes then use whether or not the file has one)."""
-    launch_args = ["scene:=" + args.scene_name, "planner:=" + args.planner,
+    mode, ablation = ABLATIONS.get(args.planner, (args.planner, None))
+    launch_args = ["scene:=" + args.scene_name, "planner:=" + mode,
                    "headless:=" + args.headless, "depth:=" + args.depth, "seed:=%d" % args.seed]
+    if ablation is not None:
+        launch_args.append("ablation:=" + ablation)
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
     if box is not None:

@@ -476,13 +476,13 @@ bool ExplorationPlanner::setLocalPath(const std::vector<Eigen::Vector3d>& path_W
 }
 
 ReplanReason ExplorationPlanner::check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
-                                       double now_s) const {
+                                       double now_s, bool target_seen_ends_path) const {
   if (!has_plan_) return ReplanReason::kNoPlan;
   if ((q_curr.p_W - plan_.q_nbv.p_W).norm() < config_.reach_tolerance_m &&
       std::abs(angleDifference(q_curr.yaw_rad, plan_.q_nbv.yaw_rad)) <
           config_.reach_tolerance_yaw_rad)
     return ReplanReason::kReached;
-  if (plan_.target_cluster >= 0 &&
+  if (target_seen_ends_path && plan_.target_cluster >= 0 &&
       frontierShare(map, plan_.clusters[static_cast<std::size_t>(plan_.target_cluster)].voxels_W) <
           config_.seen_share)
     return ReplanReason::kTargetSeen;

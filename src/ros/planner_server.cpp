@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/ViewTargets.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/log_throttle.h"
@@ -52,6 +53,24 @@ trajectory_msgs::MultiDOFJointTrajectory trajectoryMsg(const std::vector<plannin
   header.stamp = stamp;
   header.frame_id = frame;
   return ros_conv::trajectoryFromViewPoses(path, first, header);
+}
+
+// One marker of planner/markers (id 0 of its namespace).
+visualization_msgs::Marker marker(const std_msgs::Header& header, const std::string& ns, int type,
+                                  double scale, float r, float g, float b) {
+  visualization_msgs::Marker m;
+  m.header = header;
+  m.ns = ns;
+  m.id = 0;
+  m.type = type;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.orientation.w = 1.0;
+  m.scale.x = m.scale.y = m.scale.z = scale;
+  m.color.r = r;
+  m.color.g = g;
+  m.color.b = b;
+  m.color.a = 1.0f;
+  return m;
 }
 
 geometry_msgs::Point point(const Eigen::Vector3d& p) {
@@ -128,6 +147,12 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "ours/max_look_arounds must be >= 1";
   else if (done_confirmations < 1)
     err << "ours/done_confirmations must be >= 1";
+  else if (!(surface_period_s > 0.0 && surface_period_s <= 3600.0))
+    err << "ours/surface/period_s must be in (0, 3600]";
+  else if (!surface.isValid(&sub))
+    err << "ours/surface/" << sub;
+  else if (!local.isValid(&sub))
+    err << "ours/local/" << sub;
   if (err.tellp() == 0) return true;
   return common::invalid(why, err.str());
 }
@@ -219,6 +244,52 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/max_look_arounds", &c.max_look_arounds);
     ros_params::read(p, "ours/return_home", &c.return_home);
     ros_params::read(p, "ours/done_confirmations", &c.done_confirmations);
+    // Part 2: the inspection of low-confidence surfaces (PAPER.md V.B-V.D).
+    auto& in = c.local.inspection;
+    auto& opt = c.local.optimizer;
+    auto& sf = c.surface;
+    ros_params::read(p, "ours/inspection/enabled", &c.inspect);
+    ros_params::read(p, "ours/inspection/min_distance_m", &in.min_distance_m);
+    ros_params::read(p, "ours/inspection/max_distance_m", &in.max_distance_m);
+    ros_params::readAngleDeg(p, "ours/inspection/max_incidence_deg", &in.max_incidence_rad);
+    ros_params::read(p, "ours/inspection/candidates_per_target", &in.candidates_per_target);
+    ros_params::read(p, "ours/inspection/max_views_per_target", &in.max_views_per_target);
+    ros_params::read(p, "ours/inspection/gamma", &in.gamma);
+    ros_params::read(p, "ours/inspection/max_targets", &in.max_targets);
+    int local_gtsp_iterations = static_cast<int>(in.gtsp_iterations);
+    ros_params::read(p, "ours/inspection/gtsp_iterations", &local_gtsp_iterations);
+    in.gtsp_iterations = local_gtsp_iterations;
+    ros_params::read(p, "ours/inspection/gtsp_time_s", &in.gtsp_time_s);
+    ros_params::read(p, "ours/inspection/pass_tolerance_m", &c.local.pass_tolerance_m);
+    ros_params::read(p, "ours/inspection/visit_radius_m", &c.local.visit_radius_m);
+    ros_params::read(p, "ours/inspection/max_visits", &c.local.max_visits);
+    ros_params::read(p, "ours/surface/period_s", &c.surface_period_s);
+    ros_params::read(p, "ours/surface/downsample_voxel_m", &sf.downsample_voxel_m);
+    ros_params::read(p, "ours/surface/poisson_cell_m", &sf.poisson_cell_m);
+    ros_params::read(p, "ours/surface/max_poisson_depth", &sf.max_poisson_depth);
+    ros_params::read(p, "ours/surface/poisson_tiles", &sf.poisson_tiles);
+    ros_params::read(p, "ours/surface/poisson_point_weight", &sf.poisson_point_weight);
+    ros_params::read(p, "ours/surface/poisson_samples_per_node", &sf.poisson_samples_per_node);
+    ros_params::read(p, "ours/surface/trim_distance_m", &sf.trim_distance_m);
+    ros_params::read(p, "ours/surface/sample_spacing_m", &sf.sample_spacing_m);
+    ros_params::read(p, "ours/surface/neighbour_radius_m", &sf.neighbour_radius_m);
+    ros_params::read(p, "ours/surface/cluster_radius_m", &sf.cluster_radius_m);
+    ros_params::read(p, "ours/surface/cluster_normal_deg", &sf.cluster_normal_deg);
+    ros_params::read(p, "ours/surface/min_cluster_points", &sf.min_cluster_points);
+    ros_params::read(p, "ours/surface/theta_thr_conf", &sf.confidence_threshold);
+    ros_params::read(p, "ours/surface/min_surfels", &sf.min_surfels);
+    ros_params::read(p, "ours/trajectory/optimize", &c.local.optimize);
+    ros_params::read(p, "ours/trajectory/control_points", &opt.control_points);
+    ros_params::read(p, "ours/trajectory/sample_interval_s", &opt.sample_interval_s);
+    ros_params::read(p, "ours/trajectory/gamma_prime", &opt.budget_factor);
+    ros_params::read(p, "ours/trajectory/search_radius_m", &opt.search_radius_m);
+    ros_params::read(p, "ours/trajectory/max_evaluations", &opt.max_evaluations);
+    ros_params::read(p, "ours/trajectory/time_budget_s", &opt.time_budget_s);
+    ros_params::read(p, "ours/trajectory/occlusion", &opt.occlusion);
+    ros_params::read(p, "ours/trajectory/occlusion_margin_m", &opt.occlusion_margin_m);
+    ros_params::readAngleDeg(p, "ours/trajectory/alpha0_deg", &opt.heuristics.alpha0_rad);
+    ros_params::readAngleDeg(p, "ours/trajectory/sigma_prx_deg", &opt.heuristics.sigma_prx_rad);
+    ros_params::readAngleDeg(p, "ours/trajectory/sigma_foc_deg", &opt.heuristics.sigma_foc_rad);
     // The volumetric node's map settings (mission.launch loads config/volumetric.yaml here).
     ros_params::read(p, "map/resolution_m", &c.map.resolution_m);
     ros_params::read(p, "map/prob_hit", &c.map.prob_hit);
@@ -232,6 +303,13 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     c.map.max_cluster_extent_m = c.cluster_extent_m;
     c.map.bbox.min_W = c.box_min_W;
     c.map.bbox.max_W = c.box_max_W;
+    // One camera, clearance, path planner and motion model for both halves of the planner.
+    in.camera = opt.camera = e.sampling.camera;
+    in.paths = opt.paths = e.paths;
+    in.motion = opt.motion = e.motion;
+    in.seed = opt.seed = e.seed;
+    sf.box_min_W = c.box_min_W;
+    sf.box_max_W = c.box_max_W;
     // Of the scene file only its box; of the volumetric node's settings (~map) only what
     // decodes its map.
     ros_params::rejectUnknown(p, {"scene", "map"});
@@ -256,6 +334,19 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("planner/markers", 2, true);
     octomap_sub_ = nh_.subscribe("octomap/binary", 2, &PlannerServer::octomapCallback, this);
     loop_timer_ = nh_.createTimer(ros::Duration(c.loop_period_s), &PlannerServer::loopTimer, this);
+    view_targets_pub_ = nh_.advertise<ViewTargets>("planner/view_targets", 2, true);
+    if (c.inspect) {
+      local_ = std::make_unique<planning::LocalPlanner>(c.local);
+      surface_worker_ = std::make_unique<SurfaceWorker>(c.surface);
+      surface_timer_ =
+          nh_.createTimer(ros::Duration(c.surface_period_s), &PlannerServer::surfaceTimer, this);
+      ROS_INFO_STREAM(
+          "planner_node: inspection on: targets below confidence "
+          << c.surface.confidence_threshold << ", views at " << c.local.inspection.min_distance_m
+          << "-" << c.local.inspection.max_distance_m << " m, gamma " << c.local.inspection.gamma
+          << ", CMA-ES " << (c.local.optimize ? "on" : "off") << " (gamma' "
+          << c.local.optimizer.budget_factor << "), surface every " << c.surface_period_s << " s");
+    }
     ROS_INFO_STREAM(
         "planner_node: mode ours, box ["
         << c.box_min_W.transpose() << "] .. [" << c.box_max_W.transpose() << "] m, camera "
@@ -423,6 +514,10 @@ void PlannerServer::finish(const std::string& why) {
     << " global steps, " << path_replans_ << " path re-plans, " << explorer_->exhaustedVoxels()
     << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up, "
     << map_waits_ << " waits at a view for its depth (" << map_wait_timeouts_ << " timed out)";
+  if (local_) {
+    m << "; " << local_plans_ << " inspection paths, " << refs_passed_
+      << " reference views flown through, " << local_fallbacks_ << " local steps without one";
+  }
   if (config_.return_home) {
     std::vector<Eigen::Vector3d> path;
     std::string reason;
@@ -506,9 +601,23 @@ void PlannerServer::runLoop() {
     setState(PlannerState::kExploring, "the vehicle is outside the exploration box: hovering");
     // Planning still runs: the path planner relaxes the start, and views lie in the box.
   }
-  const planning::ReplanReason reason = explorer_->check(*map_, q, now.toSec());
+  if (local_ && local_active_) {
+    const int passed = local_->notePose(q);
+    if (passed > 0) {
+      refs_passed_ += static_cast<std::uint64_t>(passed);
+      ROS_INFO_STREAM("planner_node: flew through "
+                      << passed << " reference view(s) (" << refs_passed_ << " in all, "
+                      << local_->currentRefs().size() << " left on this path)");
+    }
+  }
+  // While reference views of an inspection path are left, its q_NBV's cluster being seen
+  // does not end it (Algorithm 1 flies xi*_local to q_NBV); reaching q_NBV, a blocked path
+  // and the periodic re-plan still do.
+  const bool inspecting = local_active_ && !local_->currentRefs().empty();
+  const planning::ReplanReason reason = explorer_->check(*map_, q, now.toSec(), !inspecting);
   if (reason == planning::ReplanReason::kNone) return;
   if (reason == planning::ReplanReason::kPeriodic) {
+    if (localStep(q, now)) return;
     std::string why;
     if (explorer_->replanPath(*map_, q, now.toSec(), &why)) {
       ++path_replans_;
@@ -527,6 +636,7 @@ void PlannerServer::runLoop() {
 }
 
 void PlannerServer::globalStep(planning::ReplanReason reason) {
+  endLocalPlan();
   const planning::ViewPose q{last_p_W_, last_yaw_rad_};
   const planning::GlobalPlan plan = explorer_->planGlobal(*map_, q, last_stamp_.toSec());
   ++global_steps_;
@@ -540,6 +650,13 @@ void PlannerServer::globalStep(planning::ReplanReason reason) {
   switch (plan.status) {
     case planning::GlobalPlanStatus::kPlanned:
       nothing_left_count_ = 0;
+      // Algorithm 1 line 6 on the new xi_global: an inspection path at once when theta_time
+      // has passed since the last local step.
+      if (local_ &&
+          (last_local_step_s_ < 0.0 ||
+           last_stamp_.toSec() - last_local_step_s_ >= config_.exploration.theta_time_s) &&
+          localStep(q, last_stamp_))
+        return;
       sendWaypoints(plan.waypoints);
       setState(PlannerState::kExploring, plan.message);
       return;
@@ -589,19 +706,7 @@ void PlannerServer::publishMarkers(const planning::GlobalPlan& plan) {
   header.stamp = last_stamp_;
   header.frame_id = config_.world_frame;
   auto make = [&](const std::string& ns, int type, double scale, float r, float g, float b) {
-    visualization_msgs::Marker m;
-    m.header = header;
-    m.ns = ns;
-    m.id = 0;
-    m.type = type;
-    m.action = visualization_msgs::Marker::ADD;
-    m.pose.orientation.w = 1.0;
-    m.scale.x = m.scale.y = m.scale.z = scale;
-    m.color.r = r;
-    m.color.g = g;
-    m.color.b = b;
-    m.color.a = 1.0f;
-    return m;
+    return marker(header, ns, type, scale, r, g, b);
   };
   auto clusters = make("clusters", visualization_msgs::Marker::POINTS, 0.15, 1.0f, 0.6f, 0.0f);
   for (const auto& c : plan.clusters)
@@ -622,7 +727,122 @@ void PlannerServer::publishMarkers(const planning::GlobalPlan& plan) {
     if (m->points.empty()) m->action = visualization_msgs::Marker::DELETE;
     array.markers.push_back(*m);
   }
-  markers_pub_.publish(array);
+  global_markers_ = array;
+  publishAllMarkers();
+}
+
+void PlannerServer::publishAllMarkers() {
+  visualization_msgs::MarkerArray all = global_markers_;
+  all.markers.insert(all.markers.end(), local_markers_.markers.begin(),
+                     local_markers_.markers.end());
+  markers_pub_.publish(all);
+}
+
+void PlannerServer::publishLocalMarkers(const planning::LocalPlan* plan) {
+  std_msgs::Header header;
+  header.stamp = last_stamp_;
+  header.frame_id = config_.world_frame;
+  auto targets =
+      marker(header, "targets", visualization_msgs::Marker::SPHERE_LIST, 0.4, 1.0f, 0.0f, 1.0f);
+  for (const planning::InspectionTarget& t : targets_) targets.points.push_back(point(t.p_W));
+  auto refs = marker(header, "refs", visualization_msgs::Marker::LINE_LIST, 0.06, 1.0f, 1.0f, 0.0f);
+  auto local =
+      marker(header, "local_path", visualization_msgs::Marker::LINE_STRIP, 0.12, 1.0f, 0.8f, 0.0f);
+  if (plan != nullptr) {
+    for (const planning::ReferenceView& r : plan->refs) {
+      refs.points.push_back(point(r.q.p_W));  // the view, joined to its target
+      refs.points.push_back(point(r.target_W));
+    }
+    for (const Eigen::Vector3d& p : plan->path_W) local.points.push_back(point(p));
+  }
+  local_markers_.markers.clear();
+  for (auto* m : {&targets, &refs, &local}) {
+    if (m->points.empty()) m->action = visualization_msgs::Marker::DELETE;
+    local_markers_.markers.push_back(*m);
+  }
+  publishAllMarkers();
+}
+
+void PlannerServer::surfaceTimer(const ros::TimerEvent&) {
+  // A rebuild is due: subscribe to the latched surfel/surfels for one cloud (a subscription
+  // kept open would carry every cloud, megabytes a second, for one use in period_s).
+  if (!surface_worker_ || surface_worker_->busy() || surfels_sub_) return;
+  if (state_ == PlannerState::kDone || state_ == PlannerState::kFailed) return;
+  surfels_sub_ = nh_.subscribe("surfel/surfels", 1, &PlannerServer::surfelsCallback, this);
+}
+
+void PlannerServer::surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
+  surfels_sub_.shutdown();
+  surfels_sub_ = ros::Subscriber();
+  if (surface_worker_) surface_worker_->submit(msg);
+}
+
+bool PlannerServer::localStep(const planning::ViewPose& q, const ros::Time& now) {
+  if (!local_ || !explorer_->hasPlan()) return false;
+  last_local_step_s_ = now.toSec();
+  SurfaceWorker::Output out;
+  if (surface_worker_->latest(surface_serial_, &out)) {
+    surface_serial_ = out.serial;
+    if (out.result.ok) {
+      targets_ = planning::inspectionTargets(out.result);
+      ROS_INFO_STREAM("planner_node: tentative surface of "
+                      << out.cloud_points << " surfels: " << out.result.clusters.size()
+                      << " patches, " << targets_.size() << " below confidence "
+                      << config_.surface.confidence_threshold << ", " << out.result.timing.total_s
+                      << " s (Poisson " << out.result.timing.poisson_s << " s)");
+    } else {
+      // Keep the last surface (an empty model early in the flight, a Poisson failure).
+      ++surface_failures_;
+      AMVS_WARN_STREAM_THROTTLE(30.0, "planner_node: no tentative surface ("
+                                          << out.result.message << "), keeping the last one ("
+                                          << targets_.size() << " targets; " << surface_failures_
+                                          << " failures so far)");
+    }
+  }
+  if (targets_.empty()) return false;
+  const planning::LocalPlan plan = local_->plan(*map_, targets_, q, explorer_->currentPlan().q_nbv);
+  ROS_INFO_STREAM("planner_node: local step: " << plan.message << "; " << plan.timing.total_s * 1e3
+                                               << " ms (inspection "
+                                               << plan.timing.inspection_s * 1e3 << ", CMA-ES "
+                                               << plan.timing.optimize_s * 1e3 << ")");
+  if (!plan.ok || !explorer_->setLocalPath(plan.path_W, plan.waypoints, now.toSec())) {
+    ++local_fallbacks_;
+    if (local_active_) endLocalPlan();
+    return false;
+  }
+  ++local_plans_;
+  local_active_ = true;
+  sendWaypoints(plan.waypoints);
+  publishViewTargets(plan.refs);
+  publishLocalMarkers(&plan);
+  setState(PlannerState::kInspecting, plan.message);
+  return true;
+}
+
+void PlannerServer::publishViewTargets(const std::vector<planning::ReferenceView>& refs) {
+  ViewTargets msg;
+  msg.header.stamp = last_stamp_;
+  msg.header.frame_id = config_.world_frame;
+  const planning::ViewCamera& camera = config_.exploration.sampling.camera;
+  for (std::size_t k = 0; k < refs.size(); ++k) {
+    ViewTarget t;
+    t.segment = static_cast<std::uint32_t>(k);
+    t.reference_view = ros_conv::poseFromTransform(camera.cameraPose(refs[k].q));
+    t.target = point(refs[k].target_W);
+    t.normal.x = refs[k].target_normal_W.x();
+    t.normal.y = refs[k].target_normal_W.y();
+    t.normal.z = refs[k].target_normal_W.z();
+    msg.targets.push_back(t);
+  }
+  view_targets_pub_.publish(msg);
+}
+
+void PlannerServer::endLocalPlan() {
+  if (!local_active_) return;
+  local_active_ = false;
+  local_->dropPlan();
+  publishViewTargets({});  // back to the covisible sources (q_NBV has no target)
+  publishLocalMarkers(nullptr);
 }
 
 void PlannerServer::statusTimer(const ros::TimerEvent&) { publishStatus(); }

@@ -1,6 +1,6 @@
 # ROS part of module `planning`: planner_node (ros/planner_server.h), modes circular and
 # ours; it decodes octomap/binary through the volumetric node's message helpers.
-add_library(active_mvs_ros_planning src/ros/planner_server.cpp)
+add_library(active_mvs_ros_planning src/ros/planner_server.cpp src/ros/surface_worker.cpp)
 target_link_libraries(active_mvs_ros_planning PUBLIC active_mvs_ros active_mvs_planning
   active_mvs_ros_volumetric ${catkin_LIBRARIES})
 add_dependencies(active_mvs_ros_planning ${PROJECT_NAME}_generate_messages_cpp)

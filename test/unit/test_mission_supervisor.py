@@ -494,6 +494,12 @@ class PiecesTest(unittest.TestCase):
             ["--scene", "small", "--quick", "--seed", "7", "--headless", "false"])), [
             "scene:=small", "planner:=circular", "headless:=false", "depth:=remode", "seed:=7",
             "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"])
+        # The ablations of ours run mode ours with a launch argument.
+        self.assertEqual(ms.launch_arguments(ms.parse_args(["--planner", "ours-explore"]))[1:],
+                         ["planner:=ours", "headless:=true", "depth:=remode", "seed:=1",
+                          "ablation:=explore"])
+        self.assertEqual(ms.launch_arguments(ms.parse_args(["--planner", "ours-no-cmaes"]))[-1],
+                         "ablation:=no_cmaes")
         # --image-size overrides --quick's size, not its keyframe interval.
         self.assertEqual(ms.launch_arguments(ms.parse_args(
             ["--scene", "small", "--quick", "--image-size", "188X120"]))[5:], [
@@ -727,8 +733,9 @@ class MainTest(MainFixture):
     def test_unknown_planner(self):
         rc, out = self.nothing_run(["--scene", "small", "--planner", "nbv", "--results", self.out])
         self.assertEqual(rc, 2)
-        self.assertEqual(out, "mission: planner 'nbv' does not exist; planners: circular, ours "
-                              "(nbv and subcov are not written yet). Nothing was run.\n")
+        self.assertEqual(out, "mission: planner 'nbv' does not exist; planners: circular, ours, "
+                              "ours-no-cmaes, ours-explore (nbv and subcov are not written "
+                              "yet). Nothing was run.\n")
 
     def test_bad_option_value(self):
         with contextlib.redirect_stderr(io.StringIO()) as err:

@@ -162,9 +162,11 @@ class ExplorationPlanner {
   bool setLocalPath(const std::vector<Eigen::Vector3d>& path_W,
                     const std::vector<ViewPose>& waypoints, double now_s);
 
-  /// What the loop should do now (kNone: keep flying the current path).
-  ReplanReason check(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
-                     double now_s) const;
+  /// What the loop should do now (kNone: keep flying the current path). With
+  /// target_seen_ends_path false, a seen target cluster does not end the path (part 2 flies
+  /// an inspection path to q_NBV to its end, as Algorithm 1's inner loop does).
+  ReplanReason check(const volumetric::VolumetricMap& map, const ViewPose& q_curr, double now_s,
+                     bool target_seen_ends_path = true) const;
 
   /// Counts one observation of every frontier voxel in view from q (the camera there, with
   /// a clear line of sight), if q is distinct enough from the last observing configuration.

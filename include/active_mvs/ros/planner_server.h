@@ -8,12 +8,19 @@
 ///   latest octomap/binary: GTSP coverage tour of the frontier clusters, q_NBV, an OMPL path
 ///   to it, re-planned every theta_time of flight and globally when q_NBV is reached, its
 ///   cluster seen or the path blocked; done when no reachable, viewable frontier cluster is
-///   left, then hover or return to the start.
+///   left, then hover or return to the start. Part 2 (planning::LocalPlanner, with
+///   `ours/inspection/enabled`): every theta_time on the way to q_NBV, an inspection path
+///   through reference views of the low-confidence target surfaces (rebuilt from the surfels
+///   in a background thread, SurfaceWorker), its segments refined for MVS by CMA-ES, and the
+///   reference views with their targets on planner/view_targets for depth_node's sources.
 ///
-/// Subscribes: `slam/pose` (PoseStamped, T_world_camera), `octomap/binary` (Octomap, ours).
+/// Subscribes: `slam/pose` (PoseStamped, T_world_camera), `octomap/binary` (Octomap, ours),
+///             `surfel/surfels` (PointCloud2, ours with inspection: subscribed only while a
+///             rebuild is due, every ours/surface/period_s; the topic is latched).
 /// Publishes:  `command/trajectory` (MultiDOFJointTrajectory), `planner/status`
 ///             (MissionStatus, latched: the STATE_ constants), `planner/markers` (MarkerArray:
-///             clusters, views, the tour, the path; ours).
+///             clusters, views, the tour, the path; targets, reference views and the local
+///             path; ours), `planner/view_targets` (ViewTargets, latched; ours).
 #pragma once
 
 #include <deque>
@@ -24,10 +31,15 @@
 
 #include <geometry_msgs/PoseStamped.h>
 #include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/Octomap.h"
 #include "active_mvs/planning/circular_planner.h"
 #include "active_mvs/planning/exploration_planner.h"
+#include "active_mvs/planning/local_planner.h"
+#include "active_mvs/planning/target_surface.h"
+#include "active_mvs/ros/surface_worker.h"
 #include "active_mvs/volumetric/volumetric_map.h"
 
 namespace active_mvs {
@@ -83,6 +95,15 @@ class PlannerServer {
     /// Done only after this many consecutive global steps found nothing to explore, at least
     /// loop_period_s apart (one map update can hide a frontier for a moment).
     int done_confirmations = 2;
+    /// Part 2: inspection of low-confidence surfaces and CMA-ES segments (false: part 1,
+    /// exploration only).
+    bool inspect = true;
+    /// Sim s between rebuilds of the tentative surface (a rebuild starts only when the
+    /// last one has finished).
+    double surface_period_s = 10.0;
+    planning::TargetSurfaceExtractor::Config surface;
+    /// Its camera, clearance, paths and motion limits are the exploration's.
+    planning::LocalPlanner::Config local;
     bool isValid(std::string* why) const;
   };
 
@@ -107,6 +128,16 @@ class PlannerServer {
   void finish(const std::string& why);
   void setState(PlannerState state, const std::string& message);
   void publishMarkers(const planning::GlobalPlan& plan);
+  void publishLocalMarkers(const planning::LocalPlan* plan);
+  void publishAllMarkers();
+  // Part 2.
+  void surfaceTimer(const ros::TimerEvent&);
+  void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
+  /// Algorithm 1 lines 7-11 at a periodic re-plan; false: keep the global path.
+  bool localStep(const planning::ViewPose& q, const ros::Time& now);
+  void publishViewTargets(const std::vector<planning::ReferenceView>& refs);
+  /// Back on the global path: the refs of the local plan are dropped.
+  void endLocalPlan();
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
@@ -156,6 +187,18 @@ class PlannerServer {
   int nothing_left_count_ = 0;
   std::uint64_t global_steps_ = 0, path_replans_ = 0, failed_steps_ = 0;
   double flown_m_ = 0.0;
+  // Part 2.
+  std::unique_ptr<planning::LocalPlanner> local_;
+  std::unique_ptr<SurfaceWorker> surface_worker_;
+  ros::Subscriber surfels_sub_;
+  ros::Timer surface_timer_;
+  ros::Publisher view_targets_pub_;
+  std::uint64_t surface_serial_ = 0;
+  std::vector<planning::InspectionTarget> targets_;
+  bool local_active_ = false;
+  double last_local_step_s_ = -1.0;  ///< sim s of the last local step (-1: none yet)
+  std::uint64_t local_plans_ = 0, local_fallbacks_ = 0, surface_failures_ = 0, refs_passed_ = 0;
+  visualization_msgs::MarkerArray global_markers_, local_markers_;
   bool have_flown_p_ = false;
   Eigen::Vector3d flown_last_p_W_ = Eigen::Vector3d::Zero();
 };
