@@ -193,13 +193,13 @@ int main(int argc, char** argv) {
   const Eigen::Vector3d start = scene.T_W_B_start.translation();
   const Eigen::Vector3d fwd = scene.T_W_B_start.linear().col(0);
   vehicle.q = {start, std::atan2(fwd.y(), fwd.x())};
-  const double turn_radius = 1.0, look_steps = 8;  // config/planner.yaml ours/initial_*
+  const double turn_radius = 2.0, look_steps = 4;  // config/planner.yaml ours/initial_*
   int look_arounds = 0, nothing_left = 0, global_steps = 0, path_replans = 0;
   double look_end = 0.0;
   auto lookAround = [&](double now) {
     ++look_arounds;
-    const auto circle = p::lookAroundCircle(vehicle.q.p_W, vehicle.q.yaw_rad, turn_radius,
-                                            static_cast<int>(look_steps));
+    const auto circle = p::lookAroundPolygon(vehicle.q.p_W, vehicle.q.yaw_rad, turn_radius,
+                                             static_cast<int>(look_steps));
     vehicle.command(circle);
     look_end = now + p::travelTime(circle, pc.motion) + 3.0;
   };

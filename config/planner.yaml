@@ -90,10 +90,12 @@ ours:
                            # there: REMODE publishes a reference after 5 later keyframes (5 s at
                            # a keyframe a second) plus its filter time; planning on the map of the
                            # moment sends the vehicle back to what it has just looked at
-  initial_turn_steps: 8     # the look-around first: waypoints once around a circle (0: none)
-  initial_circle_radius_m: 1.0  # ... of this radius, looking outward: MVS needs baselines,
-                                # a turn on the spot gives none (and within the 2.5 m around
-                                # the vehicle only occupied space blocks)
+  initial_turn_steps: 4     # the look-around first: the 4 sides of a square (0: none), each
+  initial_circle_radius_m: 2.0  # flown sideways looking out (corners 2 m from the start): MVS
+                                # needs a baseline across the view, of about a tenth of the
+                                # depth (2.8 m per side against the 20 m sensing range); a turn
+                                # on the spot gives none (and within the 2.5 m around the
+                                # vehicle only occupied space blocks)
   min_explored_fraction: 0.01   # "nothing left" below this known share of the box: look again
   max_look_arounds: 3           # ... at most this often in all, then failed
   return_home: false       # when done: false hovers, true flies back to the start

@@ -47,13 +47,18 @@ double pathLength(const std::vector<Eigen::Vector3d>& path_W) {
   return l;
 }
 
-std::vector<ViewPose> lookAroundCircle(const Eigen::Vector3d& centre_W, double yaw_rad,
-                                       double radius_m, int steps) {
+std::vector<ViewPose> lookAroundPolygon(const Eigen::Vector3d& centre_W, double yaw_rad,
+                                        double radius_m, int sides) {
   std::vector<ViewPose> out{{centre_W, yaw_rad}};
-  if (steps < 1) return out;
-  for (int k = 0; k <= steps; ++k) {
-    const double a = yaw_rad + 2.0 * M_PI * k / steps;  // outward direction = heading
-    out.push_back({centre_W + radius_m * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0), a});
+  if (sides < 1) return out;
+  const double half = M_PI / sides;  // half the angle a side subtends at the centre
+  auto corner = [&](double a) {
+    return Eigen::Vector3d(centre_W + radius_m * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0));
+  };
+  for (int k = 0; k < sides; ++k) {
+    const double heading = yaw_rad + 2.0 * M_PI * k / sides;  // the side's outward normal
+    out.push_back({corner(heading - half), heading});         // (a turn on the spot at the corner)
+    out.push_back({corner(heading + half), heading});
   }
   out.push_back({centre_W, yaw_rad + 2.0 * M_PI});
   return out;

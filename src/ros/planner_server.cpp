@@ -536,7 +536,7 @@ void PlannerServer::finish(const std::string& why) {
 
 void PlannerServer::startLookAround(const ros::Time& now, const std::string& why) {
   ++look_arounds_;
-  const std::vector<planning::ViewPose> circle = planning::lookAroundCircle(
+  const std::vector<planning::ViewPose> circle = planning::lookAroundPolygon(
       last_p_W_, last_yaw_rad_, config_.initial_circle_radius_m, config_.initial_turn_steps);
   double s = 0.0;
   if (config_.initial_turn_steps > 0) {

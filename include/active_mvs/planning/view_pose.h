@@ -43,13 +43,16 @@ double travelTime(const std::vector<ViewPose>& path, const MotionLimits& limits)
 double pathLength(const std::vector<ViewPose>& path);
 double pathLength(const std::vector<Eigen::Vector3d>& path_W);
 
-/// The look-around that starts an exploration: `steps` waypoints on a horizontal circle of
-/// radius_m around centre_W, the camera looking outward, once around from the heading
-/// yaw_rad, then back to the centre with that heading. The outward look while moving along
-/// the circle gives stereo baselines across the view (MVS needs translation, a turn on the
-/// spot gives none); radius 0 is a turn on the spot. The first waypoint is centre_W.
-std::vector<ViewPose> lookAroundCircle(const Eigen::Vector3d& centre_W, double yaw_rad,
-                                       double radius_m, int steps);
+/// The look-around that starts an exploration: the sides of a regular polygon of `sides`
+/// corners on a horizontal circle of radius_m around centre_W, each side flown sideways with
+/// the camera looking out along the side's normal, turning on the spot at the corners, once
+/// around from the heading yaw_rad, then back to the centre with that heading (+2 pi). A
+/// sideways move at a constant heading is what MVS needs: the baseline grows across the view
+/// along the whole side (2 radius_m sin(pi / sides)) while every image of it sees the same
+/// scene; a turn on the spot gives none. Radius 0 is a turn on the spot. The first waypoint
+/// is centre_W.
+std::vector<ViewPose> lookAroundPolygon(const Eigen::Vector3d& centre_W, double yaw_rad,
+                                        double radius_m, int sides);
 
 /// Yaw (about world z) that looks from from_W toward to_W horizontally; fallback_rad when
 /// to_W is (nearly) straight above or below.

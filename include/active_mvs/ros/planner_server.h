@@ -84,9 +84,10 @@ class PlannerServer {
     /// before the next global step: MVS publishes a reference only after its sources, so a
     /// step on the map of the moment plans again for what the vehicle has just looked at.
     double max_map_wait_s = 15.0;
-    int initial_turn_steps = 8;  ///< waypoints of the look-around before exploring (0: none)
-    /// Radius of the look-around circle (planning::lookAroundCircle): MVS needs baselines.
-    double initial_circle_radius_m = 1.0;
+    /// Sides of the look-around polygon before exploring (planning::lookAroundPolygon; 0: none).
+    int initial_turn_steps = 4;
+    /// Radius of its corners' circle: MVS needs baselines across the view.
+    double initial_circle_radius_m = 2.0;
     /// Done only once this share of the box is known; before, "nothing left" repeats the
     /// look-around (at most max_look_arounds times in all; then failed).
     double min_explored_fraction = 0.01;

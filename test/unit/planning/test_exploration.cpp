@@ -51,22 +51,30 @@ TEST(ViewPose, TravelTimeUsesTheYawScale) {
   EXPECT_NEAR(angleDifference(0.1, 2 * M_PI), 0.1, 1e-12);
 }
 
-TEST(ViewPose, LookAroundCircleLooksOutwardOnceAround) {
+TEST(ViewPose, LookAroundPolygonFliesEachSideSidewaysLookingOutward) {
   const Eigen::Vector3d c(1, 2, 3);
-  const auto w = lookAroundCircle(c, 0.3, 1.0, 8);
-  ASSERT_EQ(w.size(), 11u);  // centre, 9 on the circle (first = last), centre
+  const auto w = lookAroundPolygon(c, 0.3, 2.0, 4);
+  ASSERT_EQ(w.size(), 10u);  // centre, two corners per side, centre
   EXPECT_EQ(w.front().p_W, c);
   EXPECT_EQ(w.back().p_W, c);
-  for (std::size_t i = 1; i + 1 < w.size(); ++i) {
-    const Eigen::Vector3d r = w[i].p_W - c;
-    EXPECT_NEAR(r.norm(), 1.0, 1e-12);
-    EXPECT_NEAR(r.z(), 0.0, 1e-12);
-    // Outward: the heading is the radial direction.
-    EXPECT_NEAR(angleDifference(std::atan2(r.y(), r.x()), w[i].yaw_rad), 0.0, 1e-9);
-  }
   EXPECT_NEAR(w.back().yaw_rad - w.front().yaw_rad, 2.0 * M_PI, 1e-12);
+  for (int k = 0; k < 4; ++k) {
+    const ViewPose& a = w[1 + 2 * k];
+    const ViewPose& b = w[2 + 2 * k];
+    EXPECT_NEAR((a.p_W - c).norm(), 2.0, 1e-12);  // corners on the circle
+    EXPECT_NEAR((a.p_W - c).z(), 0.0, 1e-12);
+    EXPECT_NEAR((b.p_W - a.p_W).norm(), 2.0 * 2.0 * std::sin(M_PI / 4), 1e-12);
+    // One heading along the side, the side's outward normal: the move is across the view.
+    EXPECT_EQ(a.yaw_rad, b.yaw_rad);
+    EXPECT_NEAR(a.yaw_rad, 0.3 + k * M_PI / 2, 1e-12);
+    const Eigen::Vector3d heading(std::cos(a.yaw_rad), std::sin(a.yaw_rad), 0.0);
+    EXPECT_NEAR((b.p_W - a.p_W).dot(heading), 0.0, 1e-9);
+    EXPECT_GT((0.5 * (a.p_W + b.p_W) - c).dot(heading), 0.0);  // the side faces outward
+    // Consecutive sides meet at a corner (a turn on the spot there).
+    if (k > 0) EXPECT_NEAR((a.p_W - w[2 * k].p_W).norm(), 0.0, 1e-12);
+  }
   // Radius 0: a turn on the spot.
-  for (const ViewPose& v : lookAroundCircle(c, 0.0, 0.0, 4)) EXPECT_EQ(v.p_W, c);
+  for (const ViewPose& v : lookAroundPolygon(c, 0.0, 0.0, 4)) EXPECT_EQ(v.p_W, c);
 }
 
 TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
