@@ -7,20 +7,15 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "active_mvs/common/validation.h"
 #include "active_mvs/common/parallel_for.h"
+#include "active_mvs/common/stopwatch.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/planning/gtsp.h"
 
 namespace active_mvs {
 namespace planning {
 
-namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
+using common::secondsSince;
 
 const char* toString(GlobalPlanStatus status) {
   switch (status) {

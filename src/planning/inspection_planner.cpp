@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "active_mvs/common/stopwatch.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/planning/gtsp.h"
 #include "active_mvs/planning/rng.h"
@@ -14,9 +15,7 @@ namespace active_mvs {
 namespace planning {
 namespace {
 
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
+using common::secondsSince;
 
 /// A unit vector perpendicular to n.
 Eigen::Vector3d perpendicular(const Eigen::Vector3d& n) {

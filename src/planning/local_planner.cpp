@@ -5,17 +5,12 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "active_mvs/common/stopwatch.h"
 #include "active_mvs/common/validation.h"
 
 namespace active_mvs {
 namespace planning {
-namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
+using common::secondsSince;
 
 std::vector<InspectionTarget> inspectionTargets(const TargetSurfaceExtractor::Result& surface) {
   std::vector<InspectionTarget> out;

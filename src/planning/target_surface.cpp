@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "active_mvs/common/stopwatch.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/eval/poisson_mesher.h"
 
@@ -22,9 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double secondsSince(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using common::secondsSince;
 
 /// Coordinates beyond this (m) are treated as corrupt: they would overflow the grid keys.
 constexpr double kMaxCoordinate_m = 1e5;
