@@ -3,9 +3,12 @@
 whole mission pipeline, lockstep, small images): the planner explores until no reachable,
 viewable frontier is left and says `done` by itself within a limit of sim time (its own
 flight time: how long the mission takes does not depend on the machine's load; the wall
-limit only stops a test that hangs); the simulator never reports a collision; the saved surfel model covers the house (completeness
-at 0.10 m of the model's points against the scene's ground truth, via scene_tool export-gt and
-eval_model)."""
+limit only stops a test that hangs); the simulator never reports a collision; part 2 flies
+(the state `inspecting` is seen, and planner/view_targets carries reference views that look
+at their targets from the working distance, inside the box); the saved surfel model covers
+the house (completeness at 0.10 m of the model's points against the scene's ground truth, via
+scene_tool export-gt and eval_model)."""
+import math
 import os
 import re
 import subprocess
@@ -17,7 +20,7 @@ import unittest
 
 import rospy
 import rostest
-from active_mvs.msg import MissionStatus
+from active_mvs.msg import MissionStatus, ViewTargets
 from active_mvs.srv import SaveModel
 
 
@@ -35,8 +38,15 @@ class PlannerOursTest(unittest.TestCase):
         self.planner = []
         self.sim_failed = None
         self.max_explored = 0.0
+        self.view_targets = []  # the non-empty planner/view_targets messages
         rospy.Subscriber("planner/status", MissionStatus, self.on_planner)
         rospy.Subscriber("sim/status", MissionStatus, self.on_sim)
+        rospy.Subscriber("planner/view_targets", ViewTargets, self.on_view_targets)
+
+    def on_view_targets(self, msg):
+        with self.lock:
+            if msg.targets:
+                self.view_targets.append(msg)
 
     def on_planner(self, msg):
         with self.lock:
@@ -75,6 +85,9 @@ class PlannerOursTest(unittest.TestCase):
         self.assertGreater(last.explored_fraction, 0.5)
         with self.lock:
             self.assertIsNone(self.sim_failed)
+            states = set(m.state for m in self.planner)
+            view_targets = list(self.view_targets)
+        self.check_view_targets(states, view_targets)
         # The surfel model against the ground truth.
         tmp = tempfile.mkdtemp(prefix="planner_ours_")
         model = os.path.join(tmp, "surfels.ply")
@@ -90,6 +103,42 @@ class PlannerOursTest(unittest.TestCase):
         comp = float(re.search(r"completeness_10cm_pct=([0-9.]+)", line).group(1))
         sys.stderr.write("surfel model: %s\n" % line)
         self.assertGreaterEqual(comp, rospy.get_param("~min_completeness_10cm_pct"), line)
+
+    def check_view_targets(self, states, messages):
+        """Part 2 flew: inspection paths, and each reference view on planner/view_targets
+        looks at its target (the optical axis within the camera's half field of view) from
+        the working distance (config/planner.yaml ours/inspection), inside the box."""
+        self.assertIn(MissionStatus.STATE_INSPECTING, states)
+        self.assertGreater(len(messages), 0, "no reference views on planner/view_targets")
+        lo = rospy.get_param("~box_min")
+        hi = rospy.get_param("~box_max")
+        near = rospy.get_param("/planner_node/ours/inspection/min_distance_m")
+        far = rospy.get_param("/planner_node/ours/inspection/max_distance_m")
+        count = 0
+        for msg in messages:
+            self.assertEqual(msg.header.frame_id, "world")
+            for t in msg.targets:
+                p, q = t.reference_view.position, t.reference_view.orientation
+                view = (p.x, p.y, p.z)
+                target = (t.target.x, t.target.y, t.target.z)
+                for k in range(3):
+                    self.assertTrue(lo[k] <= view[k] <= hi[k], "view %s outside the box" % (view,))
+                    self.assertTrue(lo[k] - 1.0 <= target[k] <= hi[k] + 1.0, "target %s" % (target,))
+                d = [target[k] - view[k] for k in range(3)]
+                dist = math.sqrt(sum(x * x for x in d))
+                self.assertTrue(near - 0.05 <= dist <= far + 0.05,
+                                "reference view %.2f m from its target" % dist)
+                # The optical axis (z of the camera frame) rotated into the world.
+                axis = (2 * (q.x * q.z + q.w * q.y), 2 * (q.y * q.z - q.w * q.x),
+                        1 - 2 * (q.x * q.x + q.y * q.y))
+                cos_angle = sum(axis[k] * d[k] for k in range(3)) / dist
+                self.assertGreater(cos_angle, math.cos(math.radians(60.0)),
+                                   "reference view not looking at its target")
+                n = math.sqrt(t.normal.x ** 2 + t.normal.y ** 2 + t.normal.z ** 2)
+                self.assertAlmostEqual(n, 1.0, places=3)
+                count += 1
+        sys.stderr.write("view targets: %d messages, %d reference views\n"
+                         % (len(messages), count))
 
 
 if __name__ == "__main__":
