@@ -40,6 +40,7 @@ add_message_files(FILES
   ViewTargets.msg
   Octomap.msg
   MissionStatus.msg
+  PlannerAck.msg
 )
 add_service_files(FILES SaveModel.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs)
@@ -185,9 +186,11 @@ if(CATKIN_ENABLE_TESTING)
   catkin_run_tests_target("pyunit" "mission" "rosunit-mission.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/mission_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-mission.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  # Not in make test yet: test/integration/determinism_test.py (the small mission twice, once
-  # beside a CPU hog: the same keyframes, and the same model but for a race between the depth
-  # node's flush and the surfel save, docs/simulator.md). Run it by hand.
+  # The small mission twice, once beside a CPU hog: the same keyframes and the same surfel
+  # model (lockstep with the pipeline and the planner, docs/simulator.md); about 2 minutes.
+  catkin_run_tests_target("pyunit" "determinism" "rosunit-determinism.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/determinism_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-determinism.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   # Failure paths: each node's invalid-parameter exit, the exit codes of the eval tools.
   add_rostest(test/integration/node_failures.test
               DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node

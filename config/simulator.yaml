@@ -50,6 +50,9 @@ lockstep:
   enabled: false
   max_keyframes_behind: 2
   max_images_ahead: 0         # 0: off; N: render only while < N images await slam/pose
+  max_planner_images_behind: 0  # 0: off; N: ... and < N images await the planner's planner/ack;
+                              # a command answering the pose of stamp S takes effect at S + N
+                              # camera periods (the same tick on any machine)
   timeout_s: 0.0              # wall s before giving up waiting (0: wait forever)
   hold_after_done_s: -1.0     # sim s after the planner's done / failed (planner/status stamp)
                               # at which sim time stops: the same end on any machine (< 0: off)

@@ -42,6 +42,9 @@
     <arg name="image_height_px" value="$(arg image_height_px)"/>
     <!-- slam_node sees every image (else which frames become keyframes depends on the load) -->
     <arg name="max_images_ahead" value="2"/>
+    <!-- ... and the planner answers every pose: a command sent in answer to the pose of an
+         image takes effect two images later in every run, whatever the load. -->
+    <arg name="max_planner_images_behind" value="2"/>
     <!-- The world stops 2 sim s after the planner's done (its slam/pose reaches the simulator
          and the planner together; the status comes within a few images): the model then holds
          the same keyframes however late the supervisor saves it. -->

@@ -13,6 +13,9 @@
   <!-- Lockstep: render only while fewer than this many images await slam/pose (0: off), and
        the topic whose acks open the keyframe gate (the node that finishes a keyframe last). -->
   <arg name="max_images_ahead" default="0"/>
+  <!-- ... and fewer than this many images await the planner's answer on planner/ack (0: off;
+       a planner that sends it must run, else the clock does not start). -->
+  <arg name="max_planner_images_behind" default="0"/>
   <arg name="hold_after_done_s" default="-1.0"/>
   <arg name="ack_topic" default="depth/ack"/>
   <param name="/use_sim_time" value="true"/>
@@ -28,6 +31,7 @@
       <param name="image_width_px" value="$(arg image_width_px)"/>
       <param name="image_height_px" value="$(arg image_height_px)"/>
       <param name="lockstep/max_images_ahead" value="$(arg max_images_ahead)"/>
+      <param name="lockstep/max_planner_images_behind" value="$(arg max_planner_images_behind)"/>
       <param name="lockstep/hold_after_done_s" value="$(arg hold_after_done_s)"/>
       <remap from="depth/ack" to="$(arg ack_topic)"/>
     </node>

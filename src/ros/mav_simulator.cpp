@@ -146,6 +146,8 @@ void MavSimulatorServer::loadConfig() {
   ros_params::read(p, "lockstep/enabled", &c.lockstep.enabled);
   ros_params::readUnsigned(p, "lockstep/max_keyframes_behind", &c.lockstep.max_keyframes_behind);
   ros_params::readUnsigned(p, "lockstep/max_images_ahead", &c.lockstep.max_images_ahead);
+  ros_params::readUnsigned(p, "lockstep/max_planner_images_behind",
+                           &c.lockstep.max_planner_images_behind);
   ros_params::read(p, "lockstep/timeout_s", &c.lockstep_timeout_s);
   ros_params::read(p, "lockstep/hold_after_done_s", &c.hold_after_done_s);
   v.dynamics.seed = c.seed;
@@ -251,7 +253,8 @@ void MavSimulatorServer::logStartup(std::size_t collision_triangles) const {
                   << config_.vehicle.reference.max_yaw_rate_rad_s << " rad/s, lockstep "
                   << (config_.lockstep.enabled ? "on" : "off") << " (max_keyframes_behind "
                   << config_.lockstep.max_keyframes_behind << ", max_images_ahead "
-                  << config_.lockstep.max_images_ahead << ", timeout_s "
+                  << config_.lockstep.max_images_ahead << ", max_planner_images_behind "
+                  << config_.lockstep.max_planner_images_behind << ", timeout_s "
                   << config_.lockstep_timeout_s << "), seed " << config_.seed << ", GL "
                   << renderer_->renderer().glInfo());
 }
@@ -292,6 +295,10 @@ void MavSimulatorServer::subscribeTopics() {
   if (config_.lockstep.max_images_ahead > 0) {
     slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
   }
+  if (gate_.plannerGated()) {
+    planner_ack_sub_ =
+        nh_.subscribe("planner/ack", 100, &MavSimulatorServer::plannerAckCallback, this);
+  }
   if (config_.hold_after_done_s >= 0.0)
     planner_status_sub_ =
         nh_.subscribe("planner/status", 10, &MavSimulatorServer::plannerStatusCallback, this);
@@ -318,9 +325,44 @@ ros::Time MavSimulatorServer::simTime() const {
 
 void MavSimulatorServer::trajectoryCallback(
     const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg) {
+  if (!gate_.plannerGated()) {
+    applyTrajectory(*msg);
+    return;
+  }
+  gate_.trajectoryReceived();
+  const uint64_t period_ns = static_cast<uint64_t>(
+      std::llround(static_cast<double>(camera_every_) * 1e9 / config_.vehicle.physics_rate_hz));
+  due_trajectories_.emplace_back(gate_.trajectoryApplyTime(msg->header.stamp.toNSec(), period_ns),
+                                 msg);
+}
+
+void MavSimulatorServer::applyDueTrajectories(uint64_t stamp_ns) {
+  std::size_t n = 0;
+  while (n < due_trajectories_.size() && due_trajectories_[n].first <= stamp_ns) {
+    if (due_trajectories_[n].first + 1000000 < stamp_ns) {  // more than 1 ms past its time
+      ++late_trajectories_;
+      AMVS_INFO_STREAM_THROTTLE(60.0, "mav_simulator: lockstep: a trajectory stamped "
+                                          << due_trajectories_[n].second->header.stamp.toSec()
+                                          << " s came after its time; following it at "
+                                          << stamp_ns * 1e-9 << " s (" << late_trajectories_
+                                          << " late so far: sent outside an answer to a pose, "
+                                             "it is not in lockstep)");
+    }
+    applyTrajectory(*due_trajectories_[n].second);
+    ++n;
+  }
+  due_trajectories_.erase(due_trajectories_.begin(),
+                          due_trajectories_.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
+void MavSimulatorServer::plannerAckCallback(const PlannerAckConstPtr& msg) {
+  gate_.plannerProcessed(msg->stamp.toNSec(), msg->trajectories);
+}
+
+void MavSimulatorServer::applyTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg) {
   std::vector<sim::Waypoint> waypoints;
   std::string why;
-  bool ok = ros_conv::waypointsFromTrajectory(*msg, &waypoints, &why);
+  bool ok = ros_conv::waypointsFromTrajectory(msg, &waypoints, &why);
   if (ok) {
     ok = sim_->setTrajectory(waypoints, &why);  // holds position itself when it rejects
   } else {
@@ -372,8 +414,20 @@ bool MavSimulatorServer::waitForPipeline(bool need_image) {
   publishStatus(simTime());
   while (ros::ok()) {
     ros::spinOnce();
+    // With the planner gate the trajectories are taken in as they come (they take effect at
+    // their own time), so that the gate sees them arrive.
+    if (gate_.plannerGated()) trajectory_queue_.callAvailable();
     if (gate_.mayAdvance() && (!need_image || gate_.mayRenderImage())) return true;
     const ros::WallTime now = ros::WallTime::now();
+    if (gate_.trajectoriesInFlight() > 0 && (now - start).toSec() > kResendAfterS) {
+      ROS_WARN_STREAM("mav_simulator: lockstep: "
+                      << gate_.trajectoriesInFlight()
+                      << " command/trajectory messages the planner counted on planner/ack did "
+                         "not arrive in "
+                      << kResendAfterS << " s: going on without them");
+      gate_.forgetTrajectoriesInFlight();
+      continue;
+    }
     if (config_.lockstep_timeout_s > 0.0 && (now - start).toSec() > config_.lockstep_timeout_s) {
       ++lockstep_overrides_;
       ROS_WARN_STREAM("mav_simulator: lockstep: no acknowledgement for "
@@ -403,7 +457,13 @@ bool MavSimulatorServer::waitForPipeline(bool need_image) {
       ROS_INFO_STREAM("mav_simulator: lockstep: sim time paused at "
                       << simTime().toSec() << " s: " << gate_.pending()
                       << " keyframes not acknowledged on depth/ack, " << gate_.imagesAhead()
-                      << " images ahead of slam/pose");
+                      << " images ahead of slam/pose"
+                      << (gate_.plannerGated()
+                              ? ", " + std::to_string(gate_.plannerImagesBehind()) +
+                                    " images not answered on planner/ack, " +
+                                    std::to_string(gate_.trajectoriesInFlight()) +
+                                    " trajectories on the way"
+                              : std::string()));
     }
     ros::WallDuration(0.0005).sleep();
   }
@@ -529,6 +589,9 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
       << " lockstep_overrides=" << lockstep_overrides_
       << " lockstep_unmatched_acks=" << gate_.unmatchedAcks()
       << " images_resent=" << images_resent_;
+  if (gate_.plannerGated())
+    msg << " lockstep_planner_behind=" << gate_.plannerImagesBehind()
+        << " late_trajectories=" << late_trajectories_;
   if (!last_rejection_.empty()) msg << " last_rejection=\"" << last_rejection_ << "\"";
   status.message = msg.str();
   status_pub_.publish(status);
@@ -592,6 +655,11 @@ void MavSimulatorServer::run() {
     }
     holding_ = false;
     if (image_tick && config_.lockstep.enabled) trajectory_queue_.callAvailable();
+    if (gate_.plannerGated()) {
+      const uint64_t next_ns = static_cast<uint64_t>(
+          std::llround(static_cast<double>(next) * 1e9 / config_.vehicle.physics_rate_hz));
+      if (image_tick) applyDueTrajectories(next_ns);
+    }
     sim_->step();
     const uint64_t tick = sim_->ticks();
     const ros::Time stamp = simTime();

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/PlannerAck.h"
 #include "active_mvs/ViewTargets.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
@@ -324,8 +325,17 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     throw std::invalid_argument(why);
   }
   plannerModeFromString(c.mode, &mode_, nullptr);
+  // A queue deep enough that no command is dropped: the simulator's planner gate counts them.
   trajectory_pub_ =
-      nh_.advertise<trajectory_msgs::MultiDOFJointTrajectory>("command/trajectory", 2, true);
+      nh_.advertise<trajectory_msgs::MultiDOFJointTrajectory>("command/trajectory", 100, true);
+  ack_pub_ = nh_.advertise<PlannerAck>("planner/ack", 100);
+  ready_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), [this](const ros::WallTimerEvent&) {
+    if (have_first_pose_) {
+      ready_timer_.stop();
+      return;
+    }
+    if (pose_sub_.getNumPublishers() > 0) publishAck(ros::Time(0));
+  });
   status_pub_ = nh_.advertise<MissionStatus>("planner/status", 5, true);
   pose_sub_ = nh_.subscribe("slam/pose", 50, &PlannerServer::poseCallback, this);
   if (mode_ == PlannerMode::kOurs) {
@@ -382,12 +392,31 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
     ++rejected_poses_;
     AMVS_WARN_STREAM_THROTTLE(
         5.0, "planner_node: rejected slam/pose: " << why << " (" << rejected_poses_ << ")");
+    publishAck(msg->header.stamp);  // processed all the same
     return;
   }
   const Eigen::Vector3d p_W = T_W_C.translation();
+  handlePose(p_W, T_W_C, msg->header.stamp);
+  publishAck(msg->header.stamp);  // after whatever command the pose led to
+}
+
+void PlannerServer::publishAck(const ros::Time& stamp) {
+  PlannerAck ack;
+  ack.stamp = stamp;
+  ack.trajectories = trajectories_sent_;
+  ack_pub_.publish(ack);
+}
+
+void PlannerServer::publishTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg) {
+  trajectory_pub_.publish(msg);
+  ++trajectories_sent_;
+}
+
+void PlannerServer::handlePose(const Eigen::Vector3d& p_W, const common::Transform& T_W_C,
+                               const ros::Time& stamp) {
   last_p_W_ = p_W;
   last_yaw_rad_ = yawOfCamera(T_W_C);
-  last_stamp_ = msg->header.stamp;
+  last_stamp_ = stamp;
   if (mode_ == PlannerMode::kOurs) {
     // A clock that went back (a restarted simulation) invalidates the history.
     if (!pose_history_.empty() && pose_history_.back().first > last_stamp_) pose_history_.clear();
@@ -400,9 +429,9 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
   have_flown_p_ = true;
   if (!have_first_pose_) {
     have_first_pose_ = true;
-    first_pose_stamp_ = msg->header.stamp;
+    first_pose_stamp_ = stamp;
   }
-  if (mode_ == PlannerMode::kCircular) circularProgress(p_W, msg->header.stamp);
+  if (mode_ == PlannerMode::kCircular) circularProgress(p_W, stamp);
 }
 
 void PlannerServer::circularProgress(const Eigen::Vector3d& p_W, const ros::Time& stamp) {
@@ -437,7 +466,7 @@ bool PlannerServer::planAndSend(const Eigen::Vector3d& p_W) {
   path_length_m_ = planning::pathLength(path_);
   // The first point is where the vehicle is: skip it, the controller starts from there.
   const auto traj = trajectoryMsg(path_, 1, config_.world_frame, last_stamp_);
-  trajectory_pub_.publish(traj);
+  publishTrajectory(traj);
   command_stamp_ = last_stamp_;
   progress_ = 0;
   std::ostringstream m;
@@ -501,7 +530,7 @@ void PlannerServer::loopTimer(const ros::TimerEvent&) {
 void PlannerServer::sendWaypoints(const std::vector<planning::ViewPose>& waypoints) {
   // The first waypoint is where the vehicle was when planning started: skip it.
   const std::size_t first = waypoints.size() > 1 ? 1 : 0;
-  trajectory_pub_.publish(trajectoryMsg(waypoints, first, config_.world_frame, last_stamp_));
+  publishTrajectory(trajectoryMsg(waypoints, first, config_.world_frame, last_stamp_));
   path_ = waypoints;
 }
 

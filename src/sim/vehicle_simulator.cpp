@@ -113,6 +113,8 @@ bool LockstepGate::Config::isValid(std::string* why) const {
     return common::invalid(why, "lockstep max_keyframes_behind must be <= 1000");
   if (max_images_ahead > 1000)
     return common::invalid(why, "lockstep max_images_ahead must be <= 1000");
+  if (max_planner_images_behind > 1000)
+    return common::invalid(why, "lockstep max_planner_images_behind must be <= 1000");
   return true;
 }
 
@@ -137,7 +139,17 @@ bool LockstepGate::keyframeAcknowledged(uint32_t id) {
   return false;
 }
 
-void LockstepGate::imagePublished(uint64_t stamp_ns) { images_.push_back(stamp_ns); }
+void LockstepGate::imagePublished(uint64_t stamp_ns) {
+  images_.push_back(stamp_ns);
+  if (config_.max_planner_images_behind > 0) planner_images_.push_back(stamp_ns);
+}
+
+void LockstepGate::plannerProcessed(uint64_t stamp_ns, uint32_t trajectories) {
+  planner_ready_ = true;
+  trajectories_acked_ = std::max(trajectories_acked_, trajectories);
+  planner_images_.erase(planner_images_.begin(),
+                        std::upper_bound(planner_images_.begin(), planner_images_.end(), stamp_ns));
+}
 
 void LockstepGate::imageProcessed(uint64_t stamp_ns) {
   image_processed_ = true;

@@ -9,8 +9,8 @@ so the load may change the wall time only: the keyframe ids that went into the m
 
 188x120 images, a keyframe every 5 frames, no screenshots: one to two minutes per mission.
 
-  /usr/bin/python3 test/integration/determinism_test.py     (by hand, after scripts/build: not
-  yet part of make test, see docs/simulator.md for the race that fails it about one run in three)
+  /usr/bin/python3 test/integration/determinism_test.py     (after scripts/build; part of
+  make test)
 """
 import json
 import multiprocessing

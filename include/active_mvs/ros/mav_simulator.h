@@ -23,6 +23,7 @@
 
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/MissionStatus.h"
+#include "active_mvs/PlannerAck.h"
 #include "active_mvs/common/pinhole_camera.h"
 #include "active_mvs/sim/reference_generator.h"
 #include "active_mvs/sim/vehicle_simulator.h"
@@ -113,6 +114,11 @@ class MavSimulatorServer {
   /// body -> left and right camera frames.
   void publishStaticTransforms();
   void trajectoryCallback(const trajectory_msgs::MultiDOFJointTrajectoryConstPtr& msg);
+  /// Follows a command/trajectory message now (or holds position when it is malformed).
+  void applyTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg);
+  /// With the planner gate: the received trajectories whose time has come by stamp_ns.
+  void applyDueTrajectories(uint64_t stamp_ns);
+  void plannerAckCallback(const PlannerAckConstPtr& msg);
   void keyframeCallback(const KeyframeConstPtr& msg);
   void ackCallback(const std_msgs::UInt32ConstPtr& msg);
   void slamPoseCallback(const geometry_msgs::PoseStampedConstPtr& msg);
@@ -148,6 +154,12 @@ class MavSimulatorServer {
   /// however the processes are scheduled.
   ros::CallbackQueue trajectory_queue_;
   ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_, planner_status_sub_;
+  ros::Subscriber planner_ack_sub_;
+  /// With the planner gate (LockstepGate::plannerGated): trajectories received, in order,
+  /// with the sim time (ns) at which each takes effect.
+  std::vector<std::pair<uint64_t, trajectory_msgs::MultiDOFJointTrajectoryConstPtr>>
+      due_trajectories_;
+  uint32_t late_trajectories_ = 0;  ///< taken after their time (sent outside a pose answer)
   /// Sim time does not pass this (Config::hold_after_done_s); infinite while not holding.
   double hold_until_s_ = std::numeric_limits<double>::infinity();
   bool holding_ = false;

@@ -32,6 +32,7 @@
 #include <geometry_msgs/PoseStamped.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <trajectory_msgs/MultiDOFJointTrajectory.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/Octomap.h"
@@ -145,6 +146,18 @@ class PlannerServer {
   PlannerMode mode_ = PlannerMode::kCircular;
   ros::Subscriber pose_sub_, octomap_sub_;
   ros::Publisher trajectory_pub_, status_pub_, markers_pub_;
+  /// planner/ack (PlannerAck): after every slam/pose, its stamp and trajectories_sent_, for
+  /// the simulator's lockstep with the planner; stamp 0 from ready_timer_ until the first
+  /// pose, once slam/pose has a publisher.
+  ros::Publisher ack_pub_;
+  ros::WallTimer ready_timer_;
+  std::uint32_t trajectories_sent_ = 0;
+  void publishAck(const ros::Time& stamp);
+  /// The body of poseCallback for a valid pose.
+  void handlePose(const Eigen::Vector3d& p_W, const common::Transform& T_W_C,
+                  const ros::Time& stamp);
+  /// Publishes a command/trajectory message and counts it.
+  void publishTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg);
   ros::Timer status_timer_, loop_timer_;
 
   PlannerState state_ = PlannerState::kWaiting;

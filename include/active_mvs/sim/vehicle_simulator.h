@@ -109,6 +109,15 @@ class VehicleSimulator {
 ///   then rejects it, and the simulator sends it again with its odometry (waitForPipeline).
 ///   Were the next images rendered meanwhile, the frame counting of the keyframes (every N-th
 ///   image) would start one image later in some runs than in others.
+/// - the planner (optional, max_planner_images_behind > 0): a new stereo frame may be rendered
+///   only while fewer than max_planner_images_behind published frames are newer than the last
+///   slam/pose the planner has acknowledged (`planner/ack`: the pose's stamp and how many
+///   command/trajectory messages it had published by then), and only once every trajectory
+///   it counted has been received. A trajectory the planner sent in answer to the pose of
+///   stamp S is then applied at the first frame at or after S + max_planner_images_behind
+///   camera periods, which the simulator cannot pass without it: the same sim time on any
+///   machine (trajectoryApplyTime). Until the planner says it is ready (its first ack, stamp
+///   0, once it is connected to slam/pose), no frame is rendered.
 /// Only the ids the gate has seen move it: an ack of an id never seen (0xFFFFFFFF, an id far
 /// ahead) releases nothing; it is remembered, a few at most, in case it overtook its
 /// keyframe (the two topics come over separate connections). Ids need not increase (a SLAM
@@ -120,6 +129,7 @@ class LockstepGate {
     bool enabled = false;
     uint32_t max_keyframes_behind = 2;
     uint32_t max_images_ahead = 0;  ///< 0: do not wait for SLAM on every image.
+    uint32_t max_planner_images_behind = 0;  ///< 0: do not wait for the planner.
     bool isValid(std::string* why) const;
   };
   /// Acks of unseen ids remembered (the oldest is forgotten first).
@@ -136,12 +146,29 @@ class LockstepGate {
   void imagePublished(uint64_t stamp_ns);
   /// SLAM has processed every image up to stamp_ns.
   void imageProcessed(uint64_t stamp_ns);
+  /// The planner has processed every slam/pose up to stamp_ns (0: it is ready, nothing
+  /// processed yet) and had published `trajectories` command/trajectory messages by then.
+  void plannerProcessed(uint64_t stamp_ns, uint32_t trajectories);
+  /// A command/trajectory message has been received.
+  void trajectoryReceived() { ++trajectories_received_; }
+  /// The sim time (ns) at which a trajectory stamped stamp_ns takes effect, given the
+  /// camera's frame period: stamp + max_planner_images_behind periods (the stamp itself
+  /// when the planner gate is off).
+  uint64_t trajectoryApplyTime(uint64_t stamp_ns, uint64_t frame_period_ns) const {
+    return stamp_ns + static_cast<uint64_t>(config_.max_planner_images_behind) * frame_period_ns;
+  }
+  /// Gives up on the trajectories counted and not received (a message lost on the way).
+  void forgetTrajectoriesInFlight() { trajectories_acked_ = trajectories_received_; }
+  bool plannerGated() const { return config_.enabled && config_.max_planner_images_behind > 0; }
   /// Forgets every pending keyframe, image and early ack (a timeout override).
   void releaseAll() {
     pending_.clear();
     images_.clear();
     early_acks_.clear();
     image_processed_ = true;
+    planner_images_.clear();
+    planner_ready_ = true;
+    trajectories_acked_ = trajectories_received_;
   }
   /// Keyframes seen and not acknowledged.
   size_t pending() const { return pending_.size(); }
@@ -153,10 +180,26 @@ class LockstepGate {
   bool mayAdvance() const {
     return !config_.enabled || pending_.size() <= config_.max_keyframes_behind;
   }
-  /// False while SLAM lags more than max_images_ahead images (always true when off).
+  /// Images published and not yet acknowledged by the planner.
+  size_t plannerImagesBehind() const { return planner_images_.size(); }
+  /// Trajectories the planner has counted and the simulator not yet received.
+  uint32_t trajectoriesInFlight() const {
+    return trajectories_acked_ > trajectories_received_
+               ? trajectories_acked_ - trajectories_received_
+               : 0u;
+  }
+  /// False while SLAM lags more than max_images_ahead images, or the planner
+  /// max_planner_images_behind (always true when off).
   bool mayRenderImage() const {
-    return !config_.enabled || config_.max_images_ahead == 0 ||
-           images_.size() < (image_processed_ ? config_.max_images_ahead : 1u);
+    if (!config_.enabled) return true;
+    if (config_.max_images_ahead > 0 &&
+        images_.size() >= (image_processed_ ? config_.max_images_ahead : 1u))
+      return false;
+    if (config_.max_planner_images_behind > 0 &&
+        (!planner_ready_ || planner_images_.size() >= config_.max_planner_images_behind ||
+         trajectoriesInFlight() > 0))
+      return false;
+    return true;
   }
   const Config& config() const { return config_; }
 
@@ -167,6 +210,9 @@ class LockstepGate {
   uint64_t unmatched_acks_ = 0;
   std::vector<uint64_t> images_;  // stamps in publishing order
   bool image_processed_ = false;  // SLAM has reported an image
+  std::vector<uint64_t> planner_images_;  // stamps the planner has not acknowledged
+  bool planner_ready_ = false;
+  uint32_t trajectories_acked_ = 0, trajectories_received_ = 0;
 };
 
 }  // namespace sim

@@ -388,6 +388,48 @@ TEST(LockstepGate, WaitsForSlamOnImagesWhenAsked) {
   EXPECT_EQ(gate.imagesAhead(), 0u);
 }
 
+TEST(LockstepGate, WaitsForThePlannerAndItsTrajectories) {
+  LockstepGate::Config config;
+  config.enabled = true;
+  config.max_planner_images_behind = 2;
+  LockstepGate gate(config);
+  EXPECT_TRUE(gate.plannerGated());
+  // Nothing is rendered before the planner says it is ready.
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.plannerProcessed(0, 0);
+  EXPECT_TRUE(gate.mayRenderImage());
+  gate.imagePublished(100);
+  EXPECT_TRUE(gate.mayRenderImage());
+  gate.imagePublished(200);
+  EXPECT_FALSE(gate.mayRenderImage());  // two images the planner has not answered
+  EXPECT_EQ(gate.plannerImagesBehind(), 2u);
+  // The planner answered image 100 with a trajectory: the gate waits for its arrival (the
+  // ack and the trajectory come over separate connections).
+  gate.plannerProcessed(100, 1);
+  EXPECT_EQ(gate.plannerImagesBehind(), 1u);
+  EXPECT_EQ(gate.trajectoriesInFlight(), 1u);
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.trajectoryReceived();
+  EXPECT_TRUE(gate.mayRenderImage());
+  // A late ack of an older stamp moves nothing back.
+  gate.plannerProcessed(50, 0);
+  EXPECT_EQ(gate.trajectoriesInFlight(), 0u);
+  EXPECT_EQ(gate.plannerImagesBehind(), 1u);
+  // A trajectory answering the pose of stamp S takes effect two frames later, the frame the
+  // simulator cannot render before it has the trajectory.
+  EXPECT_EQ(gate.trajectoryApplyTime(100, 100), 300u);
+  // The timeout override lets everything go.
+  gate.plannerProcessed(200, 5);
+  EXPECT_FALSE(gate.mayRenderImage());
+  gate.releaseAll();
+  EXPECT_TRUE(gate.mayRenderImage());
+  // Off: no wait, and a trajectory takes effect at once.
+  LockstepGate off(LockstepGate::Config{true, 2, 0, 0});
+  EXPECT_FALSE(off.plannerGated());
+  EXPECT_TRUE(off.mayRenderImage());
+  EXPECT_EQ(off.trajectoryApplyTime(100, 100), 100u);
+}
+
 TEST(LockstepGate, AnOverrideAtTheStartLetsImagesAhead) {
   LockstepGate::Config config;
   config.enabled = true;
