@@ -156,12 +156,14 @@ TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
   }
 
   // The end of a mission: depth/flush publishes the references still waiting for later
-  // keyframes, and says how many.
+  // keyframes, and says how many, and how many it has published in all (what the mission
+  // supervisor waits for surfel_node to have received before it saves the model).
   std_srvs::Trigger flush;
   ASSERT_TRUE(ros::service::waitForService("depth/flush", ros::Duration(10.0)));
   ASSERT_TRUE(ros::service::call("depth/flush", flush));
   EXPECT_TRUE(flush.response.success);
-  EXPECT_EQ(flush.response.message, "published 5 pending depth maps");
+  EXPECT_EQ(flush.response.message,
+            "published 5 pending depth maps; " + std::to_string(n) + " depth maps in all");
   feeder.waitForMaps(static_cast<std::size_t>(n));
   EXPECT_EQ(feeder.maps().size(), static_cast<std::size_t>(n));
   for (int id = n - 5; id < n; ++id) {
@@ -172,7 +174,8 @@ TEST(DepthNode, DepthMapsMatchTheTruthAndBadKeyframesAreSkipped) {
   }
   // Nothing left: a second flush publishes nothing.
   ASSERT_TRUE(ros::service::call("depth/flush", flush));
-  EXPECT_EQ(flush.response.message, "published 0 pending depth maps");
+  EXPECT_EQ(flush.response.message,
+            "published 0 pending depth maps; " + std::to_string(n) + " depth maps in all");
 }
 
 int main(int argc, char** argv) {

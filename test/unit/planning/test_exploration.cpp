@@ -71,7 +71,9 @@ TEST(ViewPose, LookAroundPolygonFliesEachSideSidewaysLookingOutward) {
     EXPECT_NEAR((b.p_W - a.p_W).dot(heading), 0.0, 1e-9);
     EXPECT_GT((0.5 * (a.p_W + b.p_W) - c).dot(heading), 0.0);  // the side faces outward
     // Consecutive sides meet at a corner (a turn on the spot there).
-    if (k > 0) EXPECT_NEAR((a.p_W - w[2 * k].p_W).norm(), 0.0, 1e-12);
+    if (k > 0) {
+      EXPECT_NEAR((a.p_W - w[2 * k].p_W).norm(), 0.0, 1e-12);
+    }
   }
   // Radius 0: a turn on the spot.
   for (const ViewPose& v : lookAroundPolygon(c, 0.0, 0.0, 4)) EXPECT_EQ(v.p_W, c);

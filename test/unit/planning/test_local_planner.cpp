@@ -64,9 +64,13 @@ TEST_F(LocalFixture, InspectionPathRunsFromQcurrThroughTheRefsToQnbv) {
     for (const auto& seg : plan.segments) {
       // Never worse than the joined path, and within the budget when optimised.
       EXPECT_GE(seg.ig / seg.time_s, seg.ig_initial / seg.time_initial_s - 1e-9) << seg.message;
-      if (optimize) EXPECT_LE(seg.time_s, seg.budget_s + 1e-9) << seg.message;
+      if (optimize) {
+        EXPECT_LE(seg.time_s, seg.budget_s + 1e-9) << seg.message;
+      }
     }
-    if (!optimize) EXPECT_EQ(plan.segments_improved, 0);
+    if (!optimize) {
+      EXPECT_EQ(plan.segments_improved, 0);
+    }
     EXPECT_EQ(planner.currentRefs().size(), 1u);
   }
 }
