@@ -154,6 +154,26 @@ def node_cpu_seconds(launch_pid):
     return out
 
 
+def node_peak_rss_mb(launch_pid):
+    """Peak resident memory (VmHWM of /proc/PID/status, MiB) of every node process under
+    roslaunch so far, by node name."""
+    out = {}
+    for pid in child_pids(launch_pid):
+        try:
+            with open("/proc/%s/cmdline" % pid, "rb") as f:
+                args = f.read().decode(errors="replace").split("\0")
+            with open("/proc/%s/status" % pid) as f:
+                hwm = next((line.split()[1] for line in f if line.startswith("VmHWM:")), None)
+        except OSError:
+            continue
+        if hwm is None:
+            continue
+        name = next((a.split(":=", 1)[1] for a in args if a.startswith("__name:=")),
+                    os.path.basename(args[0]))
+        out[name] = round(int(hwm) / 1024.0, 1)
+    return out
+
+
 # trajectory.png: its size in pixels (width, height) and the flight time (s) from which the
 # colour bar counts minutes instead of seconds.
 TRAJECTORY_PLOT_PX = (1400, 620)
@@ -1136,6 +1156,8 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                 log("the simulator did not hold with the pipeline quiet within %.0f s: "
                     "saving now (the model may differ from another run's)" % HOLD_WAIT_S)
         cpu = node_cpu_seconds(launch.pid)
+        # Peak memory of each node over the flight (issue 15's figure; the save adds little).
+        result["node_peak_rss_mb"] = node_peak_rss_mb(launch.pid)
         trigger = ros_trigger_service()
 
         def flush_call(service, timeout_s):

@@ -116,6 +116,27 @@ def write_mesh_ply(path, vertices, faces):
             f.write(struct.pack("<B%di" % len(face), len(face), *face))
 
 
+class NodeStatsTest(unittest.TestCase):
+    def test_cpu_and_peak_memory_by_node_name(self):
+        # A child of this process named as roslaunch names a node, holding 64 MiB.
+        child = subprocess.Popen(
+            [sys.executable, "-c",
+             "import sys, time; b = bytearray(64 << 20); sys.stdout.write('ready\\n'); "
+             "sys.stdout.flush(); time.sleep(30)", "__name:=fake_node"],
+            stdout=subprocess.PIPE, text=True)
+        try:
+            self.assertEqual(child.stdout.readline(), "ready\n")
+            rss = ms.node_peak_rss_mb(os.getpid())
+            self.assertIn("fake_node", rss)
+            self.assertGreaterEqual(rss["fake_node"], 64.0)
+            self.assertLess(rss["fake_node"], 1024.0)
+            self.assertIn("fake_node", ms.node_cpu_seconds(os.getpid()))
+        finally:
+            child.kill()
+            child.wait()
+        self.assertEqual(ms.node_peak_rss_mb(2 ** 22 + 12345), {})  # no such process
+
+
 class EndConditionTest(unittest.TestCase):
     def end(self, planner=None, sim=None, rc=None, sig=None, now=0.0, limit=100.0):
         return ms.end_condition(planner, sim, rc, sig, now, limit, ENDS)
