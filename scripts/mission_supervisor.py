@@ -136,20 +136,29 @@ def child_pids(pid):
         return []
 
 
-def node_cpu_seconds(launch_pid):
-    """CPU seconds (user + system) of every node process under roslaunch, by node name."""
-    ticks = os.sysconf("SC_CLK_TCK")
-    out = {}
+def node_proc_files(launch_pid, proc_file):
+    """(node name, text of /proc/PID/<proc_file>) of every node process under roslaunch; the
+    name is the process's __name:= argument (else its program's name). Processes that ended
+    meanwhile are left out."""
     for pid in child_pids(launch_pid):
         try:
             with open("/proc/%s/cmdline" % pid, "rb") as f:
                 args = f.read().decode(errors="replace").split("\0")
-            with open("/proc/%s/stat" % pid) as f:
-                fields = f.read().rsplit(")", 1)[1].split()
+            with open("/proc/%s/%s" % (pid, proc_file)) as f:
+                text = f.read()
         except OSError:
             continue
         name = next((a.split(":=", 1)[1] for a in args if a.startswith("__name:=")),
                     os.path.basename(args[0]))
+        yield name, text
+
+
+def node_cpu_seconds(launch_pid):
+    """CPU seconds (user + system) of every node process under roslaunch, by node name."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for name, stat in node_proc_files(launch_pid, "stat"):
+        fields = stat.rsplit(")", 1)[1].split()
         out[name] = round((int(fields[11]) + int(fields[12])) / ticks, 1)
     return out
 
@@ -158,19 +167,11 @@ def node_peak_rss_mb(launch_pid):
     """Peak resident memory (VmHWM of /proc/PID/status, MiB) of every node process under
     roslaunch so far, by node name."""
     out = {}
-    for pid in child_pids(launch_pid):
-        try:
-            with open("/proc/%s/cmdline" % pid, "rb") as f:
-                args = f.read().decode(errors="replace").split("\0")
-            with open("/proc/%s/status" % pid) as f:
-                hwm = next((line.split()[1] for line in f if line.startswith("VmHWM:")), None)
-        except OSError:
-            continue
-        if hwm is None:
-            continue
-        name = next((a.split(":=", 1)[1] for a in args if a.startswith("__name:=")),
-                    os.path.basename(args[0]))
-        out[name] = round(int(hwm) / 1024.0, 1)
+    for name, status in node_proc_files(launch_pid, "status"):
+        hwm = next((line.split()[1] for line in status.splitlines()
+                    if line.startswith("VmHWM:")), None)
+        if hwm is not None:
+            out[name] = round(int(hwm) / 1024.0, 1)
     return out
 
 

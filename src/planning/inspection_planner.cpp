@@ -266,8 +266,9 @@ InspectionPlan InspectionPlanner::plan(const volumetric::VolumetricMap& map,
                       std::to_string(with_views.size()) + " targets: " + last_why);
   }
   for (std::size_t k = 0; k < plan.legs_W.size(); ++k) {
-    const std::vector<ViewPose> leg =
-        paths_.toWaypoints(plan.legs_W[k], plan.tour[k].yaw_rad, plan.tour[k + 1].yaw_rad);
+    plan.leg_waypoints.push_back(
+        paths_.toWaypoints(plan.legs_W[k], plan.tour[k].yaw_rad, plan.tour[k + 1].yaw_rad));
+    const std::vector<ViewPose>& leg = plan.leg_waypoints.back();
     // Each leg starts where the last one ended: keep that waypoint once.
     plan.waypoints.insert(plan.waypoints.end(), leg.begin() + (k == 0 ? 0 : 1), leg.end());
   }

@@ -113,9 +113,7 @@ LocalPlan LocalPlanner::plan(const volumetric::VolumetricMap& map,
       seg = optimizer_.optimizeSegment(map, tour[k], tour[k + 1], plan.inspection.legs_W[k],
                                        plan.refs);
     } else {
-      PathPlanner paths(config_.inspection.paths);
-      seg.waypoints =
-          paths.toWaypoints(plan.inspection.legs_W[k], tour[k].yaw_rad, tour[k + 1].yaw_rad);
+      seg.waypoints = plan.inspection.leg_waypoints[k];  // the leg as InspectionPlanner joined it
       seg.ig = seg.ig_initial = optimizer_.informationGain(map, seg.waypoints, plan.refs);
       seg.time_s = seg.time_initial_s = travelTime(seg.waypoints, config_.optimizer.motion);
       seg.message = "not optimised";

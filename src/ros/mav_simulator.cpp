@@ -316,10 +316,14 @@ void MavSimulatorServer::publishStaticTransforms() {
 
 MavSimulatorServer::~MavSimulatorServer() = default;
 
+uint64_t MavSimulatorServer::ticksToNs(uint64_t ticks) const {
+  return static_cast<uint64_t>(
+      std::llround(static_cast<double>(ticks) * 1e9 / config_.vehicle.physics_rate_hz));
+}
+
 ros::Time MavSimulatorServer::simTime() const {
   ros::Time t;
-  t.fromNSec(static_cast<uint64_t>(
-      std::llround(static_cast<double>(sim_->ticks()) * 1e9 / config_.vehicle.physics_rate_hz)));
+  t.fromNSec(ticksToNs(sim_->ticks()));
   return t;
 }
 
@@ -330,10 +334,8 @@ void MavSimulatorServer::trajectoryCallback(
     return;
   }
   gate_.trajectoryReceived();
-  const uint64_t period_ns = static_cast<uint64_t>(
-      std::llround(static_cast<double>(camera_every_) * 1e9 / config_.vehicle.physics_rate_hz));
-  due_trajectories_.emplace_back(gate_.trajectoryApplyTime(msg->header.stamp.toNSec(), period_ns),
-                                 msg);
+  due_trajectories_.emplace_back(
+      gate_.trajectoryApplyTime(msg->header.stamp.toNSec(), ticksToNs(camera_every_)), msg);
 }
 
 void MavSimulatorServer::applyDueTrajectories(uint64_t stamp_ns) {
@@ -655,11 +657,7 @@ void MavSimulatorServer::run() {
     }
     holding_ = false;
     if (image_tick && config_.lockstep.enabled) trajectory_queue_.callAvailable();
-    if (gate_.plannerGated()) {
-      const uint64_t next_ns = static_cast<uint64_t>(
-          std::llround(static_cast<double>(next) * 1e9 / config_.vehicle.physics_rate_hz));
-      if (image_tick) applyDueTrajectories(next_ns);
-    }
+    if (image_tick && gate_.plannerGated()) applyDueTrajectories(ticksToNs(next));
     sim_->step();
     const uint64_t tick = sim_->ticks();
     const ros::Time stamp = simTime();

@@ -395,8 +395,7 @@ void PlannerServer::poseCallback(const geometry_msgs::PoseStampedConstPtr& msg) 
     publishAck(msg->header.stamp);  // processed all the same
     return;
   }
-  const Eigen::Vector3d p_W = T_W_C.translation();
-  handlePose(p_W, T_W_C, msg->header.stamp);
+  handlePose(T_W_C, msg->header.stamp);
   publishAck(msg->header.stamp);  // after whatever command the pose led to
 }
 
@@ -412,8 +411,8 @@ void PlannerServer::publishTrajectory(const trajectory_msgs::MultiDOFJointTrajec
   ++trajectories_sent_;
 }
 
-void PlannerServer::handlePose(const Eigen::Vector3d& p_W, const common::Transform& T_W_C,
-                               const ros::Time& stamp) {
+void PlannerServer::handlePose(const common::Transform& T_W_C, const ros::Time& stamp) {
+  const Eigen::Vector3d p_W = T_W_C.translation();
   last_p_W_ = p_W;
   last_yaw_rad_ = yawOfCamera(T_W_C);
   last_stamp_ = stamp;

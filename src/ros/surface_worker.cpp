@@ -53,7 +53,6 @@ void SurfaceWorker::run() {
       working_ = true;
     }
     Output out;
-    out.cloud_stamp_s = cloud->header.stamp.toSec();
     out.cloud_points = static_cast<std::size_t>(cloud->width) * cloud->height;
     std::vector<surfel::Surfel> surfels;
     std::string why;

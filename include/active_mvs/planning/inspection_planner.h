@@ -56,7 +56,9 @@ struct InspectionPlan {
   std::vector<ViewPose> tour;                      ///< q_curr, the refs, q_NBV
   /// Collision-free polylines tour[k] -> tour[k + 1] (both ends included).
   std::vector<std::vector<Eigen::Vector3d>> legs_W;
-  std::vector<ViewPose> waypoints;  ///< xi_local: the legs sampled, the yaw turning to each view
+  /// Each leg sampled into waypoints (both ends included), the yaw turning to the next view.
+  std::vector<std::vector<ViewPose>> leg_waypoints;
+  std::vector<ViewPose> waypoints;  ///< xi_local: the leg waypoints joined
   double direct_distance_m = 0.0;   ///< |q_NBV - q_curr|
   std::size_t targets_considered = 0;  ///< near enough to the direct path to have a view
   std::size_t candidates = 0, not_free = 0, not_in_view = 0, occluded = 0, detour = 0;

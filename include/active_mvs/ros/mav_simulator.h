@@ -137,6 +137,8 @@ class MavSimulatorServer {
   common::Transform extrapolatedBodyPose(double dt_s) const;
   void publishStatus(const ros::Time& stamp);
   ros::Time simTime() const;
+  /// Sim time (ns) after `ticks` physics steps.
+  uint64_t ticksToNs(uint64_t ticks) const;
 
   ros::NodeHandle nh_;
   ros::NodeHandle nh_private_;

@@ -154,8 +154,7 @@ class PlannerServer {
   std::uint32_t trajectories_sent_ = 0;
   void publishAck(const ros::Time& stamp);
   /// The body of poseCallback for a valid pose.
-  void handlePose(const Eigen::Vector3d& p_W, const common::Transform& T_W_C,
-                  const ros::Time& stamp);
+  void handlePose(const common::Transform& T_W_C, const ros::Time& stamp);
   /// Publishes a command/trajectory message and counts it.
   void publishTrajectory(const trajectory_msgs::MultiDOFJointTrajectory& msg);
   ros::Timer status_timer_, loop_timer_;

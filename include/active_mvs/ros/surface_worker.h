@@ -20,10 +20,9 @@ namespace active_mvs {
 
 class SurfaceWorker {
  public:
-  /// A finished extraction and the stamp of the cloud it was built from.
+  /// A finished extraction and the size of the cloud it was built from.
   struct Output {
     planning::TargetSurfaceExtractor::Result result;
-    double cloud_stamp_s = 0.0;
     std::size_t cloud_points = 0;
     std::uint64_t serial = 0;  ///< 1 for the first result, then counting
   };
