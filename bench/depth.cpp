@@ -3,6 +3,7 @@
 // (church, capitol) with ground-truth poses and the 10 best sources by f_src (Eq. 5).
 //
 // Usage: bench_depth [--scene church|capitol|synthetic] [--refs N] [--repeat N] [--image-dir DIR]
+//                    [--flight lateral|forward [--step-m S]] [--radius-m R] [--ranked-order]
 // The last line is `depth: update_ms=... tv_post_ms=... converged_pct=... filled_pct=...
 // within_2pct_pct=... median_rel_err_pct=...` for the first scene given (church default).
 #include <algorithm>
@@ -146,16 +147,28 @@ d::DepthEstimator::Config g_config;
 // Each reference is processed this many times (same input, same result): more timing
 // samples on a shared machine, where one run's times depend on the others' load.
 int g_repeat = 1;
+// --flight lateral|forward: the sources are not the f_src-best of candidates around the
+// reference but the keyframes of a straight flight through it (the reference's orientation,
+// every g_step_m along its x axis, sideways, or its optical axis, forward), k = +-1 .. +-5
+// steps, nearest first: what depth_node gets from the covisible keyframes of a mission.
+std::string g_flight = "none";
+double g_step_m = 0.5;
+double g_radius_m = 0.0;  // > 0: the references' distance to the centre (else the scene's)
 
-SceneFigures runScene(const std::string& name, const World& world, const c::PinholeCamera& cam,
-                      int n_refs, const std::string& image_dir) {
+SceneFigures runScene(const std::string& name, World world, const c::PinholeCamera& cam, int n_refs,
+                      const std::string& image_dir) {
   SceneFigures fig;
   fig.name = name;
   d::DepthEstimator::Config ecfg = g_config;
   ecfg.min_depth_m = world.min_depth_m;
   ecfg.max_depth_m = world.max_depth_m;
+  if (g_flight != "none") {  // a mission's depth prior (config/depth.yaml)
+    ecfg.min_depth_m = 0.5;
+    ecfg.max_depth_m = 80.0;
+  }
   ecfg.wait_keyframes = 0;
   c::MvsHeuristics heur(ecfg.heuristics);
+  if (g_radius_m > 0.0) world.radius_m = g_radius_m;
   for (int r = 0; r < n_refs; ++r) {
     const double th = 2.0 * M_PI * r / n_refs + 0.3;
     const Eigen::Vector3d c_ref =
@@ -188,6 +201,18 @@ SceneFigures runScene(const std::string& name, const World& world, const c::Pinh
     }
     std::sort(cand.begin(), cand.end(),
               [](const auto& a, const auto& b) { return a.first > b.first; });
+    if (g_flight != "none") {
+      const Eigen::Vector3d axis =
+          T_W_ref.linear().col(g_flight == "forward" ? 2 : 0);  // optical frame: x right, z ahead
+      cand.clear();
+      for (int k = 1; k <= 5; ++k) {
+        for (int sgn : {-1, 1}) {
+          c::Transform T = T_W_ref;
+          T.translation() += sgn * k * g_step_m * axis;
+          cand.emplace_back(1.0 / k, T);
+        }
+      }
+    }
     d::DepthEstimator est(ecfg);
     d::KeyframeData kref;
     kref.id = 0;
@@ -207,9 +232,15 @@ SceneFigures runScene(const std::string& name, const World& world, const c::Pinh
     d::ViewTargetData vt;
     vt.T_W_ref = T_W_ref;
     vt.target_W = target;
-    est.setViewTargets({vt});
+    if (g_flight == "none") est.setViewTargets({vt});
     bool used_target = false;
-    const auto sources = est.selectSources(0, &used_target);
+    std::vector<std::uint32_t> sources;
+    if (g_flight == "none") {
+      sources = est.selectSources(0, &used_target);
+    } else {
+      for (int i = 0; i < ecfg.num_sources && i < static_cast<int>(cand.size()); ++i)
+        sources.push_back(i + 1);
+    }
     d::DepthResult res;
     for (int rep = 0; rep < g_repeat; ++rep) {
       res = est.processReference(0, sources);
@@ -342,6 +373,14 @@ int main(int argc, char** argv) {
       g_config.filter.min_zncc = std::atof(argv[++i]);
     else if (a == "--theta-inlier" && i + 1 < argc)
       g_config.filter.theta_inlier = std::atof(argv[++i]);
+    else if (a == "--flight" && i + 1 < argc)
+      g_flight = argv[++i];
+    else if (a == "--step-m" && i + 1 < argc)
+      g_step_m = std::atof(argv[++i]);
+    else if (a == "--radius-m" && i + 1 < argc)
+      g_radius_m = std::atof(argv[++i]);
+    else if (a == "--ranked-order")
+      g_config.sources_near_first = false;
     else if (a == "--tv-iterations" && i + 1 < argc)
       g_config.tv.iterations = std::atoi(argv[++i]);
   }

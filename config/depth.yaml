@@ -10,6 +10,13 @@ min_baseline_m: 0.05       # sources closer to the reference are skipped (counte
 min_overlap: 0.05          # sources seeing less of the reference are skipped (counted)
 target_match_dist_m: 1.5   # a planner view target belongs to a keyframe this close ...
 target_match_angle_deg: 20.0  # ... and this well aligned
+sources_near_first: true   # filter updates by increasing baseline: short segments first
+scene_sources:             # no view target: sources ranked by f_src (Eq. 5) over the scene points
+  memory_refs: 0           # the reference sees, from the last N depth maps (0: covisibility only);
+  grid_cols: 8             # one point per cell of an 8 x 6 grid over the reference (the nearest:
+  grid_rows: 6             # points behind what this view sees there are occluded)
+  min_cells: 4             # fewer cells with a point: the keyframes' covisibility
+  sample_px: 16            # a depth map's points kept every 16 px (about 1400 of a 752x480 map)
 cloud_stride_px: 4         # depth/cloud subsampling
 filter:
   patch_half_px: 2         # 5x5 ZNCC

@@ -13,6 +13,8 @@ free_fill:                 # a NaN pixel frees its ray up to the nearest depth w
   radius_deg: 2.0          # (13 px at 752 x 480): MVS gaps inside textured surfaces and on the
                            # oblique ground; what stands in front shows its converged outline
   margin_m: 0.5            # stop this short of it: 2.5 sigma of a converged depth (0.2 m)
+  below: true              # no depth in the window either (the sky): up to the next depth below
+                           # it in the window's columns (what covers it stands on something)
 body_radius_m: 0.3         # the voxels within this of the camera are set free after each depth map:
                            # the vehicle is there (rotor tips 0.32 m from the centre)
 ray_block:                 # a ray stops at a surface several depth maps confirmed (hit dropped):

@@ -52,6 +52,13 @@ bool DepthEstimator::Config::isValid(std::string* why) const {
   if (!(target_match_dist_m > 0.0)) return common::invalid(why, "target_match_dist_m must be > 0");
   if (!(target_match_angle_rad > 0.0))
     return common::invalid(why, "target_match_angle_rad must be > 0");
+  if (scene_memory_refs < 0) return common::invalid(why, "scene_memory_refs must be >= 0");
+  if (scene_grid_cols < 1 || scene_grid_rows < 1)
+    return common::invalid(why, "scene_grid_cols and scene_grid_rows must be >= 1");
+  if (scene_min_cells < 1 || scene_min_cells > scene_grid_cols * scene_grid_rows)
+    return common::invalid(why,
+                           "scene_min_cells must be in [1, scene_grid_cols * scene_grid_rows]");
+  if (scene_sample_px < 1) return common::invalid(why, "scene_sample_px must be >= 1");
   return true;
 }
 
@@ -178,7 +185,20 @@ std::vector<std::uint32_t> DepthEstimator::selectSources(std::uint32_t reference
     *used_target = !ranked.empty();
   }
   if (ranked.empty()) {
-    // Without one: the covisible neighbours (shared map points), both directions.
+    // Without one: the keyframes that see the reference's scene points, by f_src over them.
+    const std::vector<Eigen::Vector3d> points = visibleScenePoints(ref);
+    if (!points.empty()) {
+      for (const auto& [id, kf] : keyframes_) {
+        if (id == reference_id) continue;
+        double s = 0.0;
+        for (const Eigen::Vector3d& p_W : points)
+          s += heuristics_.sourceScore(kf.T_W_C, ref.T_W_C, ref.camera, p_W);
+        if (s > 0.0) ranked.emplace_back(s / points.size(), id);
+      }
+    }
+  }
+  if (ranked.empty()) {
+    // No scene points seen yet: the covisible neighbours (shared map points), both directions.
     std::map<std::uint32_t, double> weight;
     for (std::size_t i = 0; i < ref.covisible_ids.size(); ++i)
       weight[ref.covisible_ids[i]] +=
@@ -216,6 +236,54 @@ std::vector<std::uint32_t> DepthEstimator::selectSources(std::uint32_t reference
   return out;
 }
 
+std::vector<Eigen::Vector3d> DepthEstimator::visibleScenePoints(const KeyframeData& ref) const {
+  std::vector<Eigen::Vector3d> out;
+  if (config_.scene_memory_refs == 0 || scene_points_.empty()) return out;
+  const int cols = config_.scene_grid_cols, rows = config_.scene_grid_rows;
+  std::vector<double> best_z(static_cast<std::size_t>(cols * rows),
+                             std::numeric_limits<double>::infinity());
+  std::vector<Eigen::Vector3d> best(best_z.size());
+  const common::Transform T_C_W = ref.T_W_C.inverse(Eigen::Isometry);
+  const double w = ref.camera.width(), h = ref.camera.height();
+  for (const auto& points : scene_points_) {
+    for (const Eigen::Vector3d& p_W : points) {
+      const Eigen::Vector3d p_C = T_C_W * p_W;
+      if (!(p_C.z() >= config_.min_depth_m && p_C.z() <= config_.max_depth_m)) continue;
+      const Eigen::Vector2d uv = ref.camera.project(p_C);
+      if (!(uv.x() >= 0.0 && uv.x() < w && uv.y() >= 0.0 && uv.y() < h)) continue;
+      const std::size_t cell = static_cast<std::size_t>(static_cast<int>(uv.y() * rows / h) * cols +
+                                                        static_cast<int>(uv.x() * cols / w));
+      // The nearest point of a cell: a point of another view behind the surface this one
+      // sees there is occluded (a coarse z-buffer).
+      if (p_C.z() < best_z[cell]) {
+        best_z[cell] = p_C.z();
+        best[cell] = p_W;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < best.size(); ++i)
+    if (std::isfinite(best_z[i])) out.push_back(best[i]);
+  if (static_cast<int>(out.size()) < config_.scene_min_cells) out.clear();
+  return out;
+}
+
+void DepthEstimator::rememberScenePoints(const DepthResult& result) {
+  if (config_.scene_memory_refs == 0) return;
+  std::vector<Eigen::Vector3d> points;
+  const cv::Mat& d = result.depth.depth_m;
+  const int s = config_.scene_sample_px;
+  for (int y = s / 2; y < d.rows; y += s) {
+    for (int x = s / 2; x < d.cols; x += s) {
+      const float z = d.at<float>(y, x);
+      if (std::isfinite(z) && z > 0.f)
+        points.push_back(result.T_W_C * result.camera.unproject(Eigen::Vector2d(x, y), z));
+    }
+  }
+  scene_points_.push_back(std::move(points));
+  while (static_cast<int>(scene_points_.size()) > config_.scene_memory_refs)
+    scene_points_.pop_front();
+}
+
 DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
                                              const std::vector<std::uint32_t>& source_ids) {
   DepthResult res;
@@ -227,7 +295,18 @@ DepthResult DepthEstimator::processReference(std::uint32_t reference_id,
   res.image = ref.gray;
   DepthFilter filter(config_.filter, ref.camera, ref.gray, config_.min_depth_m,
                      config_.max_depth_m);
-  for (std::uint32_t sid : source_ids) {
+  std::vector<std::uint32_t> order = source_ids;
+  if (config_.sources_near_first) {
+    auto baseline = [&](std::uint32_t id) {
+      auto it = keyframes_.find(id);
+      return it == keyframes_.end()
+                 ? std::numeric_limits<double>::infinity()
+                 : (it->second.T_W_C.translation() - ref.T_W_C.translation()).norm();
+    };
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return baseline(a) < baseline(b); });
+  }
+  for (std::uint32_t sid : order) {
     auto it = keyframes_.find(sid);
     if (it == keyframes_.end()) continue;
     const auto stats =
@@ -301,6 +380,7 @@ DepthResult DepthEstimator::processPending(std::uint32_t id) {
   const auto sources = selectSources(id, &used_target);
   DepthResult r = processReference(id, sources);
   r.used_view_target = used_target;
+  rememberScenePoints(r);
   return r;
 }
 

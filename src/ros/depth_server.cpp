@@ -78,6 +78,12 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
     ros_params::read(p, "min_overlap", &e.min_overlap);
     ros_params::read(p, "target_match_dist_m", &e.target_match_dist_m);
     ros_params::readAngleDeg(p, "target_match_angle_deg", &e.target_match_angle_rad);
+    ros_params::read(p, "sources_near_first", &e.sources_near_first);
+    ros_params::read(p, "scene_sources/memory_refs", &e.scene_memory_refs);
+    ros_params::read(p, "scene_sources/grid_cols", &e.scene_grid_cols);
+    ros_params::read(p, "scene_sources/grid_rows", &e.scene_grid_rows);
+    ros_params::read(p, "scene_sources/min_cells", &e.scene_min_cells);
+    ros_params::read(p, "scene_sources/sample_px", &e.scene_sample_px);
     ros_params::read(p, "tv/enabled", &e.tv_enabled);
     ros_params::read(p, "tv/unconverged_weight", &e.tv_unconverged_weight);
     ros_params::read(p, "tv/lambda", &e.tv.lambda);

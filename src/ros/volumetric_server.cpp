@@ -150,6 +150,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "free_no_depth_range_m", &m.free_no_depth_range_m);
     ros_params::read(p, "free_fill/radius_deg", &m.free_fill_radius_deg);
     ros_params::read(p, "free_fill/margin_m", &m.free_fill_margin_m);
+    ros_params::read(p, "free_fill/below", &m.free_fill_below);
     ros_params::read(p, "ray_block/probability", &m.ray_block_probability);
     ros_params::read(p, "ray_block/margin_m", &m.ray_block_margin_m);
     ros_params::read(p, "body_radius_m", &m.body_radius_m);
@@ -181,7 +182,8 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
                   << ", free fill "
                   << (m.free_fill_radius_deg > 0.0
                           ? "within " + std::to_string(m.free_fill_radius_deg) + " deg, " +
-                                std::to_string(m.free_fill_margin_m) + " m short"
+                                std::to_string(m.free_fill_margin_m) + " m short" +
+                                (m.free_fill_below ? ", or to the next depth below" : "")
                           : std::string("off"))
                   << ", rays stop at confirmed surfaces "
                   << (m.ray_block_probability > 0.0

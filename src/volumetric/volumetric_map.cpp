@@ -492,6 +492,28 @@ struct VolumetricMap::Impl {
     cv::erode(valid, fill,
               cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)),
               cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
+    if (!config.free_fill_below) return fill;
+    // Where the window holds no depth: the depth of the nearest pixel with depth below, in
+    // each column (scanning up from the image's bottom row), then the least of those over
+    // the window's 2 r + 1 columns.
+    cv::Mat below(valid.size(), CV_32F, cv::Scalar(inf));
+    for (int x = 0; x < valid.cols; ++x) {
+      float last = inf;
+      for (int y = valid.rows - 1; y >= 0; --y) {
+        below.at<float>(y, x) = last;
+        const float d = valid.at<float>(y, x);
+        if (d < inf) last = d;
+      }
+    }
+    cv::Mat below_strip;
+    cv::erode(below, below_strip, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 1)),
+              cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
+    for (int y = 0; y < fill.rows; ++y) {
+      float* f = fill.ptr<float>(y);
+      const float* b = below_strip.ptr<float>(y);
+      for (int x = 0; x < fill.cols; ++x)
+        if (!(f[x] < inf)) f[x] = b[x];
+    }
     return fill;
   }
 

@@ -94,6 +94,23 @@ class DepthEstimator {
     double min_overlap = 0.05;             ///< fraction of a reference grid a source must see
     double target_match_dist_m = 1.5;      ///< a view target belongs to a keyframe this close ...
     double target_match_angle_rad = 0.35;  ///< ... and this well aligned
+    /// Without a view target the sources are ranked by f_src (Eq. 5) averaged over scene
+    /// points that the reference sees: the nearest point of the last scene_memory_refs depth
+    /// maps in each cell of a scene_grid_cols x scene_grid_rows grid over the reference image.
+    /// These stand in for the map points a keyframe SLAM shares between keyframes (PAPER.md
+    /// V.E: "N-neighbor keyframes that share most map-point observations"): a source counts
+    /// for each point it sees, weighted by how good a stereo pair it makes there. 0: off (the
+    /// keyframes' covisibility weights only).
+    /// The filter takes the sources in order of increasing baseline: its first search runs
+    /// over the whole depth prior, and the shortest baseline gives the shortest epipolar
+    /// segment (fewest ambiguous matches on repeated texture); each later, wider source then
+    /// searches only mu +- k sigma. false: in the order given (ranked).
+    bool sources_near_first = true;
+    int scene_memory_refs = 0;
+    int scene_grid_cols = 8;
+    int scene_grid_rows = 6;
+    int scene_min_cells = 4;   ///< fewer cells with a point: covisibility as without memory
+    int scene_sample_px = 16;  ///< a depth map's points are kept on a grid of this spacing
     bool isValid(std::string* why = nullptr) const;
   };
 
@@ -128,6 +145,9 @@ class DepthEstimator {
                                const std::vector<std::uint32_t>& source_ids);
 
   const EstimatorCounters& counters() const { return counters_; }
+  /// Adds a finished depth map's points to the scene memory (done for every processed
+  /// reference; public for tests).
+  void rememberScenePointsForTest(const DepthResult& result) { rememberScenePoints(result); }
   std::size_t pendingCount() const { return pending_.size(); }
   std::size_t keyframeCount() const { return keyframes_.size(); }
   bool hasKeyframe(std::uint32_t id) const { return keyframes_.count(id) > 0; }
@@ -138,6 +158,11 @@ class DepthEstimator {
   double viewOverlap(const KeyframeData& ref, const KeyframeData& src) const;
   bool sourceUsable(const KeyframeData& ref, const KeyframeData& src) const;
   const ViewTargetData* matchTarget(const KeyframeData& ref) const;
+  /// The scene points that reference ref sees (one per grid cell, the nearest), from the
+  /// depth maps already estimated; empty if fewer than scene_min_cells cells have one.
+  std::vector<Eigen::Vector3d> visibleScenePoints(const KeyframeData& ref) const;
+  /// Keeps a sparse sample of a finished depth map's points for visibleScenePoints.
+  void rememberScenePoints(const DepthResult& result);
   /// Selects the sources of a reference taken off the pending queue and processes it.
   DepthResult processPending(std::uint32_t reference_id);
   void trimKeyframes();
@@ -150,6 +175,7 @@ class DepthEstimator {
   std::map<std::uint32_t, std::uint64_t> arrival_;  ///< arrival index of each keyframe
   std::uint64_t arrivals_ = 0;
   std::vector<ViewTargetData> targets_;
+  std::deque<std::vector<Eigen::Vector3d>> scene_points_;  ///< per recent depth map, world
   EstimatorCounters counters_;
 };
 

@@ -229,3 +229,55 @@ TEST(DepthEstimator, PoseUpdatesReanchorPendingReferences) {
   ASSERT_EQ(out.size(), 2u);
   EXPECT_LT((out[0].T_W_C.translation() - moved.translation()).norm(), 1e-12);
 }
+
+TEST(DepthEstimator, FilterTakesTheSourcesByIncreasingBaseline) {
+  // Given widest first, the filter still runs the nearest source first (its epipolar segment
+  // over the whole prior is the shortest); off, it keeps the given order.
+  for (const bool near_first : {true, false}) {
+    d::DepthEstimator::Config cfg = smallConfig();
+    cfg.sources_near_first = near_first;
+    d::DepthEstimator est(cfg);
+    std::string why;
+    for (std::uint32_t i = 0; i < 4; ++i) ASSERT_TRUE(est.addKeyframe(keyframe(i, 0.3 * i), &why));
+    const d::DepthResult r = est.processReference(0, {3, 1, 2});
+    const std::vector<std::uint32_t> expected =
+        near_first ? std::vector<std::uint32_t>{1, 2, 3} : std::vector<std::uint32_t>{3, 1, 2};
+    EXPECT_EQ(r.source_ids, expected) << "near_first " << near_first;
+  }
+}
+
+TEST(DepthEstimator, WithoutTargetRanksSourcesByFsrcOverTheScenePointsItSees) {
+  // Keyframes along x looking at +y; a textured plane at y = 10 seen by an earlier
+  // reference gives the scene points. f_src (15 degree parallax at 10 m) prefers a source
+  // 2.7 m away over the covisible neighbour 0.3 m away; without points (memory 0) the
+  // covisibility decides.
+  for (const int memory : {30, 0}) {
+    d::DepthEstimator::Config cfg = smallConfig();
+    cfg.num_sources = 1;
+    cfg.wait_keyframes = 0;
+    cfg.scene_memory_refs = memory;
+    cfg.scene_sample_px = 4;
+    d::DepthEstimator est(cfg);
+    std::string why;
+    d::DepthResult seen;
+    seen.T_W_C = keyframe(0, 0.0).T_W_C;
+    seen.camera = kCam;
+    seen.depth.depth_m = cv::Mat(kCam.height(), kCam.width(), CV_32F, cv::Scalar(10.f));
+    est.rememberScenePointsForTest(seen);
+    d::KeyframeData ref = keyframe(10, 0.0);
+    ref.covisible_ids = {11};
+    ref.covisible_weights = {100};
+    ASSERT_TRUE(est.addKeyframe(ref, &why));
+    d::KeyframeData near = keyframe(11, 0.3), far = keyframe(12, 2.7);
+    near.covisible_ids = {10};
+    far.covisible_ids.clear();
+    far.covisible_weights.clear();
+    ASSERT_TRUE(est.addKeyframe(near, &why));
+    ASSERT_TRUE(est.addKeyframe(far, &why));
+    bool used_target = true;
+    const auto sources = est.selectSources(10, &used_target);
+    EXPECT_FALSE(used_target);
+    ASSERT_EQ(sources.size(), 1u);
+    EXPECT_EQ(sources[0], memory > 0 ? 12u : 11u) << "memory " << memory;
+  }
+}

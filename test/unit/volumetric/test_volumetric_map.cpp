@@ -495,6 +495,47 @@ TEST(VolumetricIntegration, FillNeverFreesAnUntexturedObstacleWhoseOutlineHasDep
   EXPECT_GT(map.countInBox(front).free, no_fill.countInBox(front).free + 20);
 }
 
+// The sky above a wall (no depth, nor any within the window) is freed up to the wall's
+// depth below it with free_fill_below; the window alone leaves it unknown.
+TEST(VolumetricIntegration, FillBelowFreesTheSkyUpToTheDepthBelowIt) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.free_fill_radius_deg = 8.0 / 80.0 * 180.0 / M_PI;  // 8 px of kCam
+  cfg.free_fill_margin_m = 0.5;
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  cv::Mat depth = planeDepth(kCam, T, 5.1);
+  depth.rowRange(0, 60).setTo(std::numeric_limits<float>::quiet_NaN());  // above z = 2: sky
+  for (const bool below : {false, true}) {
+    cfg.free_fill_below = below;
+    v::VolumetricMap map(cfg);
+    ASSERT_TRUE(map.integrateDepth(depth, kCam, T));
+    // Row 25 of the image, 3 m ahead and 1.3 m above the camera.
+    EXPECT_EQ(map.state({0.0, 3.0, 3.3}), below ? v::VoxelState::kFree : v::VoxelState::kUnknown);
+    EXPECT_EQ(map.state({0.0, 4.9, 3.5}), v::VoxelState::kUnknown);  // beyond 5.1 - 0.5 m
+  }
+}
+
+// A weakly textured overhang 3.1 m ahead covers the sky down to row 40, only its lower
+// outline (2 rows) with depth: the sky rays above it stop short of its face.
+TEST(VolumetricIntegration, FillBelowStopsAtTheLowerOutlineOfWhatCoversTheSky) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.free_fill_radius_deg = 8.0 / 80.0 * 180.0 / M_PI;
+  cfg.free_fill_margin_m = 0.5;
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  cv::Mat depth = planeDepth(kCam, T, 5.1);
+  depth.rowRange(0, 60).setTo(std::numeric_limits<float>::quiet_NaN());
+  const cv::Mat overhang = planeDepth(kCam, T, 3.1);
+  const cv::Rect outline(50, 39, 60, 2);  // x within +-1.16 m of the view axis
+  overhang(outline).copyTo(depth(outline));
+  v::VolumetricMap map(cfg);
+  ASSERT_TRUE(map.integrateDepth(depth, kCam, T));
+  for (double x = -0.9; x <= 0.9; x += 0.1) {
+    for (double z = 2.9; z <= 3.9; z += 0.1) {
+      EXPECT_NE(map.state({x, 3.1, z}), v::VoxelState::kFree) << x << " " << z;
+    }
+  }
+  EXPECT_EQ(map.state({0.0, 2.2, 3.0}), v::VoxelState::kFree);  // in front of it
+}
+
 // MVS outliers behind a wall that earlier depth maps confirmed: the rays stop at the wall.
 TEST(VolumetricIntegration, ConfirmedSurfaceBlocksTheRaysOfDepthsFarBehindIt) {
   const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
