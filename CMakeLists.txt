@@ -191,6 +191,11 @@ if(CATKIN_ENABLE_TESTING)
   catkin_run_tests_target("pyunit" "determinism" "rosunit-determinism.xml"
     COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/determinism_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-determinism.xml"
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  # kill -9 of planner_node, depth_node, surfel_node and volumetric_node in a small mission:
+  # respawned, checkpoints restored, the mission ends with its model (issue 15); ~3 minutes.
+  catkin_run_tests_target("pyunit" "fault" "rosunit-fault.xml"
+    COMMAND "${PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/fault_test.py --gtest_output=xml:${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/rosunit-fault.xml"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   # Failure paths: each node's invalid-parameter exit, the exit codes of the eval tools.
   add_rostest(test/integration/node_failures.test
               DEPENDENCIES slam_node depth_node surfel_node volumetric_node planner_node

@@ -33,6 +33,17 @@
   <arg name="record" default="false"/>
   <!-- Default: flight.bag where roslaunch was started (a relative path would be in ROS_HOME). -->
   <arg name="bag" default="$(optenv PWD .)/flight.bag"/>
+  <!-- Reliability (issue 15): with an absolute checkpoint_dir, depth_node, surfel_node,
+       volumetric_node and planner_node are respawned when they die, and the last three
+       restore their checkpoints from there (the surfel model and the map every
+       checkpoint_interval_s of sim time, the planner's start once it has looked around);
+       depth_node starts afresh (the keyframes it held are released by the simulator).
+       Empty: every node is required and a death ends the mission. scripts/mission passes
+       RESULTS/checkpoints. -->
+  <arg name="checkpoint_dir" default=""/>
+  <arg name="checkpoint_interval_s" default="30.0"/>
+  <arg name="respawn" value="$(eval checkpoint_dir != '')"/>
+  <arg name="required" value="$(eval checkpoint_dir == '')"/>
 
   <include file="$(find active_mvs)/launch/simulator.launch">
     <arg name="scene_file" value="$(arg scene_file)"/>
@@ -56,21 +67,25 @@
     <rosparam command="load" file="$(find active_mvs)/config/slam.yaml"/>
     <param name="keyframe_interval" value="$(arg keyframe_interval)"/>
   </node>
-  <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen" required="true">
+  <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen"
+        required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam command="load" file="$(find active_mvs)/config/depth.yaml"/>
     <param name="filter/theta_var_m2" value="$(arg theta_var_m2)"/>
     <param name="mode" value="$(arg depth)"/>
   </node>
-  <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen" required="true">
+  <node pkg="active_mvs" type="surfel_node" name="surfel_node" output="screen"
+        required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam command="load" file="$(find active_mvs)/config/surfel.yaml"/>
     <!-- The box: depth maps taken from outside it (a corrupt pose) are rejected. -->
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
     <rosparam if="$(eval bbox_min != '')" param="bbox/min" subst_value="true">$(arg bbox_min)</rosparam>
     <rosparam if="$(eval bbox_max != '')" param="bbox/max" subst_value="true">$(arg bbox_max)</rosparam>
     <param name="theta_var_m2" value="$(arg theta_var_m2)"/>
+    <param if="$(arg respawn)" name="checkpoint/path" value="$(arg checkpoint_dir)/surfels.ckpt"/>
+    <param name="checkpoint/interval_s" value="$(arg checkpoint_interval_s)"/>
   </node>
   <node pkg="active_mvs" type="volumetric_node" name="volumetric_node" output="screen"
-        required="true">
+        required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
     <rosparam if="$(eval bbox_min != '')" param="bbox/min" subst_value="true">$(arg bbox_min)</rosparam>
@@ -79,14 +94,18 @@
     <param if="$(eval depth == 'ground_truth')" name="free_no_depth_range_m" value="20.0"/>
     <!-- ... and every pixel has depth: every 2nd pixel is still < 0.1 m apart at 20 m. -->
     <param if="$(eval depth == 'ground_truth')" name="pixel_stride" value="2"/>
+    <param if="$(arg respawn)" name="checkpoint/path" value="$(arg checkpoint_dir)/octomap.ot"/>
+    <param name="checkpoint/interval_s" value="$(arg checkpoint_interval_s)"/>
   </node>
-  <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen" required="true">
+  <node pkg="active_mvs" type="planner_node" name="planner_node" output="screen"
+        required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">
     <rosparam command="load" file="$(find active_mvs)/config/planner.yaml"/>
     <rosparam command="load" file="$(arg scene_file)" ns="scene"/>
     <rosparam if="$(eval bbox_min != '')" param="bounding_box/min" subst_value="true">$(arg bbox_min)</rosparam>
     <rosparam if="$(eval bbox_max != '')" param="bounding_box/max" subst_value="true">$(arg bbox_max)</rosparam>
     <rosparam command="load" file="$(find active_mvs)/config/volumetric.yaml" ns="map"/>
     <param name="mode" value="$(arg planner)"/>
+    <param if="$(arg respawn)" name="checkpoint/path" value="$(arg checkpoint_dir)/planner_start.txt"/>
     <param name="ours/camera/width_px" value="$(arg image_width_px)"/>
     <param name="ours/camera/height_px" value="$(arg image_height_px)"/>
     <param name="ours/seed" value="$(arg seed)"/>

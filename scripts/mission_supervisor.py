@@ -33,6 +33,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -533,6 +534,11 @@ def parse_args(argv=None):
     ap.add_argument("--screenshots", default="true", choices=["true", "false"],
                     help="take rviz's screenshots at the end (default true; false saves "
                          "about a minute per mission, e.g. in tests and sweeps)")
+    ap.add_argument("--respawn", default="true", choices=["true", "false"],
+                    help="respawn depth_node, surfel_node, volumetric_node and planner_node when "
+                         "they die, the model and the map restored from checkpoints in "
+                         "<results>/checkpoints/ (default true; false: a dead node ends the "
+                         "mission)")
     ap.add_argument("--record", action="store_true",
                     help="record flight.bag (rosbag, lz4) in the results directory: keyframes, "
                          "poses, camera info, ground truth, the planner's commands and statuses")
@@ -646,7 +652,27 @@ def launch_arguments(args, out="", box=None):
         launch_args.append("keyframe_interval:=5")
     if args.record:
         launch_args += ["record:=true", "bag:=" + os.path.join(out, BAG_NAME)]
+    if getattr(args, "respawn", "true") == "true" and out:
+        launch_args.append("checkpoint_dir:=" + os.path.join(os.path.abspath(out), CHECKPOINTS))
     return launch_args
+
+
+CHECKPOINTS = "checkpoints"
+
+
+def node_restarts(launch_log_path):
+    """How often roslaunch respawned each node ({name: count}), from its log's "[name-N]
+    restarting process" lines; {} if none or the log cannot be read."""
+    counts = {}
+    try:
+        with open(launch_log_path, errors="replace") as f:
+            for line in f:
+                m = re.search(r"\[([A-Za-z_][A-Za-z0-9_]*)-\d+\] restarting process", line)
+                if m:
+                    counts[m.group(1)] = counts.get(m.group(1), 0) + 1
+    except OSError:
+        pass
+    return counts
 
 
 def start_launch(args, out, box=None):
@@ -656,6 +682,7 @@ def start_launch(args, out, box=None):
     env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % port)
     os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
     launch_args = launch_arguments(args, out, box)
+    os.makedirs(os.path.join(out, CHECKPOINTS), exist_ok=True)
     launch_log = open(os.path.join(out, "roslaunch.log"), "w")
     launch = subprocess.Popen(["roslaunch", "-p", str(port), "active_mvs", "mission.launch"] +
                               launch_args, stdout=launch_log, stderr=subprocess.STDOUT, env=env,
@@ -1171,7 +1198,17 @@ def supervise(launch, wall0, timeout_min, out, result, progress_s=30.0, snapshot
                 result["flush_after_keyframe_id"] = watcher.last_ack
                 result["keyframes"] = keyframe_record(watcher.acked, watcher.last_ack)
             return trigger(service, timeout_s)
-        result["depth_flush"] = flush_depth(flush_call, watcher.received)
+        restarts = node_restarts(os.path.join(out, "roslaunch.log"))
+        if restarts:
+            result["node_restarts"] = restarts
+            log("nodes respawned during the flight: %s" % ", ".join(
+                "%s %d time%s" % (n, c, "" if c == 1 else "s") for n, c in sorted(restarts.items())))
+        # A respawned depth_node or surfel_node counts its depth maps from 0 again (and the
+        # maps between surfel_node's last checkpoint and its death are lost): the counts
+        # cannot meet, so only a short wait for the flushed maps.
+        respawned = "depth_node" in restarts or "surfel_node" in restarts
+        result["depth_flush"] = flush_depth(flush_call, watcher.received,
+                                            timeout_s=3.0 if respawned else 30.0)
         result.update(save_model_and_map(out, ros_save_service()))
         with watcher.lock:
             result["end_status"] = {"planner": status_dict(watcher.planner),
@@ -1353,6 +1390,8 @@ def main(argv=None):
     finally:
         stop_launch(launch)
         launch_log.close()
+        # The checkpoints served the flight; the saved model and map are the results.
+        shutil.rmtree(os.path.join(out, CHECKPOINTS), ignore_errors=True)
     finish_result(result, end_reason, time.time() - wall0, cpu)
     if args.record:
         result["record"] = bag_summary(out, result["flight_time_min"])

@@ -292,6 +292,18 @@ void MavSimulatorServer::subscribeTopics() {
   trajectory_sub_ = nh_.subscribe(options);
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &MavSimulatorServer::keyframeCallback, this);
   ack_sub_ = nh_.subscribe("depth/ack", 100, &MavSimulatorServer::ackCallback, this);
+  depth_started_sub_ = nh_.subscribe<std_msgs::UInt32>(
+      "depth/started", 10, [this](const std_msgs::UInt32ConstPtr& m) {
+        nodeStarted("depth_node", m->data, &depth_starts_);
+      });
+  volumetric_started_sub_ = nh_.subscribe<std_msgs::UInt32>(
+      "volumetric/started", 10, [this](const std_msgs::UInt32ConstPtr& m) {
+        nodeStarted("volumetric_node", m->data, &volumetric_starts_);
+      });
+  planner_started_sub_ = nh_.subscribe<std_msgs::UInt32>(
+      "planner/started", 10, [this](const std_msgs::UInt32ConstPtr& m) {
+        nodeStarted("planner_node", m->data, &planner_starts_);
+      });
   if (config_.lockstep.max_images_ahead > 0) {
     slam_pose_sub_ = nh_.subscribe("slam/pose", 100, &MavSimulatorServer::slamPoseCallback, this);
   }
@@ -385,6 +397,16 @@ void MavSimulatorServer::applyTrajectory(const trajectory_msgs::MultiDOFJointTra
 
 void MavSimulatorServer::keyframeCallback(const KeyframeConstPtr& msg) {
   gate_.keyframePublished(msg->id);
+}
+
+void MavSimulatorServer::nodeStarted(const char* node, std::uint32_t pid, std::uint32_t* starts) {
+  if (++*starts == 1) return;  // its first start
+  ++ack_node_restarts_;
+  ROS_WARN_STREAM("mav_simulator: lockstep: " << node << " started again (pid " << pid
+                                              << "): releasing the " << gate_.pending()
+                                              << " keyframes and " << gate_.plannerImagesBehind()
+                                              << " images not acknowledged before");
+  gate_.releaseAll();
 }
 
 void MavSimulatorServer::ackCallback(const std_msgs::UInt32ConstPtr& msg) {
@@ -589,8 +611,8 @@ void MavSimulatorServer::publishStatus(const ros::Time& stamp) {
       << " trajectories_rejected=" << rejected_trajectories_
       << " lockstep_pending=" << gate_.pending() << " lockstep_waits=" << lockstep_waits_
       << " lockstep_overrides=" << lockstep_overrides_
-      << " lockstep_unmatched_acks=" << gate_.unmatchedAcks()
-      << " images_resent=" << images_resent_;
+      << " lockstep_unmatched_acks=" << gate_.unmatchedAcks() << " images_resent=" << images_resent_
+      << " ack_node_restarts=" << ack_node_restarts_;
   if (gate_.plannerGated())
     msg << " lockstep_planner_behind=" << gate_.plannerImagesBehind()
         << " late_trajectories=" << late_trajectories_;

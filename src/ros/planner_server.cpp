@@ -1,9 +1,13 @@
 #include "active_mvs/ros/planner_server.h"
 
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include <unistd.h>
+
+#include <std_msgs/UInt32.h>
 #include <trajectory_msgs/MultiDOFJointTrajectory.h>
 #include <visualization_msgs/MarkerArray.h>
 #include <Eigen/Geometry>
@@ -11,6 +15,7 @@
 #include "active_mvs/MissionStatus.h"
 #include "active_mvs/PlannerAck.h"
 #include "active_mvs/ViewTargets.h"
+#include "active_mvs/common/atomic_file.h"
 #include "active_mvs/common/validation.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/log_throttle.h"
@@ -169,6 +174,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     // The box from a scene YAML loaded under ~scene (mission.launch), or given directly.
     box_source = ros_params::readExplorationBox(p, "bounding_box", &c.box_min_W, &c.box_max_W);
     ros_params::read(p, "start_delay_s", &c.start_delay_s);
+    ros_params::read(p, "checkpoint/path", &c.checkpoint_path);
     ros_params::read(p, "goal_tolerance_m", &c.goal_tolerance_m);
     ros_params::read(p, "progress_window_m", &c.progress_window_m);
     ros_params::read(p, "status_rate_hz", &c.status_rate_hz);
@@ -329,6 +335,10 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   trajectory_pub_ =
       nh_.advertise<trajectory_msgs::MultiDOFJointTrajectory>("command/trajectory", 100, true);
   ack_pub_ = nh_.advertise<PlannerAck>("planner/ack", 100);
+  started_pub_ = nh_.advertise<std_msgs::UInt32>("planner/started", 1, true);
+  std_msgs::UInt32 pid;
+  pid.data = static_cast<std::uint32_t>(::getpid());
+  started_pub_.publish(pid);
   ready_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), [this](const ros::WallTimerEvent&) {
     if (have_first_pose_) {
       ready_timer_.stop();
@@ -562,6 +572,41 @@ void PlannerServer::finish(const std::string& why) {
   setState(PlannerState::kDone, m.str());
 }
 
+bool PlannerServer::readStartCheckpoint() {
+  if (config_.checkpoint_path.empty()) return false;
+  std::ifstream in(config_.checkpoint_path);
+  if (!in) return false;
+  std::string word;
+  double x, y, z, yaw;
+  if (!(in >> word >> x >> y >> z >> yaw) || word != "start" || !std::isfinite(x + y + z + yaw)) {
+    ROS_ERROR_STREAM("planner_node: ignoring the checkpoint " << config_.checkpoint_path
+                                                              << ": not 'start X Y Z YAW'");
+    return false;
+  }
+  start_p_W_ = Eigen::Vector3d(x, y, z);
+  start_yaw_rad_ = yaw;
+  ROS_WARN_STREAM("planner_node: restarted; the checkpoint " << config_.checkpoint_path
+                                                             << " says the look-around was done "
+                                                                "(start "
+                                                             << start_p_W_.transpose() << ")");
+  return true;
+}
+
+void PlannerServer::writeStartCheckpoint() {
+  if (config_.checkpoint_path.empty() || resumed_) return;
+  std::string why;
+  const bool ok = common::writeFileAtomically(
+      config_.checkpoint_path,
+      [&](std::ostream& out, std::string*) {
+        out.precision(17);
+        out << "start " << start_p_W_.x() << " " << start_p_W_.y() << " " << start_p_W_.z() << " "
+            << start_yaw_rad_ << "\n";
+        return static_cast<bool>(out);
+      },
+      &why);
+  if (!ok) ROS_WARN_STREAM("planner_node: checkpoint failed: " << why);
+}
+
 void PlannerServer::startLookAround(const ros::Time& now, const std::string& why) {
   ++look_arounds_;
   const std::vector<planning::ViewPose> circle = planning::lookAroundPolygon(
@@ -586,6 +631,13 @@ void PlannerServer::runLoop() {
     start_p_W_ = last_p_W_;
     start_yaw_rad_ = last_yaw_rad_;
     command_stamp_ = now;
+    if (readStartCheckpoint()) {
+      // Respawned mid-mission: the map (restored by volumetric_node) holds the look-around.
+      resumed_ = true;
+      setState(PlannerState::kExploring, "resuming from the map after a restart");
+      awaitMap(now, planning::ReplanReason::kNoPlan);
+      return;
+    }
     // Look around first: the space around the vehicle is unknown, views must be in known
     // free space, and MVS needs baselines.
     startLookAround(now, "looking around the start");
@@ -594,6 +646,7 @@ void PlannerServer::runLoop() {
   if (turning_) {
     if (now < turn_end_) return;
     turning_ = false;
+    writeStartCheckpoint();
     // The first step waits, like one at a reached view, for the look-around's depth.
     awaitMap(now, planning::ReplanReason::kNoPlan);
   }

@@ -1,6 +1,7 @@
 #include "active_mvs/ros/surfel_server.h"
 
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -28,6 +29,8 @@ bool SurfelServer::Config::isValid(std::string* why) const {
   if (!(publish_min_weight >= 0.0) || !std::isfinite(publish_min_weight))
     return common::invalid(why, "publish_min_weight must be >= 0");
   if (!(warn_period_s >= 0.0)) return common::invalid(why, "warn_period_s must be >= 0");
+  if (!(checkpoint_interval_s > 0.0) || !std::isfinite(checkpoint_interval_s))
+    return common::invalid(why, "checkpoint/interval_s must be > 0");
   const bool box_unset = box_min_W.array().isNaN().all() && box_max_W.array().isNaN().all();
   if (!box_unset && !(hasBox() && (box_min_W.array() < box_max_W.array()).all()))
     return common::invalid(why, "bbox/min must be below bbox/max in x, y and z");
@@ -45,6 +48,8 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
     ros_params::read(p, "publish_period_s", &c.publish_period_s);
     ros_params::read(p, "publish_min_weight", &c.publish_min_weight);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
+    ros_params::read(p, "checkpoint/path", &c.checkpoint_path);
+    ros_params::read(p, "checkpoint/interval_s", &c.checkpoint_interval_s);
     box_source = ros_params::readExplorationBox(p, "bbox", &c.box_min_W, &c.box_max_W);
     ros_params::read(p, "sigma_max_m", &m.sigma_max_m);
     ros_params::read(p, "theta_var_m2", &m.theta_var_m2);
@@ -96,6 +101,7 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
                     "positions are not checked");
   }
   map_ = std::make_unique<surfel::SurfelMap>(m);
+  restoreCheckpoint();
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 1, true);
   save_srv_ = nh_.advertiseService("surfel/save_model", &SurfelServer::saveModel, this);
   received_pub_ = nh_.advertise<std_msgs::UInt32>("surfel/received", 1, true);
@@ -179,6 +185,40 @@ void SurfelServer::fuseDepth(const DepthMap& msg) {
   }
   dirty_ = true;
   maybePublish();
+  maybeCheckpoint(msg.header.stamp);
+}
+
+void SurfelServer::restoreCheckpoint() {
+  const std::string& path = config_.checkpoint_path;
+  if (path.empty()) return;
+  std::ifstream probe(path);
+  if (!probe) {
+    ROS_INFO_STREAM("surfel_node: checkpoints every " << config_.checkpoint_interval_s
+                                                      << " sim s to " << path);
+    return;
+  }
+  std::string why;
+  if (!map_->readCheckpoint(path, &why)) {
+    // A broken checkpoint must not keep the node from running: it starts empty.
+    ROS_ERROR_STREAM("surfel_node: not restored, starting with an empty model: " << why);
+    return;
+  }
+  ROS_WARN_STREAM("surfel_node: restored " << map_->size() << " surfels (" << map_->frames()
+                                           << " depth maps fused) from the checkpoint " << path);
+  dirty_ = true;
+}
+
+void SurfelServer::maybeCheckpoint(const ros::Time& stamp) {
+  if (config_.checkpoint_path.empty()) return;
+  if (!last_checkpoint_.isZero() &&
+      (stamp - last_checkpoint_).toSec() < config_.checkpoint_interval_s)
+    return;
+  std::string why;
+  if (!map_->writeCheckpoint(config_.checkpoint_path, &why)) {
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: checkpoint failed: " << why);
+    return;
+  }
+  last_checkpoint_ = stamp;
 }
 
 void SurfelServer::posesCallback(const KeyframePosesConstPtr& msg) {

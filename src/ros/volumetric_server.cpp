@@ -3,8 +3,11 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include <unistd.h>
 
 #include <sensor_msgs/image_encodings.h>
 #include <std_msgs/UInt32.h>
@@ -119,6 +122,8 @@ bool VolumetricServer::Config::isValid(std::string* why) const {
     return common::invalid(why, "marker_alpha must be in [0, 1]");
   if (reinit_clouds < 1) return common::invalid(why, "reinit_clouds must be >= 1");
   if (log_every_n < 1) return common::invalid(why, "log_every_n must be >= 1");
+  if (!(checkpoint_interval_s > 0.0) || !std::isfinite(checkpoint_interval_s))
+    return common::invalid(why, "checkpoint/interval_s must be > 0");
   return map.isValid(why);
 }
 
@@ -132,6 +137,8 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     ros_params::read(p, "world_frame", &c.world_frame);
     ros_params::read(p, "warn_period_s", &c.warn_period_s);
     ros_params::read(p, "marker_alpha", &c.marker_alpha);
+    ros_params::read(p, "checkpoint/path", &c.checkpoint_path);
+    ros_params::read(p, "checkpoint/interval_s", &c.checkpoint_interval_s);
     ros_params::read(p, "publish_occupied", &c.publish_occupied);
     ros_params::read(p, "publish_frontiers", &c.publish_frontiers);
     ros_params::read(p, "log_every_n", &c.log_every_n);
@@ -170,6 +177,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     throw std::invalid_argument(why);
   }
   map_ = std::make_unique<volumetric::VolumetricMap>(m);
+  restoreCheckpoint();
   const volumetric::StateCounts box = map_->boxCounts();
   ROS_INFO_STREAM("volumetric_node: resolution "
                   << m.resolution_m << " m, hit/miss " << m.prob_hit << "/" << m.prob_miss
@@ -209,6 +217,10 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
       });
   save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/ack", 100);
+  started_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/started", 1, true);
+  std_msgs::UInt32 pid;
+  pid.data = static_cast<std::uint32_t>(::getpid());
+  started_pub_.publish(pid);
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
   skipped_sub_ = nh_.subscribe("depth/skipped", 100, &VolumetricServer::skippedCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);
@@ -257,6 +269,39 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
   }
   publish(msg->header.stamp);
   acknowledge(msg->keyframe_id);
+  maybeCheckpoint(msg->header.stamp);
+}
+
+void VolumetricServer::restoreCheckpoint() {
+  const std::string& path = config_.checkpoint_path;
+  if (path.empty()) return;
+  std::ifstream probe(path);
+  if (!probe) {
+    ROS_INFO_STREAM("volumetric_node: checkpoints every " << config_.checkpoint_interval_s
+                                                          << " sim s to " << path);
+    return;
+  }
+  std::string why;
+  if (!map_->readCheckpoint(path, &why)) {
+    ROS_ERROR_STREAM("volumetric_node: not restored, starting with an empty map: " << why);
+    return;
+  }
+  ROS_WARN_STREAM("volumetric_node: restored the map from the checkpoint "
+                  << path << ": explored " << 100.0 * map_->exploredFraction() << " %, "
+                  << map_->numFrontiers() << " frontier voxels");
+}
+
+void VolumetricServer::maybeCheckpoint(const ros::Time& stamp) {
+  if (config_.checkpoint_path.empty()) return;
+  if (!last_checkpoint_.isZero() &&
+      (stamp - last_checkpoint_).toSec() < config_.checkpoint_interval_s)
+    return;
+  std::string why;
+  if (!map_->writeCheckpoint(config_.checkpoint_path, &why)) {
+    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: checkpoint failed: " << why);
+    return;
+  }
+  last_checkpoint_ = stamp;
 }
 
 void VolumetricServer::acknowledge(std::uint32_t keyframe_id) {

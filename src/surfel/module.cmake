@@ -5,6 +5,7 @@
 add_library(active_mvs_surfel
   src/surfel/surfel_map.cpp
   src/surfel/ply_io.cpp
+  src/surfel/surfel_checkpoint.cpp
   src/surfel/synthetic_frames.cpp
 )
 target_include_directories(active_mvs_surfel PUBLIC include)

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -1128,6 +1129,37 @@ bool VolumetricMap::writeFile(const std::string& path, std::string* why) const {
         return tree.writeBinaryConst(out) || common::invalid(write_why, "OctoMap refused to write");
       },
       why);
+}
+
+bool VolumetricMap::writeCheckpoint(const std::string& path, std::string* why) const {
+  const octomap::OcTree& tree = *impl_->tree;
+  return common::writeFileAtomically(
+      path,
+      [&tree](std::ostream& out, std::string* write_why) {
+        return tree.write(out) || common::invalid(write_why, "OctoMap refused to write");
+      },
+      why);
+}
+
+bool VolumetricMap::readCheckpoint(const std::string& path, std::string* why) {
+  Impl& m = *impl_;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return common::invalid(why, "cannot open the checkpoint " + path);
+  std::unique_ptr<octomap::AbstractOcTree> read(octomap::AbstractOcTree::read(in));
+  auto* tree = dynamic_cast<octomap::OcTree*>(read.get());
+  if (tree == nullptr)
+    return common::invalid(why, path + " is not an OctoMap OcTree file (.ot) with probabilities");
+  if (!(std::abs(tree->getResolution() - m.res) <= 1e-9 * m.res)) {
+    std::ostringstream s;
+    s << path << ": resolution " << tree->getResolution() << " m differs from the map's " << m.res
+      << " m";
+    return common::invalid(why, s.str());
+  }
+  std::unique_ptr<octomap::OcTree> fresh = m.newTree();
+  fresh->swapContent(*tree);
+  m.tree = std::move(fresh);
+  m.rebuildGrid();
+  return true;
 }
 
 void VolumetricMap::clear() {

@@ -508,6 +508,17 @@ class PiecesTest(unittest.TestCase):
             self.assertEqual(ms.make_results_dir(args, root, "x"), os.path.join(root, "mine"))
             self.assertEqual(os.readlink(os.path.join(root, "results", "latest")), out)
 
+    def test_node_restarts_from_the_launch_log(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "roslaunch.log")
+            with open(path, "w") as f:
+                f.write("[depth_node-4] process has died [pid 12, exit code -9]\n"
+                        "[depth_node-4] restarting process\n"
+                        "[surfel_node-5] restarting process\n"
+                        "[depth_node-4] restarting process\n")
+            self.assertEqual(ms.node_restarts(path), {"depth_node": 2, "surfel_node": 1})
+            self.assertEqual(ms.node_restarts(os.path.join(d, "none.log")), {})
+
     def test_launch_arguments(self):
         self.assertEqual(ms.launch_arguments(ms.parse_args([])), [
             "scene:=church", "planner:=circular", "headless:=true", "depth:=remode", "seed:=1"])
@@ -698,7 +709,10 @@ class MainTest(MainFixture):
         self.assertEqual(launched[2:], [
             "active_mvs", "mission.launch", "scene:=small", "planner:=ours", "headless:=true",
             "depth:=remode", "seed:=3", "bbox_min:=[-8,-8,0]", "bbox_max:=[8,8,7]",
-            "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5"])
+            "image_width_px:=376", "image_height_px:=240", "keyframe_interval:=5",
+            "checkpoint_dir:=" + os.path.join(self.out, "checkpoints")])
+        # The checkpoints served the flight: removed at its end.
+        self.assertFalse(os.path.exists(os.path.join(self.out, "checkpoints")))
         self.assertEqual(read(os.path.join(self.out, "roslaunch.log")), "launched\n")
         self.assertEqual(self.args_of_eval()[:2], [os.path.join(self.out, "model_mesh.ply"), gt])
         self.assertRegex(out.splitlines()[-1], "^" + re.escape(
@@ -794,7 +808,10 @@ class SceneFileTest(MainFixture):
         args = ms.parse_args(["--scene", path, "--planner", "ours", "--record"])
         self.assertEqual(ms.launch_arguments(args, "/r/out"), [
             "scene:=my_house", "planner:=ours", "headless:=true", "depth:=remode", "seed:=1",
-            "scene_file:=" + path, "record:=true", "bag:=/r/out/flight.bag"])
+            "scene_file:=" + path, "record:=true", "bag:=/r/out/flight.bag",
+            "checkpoint_dir:=/r/out/checkpoints"])
+        self.assertNotIn("checkpoint_dir:=/r/out/checkpoints", ms.launch_arguments(
+            ms.parse_args(["--scene", path, "--respawn", "false"]), "/r/out"))
         self.assertEqual(ms.make_results_dir(args, self.root, "20260101-000000"),
                          os.path.join(self.root, "results", "my_house-ours-20260101-000000"))
 
@@ -929,8 +946,8 @@ class RecordTest(MainFixture):
                                      "--results", self.out], supervise)
         self.assertEqual(rc, 0, out)
         launched = read(os.path.join(self.tmp.name, "roslaunch.args")).split()
-        self.assertEqual(launched[-2:], ["record:=true",
-                                         "bag:=" + os.path.join(self.out, "flight.bag")])
+        self.assertEqual(launched[-3:-1], ["record:=true",
+                                           "bag:=" + os.path.join(self.out, "flight.bag")])
         metrics = json.loads(read(os.path.join(self.out, "metrics.json")))
         self.assertTrue(metrics["record"]["success"])
         self.assertEqual(metrics["record"]["mb_per_flight_min"], 1.0)  # 1.5 MB in 1.5 min

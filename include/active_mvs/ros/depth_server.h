@@ -92,6 +92,8 @@ class DepthServer {
   std::deque<KeyframeConstPtr> waiting_keyframes_;
   std::uint64_t unmatched_keyframes_ = 0;
   ros::Publisher depth_pub_, cloud_pub_, ack_pub_, skipped_pub_;
+  /// Latched once at start (the pid): the lockstep gate learns of a respawn (issue 15).
+  ros::Publisher started_pub_;
   std::uint64_t bad_keyframes_ = 0;
   std::uint64_t bad_pose_updates_ = 0;
   std::uint64_t bad_targets_ = 0;

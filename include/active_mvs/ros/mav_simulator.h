@@ -157,6 +157,15 @@ class MavSimulatorServer {
   ros::CallbackQueue trajectory_queue_;
   ros::Subscriber trajectory_sub_, keyframe_sub_, ack_sub_, slam_pose_sub_, planner_status_sub_;
   ros::Subscriber planner_ack_sub_;
+  /// The starts of the nodes between a keyframe and its ack (latched depth/started and
+  /// volumetric/started): every message of a topic after its first is a respawned node, which
+  /// holds none of the keyframes its predecessor had not passed on, so the keyframes pending
+  /// then are released (counted in ack_node_restarts_).
+  /// planner/started likewise releases the images the planner gate waited for.
+  ros::Subscriber depth_started_sub_, volumetric_started_sub_, planner_started_sub_;
+  std::uint32_t depth_starts_ = 0, volumetric_starts_ = 0, planner_starts_ = 0;
+  std::uint32_t ack_node_restarts_ = 0;
+  void nodeStarted(const char* node, std::uint32_t pid, std::uint32_t* starts);
   /// With the planner gate (LockstepGate::plannerGated): trajectories received, in order,
   /// with the sim time (ns) at which each takes effect.
   std::vector<std::pair<uint64_t, trajectory_msgs::MultiDOFJointTrajectoryConstPtr>>

@@ -94,6 +94,10 @@ class PlannerServer {
     double min_explored_fraction = 0.01;
     int max_look_arounds = 3;
     bool return_home = false;  ///< after done, fly back to the start (else hover)
+    /// Checkpoint (issue 15): `ours` writes its start pose here once the look-around is
+    /// done; a respawned planner that finds the file resumes from the map at once (no second
+    /// look-around, the start kept for return_home). Empty: none.
+    std::string checkpoint_path;
     /// Done only after this many consecutive global steps found nothing to explore, at least
     /// loop_period_s apart (one map update can hide a frontier for a moment).
     int done_confirmations = 2;
@@ -150,6 +154,8 @@ class PlannerServer {
   /// the simulator's lockstep with the planner; stamp 0 from ready_timer_ until the first
   /// pose, once slam/pose has a publisher.
   ros::Publisher ack_pub_;
+  /// Latched once at start (the pid): the simulator's planner gate learns of a respawn.
+  ros::Publisher started_pub_;
   ros::WallTimer ready_timer_;
   std::uint32_t trajectories_sent_ = 0;
   void publishAck(const ros::Time& stamp);
@@ -195,7 +201,11 @@ class PlannerServer {
   double start_yaw_rad_ = 0.0;
   ros::Time turn_end_;
   bool turning_ = false;
+  bool resumed_ = false;  ///< the checkpoint said the look-around was done before a respawn
   int look_arounds_ = 0;
+  /// The start pose from the checkpoint of a planner that ran before this one (true: found).
+  bool readStartCheckpoint();
+  void writeStartCheckpoint();
   void startLookAround(const ros::Time& now, const std::string& why);
   int nothing_left_count_ = 0;
   std::uint64_t global_steps_ = 0, path_replans_ = 0, failed_steps_ = 0;

@@ -36,6 +36,12 @@ class SurfelServer {
     double publish_period_s = 1.0;    ///< wall-clock throttle of surfel/surfels (0: every change)
     double publish_min_weight = 0.0;  ///< surfels lighter than this are not published
     double warn_period_s = 5.0;       ///< throttle of the bad-input warnings
+    /// Checkpoint (issue 15): the whole map is written here every checkpoint_interval_s of
+    /// sim time (stamps of the fused depth maps), and restored from it when the node starts
+    /// and the file exists (a respawned node goes on where its last checkpoint left off).
+    /// Empty: no checkpoints.
+    std::string checkpoint_path;
+    double checkpoint_interval_s = 30.0;
     /// The exploration box (~scene/bounding_box, or ~bbox; world frame): a depth map whose
     /// camera lies outside it is rejected (the vehicle flies inside the box; a corrupt pose
     /// 10,000 km away would put surfels there). Unset (NaN) when neither is given: no check.
@@ -60,6 +66,8 @@ class SurfelServer {
   void timerCallback(const ros::WallTimerEvent&);
   void maybePublish();
   void publish();
+  void restoreCheckpoint();
+  void maybeCheckpoint(const ros::Time& stamp);
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;
@@ -70,6 +78,7 @@ class SurfelServer {
   ros::WallTimer publish_timer_;
   ros::WallTime last_publish_;
   ros::Time last_stamp_;
+  ros::Time last_checkpoint_;  ///< stamp of the depth map the last checkpoint held (0: none)
   bool dirty_ = false;
   std::uint64_t fused_maps_ = 0;
   std::uint32_t received_maps_ = 0;

@@ -61,6 +61,11 @@ class VolumetricServer {
     /// After a loop closure, re-initialise from each of the next n surfel clouds received
     /// (2: the first may have left surfel_node before it processed the loop closure).
     int reinit_clouds = 2;
+    /// Checkpoint (issue 15): the octree with its probabilities is written here every
+    /// checkpoint_interval_s of sim time (stamps of the integrated depth maps) and restored
+    /// when the node starts and the file exists. Empty: none.
+    std::string checkpoint_path;
+    double checkpoint_interval_s = 30.0;
     bool isValid(std::string* why) const;
   };
 
@@ -80,6 +85,8 @@ class VolumetricServer {
   void posesCallback(const KeyframePosesConstPtr& msg);
   void surfelsCallback(const sensor_msgs::PointCloud2ConstPtr& msg);
   void reinitialize();
+  void restoreCheckpoint();
+  void maybeCheckpoint(const ros::Time& stamp);
   bool save(SaveModel::Request& req, SaveModel::Response& res);
   /// octomap/binary, and octomap/occupied and octomap/frontiers where subscribed, stamped
   /// stamp. A subscriber that connects later is sent the last two at once.
@@ -93,6 +100,8 @@ class VolumetricServer {
   std::unique_ptr<volumetric::VolumetricMap> map_;
   ros::Subscriber depth_sub_, skipped_sub_, poses_sub_, surfels_sub_;
   ros::Publisher binary_pub_, occupied_pub_, frontiers_pub_, ack_pub_;
+  /// Latched once at start (the pid): the lockstep gate learns of a respawn (issue 15).
+  ros::Publisher started_pub_;
   ros::ServiceServer save_srv_;
 
   common::PinholeCamera last_camera_;             ///< of the latest depth map (re-init view)
@@ -110,6 +119,7 @@ class VolumetricServer {
   std::uint64_t reinits_ = 0;
   std::size_t last_marker_count_ = 0;
   ros::Time published_stamp_;  ///< of the last publish()
+  ros::Time last_checkpoint_;  ///< stamp of the depth map the last checkpoint held (0: none)
 };
 
 }  // namespace active_mvs

@@ -111,6 +111,17 @@ class SurfelMap {
   /// Removes every surfel and keyframe.
   void clear();
 
+  /// Writes the whole map to path as a checkpoint (issue 15: a respawned surfel_node
+  /// restores it): every live surfel with all its fields and the id of its anchor keyframe,
+  /// the keyframe poses and the count of fused depth maps. Binary, field by field
+  /// (a checkpoint is for the same program, not an exchange format: that is writePly),
+  /// through a temporary file renamed into place. False with the cause in *why.
+  bool writeCheckpoint(const std::string& path, std::string* why) const;
+  /// Replaces the map by a checkpoint of writeCheckpoint. A missing or unreadable file, a
+  /// foreign or truncated one, another layout or a surfel anchored to a keyframe the file does
+  /// not hold: false with the cause in *why, and the map unchanged.
+  bool readCheckpoint(const std::string& path, std::string* why);
+
   /// Surfel weight of a pixel (paper section IV.C): converged: sigma_max - sqrt(variance),
   /// interpolated only: sigma_max - sqrt(theta_var); NaN for a bad variance. May be <= 0.
   static double pixelWeight(std::uint8_t flags, float variance_m2, double sigma_max_m,

@@ -248,6 +248,15 @@ class VolumetricMap {
   /// write (a full disk, a missing folder) returns false with the system's reason.
   bool writeFile(const std::string& path, std::string* why = nullptr) const;
 
+  /// Writes the octree with its occupancy probabilities (OctoMap's full .ot format, not the
+  /// free / occupied .bt) to path as a checkpoint, through a temporary file renamed into
+  /// place (issue 15: a respawned volumetric_node restores it). False with the cause.
+  bool writeCheckpoint(const std::string& path, std::string* why = nullptr) const;
+  /// Replaces the map by a checkpoint of writeCheckpoint (rebuilds the box grid, the
+  /// confirmations and the frontiers). A missing file, another tree type or resolution:
+  /// false with the cause, the map unchanged.
+  bool readCheckpoint(const std::string& path, std::string* why = nullptr);
+
   /// Resets to all unknown.
   void clear();
   /// Leaves of the octree (after pruning).

@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -486,4 +488,73 @@ TEST(SurfelMap, RevisitAfterCullingAndCompactionFusesIntoTheOldSurfels) {
       EXPECT_EQ(sf.last_fused_keyframe, 30u);
     }
   });
+}
+
+TEST(SurfelMap, CheckpointRestoresEverySurfelFieldAndTheAnchors) {
+  s::SurfelMap map;
+  std::string why;
+  for (std::uint32_t i = 0; i < 3; ++i)
+    ASSERT_TRUE(map.fuse(wallView(0.5 * i, 10 + i, 0.002), &why).accepted) << why;
+  const std::string path = ::testing::TempDir() + "/surfels.ckpt";
+  ASSERT_TRUE(map.writeCheckpoint(path, &why)) << why;
+  s::SurfelMap restored;
+  ASSERT_TRUE(restored.fuse(wallView(3.0, 99), &why).accepted);  // replaced by the checkpoint
+  ASSERT_TRUE(restored.readCheckpoint(path, &why)) << why;
+  EXPECT_EQ(restored.frames(), map.frames());
+  const std::vector<s::Surfel> a = map.surfels(), b = restored.surfels();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].p_W, b[i].p_W);
+    EXPECT_EQ(a[i].n_W, b[i].n_W);
+    EXPECT_EQ(a[i].rgb, b[i].rgb);
+    EXPECT_EQ(a[i].weight, b[i].weight);
+    EXPECT_EQ(a[i].radius_m, b[i].radius_m);
+    EXPECT_EQ(a[i].anchor_keyframe, b[i].anchor_keyframe);
+    EXPECT_EQ(a[i].fused_count, b[i].fused_count);
+    EXPECT_EQ(a[i].last_fused_frame, b[i].last_fused_frame);
+    EXPECT_EQ(a[i].last_fused_stamp_s, b[i].last_fused_stamp_s);
+  }
+  c::Transform T_a, T_b;
+  ASSERT_TRUE(map.keyframePose(11, &T_a));
+  ASSERT_TRUE(restored.keyframePose(11, &T_b));
+  EXPECT_TRUE(T_a.matrix().isApprox(T_b.matrix()));
+  EXPECT_FALSE(restored.keyframePose(99, &T_b));
+  // The anchors hold: a pose update of keyframe 12 moves the same surfels in both.
+  c::Transform T_new = T_a;
+  ASSERT_TRUE(map.keyframePose(12, &T_new));
+  T_new.translation() += Eigen::Vector3d(0.2, 0.0, 0.0);
+  EXPECT_EQ(map.updatePoses({12}, {T_new}), restored.updatePoses({12}, {T_new}));
+  // The same next depth map fuses the same way into both.
+  const s::FuseStats sa = map.fuse(wallView(1.7, 20, 0.002), &why);
+  const s::FuseStats sb = restored.fuse(wallView(1.7, 20, 0.002), &why);
+  EXPECT_EQ(sa.fused, sb.fused);
+  EXPECT_EQ(sa.created, sb.created);
+  EXPECT_EQ(map.size(), restored.size());
+}
+
+TEST(SurfelMap, BadCheckpointsAreNamedAndLeaveTheMapUnchanged) {
+  s::SurfelMap map;
+  std::string why;
+  ASSERT_TRUE(map.fuse(wallView(0.0, 1), &why).accepted);
+  const std::size_t n = map.size();
+  const std::string dir = ::testing::TempDir();
+  EXPECT_FALSE(map.readCheckpoint(dir + "/no_such.ckpt", &why));
+  EXPECT_NE(why.find("cannot open"), std::string::npos) << why;
+  {
+    std::ofstream f(dir + "/foreign.ckpt", std::ios::binary);
+    f << "ply\nformat ascii 1.0\n";
+  }
+  EXPECT_FALSE(map.readCheckpoint(dir + "/foreign.ckpt", &why));
+  EXPECT_NE(why.find("not a surfel checkpoint"), std::string::npos) << why;
+  ASSERT_TRUE(map.writeCheckpoint(dir + "/whole.ckpt", &why));
+  std::ifstream in(dir + "/whole.ckpt", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  {
+    std::ofstream f(dir + "/cut.ckpt", std::ios::binary);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size() - 10));
+  }
+  EXPECT_FALSE(map.readCheckpoint(dir + "/cut.ckpt", &why));
+  EXPECT_NE(why.find("truncated in surfel"), std::string::npos) << why;
+  EXPECT_EQ(map.size(), n);
+  EXPECT_FALSE(map.writeCheckpoint("/no/such/dir/x.ckpt", &why));
 }

@@ -681,3 +681,37 @@ TEST(VolumetricIntegration, VoxelsOutsideTheBoxLiveInTheOctree) {
   EXPECT_EQ(map.numFrontiers(), 0u);  // the box is inside the frustum: all free
   EXPECT_EQ(map.exploredFraction(), 1.0);
 }
+
+TEST(VolumetricCheckpoint, RestoresTheProbabilitiesTheConfirmationsAndTheFrontiers) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.ray_block_probability = 0.8;
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  v::VolumetricMap map(cfg);
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(map.integrateDepth(planeDepth(kCam, T, 5.1), kCam, T));
+  const std::string path = ::testing::TempDir() + "/octomap.ot";
+  std::string why;
+  ASSERT_TRUE(map.writeCheckpoint(path, &why)) << why;
+  v::VolumetricMap restored(cfg);
+  ASSERT_TRUE(restored.readCheckpoint(path, &why)) << why;
+  EXPECT_EQ(restored.boxCounts().free, map.boxCounts().free);
+  EXPECT_EQ(restored.boxCounts().occupied, map.boxCounts().occupied);
+  EXPECT_EQ(restored.numFrontiers(), map.numFrontiers());
+  // The wall is confirmed (two hits) in both: the rays of depths behind it stop there.
+  const cv::Mat behind = planeDepth(kCam, T, 7.5);
+  v::IntegrationStats sa, sb;
+  ASSERT_TRUE(map.integrateDepth(behind, kCam, T, &sa));
+  ASSERT_TRUE(restored.integrateDepth(behind, kCam, T, &sb));
+  EXPECT_GT(sb.rays_blocked, 0u);
+  EXPECT_EQ(sa.rays_blocked, sb.rays_blocked);
+  EXPECT_EQ(restored.boxCounts().free, map.boxCounts().free);
+  // Another resolution or a file that is not a full octree: refused, the map unchanged.
+  v::VolumetricMap::Config fine = cfg;
+  fine.resolution_m = 0.1;
+  v::VolumetricMap other(fine);
+  EXPECT_FALSE(other.readCheckpoint(path, &why));
+  EXPECT_NE(why.find("resolution"), std::string::npos) << why;
+  ASSERT_TRUE(map.writeFile(::testing::TempDir() + "/map.bt", &why));
+  EXPECT_FALSE(restored.readCheckpoint(::testing::TempDir() + "/map.bt", &why));
+  EXPECT_FALSE(restored.readCheckpoint(::testing::TempDir() + "/none.ot", &why));
+  EXPECT_EQ(restored.boxCounts().free, map.boxCounts().free);
+}
