@@ -27,4 +27,10 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_planner_ours.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/planner_ours.test"
     DEPENDENCIES planner_node mav_simulator_node slam_node depth_node surfel_node volumetric_node
       scene_tool eval_model)
+  # Issue 15: ~80 malformed messages to the nodes of a running mission; all stay alive and go on.
+  catkin_run_tests_target("rostest" "test_integration_hostile_input.test"
+    "rostest-test_integration_hostile_input.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_hostile_input.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/hostile_input.test"
+    DEPENDENCIES planner_node mav_simulator_node slam_node depth_node surfel_node volumetric_node
+      pipeline_monitor_node)
 endif()
