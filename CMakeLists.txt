@@ -96,6 +96,7 @@ include(src/planning/module.cmake OPTIONAL)
 # data types of the core modules (Surfel, ViewPose, Waypoint), never their functions: the
 # library links only active_mvs_common.
 add_library(active_mvs_ros
+  src/ros/checkpoint.cpp
   src/ros/conversions.cpp
   src/ros/image_conversions.cpp
   src/ros/cloud_conversions.cpp

@@ -1,7 +1,6 @@
 #include "active_mvs/ros/surfel_server.h"
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -10,6 +9,7 @@
 #include <std_msgs/UInt32.h>
 
 #include "active_mvs/common/validation.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/image_conversions.h"
@@ -38,7 +38,7 @@ bool SurfelServer::Config::isValid(std::string* why) const {
 }
 
 SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
-    : nh_(nh), nh_private_(nh_private) {
+    : nh_(nh), nh_private_(nh_private), checkpoint_("surfel_node", "", 1.0, 5.0) {
   Config& c = config_;
   surfel::SurfelMap::Config& m = c.map;
   const ros::NodeHandle& p = nh_private_;
@@ -101,6 +101,8 @@ SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_
                     "positions are not checked");
   }
   map_ = std::make_unique<surfel::SurfelMap>(m);
+  checkpoint_ = ros_checkpoint::Checkpoint("surfel_node", c.checkpoint_path,
+                                           c.checkpoint_interval_s, c.warn_period_s);
   restoreCheckpoint();
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("surfel/surfels", 1, true);
   save_srv_ = nh_.advertiseService("surfel/save_model", &SurfelServer::saveModel, this);
@@ -189,36 +191,20 @@ void SurfelServer::fuseDepth(const DepthMap& msg) {
 }
 
 void SurfelServer::restoreCheckpoint() {
-  const std::string& path = config_.checkpoint_path;
-  if (path.empty()) return;
-  std::ifstream probe(path);
-  if (!probe) {
-    ROS_INFO_STREAM("surfel_node: checkpoints every " << config_.checkpoint_interval_s
-                                                      << " sim s to " << path);
-    return;
-  }
-  std::string why;
-  if (!map_->readCheckpoint(path, &why)) {
-    // A broken checkpoint must not keep the node from running: it starts empty.
-    ROS_ERROR_STREAM("surfel_node: not restored, starting with an empty model: " << why);
-    return;
-  }
+  auto read = [this](const std::string& path, std::string* why) {
+    return map_->readCheckpoint(path, why);
+  };
+  if (!checkpoint_.restore(read, "an empty model")) return;
   ROS_WARN_STREAM("surfel_node: restored " << map_->size() << " surfels (" << map_->frames()
-                                           << " depth maps fused) from the checkpoint " << path);
+                                           << " depth maps fused) from the checkpoint "
+                                           << checkpoint_.path());
   dirty_ = true;
 }
 
 void SurfelServer::maybeCheckpoint(const ros::Time& stamp) {
-  if (config_.checkpoint_path.empty()) return;
-  if (!last_checkpoint_.isZero() &&
-      (stamp - last_checkpoint_).toSec() < config_.checkpoint_interval_s)
-    return;
-  std::string why;
-  if (!map_->writeCheckpoint(config_.checkpoint_path, &why)) {
-    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "surfel_node: checkpoint failed: " << why);
-    return;
-  }
-  last_checkpoint_ = stamp;
+  checkpoint_.maybeWrite(stamp, [this](const std::string& path, std::string* why) {
+    return map_->writeCheckpoint(path, why);
+  });
 }
 
 void SurfelServer::posesCallback(const KeyframePosesConstPtr& msg) {

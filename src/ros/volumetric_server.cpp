@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -14,6 +13,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/common/validation.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/image_conversions.h"
@@ -128,7 +128,7 @@ bool VolumetricServer::Config::isValid(std::string* why) const {
 }
 
 VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
-    : nh_(nh), nh_private_(nh_private) {
+    : nh_(nh), nh_private_(nh_private), checkpoint_("volumetric_node", "", 1.0, 5.0) {
   Config& c = config_;
   auto& m = c.map;
   const ros::NodeHandle& p = nh_private_;
@@ -177,6 +177,8 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
     throw std::invalid_argument(why);
   }
   map_ = std::make_unique<volumetric::VolumetricMap>(m);
+  checkpoint_ = ros_checkpoint::Checkpoint("volumetric_node", c.checkpoint_path,
+                                           c.checkpoint_interval_s, c.warn_period_s);
   restoreCheckpoint();
   const volumetric::StateCounts box = map_->boxCounts();
   ROS_INFO_STREAM("volumetric_node: resolution "
@@ -273,35 +275,19 @@ void VolumetricServer::depthCallback(const DepthMapConstPtr& msg) {
 }
 
 void VolumetricServer::restoreCheckpoint() {
-  const std::string& path = config_.checkpoint_path;
-  if (path.empty()) return;
-  std::ifstream probe(path);
-  if (!probe) {
-    ROS_INFO_STREAM("volumetric_node: checkpoints every " << config_.checkpoint_interval_s
-                                                          << " sim s to " << path);
-    return;
-  }
-  std::string why;
-  if (!map_->readCheckpoint(path, &why)) {
-    ROS_ERROR_STREAM("volumetric_node: not restored, starting with an empty map: " << why);
-    return;
-  }
+  auto read = [this](const std::string& path, std::string* why) {
+    return map_->readCheckpoint(path, why);
+  };
+  if (!checkpoint_.restore(read, "an empty map")) return;
   ROS_WARN_STREAM("volumetric_node: restored the map from the checkpoint "
-                  << path << ": explored " << 100.0 * map_->exploredFraction() << " %, "
-                  << map_->numFrontiers() << " frontier voxels");
+                  << checkpoint_.path() << ": explored " << 100.0 * map_->exploredFraction()
+                  << " %, " << map_->numFrontiers() << " frontier voxels");
 }
 
 void VolumetricServer::maybeCheckpoint(const ros::Time& stamp) {
-  if (config_.checkpoint_path.empty()) return;
-  if (!last_checkpoint_.isZero() &&
-      (stamp - last_checkpoint_).toSec() < config_.checkpoint_interval_s)
-    return;
-  std::string why;
-  if (!map_->writeCheckpoint(config_.checkpoint_path, &why)) {
-    AMVS_WARN_STREAM_THROTTLE(config_.warn_period_s, "volumetric_node: checkpoint failed: " << why);
-    return;
-  }
-  last_checkpoint_ = stamp;
+  checkpoint_.maybeWrite(stamp, [this](const std::string& path, std::string* why) {
+    return map_->writeCheckpoint(path, why);
+  });
 }
 
 void VolumetricServer::acknowledge(std::uint32_t keyframe_id) {

@@ -23,6 +23,7 @@
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/SaveModel.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/surfel/surfel_map.h"
 
 namespace active_mvs {
@@ -78,7 +79,7 @@ class SurfelServer {
   ros::WallTimer publish_timer_;
   ros::WallTime last_publish_;
   ros::Time last_stamp_;
-  ros::Time last_checkpoint_;  ///< stamp of the depth map the last checkpoint held (0: none)
+  ros_checkpoint::Checkpoint checkpoint_;
   bool dirty_ = false;
   std::uint64_t fused_maps_ = 0;
   std::uint32_t received_maps_ = 0;

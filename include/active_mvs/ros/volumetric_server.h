@@ -30,6 +30,7 @@
 #include "active_mvs/KeyframePoses.h"
 #include "active_mvs/Octomap.h"
 #include "active_mvs/SaveModel.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/volumetric/volumetric_map.h"
 
 namespace active_mvs {
@@ -119,7 +120,7 @@ class VolumetricServer {
   std::uint64_t reinits_ = 0;
   std::size_t last_marker_count_ = 0;
   ros::Time published_stamp_;  ///< of the last publish()
-  ros::Time last_checkpoint_;  ///< stamp of the depth map the last checkpoint held (0: none)
+  ros_checkpoint::Checkpoint checkpoint_;
 };
 
 }  // namespace active_mvs
