@@ -478,7 +478,8 @@ struct VolumetricMap::Impl {
   // whole pixel, or free_no_depth_range_m is set): per pixel the nearest finite positive
   // depth within the (2 r + 1)^2 window (r: the angle in pixels), +inf where the window
   // holds none (a separable min filter).
-  cv::Mat fillDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera) const {
+  cv::Mat fillDepth(const cv::Mat& depth_m, const common::PinholeCamera& camera,
+                    const Eigen::Matrix3d& R_W_C) const {
     // With free_no_depth_range_m every NaN pixel frees its ray that far already.
     if (config.free_no_depth_range_m > 0.0) return cv::Mat();
     const int r = static_cast<int>(std::lround(config.free_fill_radius_deg * M_PI / 180.0 *
@@ -494,26 +495,39 @@ struct VolumetricMap::Impl {
               cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)),
               cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
     if (!config.free_fill_below) return fill;
-    // Where the window holds no depth: the depth of the nearest pixel with depth below, in
-    // each column (scanning up from the image's bottom row), then the least of those over
-    // the window's 2 r + 1 columns.
+    // Where the window holds no depth and the ray rises (the sky is above the horizon; a ray
+    // that goes down ends on the ground or a roof, whatever the image shows below it): the
+    // least depth of the 2 r + 1 rows from the nearest pixel with depth below, in each column
+    // (scanning up from the image's bottom row; a few wrong depths at the top of a wall are
+    // outvoted by the right ones under them), then the least of those over the window's
+    // 2 r + 1 columns.
+    cv::Mat down;  // per pixel: the least depth of it and the 2 r rows under it
+    cv::erode(valid, down, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, 2 * r + 1)),
+              cv::Point(0, 0), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
     cv::Mat below(valid.size(), CV_32F, cv::Scalar(inf));
     for (int x = 0; x < valid.cols; ++x) {
       float last = inf;
       for (int y = valid.rows - 1; y >= 0; --y) {
         below.at<float>(y, x) = last;
-        const float d = valid.at<float>(y, x);
-        if (d < inf) last = d;
+        if (valid.at<float>(y, x) < inf) last = down.at<float>(y, x);
       }
     }
     cv::Mat below_strip;
     cv::erode(below, below_strip, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 1)),
               cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
+    // The ray of pixel (x, y) rises when the world z of R_W_C (bx, by, 1) is positive: linear
+    // in x and y.
+    const double fx_inv = 1.0 / camera.fx(), fy_inv = 1.0 / camera.fy();
+    const Eigen::Vector3d zr = R_W_C.row(2).transpose();
     for (int y = 0; y < fill.rows; ++y) {
       float* f = fill.ptr<float>(y);
       const float* b = below_strip.ptr<float>(y);
-      for (int x = 0; x < fill.cols; ++x)
-        if (!(f[x] < inf)) f[x] = b[x];
+      const double by = (y - camera.cy()) * fy_inv;
+      for (int x = 0; x < fill.cols; ++x) {
+        if (f[x] < inf) continue;
+        const double bx = (x - camera.cx()) * fx_inv;
+        if (zr.x() * bx + zr.y() * by + zr.z() > 0.0) f[x] = b[x];
+      }
     }
     return fill;
   }
@@ -756,7 +770,7 @@ bool VolumetricMap::integrateDepth(const cv::Mat& depth_m, const common::Pinhole
   IntegrationStats stats;
   const auto t0 = std::chrono::steady_clock::now();
   Impl::RayScan scan(&m, T_W_C.translation());
-  scan.unproject(depth_m, m.fillDepth(depth_m, camera), camera, T_W_C, &stats);
+  scan.unproject(depth_m, m.fillDepth(depth_m, camera, T_W_C.rotation()), camera, T_W_C, &stats);
   if (scan.empty()) {
     std::ostringstream s;
     s << "no valid depth pixel (" << stats.pixels_nan << " NaN, " << stats.pixels_invalid

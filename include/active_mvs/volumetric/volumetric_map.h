@@ -115,16 +115,18 @@ class VolumetricMap {
     /// patch wider than twice the window stays unknown. 0: off (only pixels with depth free
     /// their rays). Unused when free_no_depth_range_m > 0 (which frees every NaN ray).
     double free_fill_radius_deg = 2.0;
-    /// With the fill on: a pixel without depth whose window holds none either (the sky above
-    /// a structure, the inside of a large weakly textured patch) frees its ray up to the
-    /// depth of the nearest pixel with depth below it in the window's columns (the image's
-    /// next depth downwards), less free_fill_margin_m. What stands in front of that depth
-    /// and covers the pixel stands on something: its lower outline lies between the two
-    /// pixels and, having contrast against what is behind it, has depth of its own, which
-    /// then bounds the fill instead. The camera has no roll (a multirotor's camera rolls
-    /// only a few degrees), so "below" in the image is down in the world. Without it the sky
-    /// is never freed and the space above the camera stays unknown: the vehicle cannot climb
-    /// to the views of a structure's upper parts. false: the window only.
+    /// With the fill on: a pixel without depth whose window holds none either and whose ray
+    /// rises (the sky above a structure) frees its ray up to the least depth of the 2 r + 1
+    /// rows from the nearest pixel with depth below it, over the window's columns (the
+    /// image's next depths downwards), less free_fill_margin_m. Falling rays are left alone:
+    /// they end on the ground or a roof whatever lies below them in the image (a roof's
+    /// wrong depths freed the nave of the church from above: a collision at 22.7 min). What stands
+    /// in front of that depth and covers the pixel stands on something: its lower outline lies
+    /// between the two pixels and, having contrast against what is behind it, has depth of its own,
+    /// which then bounds the fill instead. The camera has no roll (a multirotor's camera rolls only
+    /// a few degrees), so "below" in the image is down in the world. Without it the sky is never
+    /// freed and the space above the camera stays unknown: the vehicle cannot climb to the views of
+    /// a structure's upper parts. false: the window only.
     bool free_fill_below = true;
     /// The freed ray stops this far short of the nearest depth (the depth filter's
     /// convergence sigma is 0.2 m: 2.5 sigma).

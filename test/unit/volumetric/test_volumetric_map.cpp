@@ -514,6 +514,22 @@ TEST(VolumetricIntegration, FillBelowFreesTheSkyUpToTheDepthBelowIt) {
   }
 }
 
+// Only rising rays are freed below: with depth only in the bottom rows, the rays between
+// the horizon (row 60 of the level camera) and those rows go down to what lies there and
+// stay unknown, while those above the horizon are freed up to it.
+TEST(VolumetricIntegration, FillBelowFreesOnlyRisingRays) {
+  v::VolumetricMap::Config cfg = smallConfig();
+  cfg.free_fill_radius_deg = 8.0 / 80.0 * 180.0 / M_PI;
+  cfg.free_fill_margin_m = 0.5;
+  const c::Transform T = lookingAlongY(Eigen::Vector3d(0.0, 0.0, 2.0));
+  cv::Mat depth = planeDepth(kCam, T, 5.1);
+  depth.rowRange(0, 100).setTo(std::numeric_limits<float>::quiet_NaN());
+  v::VolumetricMap map(cfg);
+  ASSERT_TRUE(map.integrateDepth(depth, kCam, T));
+  EXPECT_EQ(map.state({0.0, 3.0, 3.3}), v::VoxelState::kFree);      // row 25, rising
+  EXPECT_EQ(map.state({0.0, 3.0, 1.25}), v::VoxelState::kUnknown);  // row 80, falling
+}
+
 // A weakly textured overhang 3.1 m ahead covers the sky down to row 40, only its lower
 // outline (2 rows) with depth: the sky rays above it stop short of its face.
 TEST(VolumetricIntegration, FillBelowStopsAtTheLowerOutlineOfWhatCoversTheSky) {
