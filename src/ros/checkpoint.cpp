@@ -3,7 +3,10 @@
 #include <fstream>
 #include <utility>
 
+#include <unistd.h>
+
 #include <ros/console.h>
+#include <std_msgs/UInt32.h>
 
 #include "active_mvs/ros/log_throttle.h"
 
@@ -40,6 +43,14 @@ void Checkpoint::maybeWrite(const ros::Time& stamp, const FileFn& write) {
     return;
   }
   last_ = stamp;
+}
+
+ros::Publisher announceStart(ros::NodeHandle& nh, const std::string& topic) {
+  ros::Publisher pub = nh.advertise<std_msgs::UInt32>(topic, 1, true);
+  std_msgs::UInt32 pid;
+  pid.data = static_cast<std::uint32_t>(::getpid());
+  pub.publish(pid);
+  return pub;
 }
 
 }  // namespace ros_checkpoint

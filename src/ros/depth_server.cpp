@@ -6,8 +6,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <unistd.h>
-
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/image_encodings.h>
@@ -16,6 +14,7 @@
 #include "active_mvs/DepthMap.h"
 #include "active_mvs/common/image.h"
 #include "active_mvs/common/validation.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/ros/cloud_conversions.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/image_conversions.h"
@@ -160,10 +159,7 @@ DepthServer::DepthServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_pr
   depth_pub_ = nh_.advertise<DepthMap>("depth/depth_map", 10);
   cloud_pub_ = nh_.advertise<sensor_msgs::PointCloud2>("depth/cloud", 2);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("depth/ack", 100);
-  started_pub_ = nh_.advertise<std_msgs::UInt32>("depth/started", 1, true);
-  std_msgs::UInt32 pid;
-  pid.data = static_cast<std::uint32_t>(::getpid());
-  started_pub_.publish(pid);
+  started_pub_ = ros_checkpoint::announceStart(nh_, "depth/started");
   flush_srv_ = nh_.advertiseService("depth/flush", &DepthServer::flushService, this);
   keyframe_sub_ = nh_.subscribe("slam/keyframe", 100, &DepthServer::keyframeCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &DepthServer::posesCallback, this);

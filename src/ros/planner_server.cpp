@@ -5,9 +5,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <unistd.h>
-
-#include <std_msgs/UInt32.h>
 #include <trajectory_msgs/MultiDOFJointTrajectory.h>
 #include <visualization_msgs/MarkerArray.h>
 #include <Eigen/Geometry>
@@ -17,6 +14,7 @@
 #include "active_mvs/ViewTargets.h"
 #include "active_mvs/common/atomic_file.h"
 #include "active_mvs/common/validation.h"
+#include "active_mvs/ros/checkpoint.h"
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/ros/log_throttle.h"
 #include "active_mvs/ros/ros_params.h"
@@ -335,10 +333,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
   trajectory_pub_ =
       nh_.advertise<trajectory_msgs::MultiDOFJointTrajectory>("command/trajectory", 100, true);
   ack_pub_ = nh_.advertise<PlannerAck>("planner/ack", 100);
-  started_pub_ = nh_.advertise<std_msgs::UInt32>("planner/started", 1, true);
-  std_msgs::UInt32 pid;
-  pid.data = static_cast<std::uint32_t>(::getpid());
-  started_pub_.publish(pid);
+  started_pub_ = ros_checkpoint::announceStart(nh_, "planner/started");
   ready_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), [this](const ros::WallTimerEvent&) {
     if (have_first_pose_) {
       ready_timer_.stop();

@@ -38,7 +38,7 @@ bool SurfelServer::Config::isValid(std::string* why) const {
 }
 
 SurfelServer::SurfelServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
-    : nh_(nh), nh_private_(nh_private), checkpoint_("surfel_node", "", 1.0, 5.0) {
+    : nh_(nh), nh_private_(nh_private) {
   Config& c = config_;
   surfel::SurfelMap::Config& m = c.map;
   const ros::NodeHandle& p = nh_private_;

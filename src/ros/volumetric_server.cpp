@@ -6,8 +6,6 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <unistd.h>
-
 #include <sensor_msgs/image_encodings.h>
 #include <std_msgs/UInt32.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -128,7 +126,7 @@ bool VolumetricServer::Config::isValid(std::string* why) const {
 }
 
 VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_private)
-    : nh_(nh), nh_private_(nh_private), checkpoint_("volumetric_node", "", 1.0, 5.0) {
+    : nh_(nh), nh_private_(nh_private) {
   Config& c = config_;
   auto& m = c.map;
   const ros::NodeHandle& p = nh_private_;
@@ -219,10 +217,7 @@ VolumetricServer::VolumetricServer(const ros::NodeHandle& nh, const ros::NodeHan
       });
   save_srv_ = nh_.advertiseService("octomap/save", &VolumetricServer::save, this);
   ack_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/ack", 100);
-  started_pub_ = nh_.advertise<std_msgs::UInt32>("volumetric/started", 1, true);
-  std_msgs::UInt32 pid;
-  pid.data = static_cast<std::uint32_t>(::getpid());
-  started_pub_.publish(pid);
+  started_pub_ = ros_checkpoint::announceStart(nh_, "volumetric/started");
   depth_sub_ = nh_.subscribe("depth/depth_map", 10, &VolumetricServer::depthCallback, this);
   skipped_sub_ = nh_.subscribe("depth/skipped", 100, &VolumetricServer::skippedCallback, this);
   poses_sub_ = nh_.subscribe("slam/keyframe_poses", 10, &VolumetricServer::posesCallback, this);

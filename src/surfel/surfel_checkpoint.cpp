@@ -9,6 +9,7 @@
 #include <ostream>
 
 #include "active_mvs/common/atomic_file.h"
+#include "active_mvs/common/validation.h"
 #include "active_mvs/surfel/surfel_map.h"
 
 namespace active_mvs {
@@ -55,11 +56,6 @@ bool getSurfel(std::istream& in, Surfel* s) {
          get(in, &s->created_stamp_s) && get(in, &s->last_fused_stamp_s);
 }
 
-bool fail(std::string* why, const std::string& text) {
-  if (why) *why = text;
-  return false;
-}
-
 }  // namespace
 
 bool SurfelMap::writeCheckpoint(const std::string& path, std::string* why) const {
@@ -89,48 +85,51 @@ bool SurfelMap::writeCheckpoint(const std::string& path, std::string* why) const
 
 bool SurfelMap::readCheckpoint(const std::string& path, std::string* why) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) return fail(why, "cannot open the checkpoint " + path);
+  if (!in) return common::invalid(why, "cannot open the checkpoint " + path);
   char magic[sizeof kMagic];
   std::uint32_t version = 0, surfel_size = 0, frames = 0;
   if (!in.read(magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof kMagic) != 0)
-    return fail(why, path + " is not a surfel checkpoint (no AMVSSURF header)");
+    return common::invalid(why, path + " is not a surfel checkpoint (no AMVSSURF header)");
   if (!get(in, &version) || version != kVersion)
-    return fail(why, path + ": checkpoint version " + std::to_string(version) + ", expected " +
-                         std::to_string(kVersion));
+    return common::invalid(why, path + ": checkpoint version " + std::to_string(version) +
+                                    ", expected " + std::to_string(kVersion));
   if (!get(in, &surfel_size) || surfel_size != kSurfelBytes)
-    return fail(why, path + ": written with another surfel layout (" + std::to_string(surfel_size) +
-                         " bytes a surfel, this build " + std::to_string(kSurfelBytes) + ")");
+    return common::invalid(why, path + ": written with another surfel layout (" +
+                                    std::to_string(surfel_size) + " bytes a surfel, this build " +
+                                    std::to_string(kSurfelBytes) + ")");
   std::uint64_t n_keyframes = 0;
   if (!get(in, &frames) || !get(in, &n_keyframes))
-    return fail(why, path + ": truncated in the header");
+    return common::invalid(why, path + ": truncated in the header");
   std::vector<KeyframeSlot> keyframes;
   std::unordered_map<std::uint32_t, std::uint32_t> slot_of;
   for (std::uint64_t k = 0; k < n_keyframes; ++k) {
     KeyframeSlot slot;
     Eigen::Matrix4d m;
     if (!get(in, &slot.id) || !in.read(reinterpret_cast<char*>(m.data()), 16 * sizeof(double)))
-      return fail(why, path + ": truncated in keyframe " + std::to_string(k) + " of " +
-                           std::to_string(n_keyframes));
+      return common::invalid(why, path + ": truncated in keyframe " + std::to_string(k) + " of " +
+                                      std::to_string(n_keyframes));
     slot.T_W_C.matrix() = m;
     slot_of.emplace(slot.id, static_cast<std::uint32_t>(keyframes.size()));
     keyframes.push_back(slot);
   }
   std::uint64_t n_surfels = 0;
-  if (!get(in, &n_surfels)) return fail(why, path + ": truncated before the surfels");
+  if (!get(in, &n_surfels)) return common::invalid(why, path + ": truncated before the surfels");
   if (n_surfels > config_.max_surfels)
-    return fail(why, path + ": " + std::to_string(n_surfels) + " surfels, more than max_surfels " +
-                         std::to_string(config_.max_surfels));
+    return common::invalid(why, path + ": " + std::to_string(n_surfels) +
+                                    " surfels, more than max_surfels " +
+                                    std::to_string(config_.max_surfels));
   std::vector<Surfel> surfels(n_surfels);
   std::vector<std::uint32_t> slots(n_surfels);
   for (std::uint64_t i = 0; i < n_surfels; ++i) {
     std::uint32_t anchor = 0;
     if (!get(in, &anchor) || !getSurfel(in, &surfels[i]))
-      return fail(why, path + ": truncated in surfel " + std::to_string(i) + " of " +
-                           std::to_string(n_surfels));
+      return common::invalid(why, path + ": truncated in surfel " + std::to_string(i) + " of " +
+                                      std::to_string(n_surfels));
     const auto it = slot_of.find(anchor);
     if (it == slot_of.end())
-      return fail(why, path + ": surfel " + std::to_string(i) + " is anchored to keyframe " +
-                           std::to_string(anchor) + ", which the checkpoint does not hold");
+      return common::invalid(why, path + ": surfel " + std::to_string(i) +
+                                      " is anchored to keyframe " + std::to_string(anchor) +
+                                      ", which the checkpoint does not hold");
     slots[i] = it->second;
   }
   clear();

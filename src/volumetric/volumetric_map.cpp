@@ -504,12 +504,15 @@ struct VolumetricMap::Impl {
     cv::Mat down;  // per pixel: the least depth of it and the 2 r rows under it
     cv::erode(valid, down, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, 2 * r + 1)),
               cv::Point(0, 0), 1, cv::BORDER_CONSTANT, cv::Scalar::all(inf));
-    cv::Mat below(valid.size(), CV_32F, cv::Scalar(inf));
-    for (int x = 0; x < valid.cols; ++x) {
-      float last = inf;
-      for (int y = valid.rows - 1; y >= 0; --y) {
-        below.at<float>(y, x) = last;
-        if (valid.at<float>(y, x) < inf) last = down.at<float>(y, x);
+    cv::Mat below(valid.size(), CV_32F);
+    std::vector<float> last(static_cast<std::size_t>(valid.cols), inf);  // per column
+    for (int y = valid.rows - 1; y >= 0; --y) {  // row by row, in memory order
+      const float* v = valid.ptr<float>(y);
+      const float* d = down.ptr<float>(y);
+      float* b = below.ptr<float>(y);
+      for (int x = 0; x < valid.cols; ++x) {
+        b[x] = last[x];
+        if (v[x] < inf) last[x] = d[x];
       }
     }
     cv::Mat below_strip;

@@ -94,18 +94,18 @@ class DepthEstimator {
     double min_overlap = 0.05;             ///< fraction of a reference grid a source must see
     double target_match_dist_m = 1.5;      ///< a view target belongs to a keyframe this close ...
     double target_match_angle_rad = 0.35;  ///< ... and this well aligned
+    /// The filter takes the sources in order of increasing baseline: its first search runs
+    /// over the whole depth prior, and the shortest baseline gives the shortest epipolar
+    /// segment (fewest ambiguous matches on repeated texture); each later, wider source then
+    /// searches only mu +- k sigma. false: in the order given (ranked).
+    bool sources_near_first = true;
     /// Without a view target the sources are ranked by f_src (Eq. 5) averaged over scene
     /// points that the reference sees: the nearest point of the last scene_memory_refs depth
     /// maps in each cell of a scene_grid_cols x scene_grid_rows grid over the reference image.
     /// These stand in for the map points a keyframe SLAM shares between keyframes (PAPER.md
     /// V.E: "N-neighbor keyframes that share most map-point observations"): a source counts
     /// for each point it sees, weighted by how good a stereo pair it makes there. 0: off (the
-    /// keyframes' covisibility weights only).
-    /// The filter takes the sources in order of increasing baseline: its first search runs
-    /// over the whole depth prior, and the shortest baseline gives the shortest epipolar
-    /// segment (fewest ambiguous matches on repeated texture); each later, wider source then
-    /// searches only mu +- k sigma. false: in the order given (ranked).
-    bool sources_near_first = true;
+    /// keyframes' covisibility weights only; docs/depth.md says why it is off).
     int scene_memory_refs = 0;
     int scene_grid_cols = 8;
     int scene_grid_rows = 6;

@@ -1,12 +1,15 @@
 /// \file
-/// A node's periodic checkpoint (issue 15): the model nodes write their state to a file every
-/// so many seconds of sim time and restore it when they start again after a respawn. The node
-/// says how to read and write; this says when, and logs what happened.
+/// Respawned nodes (issue 15): a node's periodic checkpoint (the model nodes write their state
+/// to a file every so many seconds of sim time and restore it when they start again; the node
+/// says how to read and write, this says when and logs what happened), and the latched start
+/// message by which the simulator's lockstep gate learns of a respawn.
 #pragma once
 
 #include <functional>
 #include <string>
 
+#include <ros/node_handle.h>
+#include <ros/publisher.h>
 #include <ros/time.h>
 
 namespace active_mvs {
@@ -17,10 +20,11 @@ using FileFn = std::function<bool(const std::string& path, std::string* why)>;
 
 class Checkpoint {
  public:
+  /// None (no path): restore and maybeWrite do nothing.
+  Checkpoint() = default;
   /// node: the name in the log lines; path: the file (empty: no checkpoints); interval_s:
   /// sim seconds between two; warn_period_s: throttle of the failure warnings (wall s).
   Checkpoint(std::string node, std::string path, double interval_s, double warn_period_s);
-  bool enabled() const { return !path_.empty(); }
   const std::string& path() const { return path_; }
   /// At start: when the file exists, read() restores the state from it, and a failure is
   /// logged as an error (the node then starts empty, as `empty` says: "an empty model").
@@ -33,9 +37,13 @@ class Checkpoint {
 
  private:
   std::string node_, path_;
-  double interval_s_, warn_period_s_;
+  double interval_s_ = 0.0, warn_period_s_ = 0.0;
   ros::Time last_;  ///< stamp of the input the last checkpoint held (0: none)
 };
+
+/// Advertises `topic` (std_msgs/UInt32, latched) and publishes this process's pid on it once:
+/// a second message on it tells the simulator that the node was respawned. Keep the publisher.
+ros::Publisher announceStart(ros::NodeHandle& nh, const std::string& topic);
 
 }  // namespace ros_checkpoint
 }  // namespace active_mvs
