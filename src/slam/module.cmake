@@ -27,9 +27,10 @@ install(TARGETS active_mvs_slam
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-# Benchmark: the visual SLAM along a rendered flight (scripts/bench slam).
+# Benchmark: the visual SLAM along a rendered flight (scripts/bench slam): the Circular
+# planner's path (module planning, defined later; CMake resolves the target at generation).
 add_executable(bench_slam bench/slam.cpp)
-target_link_libraries(bench_slam active_mvs_slam active_mvs_sim)
+target_link_libraries(bench_slam active_mvs_slam active_mvs_sim active_mvs_planning)
 target_compile_definitions(bench_slam PRIVATE AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
 
 if(CATKIN_ENABLE_TESTING)

@@ -112,6 +112,41 @@ int patchSad(const cv::Mat& a, int ua, int va, const cv::Mat& b, int ub, int vb,
   return s;
 }
 
+/// Refines the disparity d of the left patch at (ul, vl) by Gauss-Newton on
+/// sum (L(x, y) - R(x - d, y))^2, R linearly interpolated along the row. False when it
+/// leaves the image, moves more than a pixel or does not settle.
+bool refineDisparity(const cv::Mat& L, const cv::Mat& R, int ul, int vl, int r, double* d) {
+  const double d0 = *d;
+  if (vl - r < 0 || vl + r >= L.rows || ul - r < 0 || ul + r >= L.cols) return false;
+  for (int it = 0; it < 8; ++it) {
+    const double xs = ul - *d;  // right patch centre
+    const int x0 = static_cast<int>(std::floor(xs));
+    const double a = xs - x0;
+    if (x0 - r - 1 < 0 || x0 + r + 2 >= R.cols) return false;
+    double jtr = 0.0, jtj = 0.0;
+    for (int dy = -r; dy <= r; ++dy) {
+      const unsigned char* pl = L.ptr<unsigned char>(vl + dy);
+      const unsigned char* pr = R.ptr<unsigned char>(vl + dy);
+      for (int dx = -r; dx <= r; ++dx) {
+        const int x = x0 + dx;
+        const double r0 = pr[x], r1 = pr[x + 1];
+        const double val = r0 + a * (r1 - r0);
+        // Row gradient at the sample: central differences, interpolated like the values.
+        const double g = 0.5 * ((1.0 - a) * (pr[x + 1] - pr[x - 1]) + a * (pr[x + 2] - pr[x]));
+        const double res = pl[ul + dx] - val;  // d(res)/dd = +g (the sample moves left)
+        jtr += g * res;
+        jtj += g * g;
+      }
+    }
+    if (jtj < 1e-6) return false;
+    const double step = -jtr / jtj;
+    *d += step;
+    if (std::abs(*d - d0) > 1.0) return false;
+    if (std::abs(step) < 0.005) return true;
+  }
+  return true;
+}
+
 }  // namespace
 
 bool StereoFeatureExtractor::extract(const cv::Mat& left, const cv::Mat& right, StereoFeatures* out,
@@ -179,23 +214,24 @@ bool StereoFeatureExtractor::extract(const cv::Mat& left, const cv::Mat& right, 
       }
     }
     if (best_j < 0 || best > c.max_hamming || best >= c.ratio * second) continue;
-    // Sub-pixel column: SAD of the full-resolution patches along the row, parabola fit.
+    // Sub-pixel disparity: the best integer offset by SAD around the ORB match, then 1-D
+    // Gauss-Newton on the squared patch difference with the right image interpolated
+    // along the row (a parabola through SAD costs locks to whole pixels by ~0.1 px, which
+    // is 3 % of depth at 15 m).
     const int ul = static_cast<int>(std::lround(u)), vl = static_cast<int>(std::lround(v));
     const int ur0 = static_cast<int>(std::lround(kr[best_j].pt.x));
     const int R = c.search_radius_px;
-    std::vector<int> sad(2 * R + 1);
-    int best_k = -1;
+    int best_k = 0, best_sad = INT32_MAX;
     for (int k = -R; k <= R; ++k) {
-      sad[k + R] = patchSad(left, ul, vl, right, ur0 + k, vl, c.patch_radius_px);
-      if (sad[k + R] != INT32_MAX && (best_k < 0 || sad[k + R] < sad[best_k])) best_k = k + R;
+      const int sad = patchSad(left, ul, vl, right, ur0 + k, vl, c.patch_radius_px);
+      if (sad < best_sad) {
+        best_sad = sad;
+        best_k = k;
+      }
     }
-    if (best_k <= 0 || best_k >= 2 * R) continue;  // minimum at the edge: not a clean match
-    const double s0 = sad[best_k - 1], s1 = sad[best_k], s2 = sad[best_k + 1];
-    const double denom = s0 - 2.0 * s1 + s2;
-    const double delta = denom > 0.0 ? 0.5 * (s0 - s2) / denom : 0.0;
-    if (std::abs(delta) > 1.0) continue;
-    // The left patch sits at the rounded keypoint: keep the disparity, not the offset.
-    const double disparity = ul - (ur0 + (best_k - R) + delta);
+    if (best_sad == INT32_MAX || best_k == -R || best_k == R) continue;  // no clean minimum
+    double disparity = ul - (ur0 + best_k);
+    if (!refineDisparity(left, right, ul, vl, c.patch_radius_px, &disparity)) continue;
     if (disparity < d_min || disparity > d_max) continue;
     out->u_right[i] = static_cast<float>(u - disparity);
     out->depth_m[i] = static_cast<float>(fb / disparity);

@@ -534,7 +534,7 @@ void StereoSlam::waitIdle() {
 }
 
 void StereoSlam::processKeyframe(int kf) {
-  localBundle(kf);
+  if (config_.local_bundle) localBundle(kf);
   if (config_.loop_closure && kf - last_loop_keyframe_ > config_.loop_min_gap / 2)
     detectAndCloseLoop(kf);
 }
@@ -747,6 +747,8 @@ bool StereoSlam::detectAndCloseLoop(int kf) {
   correction_pending_ = true;
   PoseUpdate update;
   update.loop_closure = true;
+  update.loop_keyframe = static_cast<std::uint32_t>(kf);
+  update.loop_match = static_cast<std::uint32_t>(loop_kf);
   for (int k = 0; k < n_now; ++k) {
     update.ids.push_back(static_cast<std::uint32_t>(k));
     update.T_W_C.push_back(keyframes_[k].T_W_C);

@@ -64,6 +64,7 @@ class StereoSlam {
     int max_match_hamming = 70;           ///< matching: descriptor distance at most this
     double match_ratio = 0.9;             ///< matching: best / second best below this
     double max_new_point_depth_m = 40.0;  ///< new map points from stereo at most this deep
+    bool local_bundle = true;             ///< run the local BA after each keyframe
     int ba_window = 6;                    ///< local BA: keyframes optimised
     int ba_max_fixed = 12;                ///< local BA: at most this many other keyframes held
     int max_covisible = 20;               ///< covisible keyframes listed per keyframe
@@ -97,6 +98,8 @@ class StereoSlam {
     std::vector<std::uint32_t> ids;
     std::vector<common::Transform> T_W_C;
     bool loop_closure = false;
+    std::uint32_t loop_keyframe = 0;  ///< when loop_closure: the keyframe that closed it ...
+    std::uint32_t loop_match = 0;     ///< ... and the older one it was matched to
   };
 
   /// Counters, for logs and the benchmark.
