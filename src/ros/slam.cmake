@@ -1,4 +1,5 @@
-# ROS part of module `slam`: slam_node (ros/slam_server.h), ground-truth mode so far.
+# ROS part of module `slam`: slam_node (ros/slam_server.h): ground_truth, noisy_ground_truth
+# and visual modes.
 add_library(active_mvs_ros_slam src/ros/slam_server.cpp)
 target_link_libraries(active_mvs_ros_slam PUBLIC active_mvs_ros active_mvs_slam ${catkin_LIBRARIES})
 add_dependencies(active_mvs_ros_slam ${PROJECT_NAME}_generate_messages_cpp)

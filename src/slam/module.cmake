@@ -12,6 +12,7 @@ foreach(m opencv_features2d opencv_calib3d)
 endforeach()
 add_library(active_mvs_slam
   src/slam/ground_truth_keyframer.cpp
+  src/slam/slam_mode.cpp
   src/slam/noisy_pose_model.cpp
   src/slam/stereo_features.cpp
   src/slam/pose_estimation.cpp

@@ -173,6 +173,28 @@ bool StereoFeatureExtractor::extract(const cv::Mat& left, const cv::Mat& right, 
   if (!kl.empty()) impl_->orb->compute(left, kl, dl);
   if (!kr.empty()) impl_->orb->compute(right, kr, dr);
   const std::size_t n = kl.size();
+  // FAST corners lie on whole pixels (of their pyramid level): refine the fine-level ones
+  // to sub-pixel corners, keeping the others (and any that wander off) where they were.
+  if (c.subpixel_corners) {
+    std::vector<cv::Point2f> pts;
+    std::vector<std::size_t> idx;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (kl[i].octave > 2) continue;
+      const cv::Point2f& p = kl[i].pt;
+      if (p.x < 8 || p.y < 8 || p.x > left.cols - 9 || p.y > left.rows - 9) continue;
+      pts.push_back(p);
+      idx.push_back(i);
+    }
+    if (!pts.empty()) {
+      const std::vector<cv::Point2f> before = pts;
+      cv::cornerSubPix(left, pts, cv::Size(3, 3), cv::Size(-1, -1),
+                       cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 10, 0.01));
+      for (std::size_t k = 0; k < pts.size(); ++k) {
+        const cv::Point2f d = pts[k] - before[k];
+        if (d.dot(d) < 1.0f) kl[idx[k]].pt = pts[k];
+      }
+    }
+  }
   out->uv.resize(n);
   out->octave.resize(n);
   out->u_right.assign(n, -1.0f);
