@@ -21,4 +21,15 @@ if(CATKIN_ENABLE_TESTING)
     "rostest-test_integration_slam_node.xml"
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_slam_node.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/slam_node.test"
     DEPENDENCIES slam_node slam_node_test)
+  # Visual mode: stereo pairs of the small scene rendered by the test node (sim core).
+  catkin_add_executable_with_gtest(slam_visual_test test/integration/slam_visual_test.cpp)
+  target_link_libraries(slam_visual_test active_mvs_ros active_mvs_sim ${catkin_LIBRARIES}
+    ${GTEST_LIBRARIES})
+  target_compile_definitions(slam_visual_test PRIVATE
+    AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
+  add_dependencies(slam_visual_test slam_node ${PROJECT_NAME}_generate_messages_cpp)
+  catkin_run_tests_target("rostest" "test_integration_slam_visual.test"
+    "rostest-test_integration_slam_visual.xml"
+    COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_slam_visual.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/slam_visual.test"
+    DEPENDENCIES slam_node slam_visual_test)
 endif()
