@@ -699,7 +699,7 @@ bool StereoSlam::detectAndCloseLoop(int kf) {
     if (count >= 100) edges.push_back({ij.first, ij.second, rel(ij.first, ij.second), 1.0, false});
   const common::Transform T_W_kf_loop = loop.T_C_W.inverse(Eigen::Isometry);
   edges.push_back(
-      {loop_kf, kf, before[loop_kf].inverse(Eigen::Isometry) * T_W_kf_loop, 10.0, true});
+      {loop_kf, kf, before[loop_kf].inverse(Eigen::Isometry) * T_W_kf_loop, 10.0, false});
   after = before;
   // Solved without the lock: the tracker goes on meanwhile; the keyframes it adds are
   // moved with the newest one of the graph.

@@ -17,7 +17,7 @@ TEST(PoseGraph, CorrectsASyntheticLoop) {
     truth[k] =
         c::lookAt(Eigen::Vector3d(10 * std::cos(a), 10 * std::sin(a), 3), Eigen::Vector3d(0, 0, 3));
   }
-  // Odometry with a bias (0.3 mrad of yaw per step and 0.5 % of scale) and noise: the
+  // Odometry with a bias (1 mrad of yaw per step and 0.5 % of scale) and noise: the
   // integrated poses drift; the loop edge (last to first) is measured exactly.
   std::mt19937 rng(3);
   std::normal_distribution<double> N(0.0, 1.0);
@@ -28,7 +28,7 @@ TEST(PoseGraph, CorrectsASyntheticLoop) {
     c::Transform m = truth[k].inverse() * truth[k + 1];
     m.translation() *= 1.005;
     m.translation() += 0.003 * Eigen::Vector3d(N(rng), N(rng), N(rng));
-    m.linear() = m.linear() * c::expSO3(Eigen::Vector3d(0, 0.0003, 0) +
+    m.linear() = m.linear() * c::expSO3(Eigen::Vector3d(0, 0.001, 0) +
                                         0.0003 * Eigen::Vector3d(N(rng), N(rng), N(rng)));
     edges.push_back({k, k + 1, m, 1.0, false});
     est[k + 1] = est[k] * m;
@@ -41,8 +41,8 @@ TEST(PoseGraph, CorrectsASyntheticLoop) {
     return std::sqrt(sum_sq / n);
   };
   const double rmse_before = rmse();
-  EXPECT_GT(drift, 0.1);
-  edges.push_back({0, n - 1, truth[0].inverse() * truth[n - 1], 10.0, true});
+  EXPECT_GT(drift, 0.5);  // 25 sigmas of an edge: a robust loss on the loop would ignore it
+  edges.push_back({0, n - 1, truth[0].inverse() * truth[n - 1], 10.0, false});
   s::PoseGraphConfig cfg;
   const s::PoseGraphResult r = s::optimisePoseGraph(edges, {0}, cfg, &est);
   ASSERT_TRUE(r.ok);
