@@ -35,6 +35,8 @@ visual:
   ba_max_fixed: 12         # local BA: other keyframes seeing their points, held fixed (at most)
   ba_max_time_s: 0.5       # local BA: wall-time limit per round, s
   loop_closure: true       # detect and close loops (pose graph over all keyframes)
+  global_bundle_after_loop: true  # a bundle adjustment over all keyframes after a loop closure
+  global_ba_max_time_s: 20.0      # its wall-time limit per round (2 rounds), s
   loop_min_gap: 40         # loop candidates are at least this many keyframes older
   loop_search_radius_m: 12.0   # loop candidates within this distance of the keyframe, m
   loop_min_inliers: 60     # a loop is verified with at least this many PnP inliers

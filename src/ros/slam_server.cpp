@@ -73,6 +73,8 @@ void SlamServer::readParameters() {
   ros_params::read(nh_private_, "visual/ba_max_fixed", &v.ba_max_fixed);
   ros_params::read(nh_private_, "visual/ba_max_time_s", &v.bundle.max_time_s);
   ros_params::read(nh_private_, "visual/loop_closure", &v.loop_closure);
+  ros_params::read(nh_private_, "visual/global_bundle_after_loop", &v.global_bundle_after_loop);
+  ros_params::read(nh_private_, "visual/global_ba_max_time_s", &v.global_ba_max_time_s);
   ros_params::read(nh_private_, "visual/loop_min_gap", &v.loop_min_gap);
   ros_params::read(nh_private_, "visual/loop_search_radius_m", &v.loop_search_radius_m);
   ros_params::read(nh_private_, "visual/loop_min_inliers", &v.loop_min_inliers);

@@ -83,6 +83,8 @@ bool StereoSlam::Config::isValid(std::string* why) const {
     return common::invalid(why, "loop_min_inliers must be >= tracking.min_matches");
   if (loop_max_candidates < 1) return common::invalid(why, "loop_max_candidates must be >= 1");
   if (!(relocalise_radius_m > 0.0)) return common::invalid(why, "relocalise_radius_m must be > 0");
+  if (!(global_ba_max_time_s > 0.0))
+    return common::invalid(why, "global_ba_max_time_s must be > 0");
   if (reinitialise_after_frames < 1)
     return common::invalid(why, "reinitialise_after_frames must be >= 1");
   return true;
@@ -534,19 +536,25 @@ void StereoSlam::waitIdle() {
 }
 
 void StereoSlam::processKeyframe(int kf) {
-  if (config_.local_bundle) localBundle(kf);
-  if (config_.loop_closure && kf - last_loop_keyframe_ > config_.loop_min_gap / 2)
-    detectAndCloseLoop(kf);
+  if (config_.local_bundle) localBundle(kf, config_.ba_window, config_.bundle);
+  if (!config_.loop_closure || kf - last_loop_keyframe_ <= config_.loop_min_gap / 2) return;
+  if (detectAndCloseLoop(kf) && config_.global_bundle_after_loop) {
+    // The pose graph moved keyframes and points rigidly; a BA over everything makes the
+    // map consistent again across the loop (the fused points now tie its two ends).
+    BundleConfig global = config_.bundle;
+    global.max_time_s = config_.global_ba_max_time_s;
+    localBundle(kf, kf + 1, global);
+  }
 }
 
-void StereoSlam::localBundle(int kf) {
+void StereoSlam::localBundle(int kf, int window, const BundleConfig& bundle_config) {
   const auto t0 = std::chrono::steady_clock::now();
   BundleProblem problem;
   std::vector<int> cam_kf, point_id;
   std::vector<std::pair<int, int>> obs_ref;  // (keyframe, feature) of each observation
   {
     std::lock_guard<std::mutex> l(map_mutex_);
-    const int first = std::max(0, kf - config_.ba_window + 1);
+    const int first = std::max(0, kf - window + 1);
     std::unordered_map<int, int> cam_index;
     for (int k = first; k <= kf; ++k) {
       cam_index[k] = static_cast<int>(cam_kf.size());
@@ -596,7 +604,7 @@ void StereoSlam::localBundle(int kf) {
       }
     }
   }
-  const BundleResult res = solveBundle(camera_, baseline_m_, config_.bundle, &problem);
+  const BundleResult res = solveBundle(camera_, baseline_m_, bundle_config, &problem);
   if (!res.ok) return;
   PoseUpdate update;
   {
@@ -623,6 +631,8 @@ void StereoSlam::localBundle(int kf) {
     ++stats_.bundle_runs;
     stats_.bundle_ms_total += msSince(t0);
     if (!update.ids.empty()) updates_.push_back(std::move(update));
+    // Nobody taking them: keep the newest (a loop closure's update holds every keyframe).
+    while (updates_.size() > 200) updates_.pop_front();
   }
 }
 

@@ -67,6 +67,8 @@ class StereoSlam {
     bool local_bundle = true;             ///< run the local BA after each keyframe
     int ba_window = 6;                    ///< local BA: keyframes optimised
     int ba_max_fixed = 12;                ///< local BA: at most this many other keyframes held
+    bool global_bundle_after_loop = true;  ///< a BA over all keyframes after a loop closure
+    double global_ba_max_time_s = 20.0;    ///< its wall-time limit per round, s
     int max_covisible = 20;               ///< covisible keyframes listed per keyframe
     bool loop_closure = true;             ///< detect and close loops
     int loop_min_gap = 40;                ///< a loop candidate is this many keyframes older
@@ -181,7 +183,8 @@ class StereoSlam {
                       FrameResult* r);
   void backendLoop();
   void processKeyframe(int kf);
-  void localBundle(int kf);
+  /// Bundle adjustment of keyframes kf - window + 1 .. kf (others seeing their points held).
+  void localBundle(int kf, int window, const BundleConfig& config);
   bool detectAndCloseLoop(int kf);
   double scaleSigma(int octave) const;
 
