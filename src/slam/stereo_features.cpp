@@ -142,9 +142,38 @@ bool refineDisparity(const cv::Mat& L, const cv::Mat& R, int ul, int vl, int r, 
     const double step = -jtr / jtj;
     *d += step;
     if (std::abs(*d - d0) > 1.0) return false;
-    if (std::abs(step) < 0.005) return true;
+    if (std::abs(step) < 0.005) break;
   }
   return true;
+}
+
+/// Zero-mean normalised cross-correlation of the left patch at (ul, vl) and the right patch
+/// at disparity d (interpolated along the row); -1 when it leaves the image or is flat.
+double patchZncc(const cv::Mat& L, const cv::Mat& R, int ul, int vl, int r, double d) {
+  const double xs = ul - d;
+  const int x0 = static_cast<int>(std::floor(xs));
+  const double a = xs - x0;
+  if (vl - r < 0 || vl + r >= L.rows || ul - r < 0 || ul + r >= L.cols) return -1.0;
+  if (x0 - r < 0 || x0 + r + 1 >= R.cols) return -1.0;
+  double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
+  int n = 0;
+  for (int dy = -r; dy <= r; ++dy) {
+    const unsigned char* pl = L.ptr<unsigned char>(vl + dy);
+    const unsigned char* pr = R.ptr<unsigned char>(vl + dy);
+    for (int dx = -r; dx <= r; ++dx) {
+      const double lv = pl[ul + dx];
+      const double rv = pr[x0 + dx] + a * (pr[x0 + dx + 1] - pr[x0 + dx]);
+      sl += lv;
+      sr += rv;
+      sll += lv * lv;
+      srr += rv * rv;
+      slr += lv * rv;
+      ++n;
+    }
+  }
+  const double vl2 = sll - sl * sl / n, vr2 = srr - sr * sr / n;
+  if (vl2 < 1e-6 || vr2 < 1e-6) return -1.0;
+  return (slr - sl * sr / n) / std::sqrt(vl2 * vr2);
 }
 
 }  // namespace
@@ -254,6 +283,8 @@ bool StereoFeatureExtractor::extract(const cv::Mat& left, const cv::Mat& right, 
     if (best_sad == INT32_MAX || best_k == -R || best_k == R) continue;  // no clean minimum
     double disparity = ul - (ur0 + best_k);
     if (!refineDisparity(left, right, ul, vl, c.patch_radius_px, &disparity)) continue;
+    // Weak texture: a patch that slid to a look-alike correlates poorly.
+    if (patchZncc(left, right, ul, vl, c.patch_radius_px, disparity) < c.min_zncc) continue;
     if (disparity < d_min || disparity > d_max) continue;
     out->u_right[i] = static_cast<float>(u - disparity);
     out->depth_m[i] = static_cast<float>(fb / disparity);

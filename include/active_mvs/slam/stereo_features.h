@@ -45,6 +45,7 @@ class StereoFeatureExtractor {
     double ratio = 0.9;         ///< stereo match: best / second best distance below this
     int patch_radius_px = 5;    ///< sub-pixel refinement: SAD patch half size
     int search_radius_px = 3;   ///< sub-pixel refinement: columns searched either side
+    double min_zncc = 0.9;  ///< stereo match: patch correlation at the refined disparity, at least
     /// Refine the keypoints of levels 0-2 to sub-pixel corners (cv::cornerSubPix). Off: on
     /// the church flight it made no measurable difference (0.070 vs 0.060 m ATE, 50 m).
     bool subpixel_corners = false;
