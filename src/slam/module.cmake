@@ -33,6 +33,7 @@ install(TARGETS active_mvs_slam
 add_executable(bench_slam bench/slam.cpp)
 target_link_libraries(bench_slam active_mvs_slam active_mvs_sim active_mvs_planning)
 target_compile_definitions(bench_slam PRIVATE AMVS_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenes")
+install(TARGETS bench_slam RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_slam
