@@ -31,8 +31,8 @@ visual:
   search_radius_px: 15.0   # matching radius around the constant-velocity prediction, px
   max_new_point_depth_m: 40.0  # a keyframe makes map points of its stereo matches up to this, m
   local_bundle: true       # local bundle adjustment after each keyframe
-  ba_window: 6             # local BA: newest keyframes optimised
-  ba_max_fixed: 12         # local BA: other keyframes seeing their points, held fixed (at most)
+  ba_window: 10            # local BA: newest keyframes optimised
+  ba_max_fixed: 20         # local BA: other keyframes seeing their points, held fixed (at most)
   ba_max_time_s: 0.5       # local BA: wall-time limit per round, s
   loop_closure: true       # detect and close loops (pose graph over all keyframes)
   global_bundle_after_loop: true  # a bundle adjustment over all keyframes after a loop closure

@@ -65,8 +65,8 @@ class StereoSlam {
     double match_ratio = 0.9;             ///< matching: best / second best below this
     double max_new_point_depth_m = 40.0;  ///< new map points from stereo at most this deep
     bool local_bundle = true;             ///< run the local BA after each keyframe
-    int ba_window = 6;                    ///< local BA: keyframes optimised
-    int ba_max_fixed = 12;                ///< local BA: at most this many other keyframes held
+    int ba_window = 10;                   ///< local BA: keyframes optimised
+    int ba_max_fixed = 20;                ///< local BA: at most this many other keyframes held
     bool global_bundle_after_loop = true;  ///< a BA over all keyframes after a loop closure
     double global_ba_max_time_s = 20.0;    ///< its wall-time limit per round, s
     int max_covisible = 20;               ///< covisible keyframes listed per keyframe
