@@ -3,6 +3,7 @@
 # ~scene (mission.launch does that). mission.launch also loads config/volumetric.yaml under
 # ~map, so that the planner decodes octomap/binary with the volumetric node's settings.
 mode: circular             # circular (the paper's Circular baseline) | ours (the paper's planner)
+                           # | nbv | subcov (the paper's explore-then-exploit baselines, below)
 start_delay_s: 2.0         # sim s after the first slam/pose before the first command
 goal_tolerance_m: 0.6      # done within this of the last waypoint
 progress_window_m: 2.5
@@ -145,3 +146,46 @@ ours:
     alpha0_deg: 15.0       # Eq. 2 (the paper: 15 degrees), as config/depth.yaml
     sigma_prx_deg: 10.0
     sigma_foc_deg: 20.0    # Eq. 4
+# The paper's explore-then-exploit baselines (PAPER.md VI, issue 12, docs/planner.md):
+# `circular:` above is their initial scan, flown with the camera pitched 20 degrees down as the
+# paper did (scripts/mission sets the simulator's rig and ours/camera/pitch_down_deg alike);
+# then `nbv` flies next best views one at a time on the updated model, `subcov` one budgeted
+# coverage tour of the coarse model. They share ours/camera, ours/clearance, ours/paths,
+# ours/motion, ours/surface (the tentative surface is their model), ours/max_map_wait_s and
+# ours/max_path_attempts.
+baselines:
+  sample_spacing_m: 1.0    # the model's surface samples, one per 1 m cell (1 m^2 each): a view
+                           # at working distance covers tens of them
+  capture_length_m: 2.0    # each view is captured as a 2 m sideways pass at its heading, centred
+                           # on it (4 s at 0.5 m/s): MVS needs a baseline across the view, which
+                           # a hover gives none of (the same argument as ours' look-around)
+  leg_timeout_factor: 2.0  # a leg not done within 2 x its travel time + 30 s is given up
+  leg_timeout_margin_s: 30.0
+  candidates:              # views on horizontal planes above and around the model (Huang et al.)
+    grid_spacing_m: 3.0    # 3 m grid: a quarter of a view's footprint at 6 m
+    plane_spacing_m: 3.0
+    above_model_m: 6.0     # planes up to 6 m over the model's top (the roofs seen from above)
+    min_distance_m: 3.0    # a sample is seen 3-14 m away: nearer, a view covers a strip; farther,
+    max_distance_m: 14.0   # REMODE's depth error at 0.1 m of keyframe baseline per metre exceeds 0.1 m
+    max_incidence_deg: 70.0  # a grazing view gives MVS nothing
+    yaw_steps: 8           # headings per position, 45 degrees apart (the camera sees 90)
+    min_seen_samples: 3
+nbv:                       # Huang et al. (ICRA 2018), the paper's [5]
+  good_min_distance_m: 5.0 # full weight at 5-10 m (a pixel 7-13 mm), falling to 0 at 3 and 14 m
+  good_max_distance_m: 10.0
+  min_overlap: 0.3         # >= 30 % of what a view sees was in view of a past pose (MVS sources)
+  min_score_m2: 2.0        # stop below 2 m^2 of poorly reconstructed surface seen face-on
+  visited_radius_m: 2.0    # a view within 2 m and 45 degrees of a flown one is not chosen again
+  visited_yaw_deg: 45.0
+  max_iterations: 30       # Huang et al. stop after a few views; the score threshold is the stop,
+                           # the cap only bounds the flight (a view is about a minute: path,
+                           # capture and the model's rebuild)
+subcov:                    # Roberts et al. (ICCV 2017), the paper's [9]
+  budget_s: 900.0          # travel budget of the coverage tour, captures included; tuned per scene
+                           # as the paper did (scripts/mission --subcov-budget-s; docs/mission.md)
+  bins: 32                 # viewing-direction bins per surface sample's hemisphere
+  disc_deg: 25.0           # a view covers the bins within 25 degrees of its direction
+  min_gain_share: 0.02     # greedy views below 2 % of the best gain get no reward
+  max_views: 400           # views in the orienteering problem
+  rounds: 2                # additive-approximation rounds (the 2nd orders the 1st tour first)
+  gtsp_iterations: 200     # re-ordering of the budgeted tour

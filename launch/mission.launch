@@ -17,6 +17,12 @@
   <!-- Ablations of planner ours (docs/mission.md): no_cmaes flies the inspection paths as
        joined (no CMA-ES), explore is part 1 only (no inspection); empty: the whole planner. -->
   <arg name="ablation" default=""/>
+  <!-- The rig's pitch below the horizon, degrees, for the simulator's cameras and the
+       planner's camera model alike (empty: the URDF's 5; the baselines nbv and subcov fly at
+       20, as in the paper: scripts/mission passes it). -->
+  <arg name="camera_pitch_deg" default=""/>
+  <!-- Sub-Cov's travel budget, sim s (empty: config/planner.yaml's subcov/budget_s). -->
+  <arg name="subcov_budget_s" default=""/>
   <arg name="headless" default="true"/>
   <arg name="real_time_factor" default="0.0"/>
   <arg name="lockstep" default="true"/>
@@ -62,6 +68,7 @@
     <arg name="hold_after_done_s" value="2.0"/>
     <!-- True depth is instant: the volumetric map is the last to finish a keyframe. -->
     <arg name="ack_topic" value="$(eval 'volumetric/ack' if depth == 'ground_truth' else 'depth/ack')"/>
+    <arg name="camera_pitch_deg" value="$(arg camera_pitch_deg)"/>
   </include>
   <node pkg="active_mvs" type="slam_node" name="slam_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/slam.yaml"/>
@@ -109,6 +116,10 @@
     <param name="ours/camera/width_px" value="$(arg image_width_px)"/>
     <param name="ours/camera/height_px" value="$(arg image_height_px)"/>
     <param name="ours/seed" value="$(arg seed)"/>
+    <param if="$(eval camera_pitch_deg != '')" name="ours/camera/pitch_down_deg" type="double"
+           value="$(arg camera_pitch_deg)"/>
+    <param if="$(eval subcov_budget_s != '')" name="subcov/budget_s" type="double"
+           value="$(arg subcov_budget_s)"/>
     <param if="$(eval ablation == 'no_cmaes')" name="ours/trajectory/optimize" value="false"/>
     <param if="$(eval ablation == 'explore')" name="ours/inspection/enabled" value="false"/>
   </node>

@@ -18,6 +18,8 @@
   <arg name="max_planner_images_behind" default="0"/>
   <arg name="hold_after_done_s" default="-1.0"/>
   <arg name="ack_topic" default="depth/ack"/>
+  <!-- Degrees below the horizon for both cameras, over the URDF's 5 (empty: the URDF's). -->
+  <arg name="camera_pitch_deg" default=""/>
   <param name="/use_sim_time" value="true"/>
   <group ns="$(arg namespace)">
     <param name="robot_description" textfile="$(arg urdf)"/>
@@ -33,6 +35,8 @@
       <param name="lockstep/max_images_ahead" value="$(arg max_images_ahead)"/>
       <param name="lockstep/max_planner_images_behind" value="$(arg max_planner_images_behind)"/>
       <param name="lockstep/hold_after_done_s" value="$(arg hold_after_done_s)"/>
+      <param if="$(eval camera_pitch_deg != '')" name="camera_pitch_down_deg"
+             type="double" value="$(arg camera_pitch_deg)"/>
       <remap from="depth/ack" to="$(arg ack_topic)"/>
     </node>
   </group>

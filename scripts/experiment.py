@@ -180,9 +180,8 @@ def check_args(args, root=ROOT):
     problems = []
     for p in args.planners:
         if p not in ms.PLANNERS:
-            problems.append("planner '%s' does not exist; planners: %s%s" % (
-                p, ", ".join(ms.PLANNERS), " (nbv and subcov are not written yet)"
-                if p in PAPER_PLANNERS else ""))
+            problems.append("planner '%s' does not exist; planners: %s" % (
+                p, ", ".join(ms.PLANNERS)))
     names = []
     for s in args.scenes:
         if ms.is_scene_path(s):

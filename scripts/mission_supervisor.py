@@ -462,8 +462,12 @@ def status_dict(msg):
 # The planners a mission flies: planner_node's modes (its PlannerMode names) and the
 # ablations of mode ours (docs/mission.md): ours-no-cmaes flies the inspection paths as
 # joined, without the CMA-ES refinement (ours/trajectory/optimize false); ours-explore is
-# part 1 only, exploration without inspection (ours/inspection/enabled false).
-PLANNERS = ["circular", "ours", "ours-no-cmaes", "ours-explore"]
+# part 1 only, exploration without inspection (ours/inspection/enabled false); nbv and subcov
+# are the paper's explore-then-exploit baselines (a circular scan, then next best views or one
+# budgeted coverage tour), flown with the camera pitched BASELINE_PITCH_DEG down.
+PLANNERS = ["circular", "ours", "ours-no-cmaes", "ours-explore", "nbv", "subcov"]
+BASELINE_PLANNERS = ("nbv", "subcov")
+BASELINE_PITCH_DEG = 20.0  # PAPER.md VI: "an initial scan ... with a camera pitch of 20 degrees"
 ABLATIONS = {"ours-no-cmaes": ("ours", "no_cmaes"), "ours-explore": ("ours", "explore")}
 
 
@@ -524,6 +528,13 @@ def parse_args(argv=None):
     ap.add_argument("--depth", default="remode", choices=["remode", "ground_truth"],
                     help="depth maps: REMODE (online MVS) or the simulator's true depth")
     ap.add_argument("--seed", type=int, default=1, help="the planner's seed")
+    ap.add_argument("--camera-pitch-deg", type=float, default=None, metavar="DEG",
+                    help="the rig's pitch below the horizon, for the simulator and the planner "
+                         "(default: %g for nbv and subcov, as in the paper, else the URDF's 5)"
+                         % BASELINE_PITCH_DEG)
+    ap.add_argument("--subcov-budget-s", type=positive_seconds, default=None, metavar="S",
+                    help="Sub-Cov's travel budget for its coverage tour, sim seconds (default: "
+                         "config/planner.yaml subcov/budget_s); tuned per scene (docs/mission.md)")
     ap.add_argument("--snapshot-min", type=non_negative_minutes, default=0.0, metavar="M",
                     help="save the surfel model every M sim minutes of the flight into "
                          "<results>/snapshots/ and evaluate each after the flight into "
@@ -568,8 +579,8 @@ def check_args(args, root):
                     os.path.join(root, "scenes")) if f.endswith(".yaml")))))
             return None
     if args.planner not in PLANNERS:
-        log("planner '%s' does not exist; planners: %s (nbv and subcov are not written yet). "
-            "Nothing was run." % (args.planner, ", ".join(PLANNERS)))
+        log("planner '%s' does not exist; planners: %s. Nothing was run." % (
+        args.planner, ", ".join(PLANNERS)))
         return None
     return scene_file
 
@@ -640,6 +651,11 @@ def launch_arguments(args, out="", box=None):
                    "headless:=" + args.headless, "depth:=" + args.depth, "seed:=%d" % args.seed]
     if ablation is not None:
         launch_args.append("ablation:=" + ablation)
+    pitch = camera_pitch_deg(args)
+    if pitch is not None:
+        launch_args.append("camera_pitch_deg:=%g" % pitch)
+    if getattr(args, "subcov_budget_s", None) is not None:
+        launch_args.append("subcov_budget_s:=%g" % args.subcov_budget_s)
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
     if box is not None:
@@ -658,6 +674,14 @@ def launch_arguments(args, out="", box=None):
 
 
 CHECKPOINTS = "checkpoints"
+
+
+def camera_pitch_deg(args):
+    """The rig's pitch a mission sets (degrees down), or None for the URDF's."""
+    pitch = getattr(args, "camera_pitch_deg", None)
+    if pitch is None and args.planner in BASELINE_PLANNERS:
+        pitch = BASELINE_PITCH_DEG
+    return pitch
 
 
 def node_restarts(launch_log_path):
@@ -728,6 +752,10 @@ def mission_header(args, stamp):
         header["image_size_px"] = list(args.image_size)
     if args.snapshot_min > 0:
         header["snapshot_min"] = args.snapshot_min
+    pitch = camera_pitch_deg(args)
+    header["camera_pitch_deg"] = 5.0 if pitch is None else pitch
+    if args.planner == "subcov" and getattr(args, "subcov_budget_s", None) is not None:
+        header["subcov_budget_s"] = args.subcov_budget_s
     return header
 
 

@@ -21,6 +21,7 @@ add_library(active_mvs_planning
   src/planning/target_surface.cpp
   src/planning/trajectory_optimizer.cpp
   src/planning/local_planner.cpp
+  src/planning/baseline_planners.cpp
 )
 target_include_directories(active_mvs_planning PUBLIC include)
 target_include_directories(active_mvs_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
@@ -55,6 +56,7 @@ if(CATKIN_ENABLE_TESTING)
     test/unit/planning/test_target_surface.cpp
     test/unit/planning/test_trajectory_optimizer.cpp
     test/unit/planning/test_local_planner.cpp
+    test/unit/planning/test_baseline_planners.cpp
   )
   target_link_libraries(test_planning active_mvs_planning gtest_main gtest)
   target_compile_definitions(test_planning PRIVATE AMVS_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

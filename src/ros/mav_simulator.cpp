@@ -66,6 +66,8 @@ bool MavSimulatorServer::Config::isValid(std::string* why) const {
     err << "~scene (the scene YAML path) is required";
   else if (urdf_path.empty())
     err << "~urdf (the vehicle URDF path) is required";
+  else if (!std::isnan(camera_pitch_down_deg) && !(std::abs(camera_pitch_down_deg) < 90.0))
+    err << "camera_pitch_down_deg must be in (-90, 90) (or unset: the URDF's)";
   else if (!vehicle.isValid(&sub))
     err << sub;
   else if (!lockstep.isValid(&sub))
@@ -109,6 +111,7 @@ void MavSimulatorServer::loadConfig() {
   Config& c = config_;
   ros_params::read(p, "scene", &c.scene_path);
   ros_params::read(p, "urdf", &c.urdf_path);
+  ros_params::read(p, "camera_pitch_down_deg", &c.camera_pitch_down_deg);
   ros_params::read(p, "camera_rate_hz", &c.camera_rate_hz);
   ros_params::read(p, "odometry_rate_hz", &c.odometry_rate_hz);
   ros_params::read(p, "clock_rate_hz", &c.clock_rate_hz);
@@ -184,6 +187,11 @@ void MavSimulatorServer::loadVehicle() {
   std::string why;
   if (!sim::loadVehicleModelFromUrdfFile(config_.urdf_path, &model_, &why)) {
     failStartup("vehicle", why);
+  }
+  if (!std::isnan(config_.camera_pitch_down_deg)) {
+    model_.setCameraPitchDown(config_.camera_pitch_down_deg * M_PI / 180.0);
+    ROS_INFO_STREAM("mav_simulator: cameras pitched " << config_.camera_pitch_down_deg
+                                                      << " deg down (camera_pitch_down_deg)");
   }
 }
 

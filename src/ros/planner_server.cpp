@@ -29,7 +29,10 @@ struct ModeName {
   PlannerMode mode;
   const char* name;
 };
-const ModeName kModes[] = {{PlannerMode::kCircular, "circular"}, {PlannerMode::kOurs, "ours"}};
+const ModeName kModes[] = {{PlannerMode::kCircular, "circular"},
+                           {PlannerMode::kOurs, "ours"},
+                           {PlannerMode::kNbv, "nbv"},
+                           {PlannerMode::kSubCov, "subcov"}};
 
 // The MissionStatus constants, one per state.
 const std::string& stateName(PlannerState s) {
@@ -102,9 +105,7 @@ bool plannerModeFromString(const std::string& name, PlannerMode* mode, std::stri
     }
     known << (known.tellp() == 0 ? "" : ", ") << m.name;
   }
-  if (why != nullptr)
-    *why = "mode \"" + name + "\" is not a planner; known: " + known.str() +
-           " (nbv and subcov are not written yet)";
+  if (why != nullptr) *why = "mode \"" + name + "\" is not a planner; known: " + known.str();
   return false;
 }
 
@@ -157,6 +158,18 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "ours/surface/" << sub;
   else if (!local.isValid(&sub))
     err << "ours/local/" << sub;
+  else if (!(baseline_sample_spacing_m > 0.0 && baseline_sample_spacing_m <= 10.0))
+    err << "baselines/sample_spacing_m must be in (0, 10]";
+  else if (!(capture_length_m >= 0.0 && capture_length_m <= 20.0))
+    err << "baselines/capture_length_m must be in [0, 20]";
+  else if (!(leg_timeout_factor >= 1.0 && leg_timeout_margin_s >= 0.0))
+    err << "baselines/leg_timeout_factor must be >= 1 and leg_timeout_margin_s >= 0";
+  else if (!nbv.isValid(&sub))
+    err << "nbv/" << sub;
+  else if (nbv_max_iterations < 1)
+    err << "nbv/max_iterations must be >= 1";
+  else if (!subcov.isValid(&sub))
+    err << "subcov/" << sub;
   if (err.tellp() == 0) return true;
   return common::invalid(why, err.str());
 }
@@ -315,6 +328,46 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     in.seed = opt.seed = e.seed;
     sf.box_min_W = c.box_min_W;
     sf.box_max_W = c.box_max_W;
+    // The baselines (issue 12): one candidate set for both.
+    planning::ViewCandidates::Config cand;
+    cand.camera = e.sampling.camera;
+    cand.clearance = e.sampling.clearance;
+    ros_params::read(p, "baselines/sample_spacing_m", &c.baseline_sample_spacing_m);
+    ros_params::read(p, "baselines/capture_length_m", &c.capture_length_m);
+    ros_params::read(p, "baselines/leg_timeout_factor", &c.leg_timeout_factor);
+    ros_params::read(p, "baselines/leg_timeout_margin_s", &c.leg_timeout_margin_s);
+    ros_params::read(p, "baselines/candidates/grid_spacing_m", &cand.grid_spacing_m);
+    ros_params::read(p, "baselines/candidates/plane_spacing_m", &cand.plane_spacing_m);
+    ros_params::read(p, "baselines/candidates/above_model_m", &cand.above_model_m);
+    ros_params::read(p, "baselines/candidates/min_distance_m", &cand.min_distance_m);
+    ros_params::read(p, "baselines/candidates/max_distance_m", &cand.max_distance_m);
+    ros_params::readAngleDeg(p, "baselines/candidates/max_incidence_deg", &cand.max_incidence_rad);
+    ros_params::read(p, "baselines/candidates/yaw_steps", &cand.yaw_steps);
+    ros_params::read(p, "baselines/candidates/min_seen_samples", &cand.min_seen_samples);
+    auto& nbv = c.nbv;
+    nbv.candidates = cand;
+    nbv.sample_spacing_m = c.baseline_sample_spacing_m;
+    nbv.confidence_threshold = sf.confidence_threshold;
+    ros_params::read(p, "nbv/good_min_distance_m", &nbv.good_min_distance_m);
+    ros_params::read(p, "nbv/good_max_distance_m", &nbv.good_max_distance_m);
+    ros_params::read(p, "nbv/min_overlap", &nbv.min_overlap);
+    ros_params::read(p, "nbv/min_score_m2", &nbv.min_score_m2);
+    ros_params::read(p, "nbv/visited_radius_m", &nbv.visited_radius_m);
+    ros_params::readAngleDeg(p, "nbv/visited_yaw_deg", &nbv.visited_yaw_rad);
+    ros_params::read(p, "nbv/max_iterations", &c.nbv_max_iterations);
+    auto& sc = c.subcov;
+    sc.candidates = cand;
+    sc.motion = e.motion;
+    sc.sample_spacing_m = c.baseline_sample_spacing_m;
+    sc.capture_length_m = c.capture_length_m;
+    sc.seed = e.seed;
+    ros_params::read(p, "subcov/budget_s", &sc.budget_s);
+    ros_params::read(p, "subcov/bins", &sc.bins);
+    ros_params::readAngleDeg(p, "subcov/disc_deg", &sc.disc_rad);
+    ros_params::read(p, "subcov/min_gain_share", &sc.min_gain_share);
+    ros_params::read(p, "subcov/max_views", &sc.max_views);
+    ros_params::read(p, "subcov/rounds", &sc.rounds);
+    ros_params::read(p, "subcov/gtsp_iterations", &sc.gtsp_iterations);
     // Of the scene file only its box; of the volumetric node's settings (~map) only what
     // decodes its map.
     ros_params::rejectUnknown(p, {"scene", "map"});
@@ -369,6 +422,8 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
         << " pitched " << e.sampling.camera.pitch_down_rad * 180.0 / M_PI << " deg, range "
         << e.sampling.camera.range_m << " m, clearance " << e.sampling.clearance.radius_m
         << " m, theta_time " << e.theta_time_s << " s, map " << c.map.resolution_m << " m");
+  } else if (isBaseline()) {
+    setUpBaseline();
   } else {
     ROS_INFO_STREAM("planner_node: mode circular, box ["
                     << c.box_min_W.transpose() << "] .. [" << c.box_max_W.transpose() << "] m, "
@@ -421,6 +476,7 @@ void PlannerServer::handlePose(const common::Transform& T_W_C, const ros::Time& 
   last_p_W_ = p_W;
   last_yaw_rad_ = yawOfCamera(T_W_C);
   last_stamp_ = stamp;
+  if (isBaseline()) notePastView(planning::ViewPose{p_W, last_yaw_rad_});
   if (mode_ == PlannerMode::kOurs) {
     // A clock that went back (a restarted simulation) invalidates the history.
     if (!pose_history_.empty() && pose_history_.back().first > last_stamp_) pose_history_.clear();
@@ -435,7 +491,8 @@ void PlannerServer::handlePose(const common::Transform& T_W_C, const ros::Time& 
     have_first_pose_ = true;
     first_pose_stamp_ = stamp;
   }
-  if (mode_ == PlannerMode::kCircular) circularProgress(p_W, stamp);
+  if (mode_ == PlannerMode::kCircular || (isBaseline() && phase_ == BaselinePhase::kScan))
+    circularProgress(p_W, stamp);
 }
 
 void PlannerServer::circularProgress(const Eigen::Vector3d& p_W, const ros::Time& stamp) {
@@ -452,6 +509,10 @@ void PlannerServer::circularProgress(const Eigen::Vector3d& p_W, const ros::Time
     if ((path_[i].p_W - p_W).norm() < config_.progress_window_m) progress_ = i;
   }
   if (progress_ + 1 >= path_.size() && (path_.back().p_W - p_W).norm() < config_.goal_tolerance_m) {
+    if (isBaseline()) {
+      scanDone(stamp);
+      return;
+    }
     done_stamp_ = stamp;
     std::ostringstream m;
     m << "circular path flown: " << path_length_m_ << " m in " << (stamp - command_stamp_).toSec()
@@ -520,7 +581,10 @@ planning::ViewPose PlannerServer::poseAt(const ros::Time& stamp) const {
 
 void PlannerServer::loopTimer(const ros::TimerEvent&) {
   try {
-    runLoop();
+    if (isBaseline())
+      baselineLoop();
+    else
+      runLoop();
   } catch (const std::exception& ex) {
     // A planning error must not kill the node (nothing built would be lost, but the mission
     // would stall): hover and say so.

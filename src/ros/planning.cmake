@@ -1,6 +1,7 @@
 # ROS part of module `planning`: planner_node (ros/planner_server.h), modes circular and
 # ours; it decodes octomap/binary through the volumetric node's message helpers.
-add_library(active_mvs_ros_planning src/ros/planner_server.cpp src/ros/surface_worker.cpp)
+add_library(active_mvs_ros_planning src/ros/planner_server.cpp
+  src/ros/planner_server_baselines.cpp src/ros/surface_worker.cpp)
 target_link_libraries(active_mvs_ros_planning PUBLIC active_mvs_ros active_mvs_planning
   active_mvs_ros_volumetric ${catkin_LIBRARIES})
 add_dependencies(active_mvs_ros_planning ${PROJECT_NAME}_generate_messages_cpp)
@@ -27,6 +28,14 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_planner_ours.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/planner_ours.test"
     DEPENDENCIES planner_node mav_simulator_node slam_node depth_node surfel_node volumetric_node
       scene_tool eval_model)
+  # The baselines nbv and subcov (issue 12) on the small scene, the same pipeline.
+  foreach(mode nbv subcov)
+    catkin_run_tests_target("rostest" "test_integration_planner_${mode}.test"
+      "rostest-test_integration_planner_${mode}.xml"
+      COMMAND "${PYTHON_EXECUTABLE} /usr/bin/rostest --pkgdir=${PROJECT_SOURCE_DIR} --package=${PROJECT_NAME} --results-filename test_integration_planner_${mode}.xml --results-base-dir \"${CATKIN_TEST_RESULTS_DIR}\" ${CMAKE_CURRENT_SOURCE_DIR}/test/integration/planner_${mode}.test"
+      DEPENDENCIES planner_node mav_simulator_node slam_node depth_node surfel_node volumetric_node
+        scene_tool eval_model)
+  endforeach()
   # Issue 15: ~80 malformed messages to the nodes of a running mission; all stay alive and go on.
   catkin_run_tests_target("rostest" "test_integration_hostile_input.test"
     "rostest-test_integration_hostile_input.xml"

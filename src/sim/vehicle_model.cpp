@@ -119,6 +119,25 @@ double VehicleModel::baselineM() const {
   return (T_B_Cl.translation() - T_B_Cr.translation()).norm();
 }
 
+double VehicleModel::cameraPitchDownRad() const {
+  const Eigen::Vector3d z = T_B_Cl.linear().col(2);  // the optical axis in base_link
+  return std::atan2(-z.z(), z.head<2>().norm());
+}
+
+bool VehicleModel::setCameraPitchDown(double pitch_down_rad) {
+  if (!(std::abs(pitch_down_rad) < M_PI / 2)) return false;
+  // A rotation about body y by +a turns x toward -z: it pitches the cameras down by a.
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(pitch_down_rad - cameraPitchDownRad(), Eigen::Vector3d::UnitY())
+          .toRotationMatrix();
+  const Eigen::Vector3d c = 0.5 * (T_B_Cl.translation() + T_B_Cr.translation());
+  for (common::Transform* T : {&T_B_Cl, &T_B_Cr}) {
+    T->linear() = R * T->linear();
+    T->translation() = c + R * (T->translation() - c);
+  }
+  return true;
+}
+
 Eigen::Matrix<double, 4, Eigen::Dynamic> VehicleModel::allocationMatrix() const {
   Eigen::Matrix<double, 4, Eigen::Dynamic> A(4, rotors.size());
   for (size_t i = 0; i < rotors.size(); ++i) {

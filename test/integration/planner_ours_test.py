@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""rostest of planner_node mode `ours` on the small scene in ground-truth depth mode (the
+"""rostest of planner_node mode `ours` (and, with ~baseline, of the baselines nbv and subcov:
+planner_nbv.test, planner_subcov.test) on the small scene in ground-truth depth mode (the
 whole mission pipeline, lockstep, small images): the planner explores until no reachable,
 viewable frontier is left and says `done` by itself within a limit of sim time (its own
 flight time: how long the mission takes does not depend on the machine's load; the wall
@@ -87,7 +88,10 @@ class PlannerOursTest(unittest.TestCase):
             self.assertIsNone(self.sim_failed)
             states = set(m.state for m in self.planner)
             view_targets = list(self.view_targets)
-        self.check_view_targets(states, view_targets)
+        if rospy.get_param("~baseline", False):
+            self.check_baseline(states, last.message)
+        else:
+            self.check_view_targets(states, view_targets)
         # The surfel model against the ground truth.
         tmp = tempfile.mkdtemp(prefix="planner_ours_")
         model = os.path.join(tmp, "surfels.ply")
@@ -103,6 +107,18 @@ class PlannerOursTest(unittest.TestCase):
         comp = float(re.search(r"completeness_10cm_pct=([0-9.]+)", line).group(1))
         sys.stderr.write("surfel model: %s\n" % line)
         self.assertGreaterEqual(comp, rospy.get_param("~min_completeness_10cm_pct"), line)
+
+    def check_baseline(self, states, message):
+        """A baseline (nbv, subcov) flew its scan and then planned on the coarse model: the
+        final status is that of its second stage and counts the views flown (NBV may find
+        nothing worth a view after the scan: then none, and no `inspecting`)."""
+        self.assertIn(MissionStatus.STATE_FLYING, states)  # the circular scan
+        self.assertRegex(message, r"^(NBV|Sub-Cov)")
+        flown = re.search(r"(\d+) views flown", message)
+        self.assertIsNotNone(flown, message)
+        if int(flown.group(1)) > 0:
+            self.assertIn(MissionStatus.STATE_INSPECTING, states)
+        sys.stderr.write("baseline: %s views flown\n" % flown.group(1))
 
     def check_view_targets(self, states, messages):
         """Part 2 flew: inspection paths, and each reference view on planner/view_targets

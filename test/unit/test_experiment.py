@@ -210,7 +210,7 @@ class CommandListTest(TmpDir):
 
     def test_bad_arguments(self):
         for argv, why in (
-                (["--planners", "nbv"], "planner 'nbv' does not exist"),
+                (["--planners", "nbvx"], "planner 'nbvx' does not exist"),
                 (["--scenes", "atlantis"], "no scene atlantis"),
                 (["--scenes", "small,small"], "two scenes are named small"),
                 (["--scenes", "/no/such/barn.yaml"], "no scene file /no/such/barn.yaml")):

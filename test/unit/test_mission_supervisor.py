@@ -541,6 +541,18 @@ class PiecesTest(unittest.TestCase):
                          ["bbox_min:=[-8,-8.5,0]", "bbox_max:=[8,8,7.25]"])
         self.assertEqual(ms.launch_arguments(ms.parse_args(["--image-size", "640x480"]))[5:], [
             "image_width_px:=640", "image_height_px:=480"])
+        # The baselines fly with the rig pitched 20 degrees down (PAPER.md VI), unless told.
+        self.assertEqual(ms.launch_arguments(ms.parse_args(["--planner", "nbv"]))[1:], [
+            "planner:=nbv", "headless:=true", "depth:=remode", "seed:=1", "camera_pitch_deg:=20"])
+        self.assertEqual(ms.launch_arguments(ms.parse_args(
+            ["--planner", "subcov", "--camera-pitch-deg", "10", "--subcov-budget-s", "600"]))[5:],
+            ["camera_pitch_deg:=10", "subcov_budget_s:=600"])
+        self.assertEqual(ms.launch_arguments(ms.parse_args(
+            ["--planner", "ours", "--camera-pitch-deg", "12.5"]))[5:], ["camera_pitch_deg:=12.5"])
+        header = ms.mission_header(ms.parse_args(["--planner", "subcov", "--subcov-budget-s",
+                                                  "600"]), "now")
+        self.assertEqual((header["camera_pitch_deg"], header["subcov_budget_s"]), (20.0, 600.0))
+        self.assertEqual(ms.mission_header(ms.parse_args([]), "now")["camera_pitch_deg"], 5.0)
 
     def test_progress_period(self):
         self.assertEqual(ms.parse_args([]).progress_s, 30.0)
@@ -659,6 +671,7 @@ class MainFixture(unittest.TestCase):
         self.assertTrue(0.0 <= wall < 60.0, wall)
         self.assertEqual(metrics, {
             "scene": "small", "planner": "ours", "quick": True, "depth": "remode", "seed": 3,
+            "camera_pitch_deg": 5.0,
             "save_model": {"success": True, "message": "saved 2 surfels"},
             "save_octomap": {"success": True, "message": "saved"},
             "end_status": {
@@ -671,7 +684,8 @@ class MainFixture(unittest.TestCase):
             "model": dict(EVAL_METRICS, evaluated="model_mesh.ply")})
         # The order of the file's entries is part of its format.
         self.assertEqual(list(json.loads(read(os.path.join(self.out, "metrics.json")))), [
-            "scene", "planner", "quick", "depth", "seed", "started_utc", "save_model",
+            "scene", "planner", "quick", "depth", "seed", "started_utc", "camera_pitch_deg",
+            "save_model",
             "save_octomap", "end_status", "end", "wall_time_s", "node_cpu_s", "flight_time_min",
             "path_length_m", "collided", "model"])
 
@@ -766,11 +780,11 @@ class MainTest(MainFixture):
                          % os.path.join(self.root, "scenes", "nosuch.yaml"))
 
     def test_unknown_planner(self):
-        rc, out = self.nothing_run(["--scene", "small", "--planner", "nbv", "--results", self.out])
+        rc, out = self.nothing_run(["--scene", "small", "--planner", "nbvx", "--results",
+                                    self.out])
         self.assertEqual(rc, 2)
-        self.assertEqual(out, "mission: planner 'nbv' does not exist; planners: circular, ours, "
-                              "ours-no-cmaes, ours-explore (nbv and subcov are not written "
-                              "yet). Nothing was run.\n")
+        self.assertEqual(out, "mission: planner 'nbvx' does not exist; planners: circular, ours, "
+                              "ours-no-cmaes, ours-explore, nbv, subcov. Nothing was run.\n")
 
     def test_bad_option_value(self):
         with contextlib.redirect_stderr(io.StringIO()) as err:
@@ -1603,6 +1617,7 @@ class MissionWithFakeRosTest(unittest.TestCase):
         metrics.pop("wall_time_s")
         self.assertEqual(metrics, {
             "scene": "small", "planner": "ours", "quick": False, "depth": "remode", "seed": 1,
+            "camera_pitch_deg": 5.0,
             "end": "supervisor error: the ROS master did not come up (see roslaunch.log)",
             "node_cpu_s": {}, "flight_time_min": 0.0, "path_length_m": 0.0, "collided": False})
         self.assertIn("mission: no model was saved: nothing to evaluate\n", out)

@@ -50,6 +50,9 @@ class MavSimulatorServer {
   struct Config {
     std::string scene_path;           ///< scene YAML (required)
     std::string urdf_path;            ///< vehicle URDF (required)
+    /// Camera pitch below the horizon, deg, over the URDF's mount (NaN: the URDF's, 5 deg):
+    /// the paper's baselines fly with the rig pitched 20 degrees down.
+    double camera_pitch_down_deg = std::numeric_limits<double>::quiet_NaN();
     double camera_rate_hz = 10.0;     ///< must divide physics_rate_hz
     double odometry_rate_hz = 100.0;  ///< odometry and world->base_link tf
     double clock_rate_hz = 100.0;     ///< /clock (also published before every image)

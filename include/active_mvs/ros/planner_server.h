@@ -1,5 +1,5 @@
 /// \file
-/// PlannerServer: planner_node. Two modes (PlannerMode):
+/// PlannerServer: planner_node. Four modes (PlannerMode):
 /// - `circular`: the paper's Circular baseline (planning::CircularPlanner): once the
 ///   pipeline runs, it sends the rings around the exploration box as one
 ///   command/trajectory, follows the vehicle along it on slam/pose and says "done" at the end.
@@ -13,6 +13,11 @@
 ///   through reference views of the low-confidence target surfaces (rebuilt from the surfels
 ///   in a background thread, SurfaceWorker), its segments refined for MVS by CMA-ES, and the
 ///   reference views with their targets on planner/view_targets for depth_node's sources.
+/// - `nbv` and `subcov`: the paper's explore-then-exploit baselines (issue 12,
+///   planning/baseline_planners.h; planner_server_baselines.cpp): the circular path first (the
+///   initial scan, flown with the camera pitched as the mission sets it, 20 degrees in the
+///   paper), then NBV flies one next best view at a time on the updated model, Sub-Cov one
+///   budgeted coverage tour of the coarse model, each view captured as a short sideways pass.
 ///
 /// Subscribes: `slam/pose` (PoseStamped, T_world_camera), `octomap/binary` (Octomap, ours),
 ///             `surfel/surfels` (PointCloud2, ours with inspection: subscribed only while a
@@ -36,6 +41,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include "active_mvs/Octomap.h"
+#include "active_mvs/planning/baseline_planners.h"
 #include "active_mvs/planning/circular_planner.h"
 #include "active_mvs/planning/exploration_planner.h"
 #include "active_mvs/planning/local_planner.h"
@@ -46,8 +52,8 @@
 namespace active_mvs {
 
 /// The planners planner_node runs.
-enum class PlannerMode { kCircular, kOurs };
-/// "circular", "ours".
+enum class PlannerMode { kCircular, kOurs, kNbv, kSubCov };
+/// "circular", "ours", "nbv", "subcov".
 const char* toString(PlannerMode mode);
 /// The mode named `name`; false (and *why lists the known names) for any other.
 bool plannerModeFromString(const std::string& name, PlannerMode* mode, std::string* why);
@@ -110,6 +116,17 @@ class PlannerServer {
     planning::TargetSurfaceExtractor::Config surface;
     /// Its camera, clearance, paths and motion limits are the exploration's.
     planning::LocalPlanner::Config local;
+
+    // Modes nbv and subcov (the scan is `circular`; camera, clearance, paths, motion and the
+    // tentative surface are those of `ours`).
+    double baseline_sample_spacing_m = 1.0;  ///< surface samples of the model, one per cell
+    double capture_length_m = 2.0;           ///< the sideways pass at each view
+    /// A leg (path + pass) not done within factor x its travel time + margin is given up.
+    double leg_timeout_factor = 2.0;
+    double leg_timeout_margin_s = 30.0;
+    planning::NbvPlanner::Config nbv;
+    int nbv_max_iterations = 30;
+    planning::SubCovPlanner::Config subcov;
     bool isValid(std::string* why) const;
   };
 
@@ -144,6 +161,37 @@ class PlannerServer {
   void publishViewTargets(const std::vector<planning::ReferenceView>& refs);
   /// Back on the global path: the refs of the local plan are dropped.
   void endLocalPlan();
+
+  // Modes nbv and subcov (planner_server_baselines.cpp).
+  enum class BaselinePhase { kScan, kModel, kFly };
+  bool isBaseline() const { return mode_ == PlannerMode::kNbv || mode_ == PlannerMode::kSubCov; }
+  void setUpBaseline();
+  void baselineLoop();
+  /// The scan (circular path) is flown: wait for its depth, then build the coarse model.
+  void scanDone(const ros::Time& stamp);
+  void requestSurface();
+  void planOnModel(const std::vector<planning::ModelSample>& samples);
+  /// Path to the capture pass of `view` and the pass itself; false when no path.
+  bool flyToView(const planning::ViewPose& view, std::string* why);
+  bool flyNextTourView();
+  void legDone(bool given_up);
+  void finishBaseline(PlannerState state, const std::string& why);
+  void notePastView(const planning::ViewPose& q);
+  void publishBaselineMarkers(const std::vector<planning::ViewPose>& views);
+  BaselinePhase phase_ = BaselinePhase::kScan;
+  std::unique_ptr<planning::PathPlanner> paths_;
+  std::unique_ptr<planning::NbvPlanner> nbv_;
+  std::unique_ptr<planning::SubCovPlanner> subcov_;
+  std::vector<planning::ViewPose> past_views_, visited_, tour_;
+  std::size_t tour_next_ = 0;
+  planning::ViewPose leg_view_;
+  std::vector<Eigen::Vector3d> leg_path_W_;
+  Eigen::Vector3d leg_goal_W_ = Eigen::Vector3d::Zero();
+  ros::Time leg_deadline_, model_stamp_, surface_asked_at_;
+  bool surface_asked_ = false;
+  int nbv_iterations_ = 0, surface_attempts_ = 0;
+  std::uint64_t views_flown_ = 0, views_given_up_ = 0, views_no_path_ = 0, leg_replans_ = 0;
+  std::vector<double> planning_times_s_;
 
   ros::NodeHandle nh_, nh_private_;
   Config config_;

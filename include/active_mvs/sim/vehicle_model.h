@@ -56,6 +56,13 @@ struct VehicleModel {
   double hoverRotorSpeed(double gravity_m_s2 = 9.81) const;
   /// Stereo baseline |t_Cl - t_Cr| [m].
   double baselineM() const;
+  /// How far the cameras look below the horizon [rad]: the left optical axis against the
+  /// body's x-y plane (positive: down).
+  double cameraPitchDownRad() const;
+  /// Turns both cameras about the body's y axis, around the middle of the pair, until they
+  /// look pitch_down_rad below the horizon (the rig of the paper's baselines is pitched 20
+  /// degrees where its own planner's is 5). False for a pitch outside (-90, 90) degrees.
+  bool setCameraPitchDown(double pitch_down_rad);
   /// The 4 x N matrix A mapping squared rotor speeds w^2 [rad^2/s^2] to the body wrench
   /// (thrust along z_B [N], torque about x_B, y_B, z_B [N m]).
   Eigen::Matrix<double, 4, Eigen::Dynamic> allocationMatrix() const;

@@ -68,6 +68,26 @@ TEST(VehicleModel, LoadsTheHexacopter) {
   EXPECT_TRUE(m.isValid(&invalid)) << invalid;
 }
 
+TEST(VehicleModel, CameraPitchCanBeSetForTheWholeRig) {
+  VehicleModel m;
+  std::string why;
+  ASSERT_TRUE(loadVehicleModelFromUrdfFile(kUrdf, &m, &why)) << why;
+  EXPECT_NEAR(m.cameraPitchDownRad(), 5.0 * M_PI / 180.0, 1e-9);
+  const Eigen::Vector3d centre = 0.5 * (m.T_B_Cl.translation() + m.T_B_Cr.translation());
+  ASSERT_TRUE(m.setCameraPitchDown(20.0 * M_PI / 180.0));
+  // The rig of the paper's baselines: both cameras 20 degrees down, as the optical frame of a
+  // 20 degree mount, the pair's middle and baseline unchanged.
+  const Eigen::Matrix3d R_expected = common::R_body_optical(20.0 * M_PI / 180.0);
+  EXPECT_LT((m.T_B_Cl.linear() - R_expected).norm(), 1e-9);
+  EXPECT_LT((m.T_B_Cr.linear() - R_expected).norm(), 1e-9);
+  EXPECT_NEAR(m.cameraPitchDownRad(), 20.0 * M_PI / 180.0, 1e-9);
+  EXPECT_LT((0.5 * (m.T_B_Cl.translation() + m.T_B_Cr.translation()) - centre).norm(), 1e-12);
+  EXPECT_NEAR(m.baselineM(), 0.11, 1e-9);
+  EXPECT_FALSE(m.setCameraPitchDown(M_PI / 2));
+  EXPECT_FALSE(m.setCameraPitchDown(std::nan("")));
+  EXPECT_TRUE(m.isValid(&why)) << why;
+}
+
 TEST(VehicleModel, MissingFileNamesThePath) {
   VehicleModel m;
   std::string why;
