@@ -92,15 +92,8 @@ def csv_list(text):
     return items
 
 
-def positive_int(text):
-    """argparse type of --trials and -j: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError("'%s' is not an integer >= 1" % text)
-    return value
+# argparse type of --trials and -j: an integer >= 1.
+positive_int = ms.number_reader(int, 1, inclusive=True)
 
 
 def parse_args(argv=None):

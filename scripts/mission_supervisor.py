@@ -471,26 +471,27 @@ BASELINE_PITCH_DEG = 20.0  # PAPER.md VI: "an initial scan ... with a camera pit
 ABLATIONS = {"ours-no-cmaes": ("ours", "no_cmaes"), "ours-explore": ("ours", "explore")}
 
 
-def positive_seconds(text):
-    """argparse type of --progress-s: a number of seconds > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError("'%s' is not a number of seconds > 0" % text)
-    return value
+def number_reader(kind=float, minimum=0.0, inclusive=False, unit=""):
+    """An argparse type: a finite number of `kind` (float or int) above `minimum` (at least
+    it when inclusive), its error naming the unit ("'x' is not a number of seconds > 0")."""
+    what = "an integer" if kind is int else "a number" + (" of " + unit if unit else "")
+    bound = "%s %s %g" % (what, ">=" if inclusive else ">", minimum)
+
+    def read(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = float("nan")
+        ok = value >= minimum if inclusive else value > minimum
+        if not ok or value == float("inf"):
+            raise argparse.ArgumentTypeError("'%s' is not %s" % (text, bound))
+        return value
+    return read
 
 
-def non_negative_minutes(text):
-    """argparse type of --snapshot-min: a number of minutes >= 0 (0: off)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value >= 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError("'%s' is not a number of minutes >= 0" % text)
-    return value
+# argparse types: --progress-s (seconds > 0), --snapshot-min (minutes >= 0, 0: off).
+positive_seconds = number_reader(unit="seconds")
+non_negative_minutes = number_reader(inclusive=True, unit="minutes")
 
 
 def image_size(text, min_px=32, example="376x240"):

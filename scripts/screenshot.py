@@ -43,7 +43,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import mission_supervisor  # noqa: E402  (the --size reader)
+import mission_supervisor  # noqa: E402  (the --size and number readers)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE_CONFIG = os.path.join(ROOT, "rviz", "active_mvs.rviz")
@@ -120,14 +120,8 @@ def point3(text):
     return p
 
 
-def positive(text):
-    try:
-        v = float(text)
-    except ValueError:
-        v = float("nan")
-    if not (v > 0.0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError("'%s' is not a number > 0" % text)
-    return v
+# argparse type of --timeout-s and --distance: a number > 0.
+positive = mission_supervisor.number_reader()
 
 
 def parse_args(argv=None):
