@@ -177,6 +177,8 @@ nbv:                       # Huang et al. (ICRA 2018), the paper's [5]
   min_score_m2: 2.0        # stop below 2 m^2 of poorly reconstructed surface seen face-on
   visited_radius_m: 2.0    # a view within 2 m and 45 degrees of a flown one is not chosen again
   visited_yaw_deg: 45.0
+  max_looks: 3             # a poor sample seen by 3 flown views stops counting (MVS did not
+                           # converge there from such views; as ours' max_observations)
   max_iterations: 30       # Huang et al. stop after a few views; the score threshold is the stop,
                            # the cap only bounds the flight (a view is about a minute: path,
                            # capture and the model's rebuild)

@@ -198,6 +198,8 @@ bool NbvPlanner::Config::isValid(std::string* why) const {
     err << "visited_radius_m and visited_yaw must be >= 0";
   else if (!(sample_spacing_m > 0.0 && sample_spacing_m <= 10.0))
     err << "sample_spacing_m must be in (0, 10]";
+  else if (max_looks < 0)
+    err << "max_looks must be >= 0";
   if (err.tellp() == 0) return true;
   return common::invalid(why, err.str());
 }
@@ -208,13 +210,14 @@ NbvPlanner::NbvPlanner(const Config& config) : config_(config), candidates_(conf
 }
 
 double NbvPlanner::score(const std::vector<ModelSample>& samples, const std::vector<int>& seen,
-                         const ViewPose& q) const {
+                         const ViewPose& q, const std::vector<char>* exhausted) const {
   const auto& cc = config_.candidates;
   const double area = config_.sample_spacing_m * config_.sample_spacing_m;
   double total = 0.0;
   for (int i : seen) {
     const ModelSample& s = samples[static_cast<std::size_t>(i)];
     if (s.confidence >= config_.confidence_threshold) continue;
+    if (exhausted != nullptr && (*exhausted)[static_cast<std::size_t>(i)]) continue;
     const Eigen::Vector3d d = q.p_W - s.p_W;
     const double dist = d.norm();
     if (!(dist > 0.0)) continue;
@@ -262,6 +265,19 @@ NbvPlanner::Choice NbvPlanner::next(const volumetric::VolumetricMap& map,
         in_past[i] = 1;
     }
   }
+  // The poor samples the flown views saw (on this model and map) max_looks times.
+  std::vector<char> exhausted(samples.size(), 0);
+  if (config_.max_looks > 0 && !visited.empty()) {
+    std::vector<int> looks(samples.size(), 0);
+    for (const ViewPose& u : visited)
+      for (int i : candidates_.seenFrom(map, samples, u)) ++looks[static_cast<std::size_t>(i)];
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      if (looks[i] >= config_.max_looks && samples[i].confidence < config_.confidence_threshold) {
+        exhausted[i] = 1;
+        ++c.exhausted;
+      }
+    }
+  }
   const std::vector<ViewCandidates::View> views = candidates_.generate(map, samples);
   c.candidates = views.size();
   double best = -1.0;
@@ -277,7 +293,7 @@ NbvPlanner::Choice NbvPlanner::next(const volumetric::VolumetricMap& map,
     const double overlap = static_cast<double>(shared) / static_cast<double>(v.samples.size());
     if (overlap < config_.min_overlap) continue;
     ++c.scored;
-    const double s = score(samples, v.samples, v.q);
+    const double s = score(samples, v.samples, v.q, &exhausted);
     if (s > best) {
       best = s;
       c.q = v.q;
@@ -288,7 +304,8 @@ NbvPlanner::Choice NbvPlanner::next(const volumetric::VolumetricMap& map,
   std::ostringstream m;
   m << c.candidates << " candidate views, " << c.scored << " overlapping past views; "
     << c.poor_samples << " of " << c.samples << " samples below confidence "
-    << config_.confidence_threshold;
+    << config_.confidence_threshold << " (" << c.exhausted << " of them seen by "
+    << config_.max_looks << " flown views already)";
   if (best < 0.0) return done(false, "no candidate view: " + m.str());
   m << "; best scores " << c.score_m2 << " m^2 (overlap " << c.overlap << ")";
   if (best < config_.min_score_m2)

@@ -355,6 +355,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "nbv/visited_radius_m", &nbv.visited_radius_m);
     ros_params::readAngleDeg(p, "nbv/visited_yaw_deg", &nbv.visited_yaw_rad);
     ros_params::read(p, "nbv/max_iterations", &c.nbv_max_iterations);
+    ros_params::read(p, "nbv/max_looks", &nbv.max_looks);
     auto& sc = c.subcov;
     sc.candidates = cand;
     sc.motion = e.motion;

@@ -135,6 +135,10 @@ class NbvPlanner {
     double visited_yaw_rad = 45.0 * M_PI / 180.0;
     /// m; the sample spacing (ModelSample area = spacing^2 in the score).
     double sample_spacing_m = 1.0;
+    /// A poorly reconstructed sample that this many flown views saw stops counting: MVS did
+    /// not converge there from such views, and more of the same would hold the planner on
+    /// one patch (as `ours` gives up a frontier voxel after 3 looks). 0: never.
+    int max_looks = 3;
     bool isValid(std::string* why = nullptr) const;
   };
 
@@ -146,6 +150,7 @@ class NbvPlanner {
     double overlap = 0.0;
     std::size_t candidates = 0, scored = 0;  ///< views generated, views passing overlap
     std::size_t poor_samples = 0, samples = 0;
+    std::size_t exhausted = 0;  ///< poor samples seen by max_looks flown views
     double time_s = 0.0;
   };
 
@@ -153,9 +158,9 @@ class NbvPlanner {
   const Config& config() const { return config_; }
 
   /// The score of view q: sum over the poorly reconstructed samples it sees of area x cos
-  /// (viewing angle) x distance weight.
+  /// (viewing angle) x distance weight; samples with exhausted[i] set do not count.
   double score(const std::vector<ModelSample>& samples, const std::vector<int>& seen,
-               const ViewPose& q) const;
+               const ViewPose& q, const std::vector<char>* exhausted = nullptr) const;
 
   /// The next best view on the current map and model, given the poses flown so far
   /// (past_views, for the overlap) and the views already chosen (visited).

@@ -181,6 +181,23 @@ TEST(Nbv, StopsWhenNothingIsPoorAndSkipsVisitedViews) {
   EXPECT_LE(second.score_m2, first.score_m2);
 }
 
+TEST(Nbv, APatchSeenByMaxLooksFlownViewsStopsCounting) {
+  NbvPlanner::Config config = smallNbv();
+  config.max_looks = 2;
+  const NbvPlanner planner(config);
+  const volumetric::VolumetricMap& map = test::blockRingMap();
+  const auto samples = blockSamples({"south"});
+  const NbvPlanner::Choice first = planner.next(map, samples, ringPoses(), {});
+  ASSERT_TRUE(first.ok);
+  EXPECT_EQ(first.exhausted, 0u);
+  // Two flown views that saw the whole south face: nothing poor is left to look at.
+  const ViewPose a{Eigen::Vector3d(-1.5, -6, 1.5), M_PI / 2},
+      b{Eigen::Vector3d(1.5, -6, 1.5), M_PI / 2};
+  const NbvPlanner::Choice after = planner.next(map, samples, ringPoses(), {a, b});
+  EXPECT_GT(after.exhausted, 0u) << after.message;
+  EXPECT_LT(after.score_m2, first.score_m2) << after.message;
+}
+
 TEST(HemisphereCoverage, CoversTheBinsAroundTheViewingDirection) {
   const HemisphereCoverage h(32, 25.0 * M_PI / 180.0);
   EXPECT_EQ(h.bins(), 32);
