@@ -46,6 +46,7 @@ bool PoissonMesher::mesh(const std::vector<Eigen::Vector3f>& points_W,
     const Eigen::Vector3f& p = points_W[i];
     Eigen::Vector3f n = normals_W[i];
     if (!p.allFinite() || !n.allFinite() || !(n.norm() > 1e-6f)) continue;
+    if (!config_.crop.isEmpty() && !config_.crop.contains(p)) continue;
     n.normalize();
     pcl::PointNormal q;
     q.x = p.x();

@@ -21,22 +21,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "active_mvs/common/parse.h"
+
 namespace {
 
 bool parseList(const std::string& text, std::vector<double>* out) {
-  std::stringstream ss(text);
-  std::string item;
-  out->clear();
-  while (std::getline(ss, item, ',')) {
-    try {
-      std::size_t used = 0;
-      out->push_back(std::stod(item, &used));
-      if (used != item.size()) return false;
-    } catch (const std::exception&) {
-      return false;
-    }
-  }
-  return !out->empty();
+  return active_mvs::common::parseDoubleList(text, out);
 }
 
 int usage(const std::string& why) {

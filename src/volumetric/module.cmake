@@ -34,6 +34,7 @@ install(TARGETS bench_volumetric RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTIN
 # Tool: map_slices MAP.bt OUT.png --min X,Y,Z --max X,Y,Z --z Z1,... [--trajectory CSV]:
 # horizontal slices of a saved map (free, occupied, unknown) with the flown path.
 add_executable(map_slices src/volumetric/map_slices_main.cpp)
+target_include_directories(map_slices PRIVATE include)
 target_include_directories(map_slices SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(map_slices ${OCTOMAP_LIBRARIES} ${OpenCV_LIBS})
 install(TARGETS map_slices RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "active_mvs/common/ply.h"
 
@@ -25,6 +26,11 @@ class PoissonMesher {
     /// Output vertices farther than this from every input point are removed with their
     /// triangles (Poisson closes the surface where there is no data); <= 0 keeps all.
     double trim_distance_m = 0.3;
+    /// Points outside this box are dropped before meshing (empty, the default: all kept).
+    /// The octree spans the points' bounding cube, so a ground apron far beyond the target
+    /// coarsens every cell: the church's surfels reach 80 m out, and depth 9 then has cells
+    /// of 0.34 m instead of 0.14 m over its 64 m exploration box.
+    Eigen::AlignedBox3f crop;
     bool isValid(std::string* why = nullptr) const;
   };
 

@@ -45,6 +45,39 @@ TEST(PoissonMesher, MeshesASampledSphereOntoTheSphere) {
   EXPECT_GT(m.completeness_pct[0], 99.0);
 }
 
+TEST(PoissonMesher, CropMeshesOnlyTheBoxAtTheResolutionOfTheBox) {
+  // A sphere of radius 2 m and, 80 m away, a patch of ground: without the crop the octree
+  // spans 80 m and the sphere gets a few coarse cells; with it, the sphere alone is meshed.
+  std::mt19937 rng(3);
+  std::normal_distribution<float> g(0.f, 1.f);
+  std::vector<Eigen::Vector3f> points, normals;
+  for (int i = 0; i < 6000; ++i) {
+    Eigen::Vector3f n(g(rng), g(rng), g(rng));
+    n.normalize();
+    points.push_back(n * 2.f);
+    normals.push_back(n);
+  }
+  for (int i = 0; i < 400; ++i) {
+    points.emplace_back(80.f + 0.1f * (i % 20), 0.1f * (i / 20), -2.f);
+    normals.emplace_back(0.f, 0.f, 1.f);
+  }
+  PoissonMesher::Config config;
+  config.depth = 7;
+  common::PlyData whole, cropped;
+  std::string why;
+  ASSERT_TRUE(PoissonMesher(config).mesh(points, normals, &whole, &why)) << why;
+  config.crop =
+      Eigen::AlignedBox3f(Eigen::Vector3f::Constant(-3.f), Eigen::Vector3f::Constant(3.f));
+  ASSERT_TRUE(PoissonMesher(config).mesh(points, normals, &cropped, &why)) << why;
+  EXPECT_GT(cropped.triangles.size(), 4 * whole.triangles.size());
+  for (const auto& v : cropped.positions)
+    EXPECT_TRUE(config.crop.exteriorDistance(v) <= config.trim_distance_m + 1e-4) << v.transpose();
+  // Nothing inside the box: no mesh, and a message.
+  config.crop = Eigen::AlignedBox3f(Eigen::Vector3f(40, 40, 40), Eigen::Vector3f(41, 41, 41));
+  EXPECT_FALSE(PoissonMesher(config).mesh(points, normals, &cropped, &why));
+  EXPECT_NE(why.find("fewer than 10"), std::string::npos) << why;
+}
+
 namespace {
 
 // The distance (m) from v to the nearest of the points, by brute force, in double as the trim.
