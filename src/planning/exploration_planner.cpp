@@ -481,20 +481,7 @@ ReplanReason ExplorationPlanner::check(const volumetric::VolumetricMap& map, con
       frontierShare(map, plan_.clusters[static_cast<std::size_t>(plan_.target_cluster)].voxels_W) <
           config_.seen_share)
     return ReplanReason::kTargetSeen;
-  // The rest of the path: from the vertex nearest the vehicle on.
-  std::size_t nearest = 0;
-  double best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < plan_.path_W.size(); ++i) {
-    const double d = (plan_.path_W[i] - q_curr.p_W).norm();
-    if (d < best) {
-      best = d;
-      nearest = i;
-    }
-  }
-  std::vector<Eigen::Vector3d> rest{q_curr.p_W};
-  rest.insert(rest.end(), plan_.path_W.begin() + static_cast<std::ptrdiff_t>(nearest) + 1,
-              plan_.path_W.end());
-  if (!paths_.isPathFree(map, rest, 0)) return ReplanReason::kPathBlocked;
+  if (!paths_.isRestFree(map, plan_.path_W, q_curr.p_W)) return ReplanReason::kPathBlocked;
   if (now_s - plan_time_s_ >= config_.theta_time_s) return ReplanReason::kPeriodic;
   return ReplanReason::kNone;
 }

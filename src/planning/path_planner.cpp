@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -92,6 +93,25 @@ bool PathPlanner::isPathFree(const volumetric::VolumetricMap& map,
     if (!isSegmentFree(map, path_W[i - 1], path_W[i], path_W[from])) return false;
   }
   return true;
+}
+
+bool PathPlanner::isRestFree(const volumetric::VolumetricMap& map,
+                             const std::vector<Eigen::Vector3d>& path_W,
+                             const Eigen::Vector3d& p_W) const {
+  std::size_t nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < path_W.size(); ++i) {
+    const double d = (path_W[i] - p_W).norm();
+    if (d < best) {
+      best = d;
+      nearest = i;
+    }
+  }
+  std::vector<Eigen::Vector3d> rest{p_W};
+  if (!path_W.empty())
+    rest.insert(rest.end(), path_W.begin() + static_cast<std::ptrdiff_t>(nearest) + 1,
+                path_W.end());
+  return isPathFree(map, rest, 0);
 }
 
 bool PathPlanner::plan(const volumetric::VolumetricMap& map, const Eigen::Vector3d& start_W,

@@ -158,17 +158,7 @@ void PlannerServer::baselineLoop() {
   }
   if (map_fresh_) {
     map_fresh_ = false;
-    // From the path point nearest the vehicle on.
-    std::size_t from = 0;
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < leg_path_W_.size(); ++k) {
-      const double d = (leg_path_W_[k] - last_p_W_).norm();
-      if (d < best) {
-        best = d;
-        from = k;
-      }
-    }
-    if (!paths_->isPathFree(*map_, leg_path_W_, from)) {
+    if (!paths_->isRestFree(*map_, leg_path_W_, last_p_W_)) {
       ++leg_replans_;
       std::string why;
       if (!flyToView(leg_view_, &why)) {

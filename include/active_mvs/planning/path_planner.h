@@ -56,6 +56,10 @@ class PathPlanner {
   /// The remaining path from index `from` on is free (relaxed around path_W[from]).
   bool isPathFree(const volumetric::VolumetricMap& map, const std::vector<Eigen::Vector3d>& path_W,
                   std::size_t from = 0) const;
+  /// The rest of the path for a vehicle at p_W is free: from p_W to the vertex after the one
+  /// nearest it, then on (relaxed around p_W).
+  bool isRestFree(const volumetric::VolumetricMap& map, const std::vector<Eigen::Vector3d>& path_W,
+                  const Eigen::Vector3d& p_W) const;
 
   /// Waypoints along the polyline every waypoint_spacing_m (its vertices kept), the yaw
   /// going from start_yaw to goal_yaw in proportion to the distance flown (the shorter
