@@ -91,6 +91,11 @@ ours:
                            # there: REMODE publishes a reference after 5 later keyframes (5 s at
                            # a keyframe a second) plus its filter time; planning on the map of the
                            # moment sends the vehicle back to what it has just looked at
+  view_pass_m: 2.0         # meanwhile, fly 2 m sideways at the view's heading (toward the next view
+                           # of the tour; 4 s at 0.5 m/s, 4 keyframes): they are the view's
+                           # depth filter's sources, and a hold gives them no baseline (sources
+                           # nearer than 0.05 m are skipped); 2 m is the baselines' capture pass,
+                           # 11 degrees of parallax at a 10 m working distance. 0: hold still
   initial_turn_steps: 4     # the look-around first: the 4 sides of a square (0: none), each
   initial_circle_radius_m: 2.0  # flown sideways looking out (corners 2 m from the start): MVS
                                 # needs a baseline across the view, of about a tenth of the

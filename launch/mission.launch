@@ -23,6 +23,9 @@
   <arg name="camera_pitch_deg" default=""/>
   <!-- Sub-Cov's travel budget, sim s (empty: config/planner.yaml's subcov/budget_s). -->
   <arg name="subcov_budget_s" default=""/>
+  <!-- ours: metres of the sideways pass at each reached view (empty: config/planner.yaml's
+       ours/view_pass_m; 0: hold still at the view). -->
+  <arg name="view_pass_m" default=""/>
   <arg name="headless" default="true"/>
   <arg name="real_time_factor" default="0.0"/>
   <arg name="lockstep" default="true"/>
@@ -120,6 +123,8 @@
            value="$(arg camera_pitch_deg)"/>
     <param if="$(eval subcov_budget_s != '')" name="subcov/budget_s" type="double"
            value="$(arg subcov_budget_s)"/>
+    <param if="$(eval view_pass_m != '')" name="ours/view_pass_m" type="double"
+           value="$(arg view_pass_m)"/>
     <param if="$(eval ablation == 'no_cmaes')" name="ours/trajectory/optimize" value="false"/>
     <param if="$(eval ablation == 'explore')" name="ours/inspection/enabled" value="false"/>
   </node>

@@ -492,6 +492,7 @@ def number_reader(kind=float, minimum=0.0, inclusive=False, unit=""):
 # argparse types: --progress-s (seconds > 0), --snapshot-min (minutes >= 0, 0: off).
 positive_seconds = number_reader(unit="seconds")
 non_negative_minutes = number_reader(inclusive=True, unit="minutes")
+non_negative_metres = number_reader(inclusive=True, unit="metres")
 
 
 def image_size(text, min_px=32, example="376x240"):
@@ -536,6 +537,10 @@ def parse_args(argv=None):
     ap.add_argument("--subcov-budget-s", type=positive_seconds, default=None, metavar="S",
                     help="Sub-Cov's travel budget for its coverage tour, sim seconds (default: "
                          "config/planner.yaml subcov/budget_s); tuned per scene (docs/mission.md)")
+    ap.add_argument("--view-pass-m", type=non_negative_metres, default=None, metavar="M",
+                    help="ours: the sideways pass flown at each reached view while its depth "
+                         "is awaited, metres (default: config/planner.yaml ours/view_pass_m; "
+                         "0 holds still at the view, as before 2026-12-22)")
     ap.add_argument("--snapshot-min", type=non_negative_minutes, default=0.0, metavar="M",
                     help="save the surfel model every M sim minutes of the flight into "
                          "<results>/snapshots/ and evaluate each after the flight into "
@@ -657,6 +662,8 @@ def launch_arguments(args, out="", box=None):
         launch_args.append("camera_pitch_deg:=%g" % pitch)
     if getattr(args, "subcov_budget_s", None) is not None:
         launch_args.append("subcov_budget_s:=%g" % args.subcov_budget_s)
+    if getattr(args, "view_pass_m", None) is not None:
+        launch_args.append("view_pass_m:=%g" % args.view_pass_m)
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
     if box is not None:
@@ -757,6 +764,8 @@ def mission_header(args, stamp):
     header["camera_pitch_deg"] = 5.0 if pitch is None else pitch
     if args.planner == "subcov" and getattr(args, "subcov_budget_s", None) is not None:
         header["subcov_budget_s"] = args.subcov_budget_s
+    if getattr(args, "view_pass_m", None) is not None:
+        header["view_pass_m"] = args.view_pass_m
     return header
 
 

@@ -32,7 +32,8 @@ int popcount(std::uint64_t m) { return __builtin_popcountll(m); }
 }  // namespace
 
 std::vector<ModelSample> modelSamples(const TargetSurfaceExtractor::Result& surface,
-                                      double spacing_m) {
+                                      double spacing_m, double ground_top_z) {
+  const double kUpCos = std::cos(M_PI / 4.0);
   std::vector<ModelSample> out;
   if (!(spacing_m > 0.0)) return out;
   std::unordered_set<std::uint64_t> cells;
@@ -41,6 +42,7 @@ std::vector<ModelSample> modelSamples(const TargetSurfaceExtractor::Result& surf
     const Eigen::Vector3d& p = surface.points_W[i];
     const Eigen::Vector3d& nrm = surface.normals_W[i];
     if (!p.allFinite() || !nrm.allFinite() || nrm.norm() < 0.5) continue;
+    if (p.z() < ground_top_z && nrm.normalized().z() > kUpCos) continue;
     if (!cells.insert(cellKey(p, spacing_m)).second) continue;
     ModelSample s;
     s.p_W = p;
@@ -152,10 +154,8 @@ std::vector<ViewCandidates::View> ViewCandidates::generate(
           v.q.yaw_rad = angleDifference(2.0 * M_PI * k / config_.yaw_steps, 0.0);
           const common::Transform T_C_W = config_.camera.cameraPose(v.q).inverse(Eigen::Isometry);
           for (int i : visible) {
-            const Eigen::Vector3d p_C = T_C_W * samples[static_cast<std::size_t>(i)].p_W;
-            Eigen::Vector2d uv;
-            if (p_C.z() > 0.0 &&
-                config_.camera.camera.projectToImage(p_C, &uv, config_.camera.border_px))
+            if (config_.camera.inFrustum(T_C_W, samples[static_cast<std::size_t>(i)].p_W,
+                                         config_.camera.border_px))
               v.samples.push_back(i);
           }
           if (static_cast<int>(v.samples.size()) >= config_.min_seen_samples)
@@ -257,11 +257,7 @@ NbvPlanner::Choice NbvPlanner::next(const volumetric::VolumetricMap& map,
     const common::Transform T_C_W =
         candidates_.config().camera.cameraPose(p).inverse(Eigen::Isometry);
     for (std::size_t i = 0; i < samples.size(); ++i) {
-      if (in_past[i]) continue;
-      const Eigen::Vector3d p_C = T_C_W * samples[i].p_W;
-      Eigen::Vector2d uv;
-      if (p_C.z() > 0.0 && p_C.norm() <= candidates_.config().camera.range_m &&
-          candidates_.config().camera.camera.projectToImage(p_C, &uv, 0.0))
+      if (!in_past[i] && candidates_.config().camera.inFrustum(T_C_W, samples[i].p_W, 0.0))
         in_past[i] = 1;
     }
   }

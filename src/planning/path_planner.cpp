@@ -114,6 +114,32 @@ bool PathPlanner::isRestFree(const volumetric::VolumetricMap& map,
   return isPathFree(map, rest, 0);
 }
 
+bool PathPlanner::isPassFree(const volumetric::VolumetricMap& map,
+                             const std::vector<ViewPose>& pass,
+                             const Eigen::Vector3d& relax_centre_W) const {
+  for (std::size_t i = 0; i < pass.size(); ++i) {
+    if (!isFree(map, pass[i].p_W, relax_centre_W)) return false;
+    if (i > 0 && !isSegmentFree(map, pass[i - 1].p_W, pass[i].p_W, relax_centre_W)) return false;
+  }
+  return true;
+}
+
+std::vector<ViewPose> PathPlanner::sidePass(const volumetric::VolumetricMap& map, const ViewPose& q,
+                                            double length_m,
+                                            const Eigen::Vector3d& toward_W) const {
+  if (!(length_m > 0.0) || !q.p_W.allFinite() || !std::isfinite(q.yaw_rad)) return {q};
+  // The body's left (+y) at heading yaw; the camera looks along +x, so this is the image's -x.
+  const Eigen::Vector3d left(-std::sin(q.yaw_rad), std::cos(q.yaw_rad), 0.0);
+  const double first = (toward_W - q.p_W).dot(left) >= 0.0 ? 1.0 : -1.0;
+  for (const double side : {first, -first}) {
+    ViewPose end = q;
+    end.p_W = q.p_W + side * length_m * left;
+    const std::vector<ViewPose> pass{q, end};
+    if (isPassFree(map, pass, q.p_W)) return pass;
+  }
+  return {q};
+}
+
 bool PathPlanner::plan(const volumetric::VolumetricMap& map, const Eigen::Vector3d& start_W,
                        const Eigen::Vector3d& goal_W, std::vector<Eigen::Vector3d>* path_W,
                        std::string* why, std::uint64_t seed) const {

@@ -35,10 +35,15 @@ common::Transform ViewCamera::cameraPose(const ViewPose& q) const {
 }
 
 bool ViewCamera::inFrustum(const ViewPose& q, const Eigen::Vector3d& p_W) const {
-  const Eigen::Vector3d p_C = cameraPose(q).inverse(Eigen::Isometry) * p_W;
+  return inFrustum(cameraPose(q).inverse(Eigen::Isometry), p_W, border_px);
+}
+
+bool ViewCamera::inFrustum(const common::Transform& T_C_W, const Eigen::Vector3d& p_W,
+                           double border) const {
+  const Eigen::Vector3d p_C = T_C_W * p_W;
   if (!(p_C.z() > 0.0) || p_C.norm() > range_m) return false;
   Eigen::Vector2d uv;
-  return camera.projectToImage(p_C, &uv, border_px);
+  return camera.projectToImage(p_C, &uv, border);
 }
 
 bool Clearance::isValid(std::string* why) const {
@@ -66,10 +71,7 @@ std::size_t countSeen(const volumetric::VolumetricMap& map, const ViewCamera& ca
   const common::Transform T_C_W = camera.cameraPose(q).inverse(Eigen::Isometry);
   std::size_t seen = 0;
   for (const Eigen::Vector3d& p_W : points_W) {
-    const Eigen::Vector3d p_C = T_C_W * p_W;
-    if (!(p_C.z() > 0.0) || p_C.norm() > camera.range_m) continue;
-    Eigen::Vector2d uv;
-    if (!camera.camera.projectToImage(p_C, &uv, camera.border_px)) continue;
+    if (!camera.inFrustum(T_C_W, p_W, camera.border_px)) continue;
     if (map.isSegmentFree(q.p_W, p_W, /*unknown_blocks=*/true)) ++seen;
   }
   return seen;

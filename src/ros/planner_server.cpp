@@ -142,6 +142,8 @@ bool PlannerServer::Config::isValid(std::string* why) const {
     err << "ours/map_period_s must be in [0, 600]";
   else if (!(max_map_wait_s >= 0.0 && max_map_wait_s <= 600.0))
     err << "ours/max_map_wait_s must be in [0, 600]";
+  else if (!(view_pass_m >= 0.0 && view_pass_m <= 10.0))
+    err << "ours/view_pass_m must be in [0, 10]";
   else if (initial_turn_steps < 0 || initial_turn_steps > 64)
     err << "ours/initial_turn_steps must be in [0, 64]";
   else if (!(initial_circle_radius_m >= 0.0 && initial_circle_radius_m <= 5.0))
@@ -256,6 +258,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/loop_period_s", &c.loop_period_s);
     ros_params::read(p, "ours/map_period_s", &c.map_period_s);
     ros_params::read(p, "ours/max_map_wait_s", &c.max_map_wait_s);
+    ros_params::read(p, "ours/view_pass_m", &c.view_pass_m);
     ros_params::read(p, "ours/initial_turn_steps", &c.initial_turn_steps);
     ros_params::read(p, "ours/initial_circle_radius_m", &c.initial_circle_radius_m);
     ros_params::read(p, "ours/min_explored_fraction", &c.min_explored_fraction);
@@ -572,6 +575,19 @@ bool PlannerServer::awaitMap(const ros::Time& now, planning::ReplanReason reason
   return true;
 }
 
+void PlannerServer::flyViewPass(const planning::ViewPose& q, const Eigen::Vector3d& toward_W) {
+  if (!(config_.view_pass_m > 0.0)) return;
+  const std::vector<planning::ViewPose> pass =
+      explorer_->pathPlanner().sidePass(*map_, q, config_.view_pass_m, toward_W);
+  if (pass.size() < 2) {
+    ++view_passes_blocked_;
+    return;  // neither side free: hold the view
+  }
+  ++view_passes_;
+  sendWaypoints(pass);
+  setState(PlannerState::kExploring, "flying the view's pass until the map holds its depth maps");
+}
+
 planning::ViewPose PlannerServer::poseAt(const ros::Time& stamp) const {
   // The last pose at or before stamp (the current one if the history has none).
   for (auto it = pose_history_.rbegin(); it != pose_history_.rend(); ++it) {
@@ -611,7 +627,8 @@ void PlannerServer::finish(const std::string& why) {
   m << why << "; explored " << map_->exploredFraction() << " of the box, " << global_steps_
     << " global steps, " << path_replans_ << " path re-plans, " << explorer_->exhaustedVoxels()
     << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up, "
-    << map_waits_ << " waits at a view for its depth (" << map_wait_timeouts_ << " timed out)";
+    << map_waits_ << " waits at a view for its depth (" << map_wait_timeouts_ << " timed out), "
+    << view_passes_ << " view passes flown (" << view_passes_blocked_ << " blocked)";
   if (local_) {
     m << "; " << local_plans_ << " inspection paths, " << refs_passed_
       << " reference views flown through, " << local_fallbacks_ << " local steps without one";
@@ -769,9 +786,15 @@ void PlannerServer::runLoop() {
     ROS_INFO_STREAM("planner_node: path re-plan failed (" << why << "): global step");
   }
   if (reason == planning::ReplanReason::kReached) {
+    // The next view of the tour (after q_curr and q_NBV), for the side of the view's pass.
+    const std::vector<planning::ViewPose>& tour = explorer_->currentPlan().tour;
+    const Eigen::Vector3d toward_W = tour.size() > 2 ? tour[2].p_W : q.p_W;
     explorer_->noteReached();
-    // Hold the view (the trajectory ends there) until its depth is in the map.
-    if (awaitMap(now, reason)) return;
+    // Stay at the view until its depth is in the map, flying its pass meanwhile.
+    if (awaitMap(now, reason)) {
+      flyViewPass(q, toward_W);
+      return;
+    }
   }
   globalStep(reason);
 }

@@ -130,15 +130,10 @@ void PlannerServer::baselineLoop() {
       return;
     }
     surface_attempts_ = 0;
-    std::vector<planning::ModelSample> samples =
-        planning::modelSamples(out.result, config_.baseline_sample_spacing_m);
     // The ground is not the structure (ours/ground_band_m, as the frontiers of `ours`).
-    const double ground_z = config_.box_min_W.z() + config_.exploration.ground_band_m;
-    samples.erase(std::remove_if(samples.begin(), samples.end(),
-                                 [&](const planning::ModelSample& s) {
-                                   return s.p_W.z() < ground_z && s.n_W.z() > 0.7;
-                                 }),
-                  samples.end());
+    const std::vector<planning::ModelSample> samples =
+        planning::modelSamples(out.result, config_.baseline_sample_spacing_m,
+                               config_.box_min_W.z() + config_.exploration.ground_band_m);
     ROS_INFO_STREAM("planner_node: coarse model of "
                     << out.cloud_points << " surfels: " << samples.size() << " surface samples ("
                     << out.result.timing.total_s << " s)");
@@ -242,10 +237,7 @@ bool PlannerServer::flyToView(const planning::ViewPose& view, std::string* why) 
   std::vector<planning::ViewPose> pass = planning::capturePass(view, config_.capture_length_m);
   // The pass's ends must be free too (the view itself is, by its sampling); else the view
   // is taken from where it is.
-  if (!paths_->isFree(*map_, pass.front().p_W, last_p_W_) ||
-      !paths_->isFree(*map_, pass.back().p_W, last_p_W_) ||
-      !paths_->isSegmentFree(*map_, pass.front().p_W, pass.back().p_W, last_p_W_))
-    pass = {view};
+  if (!paths_->isPassFree(*map_, pass, last_p_W_)) pass = {view};
   std::vector<Eigen::Vector3d> path;
   if (!paths_->plan(*map_, last_p_W_, pass.front().p_W, &path, why, config_.exploration.seed))
     return false;

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -45,9 +46,12 @@ struct ModelSample {
 
 /// The surface points of `surface` (TargetSurfaceExtractor::Result::points_W and friends),
 /// thinned to the first point of each cubic cell of spacing_m (deterministic); non-finite
-/// points are skipped.
-std::vector<ModelSample> modelSamples(const TargetSurfaceExtractor::Result& surface,
-                                      double spacing_m);
+/// points are skipped. The ground is not the structure: points below ground_top_z whose
+/// normal is within 45 degrees of up are dropped (the box floor plus `ours`'s ground band;
+/// the default keeps every point).
+std::vector<ModelSample> modelSamples(
+    const TargetSurfaceExtractor::Result& surface, double spacing_m,
+    double ground_top_z = -std::numeric_limits<double>::infinity());
 
 /// Which samples a view sees: the candidate views of a coarse model and, per view, the
 /// samples seen (in the frustum, within the distance limits, at most max_incidence from the

@@ -61,6 +61,19 @@ class PathPlanner {
   bool isRestFree(const volumetric::VolumetricMap& map, const std::vector<Eigen::Vector3d>& path_W,
                   const Eigen::Vector3d& p_W) const;
 
+  /// Every pose of a pass and every segment between consecutive ones is free (relaxed
+  /// around relax_centre_W).
+  bool isPassFree(const volumetric::VolumetricMap& map, const std::vector<ViewPose>& pass,
+                  const Eigen::Vector3d& relax_centre_W) const;
+  /// A pass that MVS can use after arriving at view q: the vehicle keeps q's heading and
+  /// flies length_m sideways (along the image's x axis), so that the keyframes after the view,
+  /// its depth filter's sources, have a baseline across it; a hold at the view gives them none.
+  /// The side toward toward_W first (the left one when toward_W is q), then the other; a side
+  /// counts when its whole length is free (relaxed around q). {q, end}, or {q} when neither
+  /// side is free or length_m is not > 0.
+  std::vector<ViewPose> sidePass(const volumetric::VolumetricMap& map, const ViewPose& q,
+                                 double length_m, const Eigen::Vector3d& toward_W) const;
+
   /// Waypoints along the polyline every waypoint_spacing_m (its vertices kept), the yaw
   /// going from start_yaw to goal_yaw in proportion to the distance flown (the shorter
   /// way round). The first waypoint is the start.

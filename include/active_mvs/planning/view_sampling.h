@@ -34,6 +34,9 @@ struct ViewCamera {
   common::Transform cameraPose(const ViewPose& q) const;
   /// True if p_W projects into the image from q within range (no occlusion test).
   bool inFrustum(const ViewPose& q, const Eigen::Vector3d& p_W) const;
+  /// The same test with T_C_W = cameraPose(q).inverse() computed once, for many points seen
+  /// from one pose, and a border of its own (px).
+  bool inFrustum(const common::Transform& T_C_W, const Eigen::Vector3d& p_W, double border) const;
 };
 
 /// Which free space a vehicle may occupy: inside the box (less the clearance), above a

@@ -91,6 +91,11 @@ class PlannerServer {
     /// before the next global step: MVS publishes a reference only after its sources, so a
     /// step on the map of the moment plans again for what the vehicle has just looked at.
     double max_map_wait_s = 15.0;
+    /// At a reached view, while the map is awaited, fly this far sideways at the view's
+    /// heading (planning::PathPlanner::sidePass, toward the next view of the tour): the
+    /// keyframes after the view are its depth filter's sources, and a hold gives them no
+    /// baseline. 0: hold still.
+    double view_pass_m = 2.0;
     /// Sides of the look-around polygon before exploring (planning::lookAroundPolygon; 0: none).
     int initial_turn_steps = 4;
     /// Radius of its corners' circle: MVS needs baselines across the view.
@@ -240,10 +245,13 @@ class PlannerServer {
   /// Starts a wait for map_stamp_ >= now, after which runLoop takes the global step for
   /// reason; false (no wait) when the map is that fresh already or waits are off.
   bool awaitMap(const ros::Time& now, planning::ReplanReason reason);
+  /// At a reached view q, while the map is awaited: its sideways pass (config view_pass_m).
+  void flyViewPass(const planning::ViewPose& q, const Eigen::Vector3d& toward_W);
   bool awaiting_map_ = false;  ///< at a reached view, waiting for map_stamp_ >= reached_stamp_
   planning::ReplanReason awaited_reason_ = planning::ReplanReason::kReached;
   ros::Time reached_stamp_;
   std::uint64_t map_waits_ = 0, map_wait_timeouts_ = 0;
+  std::uint64_t view_passes_ = 0, view_passes_blocked_ = 0;
   std::uint64_t rejected_maps_ = 0;
   Eigen::Vector3d start_p_W_ = Eigen::Vector3d::Zero();
   double start_yaw_rad_ = 0.0;

@@ -331,6 +331,24 @@ TEST(ModelSamples, ThinToOnePerCellAndSkipBadPoints) {
   EXPECT_EQ(s[1].p_W.x(), 3.0);
 }
 
+TEST(ModelSamples, DropTheGroundBelowItsTop) {
+  TargetSurfaceExtractor::Result r;
+  // Ground (normal up, below 0.4 m), a wall's foot (normal sideways, below 0.4 m) and a flat
+  // roof (normal up, high).
+  for (const auto& pn : {std::make_pair(Eigen::Vector3d(0, 0, 0.1), Eigen::Vector3d(0, 0.1, 1)),
+                         std::make_pair(Eigen::Vector3d(2, 0, 0.2), Eigen::Vector3d(1, 0, 0.1)),
+                         std::make_pair(Eigen::Vector3d(4, 0, 6.0), Eigen::Vector3d(0, 0, 1))}) {
+    r.points_W.push_back(pn.first);
+    r.normals_W.push_back(pn.second);
+    r.point_confidence.push_back(1.0);
+  }
+  EXPECT_EQ(modelSamples(r, 1.0).size(), 3u);  // by default nothing is ground
+  const auto s = modelSamples(r, 1.0, 0.4);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].p_W.x(), 2.0);
+  EXPECT_EQ(s[1].p_W.x(), 4.0);
+}
+
 }  // namespace
 }  // namespace planning
 }  // namespace active_mvs

@@ -311,6 +311,46 @@ TEST(PathPlanner, GoesAroundAWallAndNeverThroughUnknownSpace) {
   EXPECT_NE(why.find("goal"), std::string::npos) << why;
 }
 
+TEST(PathPlanner, SidePassMovesAcrossTheViewOnAFreeSide) {
+  // The wall across x in [-3, 3] at y = 0, and a post 1.2 m to the east of the view.
+  BoxWorld world;
+  world.boxes.emplace_back(Eigen::Vector3d(-30, -30, -1), Eigen::Vector3d(30, 30, 0));
+  world.boxes.emplace_back(Eigen::Vector3d(-3, -0.2, 0), Eigen::Vector3d(3, 0.2, 6));
+  world.boxes.emplace_back(Eigen::Vector3d(1.2, -3.4, 0), Eigen::Vector3d(1.6, -2.6, 6));
+  volumetric::VolumetricMap map(test::blockMapConfig());
+  const ViewCamera vc = test::smallViewCamera();
+  for (const Eigen::Vector3d& p :
+       {Eigen::Vector3d(0, -4, 2), Eigen::Vector3d(-3, -3, 2), Eigen::Vector3d(3, -4, 2)})
+    test::lookAround(world, vc, p, &map, 12);
+  PathPlanner::Config pc;
+  pc.clearance.radius_m = 0.6;
+  pc.clearance.min_altitude_m = 0.8;
+  PathPlanner planner(pc);
+  const ViewPose q{Eigen::Vector3d(0, -3, 2), M_PI / 2};  // facing the wall (+y)
+  // Toward the west: the pass goes west (the body's left at this heading), keeping the yaw,
+  // across the view (perpendicular to the optical axis).
+  auto pass = planner.sidePass(map, q, 2.0, Eigen::Vector3d(-5, -3, 2));
+  ASSERT_EQ(pass.size(), 2u);
+  EXPECT_EQ(pass[0].p_W, q.p_W);
+  EXPECT_NEAR((pass[1].p_W - Eigen::Vector3d(-2, -3, 2)).norm(), 0.0, 1e-9);
+  EXPECT_EQ(pass[1].yaw_rad, q.yaw_rad);
+  EXPECT_TRUE(planner.isPassFree(map, pass, q.p_W));
+  // Toward the east the post blocks the pass: it goes west all the same.
+  pass = planner.sidePass(map, q, 2.0, Eigen::Vector3d(5, -3, 2));
+  ASSERT_EQ(pass.size(), 2u);
+  EXPECT_LT(pass[1].p_W.x(), -1.9);
+  // A second post to the west, mapped: both sides blocked, the view alone.
+  world.boxes.emplace_back(Eigen::Vector3d(-1.6, -3.4, 0), Eigen::Vector3d(-1.2, -2.6, 6));
+  test::lookAround(world, vc, Eigen::Vector3d(0, -4, 2), &map, 12);
+  pass = planner.sidePass(map, q, 2.0, Eigen::Vector3d(5, -3, 2));
+  ASSERT_EQ(pass.size(), 1u);
+  EXPECT_EQ(pass[0].p_W, q.p_W);
+  // No length, or a bad pose: the view alone.
+  EXPECT_EQ(planner.sidePass(map, q, 0.0, q.p_W).size(), 1u);
+  const ViewPose bad{Eigen::Vector3d(0, -3, 2), std::numeric_limits<double>::quiet_NaN()};
+  EXPECT_EQ(planner.sidePass(map, bad, 2.0, q.p_W).size(), 1u);
+}
+
 TEST(PathPlanner, WaypointsTurnTheYawAsTheyFly) {
   PathPlanner planner(PathPlanner::Config{});
   const std::vector<Eigen::Vector3d> path{Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(4, 0, 1)};
