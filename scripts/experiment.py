@@ -92,15 +92,8 @@ def csv_list(text):
     return items
 
 
-def positive_int(text):
-    """argparse type of --trials and -j: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError("'%s' is not an integer >= 1" % text)
-    return value
+# argparse type of --trials and -j: an integer >= 1.
+positive_int = ms.number_reader(int, 1, inclusive=True)
 
 
 def parse_args(argv=None):
@@ -180,9 +173,8 @@ def check_args(args, root=ROOT):
     problems = []
     for p in args.planners:
         if p not in ms.PLANNERS:
-            problems.append("planner '%s' does not exist; planners: %s%s" % (
-                p, ", ".join(ms.PLANNERS), " (nbv and subcov are not written yet)"
-                if p in PAPER_PLANNERS else ""))
+            problems.append("planner '%s' does not exist; planners: %s" % (
+                p, ", ".join(ms.PLANNERS)))
     names = []
     for s in args.scenes:
         if ms.is_scene_path(s):
