@@ -244,6 +244,33 @@ int SlamServer::bodyPoseAt(const ros::Time& stamp, common::Transform* T_W_B,
   return 1;
 }
 
+int SlamServer::mountTransform(const std::string& body_frame, const std::string& camera_frame,
+                               common::Transform* T_B_C, std::string* why) {
+  try {
+    const geometry_msgs::TransformStamped tf =
+        tf_buffer_.lookupTransform(body_frame, camera_frame, ros::Time(0));
+    geometry_msgs::Pose p;
+    p.position.x = tf.transform.translation.x;
+    p.position.y = tf.transform.translation.y;
+    p.position.z = tf.transform.translation.z;
+    p.orientation = tf.transform.rotation;
+    if (!ros_conv::transformFromPose(p, T_B_C, why)) return -1;
+    mount_seen_ = true;
+    return 1;
+  } catch (const tf2::TransformException& e) {
+    // Before the first mount transform arrives, wait; after it, a frame without one is bad input.
+    if (mount_seen_) {
+      *why = std::string("no camera mount transform: ") + e.what();
+      return -1;
+    }
+    AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s, "slam_node: waiting for the camera mount "
+                                                     "transform ("
+                                                         << body_frame << " -> " << camera_frame
+                                                         << "): " << e.what());
+    return 0;
+  }
+}
+
 int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   const ros::Time stamp = msg->header.stamp;
   nav_msgs::OdometryConstPtr odom;
@@ -262,25 +289,9 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
       static_cast<int>(msg->height) != camera.height())
     return reject("image size differs from camera_info");
   common::Transform T_B_C;
-  try {
-    const geometry_msgs::TransformStamped tf =
-        tf_buffer_.lookupTransform(odom->child_frame_id, msg->header.frame_id, ros::Time(0));
-    geometry_msgs::Pose p;
-    p.position.x = tf.transform.translation.x;
-    p.position.y = tf.transform.translation.y;
-    p.position.z = tf.transform.translation.z;
-    p.orientation = tf.transform.rotation;
-    if (!ros_conv::transformFromPose(p, &T_B_C, &why)) return reject(why);
-    mount_seen_ = true;
-  } catch (const tf2::TransformException& e) {
-    // Before the first mount transform arrives, wait; after it, a frame without one is bad input.
-    if (mount_seen_) return reject(std::string("no camera mount transform: ") + e.what());
-    AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s,
-                              "slam_node: waiting for the camera mount transform ("
-                                  << odom->child_frame_id << " -> " << msg->header.frame_id
-                                  << "): " << e.what());
-    return 0;
-  }
+  const int mount = mountTransform(odom->child_frame_id, msg->header.frame_id, &T_B_C, &why);
+  if (mount < 0) return reject(why);
+  if (mount == 0) return 0;
   common::Transform T_W_C = T_W_B * T_B_C;
   const bool repeated = !last_frame_stamp_.isZero() && stamp <= last_frame_stamp_;
   if (noise_) {  // noisy_ground_truth: the drift advances once per new frame
@@ -384,20 +395,9 @@ int SlamServer::processStereoPair(const sensor_msgs::ImageConstPtr& left,
     if (found < 0) return reject("the first pair needs its true pose: " + why);
     if (found == 0) return 0;
     common::Transform T_B_C;
-    try {
-      const geometry_msgs::TransformStamped tf =
-          tf_buffer_.lookupTransform(odom->child_frame_id, left->header.frame_id, ros::Time(0));
-      geometry_msgs::Pose p;
-      p.position.x = tf.transform.translation.x;
-      p.position.y = tf.transform.translation.y;
-      p.position.z = tf.transform.translation.z;
-      p.orientation = tf.transform.rotation;
-      if (!ros_conv::transformFromPose(p, &T_B_C, &why)) return reject(why);
-    } catch (const tf2::TransformException& e) {
-      AMVS_INFO_STREAM_THROTTLE(config_.warn_period_s,
-                                "slam_node: waiting for the camera mount transform: " << e.what());
-      return 0;
-    }
+    const int mount = mountTransform(odom->child_frame_id, left->header.frame_id, &T_B_C, &why);
+    if (mount < 0) return reject(why);
+    if (mount == 0) return 0;
     ROS_INFO_STREAM("slam_node: visual SLAM starts at t="
                     << stamp.toSec() << " s, baseline " << baseline_m << " m, camera "
                     << camera.width() << "x" << camera.height());

@@ -395,6 +395,19 @@ PoseEstimate StereoSlam::matchPoints(const StereoFeatures& f, const std::vector<
   return out;
 }
 
+PoseEstimate StereoSlam::matchKeyframe(const StereoFeatures& f, int kf,
+                                       std::vector<Match>* matches, unsigned seed) const {
+  // The points point into desc, which must outlive the matching.
+  std::vector<std::array<unsigned char, 32>> desc;
+  std::vector<LocalPoint> pts;
+  {
+    std::lock_guard<std::mutex> l(map_mutex_);
+    desc.reserve(8192);
+    pts = keyframePoints(kf, 2, &desc);
+  }
+  return matchPoints(f, pts, matches, seed);
+}
+
 bool StereoSlam::relocalise(const StereoFeatures& f, FrameResult* r) {
   if (f.size() < static_cast<std::size_t>(config_.min_inliers)) return false;
   std::vector<std::pair<double, int>> cand;
@@ -410,15 +423,8 @@ bool StereoSlam::relocalise(const StereoFeatures& f, FrameResult* r) {
   std::sort(cand.begin(), cand.end());
   if (cand.size() > 3) cand.resize(3);
   for (const auto& [d, k] : cand) {
-    std::vector<std::array<unsigned char, 32>> desc;
-    std::vector<LocalPoint> pts;
-    {
-      std::lock_guard<std::mutex> l(map_mutex_);
-      desc.reserve(8192);
-      pts = keyframePoints(k, 2, &desc);
-    }
     std::vector<Match> m;
-    const PoseEstimate est = matchPoints(f, pts, &m, static_cast<unsigned>(frame_index_));
+    const PoseEstimate est = matchKeyframe(f, k, &m, static_cast<unsigned>(frame_index_));
     if (!est.ok || est.inliers < config_.min_inliers) continue;
     // Found: continue against the local map from there.
     T_W_last_ = est.T_C_W.inverse(Eigen::Isometry);
@@ -661,15 +667,8 @@ bool StereoSlam::detectAndCloseLoop(int kf) {
   PoseEstimate loop;
   std::vector<Match> loop_matches;
   for (const auto& [d, j] : cand) {
-    std::vector<std::array<unsigned char, 32>> desc;
-    std::vector<LocalPoint> pts;
-    {
-      std::lock_guard<std::mutex> l(map_mutex_);
-      desc.reserve(8192);
-      pts = keyframePoints(j, 2, &desc);
-    }
     std::vector<Match> m;
-    const PoseEstimate est = matchPoints(f, pts, &m, static_cast<unsigned>(kf));
+    const PoseEstimate est = matchKeyframe(f, j, &m, static_cast<unsigned>(kf));
     // Verified: enough inliers, and a correction no larger than the search radius.
     const bool plausible =
         est.ok && (est.T_C_W.inverse(Eigen::Isometry).translation() - T_W_kf.translation()).norm() <

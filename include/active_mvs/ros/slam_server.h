@@ -81,6 +81,10 @@ class SlamServer {
   /// frame is the body), 0 not yet, -1 never (reason in *why).
   int bodyPoseAt(const ros::Time& stamp, common::Transform* T_W_B, nav_msgs::OdometryConstPtr* odom,
                  std::string* why);
+  /// The camera mount T_B_C (body_frame -> camera_frame) from tf: 1 found, 0 not yet (before
+  /// the first one arrived: wait), -1 bad or missing after one was seen (reason in *why).
+  int mountTransform(const std::string& body_frame, const std::string& camera_frame,
+                     common::Transform* T_B_C, std::string* why);
   /// Visual mode: pairs the queued left and right images by stamp and tracks them.
   void processStereoQueue();
   /// Visual mode, one pair: 1 done or rejected, 0 wait (camera_info, the first pose).

@@ -178,6 +178,10 @@ class StereoSlam {
   /// RANSAC: the pose of f's camera in the map frame, matches per feature.
   PoseEstimate matchPoints(const StereoFeatures& f, const std::vector<LocalPoint>& points,
                            std::vector<Match>* matches, unsigned seed) const;
+  /// f against keyframe kf's points and its neighbours' (keyframePoints, span 2, taken under
+  /// the map's lock), verified by matchPoints: relocalisation and loop detection.
+  PoseEstimate matchKeyframe(const StereoFeatures& f, int kf, std::vector<Match>* matches,
+                             unsigned seed) const;
   void insertKeyframe(StereoFeatures f, const common::Transform& T_W_C,
                       const std::vector<Match>& matches, const std::vector<bool>& inlier,
                       FrameResult* r);
