@@ -106,6 +106,7 @@ class PlannerOursTest(unittest.TestCase):
         line = [l for l in out.splitlines() if l.startswith("eval:")][-1]
         comp = float(re.search(r"completeness_10cm_pct=([0-9.]+)", line).group(1))
         sys.stderr.write("surfel model: %s\n" % line)
+        rospy.loginfo("surfel model: %s", line)  # in the node log also when it passes
         self.assertGreaterEqual(comp, rospy.get_param("~min_completeness_10cm_pct"), line)
 
     def check_baseline(self, states, message):
