@@ -244,6 +244,22 @@ int SlamServer::bodyPoseAt(const ros::Time& stamp, common::Transform* T_W_B,
   return 1;
 }
 
+void SlamServer::publishKeyframe(const sensor_msgs::Image& image, std::uint32_t id,
+                                 const geometry_msgs::Pose& pose,
+                                 const std::vector<std::uint32_t>& covisible_ids,
+                                 const std::vector<std::uint32_t>& covisible_weights) {
+  Keyframe kf;
+  kf.header.stamp = image.header.stamp;
+  kf.header.frame_id = config_.world_frame;
+  kf.id = id;
+  kf.pose = pose;
+  kf.image = image;
+  kf.camera_info = *camera_info_;
+  kf.covisible_ids = covisible_ids;
+  kf.covisible_weights = covisible_weights;
+  keyframe_pub_.publish(kf);
+}
+
 int SlamServer::mountTransform(const std::string& body_frame, const std::string& camera_frame,
                                common::Transform* T_B_C, std::string* why) {
   try {
@@ -309,16 +325,7 @@ int SlamServer::processImage(const sensor_msgs::ImageConstPtr& msg) {
   if (!keyframer_->addFrame(T_W_C, camera, &d, &why)) return reject(why);
   last_frame_stamp_ = stamp;
   if (!d.is_keyframe) return 1;
-  Keyframe kf;
-  kf.header.stamp = stamp;
-  kf.header.frame_id = config_.world_frame;
-  kf.id = d.id;
-  kf.pose = pose.pose;
-  kf.image = *msg;
-  kf.camera_info = *camera_info_;
-  kf.covisible_ids = d.covisible_ids;
-  kf.covisible_weights = d.covisible_weights;
-  keyframe_pub_.publish(kf);
+  publishKeyframe(*msg, d.id, pose.pose, d.covisible_ids, d.covisible_weights);
   return 1;
 }
 
@@ -431,16 +438,8 @@ int SlamServer::processStereoPair(const sensor_msgs::ImageConstPtr& left,
     pose_pub_.publish(pose);
   }
   if (res.is_keyframe && res.ok) {
-    Keyframe kf;
-    kf.header.stamp = stamp;
-    kf.header.frame_id = config_.world_frame;
-    kf.id = res.keyframe_id;
-    kf.pose = ros_conv::poseFromTransform(res.T_W_C);
-    kf.image = *left;
-    kf.camera_info = *camera_info_;
-    kf.covisible_ids = res.covisible_ids;
-    kf.covisible_weights = res.covisible_weights;
-    keyframe_pub_.publish(kf);
+    publishKeyframe(*left, res.keyframe_id, ros_conv::poseFromTransform(res.T_W_C),
+                    res.covisible_ids, res.covisible_weights);
   }
   return 1;
 }

@@ -25,7 +25,9 @@
 #include <deque>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include <geometry_msgs/Pose.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -81,6 +83,11 @@ class SlamServer {
   /// frame is the body), 0 not yet, -1 never (reason in *why).
   int bodyPoseAt(const ros::Time& stamp, common::Transform* T_W_B, nav_msgs::OdometryConstPtr* odom,
                  std::string* why);
+  /// slam/keyframe for an image (stamped with it, camera_info_ as it is) at the camera pose.
+  void publishKeyframe(const sensor_msgs::Image& image, std::uint32_t id,
+                       const geometry_msgs::Pose& pose,
+                       const std::vector<std::uint32_t>& covisible_ids,
+                       const std::vector<std::uint32_t>& covisible_weights);
   /// The camera mount T_B_C (body_frame -> camera_frame) from tf: 1 found, 0 not yet (before
   /// the first one arrived: wait), -1 bad or missing after one was seen (reason in *why).
   int mountTransform(const std::string& body_frame, const std::string& camera_frame,
