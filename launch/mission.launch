@@ -26,6 +26,9 @@
   <!-- ours: metres of the sideways pass at each reached view (empty: config/planner.yaml's
        ours/view_pass_m; 0: hold still at the view). -->
   <arg name="view_pass_m" default=""/>
+  <!-- slam_node's mode (docs/slam.md): ground_truth, visual (stereo visual SLAM on the
+       simulator's stereo pair) or noisy_ground_truth (drift and noise models). -->
+  <arg name="slam" default="ground_truth"/>
   <arg name="headless" default="true"/>
   <arg name="real_time_factor" default="0.0"/>
   <arg name="lockstep" default="true"/>
@@ -76,6 +79,7 @@
   <node pkg="active_mvs" type="slam_node" name="slam_node" output="screen" required="true">
     <rosparam command="load" file="$(find active_mvs)/config/slam.yaml"/>
     <param name="keyframe_interval" value="$(arg keyframe_interval)"/>
+    <param name="mode" value="$(arg slam)"/>
   </node>
   <node pkg="active_mvs" type="depth_node" name="depth_node" output="screen"
         required="$(arg required)" respawn="$(arg respawn)" respawn_delay="1">

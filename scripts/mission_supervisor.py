@@ -537,6 +537,10 @@ def parse_args(argv=None):
     ap.add_argument("--subcov-budget-s", type=positive_seconds, default=None, metavar="S",
                     help="Sub-Cov's travel budget for its coverage tour, sim seconds (default: "
                          "config/planner.yaml subcov/budget_s); tuned per scene (docs/mission.md)")
+    ap.add_argument("--slam", default="ground_truth",
+                    choices=["ground_truth", "visual", "noisy_ground_truth"],
+                    help="slam_node's mode: the true poses, stereo visual SLAM, or the true "
+                         "poses with drift and noise (docs/slam.md)")
     ap.add_argument("--view-pass-m", type=non_negative_metres, default=None, metavar="M",
                     help="ours: the sideways pass flown at each reached view while its depth "
                          "is awaited, metres (default: config/planner.yaml ours/view_pass_m; "
@@ -664,6 +668,8 @@ def launch_arguments(args, out="", box=None):
         launch_args.append("subcov_budget_s:=%g" % args.subcov_budget_s)
     if getattr(args, "view_pass_m", None) is not None:
         launch_args.append("view_pass_m:=%g" % args.view_pass_m)
+    if getattr(args, "slam", "ground_truth") != "ground_truth":
+        launch_args.append("slam:=" + args.slam)
     if args.scene_file is not None:
         launch_args.append("scene_file:=" + args.scene_file)
     if box is not None:
@@ -766,6 +772,7 @@ def mission_header(args, stamp):
         header["subcov_budget_s"] = args.subcov_budget_s
     if getattr(args, "view_pass_m", None) is not None:
         header["view_pass_m"] = args.view_pass_m
+    header["slam"] = getattr(args, "slam", "ground_truth")
     return header
 
 

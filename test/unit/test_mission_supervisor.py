@@ -671,7 +671,7 @@ class MainFixture(unittest.TestCase):
         self.assertTrue(0.0 <= wall < 60.0, wall)
         self.assertEqual(metrics, {
             "scene": "small", "planner": "ours", "quick": True, "depth": "remode", "seed": 3,
-            "camera_pitch_deg": 5.0,
+            "camera_pitch_deg": 5.0, "slam": "ground_truth",
             "save_model": {"success": True, "message": "saved 2 surfels"},
             "save_octomap": {"success": True, "message": "saved"},
             "end_status": {
@@ -685,7 +685,7 @@ class MainFixture(unittest.TestCase):
         # The order of the file's entries is part of its format.
         self.assertEqual(list(json.loads(read(os.path.join(self.out, "metrics.json")))), [
             "scene", "planner", "quick", "depth", "seed", "started_utc", "camera_pitch_deg",
-            "save_model",
+            "slam", "save_model",
             "save_octomap", "end_status", "end", "wall_time_s", "node_cpu_s", "flight_time_min",
             "path_length_m", "collided", "model"])
 
@@ -1617,7 +1617,7 @@ class MissionWithFakeRosTest(unittest.TestCase):
         metrics.pop("wall_time_s")
         self.assertEqual(metrics, {
             "scene": "small", "planner": "ours", "quick": False, "depth": "remode", "seed": 1,
-            "camera_pitch_deg": 5.0,
+            "camera_pitch_deg": 5.0, "slam": "ground_truth",
             "end": "supervisor error: the ROS master did not come up (see roslaunch.log)",
             "node_cpu_s": {}, "flight_time_min": 0.0, "path_length_m": 0.0, "collided": False})
         self.assertIn("mission: no model was saved: nothing to evaluate\n", out)
