@@ -169,12 +169,7 @@ std::vector<ViewCandidates::View> ViewCandidates::generate(
 
 std::vector<ViewPose> capturePass(const ViewPose& q, double length_m) {
   if (!(length_m > 0.0)) return {q};
-  // Body y (left) at heading yaw: (-sin, cos).
-  const Eigen::Vector3d left(-std::sin(q.yaw_rad), std::cos(q.yaw_rad), 0.0);
-  ViewPose a = q, b = q;
-  a.p_W = q.p_W + 0.5 * length_m * left;
-  b.p_W = q.p_W - 0.5 * length_m * left;
-  return {a, q, b};
+  return {shiftedLeft(q, 0.5 * length_m), q, shiftedLeft(q, -0.5 * length_m)};
 }
 
 // ------------------------------------------------------------------------------------ NBV

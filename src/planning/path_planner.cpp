@@ -128,13 +128,10 @@ std::vector<ViewPose> PathPlanner::sidePass(const volumetric::VolumetricMap& map
                                             double length_m,
                                             const Eigen::Vector3d& toward_W) const {
   if (!(length_m > 0.0) || !q.p_W.allFinite() || !std::isfinite(q.yaw_rad)) return {q};
-  // The body's left (+y) at heading yaw; the camera looks along +x, so this is the image's -x.
-  const Eigen::Vector3d left(-std::sin(q.yaw_rad), std::cos(q.yaw_rad), 0.0);
+  const Eigen::Vector3d left = shiftedLeft(q, 1.0).p_W - q.p_W;  // unit, the body's +y
   const double first = (toward_W - q.p_W).dot(left) >= 0.0 ? 1.0 : -1.0;
   for (const double side : {first, -first}) {
-    ViewPose end = q;
-    end.p_W = q.p_W + side * length_m * left;
-    const std::vector<ViewPose> pass{q, end};
+    const std::vector<ViewPose> pass{q, shiftedLeft(q, side * length_m)};
     if (isPassFree(map, pass, q.p_W)) return pass;
   }
   return {q};

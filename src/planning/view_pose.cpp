@@ -1,5 +1,6 @@
 #include "active_mvs/planning/view_pose.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "active_mvs/common/validation.h"
@@ -21,6 +22,12 @@ double angleDifference(double a_rad, double b_rad) {
   double d = std::remainder(a_rad - b_rad, 2.0 * M_PI);
   if (d <= -M_PI) d += 2.0 * M_PI;
   return d;
+}
+
+ViewPose shiftedLeft(const ViewPose& q, double d_m) {
+  ViewPose out = q;
+  out.p_W += d_m * Eigen::Vector3d(-std::sin(q.yaw_rad), std::cos(q.yaw_rad), 0.0);
+  return out;
 }
 
 double travelTime(const ViewPose& a, const ViewPose& b, const MotionLimits& limits) {

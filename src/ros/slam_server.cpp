@@ -133,22 +133,21 @@ SlamServer::SlamServer(const ros::NodeHandle& nh, const ros::NodeHandle& nh_priv
         ros::WallDuration(0.02), [this](const ros::WallTimerEvent&) { publishBackendOutput(); });
   }
   image_sub_ = nh_.subscribe("stereo/left/image_raw", 20, &SlamServer::imageCallback, this);
-  retry_timer_ = nh_.createWallTimer(ros::WallDuration(0.05), [this](const ros::WallTimerEvent&) {
-    if (mode_ == slam::SlamMode::kVisual) {
-      processStereoQueue();
-    } else if (!queue_.empty()) {
-      processQueue();
-    }
-  });
+  retry_timer_ = nh_.createWallTimer(ros::WallDuration(0.05),
+                                     [this](const ros::WallTimerEvent&) { processPending(); });
 }
 
-void SlamServer::cameraInfoCallback(const sensor_msgs::CameraInfoConstPtr& msg) {
-  camera_info_ = msg;
+void SlamServer::processPending() {
   if (mode_ == slam::SlamMode::kVisual) {
     processStereoQueue();
   } else {
     processQueue();
   }
+}
+
+void SlamServer::cameraInfoCallback(const sensor_msgs::CameraInfoConstPtr& msg) {
+  camera_info_ = msg;
+  processPending();
 }
 
 void SlamServer::rightCameraInfoCallback(const sensor_msgs::CameraInfoConstPtr& msg) {
@@ -179,11 +178,7 @@ void SlamServer::imageCallback(const sensor_msgs::ImageConstPtr& msg) {
                                   << " (" << rejected_ << " so far)");
     queue_.pop_front();
   }
-  if (mode_ == slam::SlamMode::kVisual) {
-    processStereoQueue();
-  } else {
-    processQueue();
-  }
+  processPending();
 }
 
 void SlamServer::rightImageCallback(const sensor_msgs::ImageConstPtr& msg) {

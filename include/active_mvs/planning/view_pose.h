@@ -33,6 +33,10 @@ struct MotionLimits {
 /// a - b wrapped to (-pi, pi].
 double angleDifference(double a_rad, double b_rad);
 
+/// q moved d_m along the body's left (+y, the image's -x) at its heading, the heading kept:
+/// the sideways shift of a pass across the view (negative: to the right).
+ViewPose shiftedLeft(const ViewPose& q, double d_m);
+
 /// Time to move from a to b in a straight line while turning (the 4-D metric above), s.
 double travelTime(const ViewPose& a, const ViewPose& b, const MotionLimits& limits);
 

@@ -74,6 +74,8 @@ class SlamServer {
   void odometryCallback(const nav_msgs::OdometryConstPtr& msg);
   /// Handles queued images whose odometry, camera_info and mount transform have arrived.
   void processQueue();
+  /// The queued images in the mode's way: processStereoQueue (visual) or processQueue.
+  void processPending();
   /// Returns 1 (done or rejected) or 0 (odometry, camera_info or the camera mount transform
   /// not there yet: keep it queued). At start-up the first images can come before the first
   /// odometry, camera_info or static transform; in lockstep the simulator waits for their
