@@ -83,6 +83,11 @@ ours:
   reach_tolerance_m: 0.6
   reach_tolerance_yaw_deg: 20.0
   seen_share: 0.3          # the target cluster counts as seen below this share still frontier
+  fixate_legs: false       # true: the legs to q_NBV face its cluster as they fly (parallax on the
+                           # target for MVS); false: the yaw turns from the start's to the view's
+                           # in proportion to the distance. Measured worse with REMODE on both
+                           # scenes (docs/mission.md, session 15): the camera kept on one target
+                           # maps less around the leg and exhausts its frontier sooner
   seed: 1
   num_threads: 2           # cluster tests and view sampling (the plan does not depend on it)
   loop_period_s: 0.5       # sim s between checks of the loop

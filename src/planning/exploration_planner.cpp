@@ -420,7 +420,7 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
       plan.q_nbv = goal;
       plan.target_cluster = node_cluster[static_cast<std::size_t>(node)];
       plan.path_W = std::move(path);
-      plan.waypoints = paths_.toWaypoints(plan.path_W, q_curr.yaw_rad, goal.yaw_rad);
+      plan.waypoints = legWaypoints(plan, q_curr);
       plan.timing.path_s = secondsSince(t);
       std::ostringstream m;
       m << "q_NBV (" << goal.p_W.transpose() << ") for cluster of "
@@ -442,6 +442,19 @@ GlobalPlan ExplorationPlanner::planGlobal(const volumetric::VolumetricMap& map,
                                                " views of the tour: " + last_why);
 }
 
+std::vector<ViewPose> ExplorationPlanner::legWaypoints(const GlobalPlan& plan,
+                                                       const ViewPose& q_curr) const {
+  const bool has_target =
+      plan.target_cluster >= 0 && plan.target_cluster < static_cast<int>(plan.clusters.size());
+  if (!config_.fixate_legs || !has_target)
+    return paths_.toWaypoints(plan.path_W, q_curr.yaw_rad, plan.q_nbv.yaw_rad);
+  // Within v / yaw rate of the target the bearing turns faster than the yaw may.
+  const double min_range_m = config_.motion.max_speed_m_s / config_.motion.max_yaw_rate_rad_s;
+  return paths_.toFixatingWaypoints(
+      plan.path_W, q_curr.yaw_rad, plan.q_nbv.yaw_rad,
+      plan.clusters[static_cast<std::size_t>(plan.target_cluster)].centroid_W, min_range_m);
+}
+
 bool ExplorationPlanner::replanPath(const volumetric::VolumetricMap& map, const ViewPose& q_curr,
                                     double now_s, std::string* why) {
   if (!has_plan_) {
@@ -454,7 +467,7 @@ bool ExplorationPlanner::replanPath(const volumetric::VolumetricMap& map, const 
     return false;
   }
   plan_.path_W = std::move(path);
-  plan_.waypoints = paths_.toWaypoints(plan_.path_W, q_curr.yaw_rad, plan_.q_nbv.yaw_rad);
+  plan_.waypoints = legWaypoints(plan_, q_curr);
   plan_time_s_ = now_s;
   return true;
 }

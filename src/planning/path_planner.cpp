@@ -235,5 +235,18 @@ std::vector<ViewPose> PathPlanner::toWaypoints(const std::vector<Eigen::Vector3d
   return out;
 }
 
+std::vector<ViewPose> PathPlanner::toFixatingWaypoints(const std::vector<Eigen::Vector3d>& path_W,
+                                                       double start_yaw_rad, double goal_yaw_rad,
+                                                       const Eigen::Vector3d& look_at_W,
+                                                       double min_range_m) const {
+  std::vector<ViewPose> out = toWaypoints(path_W, start_yaw_rad, goal_yaw_rad);
+  if (!look_at_W.allFinite()) return out;
+  for (std::size_t i = 1; i + 1 < out.size(); ++i) {
+    if ((look_at_W - out[i].p_W).head<2>().norm() >= min_range_m)
+      out[i].yaw_rad = yawToward(out[i].p_W, look_at_W, out[i].yaw_rad);
+  }
+  return out;
+}
+
 }  // namespace planning
 }  // namespace active_mvs

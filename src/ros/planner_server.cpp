@@ -250,6 +250,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/reach_tolerance_m", &e.reach_tolerance_m);
     ros_params::readAngleDeg(p, "ours/reach_tolerance_yaw_deg", &e.reach_tolerance_yaw_rad);
     ros_params::read(p, "ours/seen_share", &e.seen_share);
+    ros_params::read(p, "ours/fixate_legs", &e.fixate_legs);
     ros_params::read(p, "ours/num_threads", &e.num_threads);
     int seed = static_cast<int>(e.seed);
     ros_params::read(p, "ours/seed", &seed);

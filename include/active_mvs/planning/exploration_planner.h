@@ -133,6 +133,11 @@ class ExplorationPlanner {
     double reach_tolerance_m = 0.6;
     double reach_tolerance_yaw_rad = 0.35;
     double seen_share = 0.3;
+    /// The legs to q_NBV face the target cluster's centroid as they fly
+    /// (PathPlanner::toFixatingWaypoints: parallax on the target for MVS) instead of turning
+    /// from the start's yaw to q_NBV's in proportion to the distance flown. Off by default:
+    /// with REMODE it mapped less and sooner exhausted the frontier (docs/mission.md).
+    bool fixate_legs = false;
     std::uint64_t seed = 1;
     /// Threads for the cluster tests and the view sampling (clusters are independent; the
     /// result does not depend on the count).
@@ -190,6 +195,8 @@ class ExplorationPlanner {
   std::size_t regionsGivenUp() const;
 
  private:
+  /// The waypoints of plan's path from q_curr (Config::fixate_legs).
+  std::vector<ViewPose> legWaypoints(const GlobalPlan& plan, const ViewPose& q_curr) const;
   bool givenUp(const Eigen::Vector3d& centroid_W) const;
   /// Config::surface_distance_m's test.
   bool nearSurface(const volumetric::VolumetricMap& map, const volumetric::FrontierCluster& cluster,

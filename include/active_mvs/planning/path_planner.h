@@ -79,6 +79,16 @@ class PathPlanner {
   /// way round). The first waypoint is the start.
   std::vector<ViewPose> toWaypoints(const std::vector<Eigen::Vector3d>& path_W,
                                     double start_yaw_rad, double goal_yaw_rad) const;
+  /// As toWaypoints, but between the start and the goal each waypoint faces look_at_W
+  /// (horizontally): the camera stays on the leg's target while the vehicle moves, so the
+  /// keyframes along the leg see it across a baseline (MVS needs parallax; a camera turned
+  /// along its flight sees its target at the epipole, where depth is worst). Where the
+  /// waypoint is nearer look_at_W than min_range_m horizontally (the bearing turns there
+  /// faster than the yaw can follow), the interpolated yaw is kept.
+  std::vector<ViewPose> toFixatingWaypoints(const std::vector<Eigen::Vector3d>& path_W,
+                                            double start_yaw_rad, double goal_yaw_rad,
+                                            const Eigen::Vector3d& look_at_W,
+                                            double min_range_m) const;
 
  private:
   Config config_;

@@ -363,6 +363,34 @@ TEST(PathPlanner, WaypointsTurnTheYawAsTheyFly) {
   EXPECT_NEAR(v[2].yaw_rad, M_PI, 1e-9);
 }
 
+TEST(PathPlanner, FixatingWaypointsFaceTheTargetAsTheyFly) {
+  PathPlanner planner(PathPlanner::Config{});
+  // A leg along +x past a target 3 m to its north, ending at a view facing it.
+  const std::vector<Eigen::Vector3d> path{Eigen::Vector3d(-4, 0, 1), Eigen::Vector3d(4, 0, 1)};
+  const Eigen::Vector3d target(4, 3, 5);
+  const double goal_yaw = M_PI / 2;
+  const auto w = planner.toFixatingWaypoints(path, 0.0, goal_yaw, target, 2.0);
+  ASSERT_EQ(w.size(), 9u);            // every 1 m
+  EXPECT_EQ(w.front().yaw_rad, 0.0);  // where the vehicle is
+  for (std::size_t i = 1; i + 1 < w.size(); ++i) {
+    const Eigen::Vector2d to = (target - w[i].p_W).head<2>();
+    EXPECT_NEAR(angleDifference(w[i].yaw_rad, std::atan2(to.y(), to.x())), 0.0, 1e-9) << i;
+  }
+  EXPECT_NEAR(w.back().yaw_rad, goal_yaw, 1e-12);
+  // A leg that passes under the target keeps the interpolated yaw within min_range_m of it.
+  const Eigen::Vector3d above(0, 0.5, 5);
+  const auto u = planner.toFixatingWaypoints(path, 0.0, goal_yaw, above, 2.0);
+  const auto plain = planner.toWaypoints(path, 0.0, goal_yaw);
+  ASSERT_EQ(u.size(), plain.size());
+  EXPECT_NEAR(u[4].yaw_rad, plain[4].yaw_rad, 1e-12);     // at (0, 0): 0.5 m from it
+  EXPECT_NEAR(u[1].yaw_rad, std::atan2(0.5, 3.0), 1e-9);  // at (-3, 0): 3 m from it
+  // A target that is not finite: the plain waypoints.
+  const auto n = planner.toFixatingWaypoints(
+      path, 0.0, goal_yaw, Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()),
+      2.0);
+  EXPECT_NEAR(n[4].yaw_rad, plain[4].yaw_rad, 1e-12);
+}
+
 // The loop on the block world: fly every path (observing at each waypoint) until the planner
 // says no frontier is left; it must end, with the box explored and the block's faces seen.
 TEST_F(BlockFixture, LoopEndsWhenNoFrontierIsLeft) {
