@@ -3,9 +3,7 @@
 // is skipped. Waits on the node's output only (no sleeps): the callbacks run in an
 // AsyncSpinner thread and hand over under a lock.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <map>
 #include <mutex>
 #include <string>
@@ -22,24 +20,16 @@
 #include "active_mvs/Keyframe.h"
 #include "active_mvs/common/se3.h"
 #include "active_mvs/ros/conversions.h"
+#include "mailbox.h"
 
 namespace c = active_mvs::common;
 
 namespace {
 
 // What the spinner thread receives, read by the test thread under the lock.
-struct Received {
-  std::mutex mutex;
-  std::condition_variable changed;
+struct Received : active_mvs_test::Mailbox {
   std::vector<active_mvs::KeyframeConstPtr> keyframes;
   std::vector<ros::Time> pose_stamps;  // in arrival order
-
-  // Waits (wall time) until done() holds, with the lock held while it is evaluated.
-  template <typename F>
-  bool waitFor(const F& done, double timeout_s) {
-    std::unique_lock<std::mutex> lock(mutex);
-    return changed.wait_for(lock, std::chrono::duration<double>(timeout_s), done);
-  }
 };
 
 }  // namespace
@@ -47,17 +37,12 @@ struct Received {
 TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
   ros::NodeHandle nh;
   Received rx;
-  ros::Subscriber kf_sub = nh.subscribe<active_mvs::Keyframe>(
-      "slam/keyframe", 50, [&](const active_mvs::KeyframeConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
-        rx.keyframes.push_back(m);
-        rx.changed.notify_all();
-      });
-  ros::Subscriber pose_sub = nh.subscribe<geometry_msgs::PoseStamped>(
-      "slam/pose", 100, [&](const geometry_msgs::PoseStampedConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
+  ros::Subscriber kf_sub = rx.subscribe<active_mvs::Keyframe>(
+      nh, "slam/keyframe", 50,
+      [&](const active_mvs::KeyframeConstPtr& m) { rx.keyframes.push_back(m); });
+  ros::Subscriber pose_sub = rx.subscribe<geometry_msgs::PoseStamped>(
+      nh, "slam/pose", 100, [&](const geometry_msgs::PoseStampedConstPtr& m) {
         rx.pose_stamps.push_back(m->header.stamp);
-        rx.changed.notify_all();
       });
   ros::Publisher image_pub = nh.advertise<sensor_msgs::Image>("stereo/left/image_raw", 50);
   ros::Publisher info_pub = nh.advertise<sensor_msgs::CameraInfo>("stereo/left/camera_info", 50);
@@ -69,16 +54,7 @@ TEST(SlamNode, GroundTruthKeyframesAtTheInterval) {
   c::Transform T_B_C = c::Transform::Identity();
   T_B_C.linear() = R_B_C;
   T_B_C.translation() = Eigen::Vector3d(0.1, 0.055, -0.05);
-  geometry_msgs::TransformStamped mount;
-  mount.header.stamp = ros::Time(0.01);
-  mount.header.frame_id = "base_link";
-  mount.child_frame_id = "camera_left_optical";
-  const geometry_msgs::Pose mp = active_mvs::ros_conv::poseFromTransform(T_B_C);
-  mount.transform.translation.x = mp.position.x;
-  mount.transform.translation.y = mp.position.y;
-  mount.transform.translation.z = mp.position.z;
-  mount.transform.rotation = mp.orientation;
-  static_tf.sendTransform(mount);
+  static_tf.sendTransform(active_mvs_test::transformMsg(T_B_C, "base_link", "camera_left_optical"));
 
   const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
   while (ros::ok() &&

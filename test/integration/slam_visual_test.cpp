@@ -6,9 +6,7 @@
 // its left one, a pair older than the last) is skipped without a pose and without the node
 // dying.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -30,24 +28,18 @@
 #include "active_mvs/ros/conversions.h"
 #include "active_mvs/sim/renderer.h"
 #include "active_mvs/sim/scene.h"
+#include "mailbox.h"
 
 namespace c = active_mvs::common;
 namespace sim = active_mvs::sim;
 
 namespace {
 
-struct Received {
-  std::mutex mutex;
-  std::condition_variable changed;
+struct Received : active_mvs_test::Mailbox {
   std::vector<active_mvs::KeyframeConstPtr> keyframes;
   std::vector<active_mvs::KeyframePosesConstPtr> keyframe_poses;
   std::map<ros::Time, geometry_msgs::Pose> poses;
   std::vector<std::string> states;
-  template <typename F>
-  bool waitFor(const F& done, double timeout_s) {
-    std::unique_lock<std::mutex> lock(mutex);
-    return changed.wait_for(lock, std::chrono::duration<double>(timeout_s), done);
-  }
 };
 
 sensor_msgs::Image imageMsg(const cv::Mat& m, const std_msgs::Header& h) {
@@ -63,20 +55,6 @@ sensor_msgs::Image imageMsg(const cv::Mat& m, const std_msgs::Header& h) {
   return img;
 }
 
-geometry_msgs::TransformStamped transformMsg(const c::Transform& T, const std::string& parent,
-                                             const std::string& child) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = ros::Time(0.01);
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
-  const geometry_msgs::Pose p = active_mvs::ros_conv::poseFromTransform(T);
-  t.transform.translation.x = p.position.x;
-  t.transform.translation.y = p.position.y;
-  t.transform.translation.z = p.position.z;
-  t.transform.rotation = p.orientation;
-  return t;
-}
-
 }  // namespace
 
 TEST(SlamNodeVisual, TracksRenderedPairsAndSkipsBadInput) {
@@ -90,30 +68,18 @@ TEST(SlamNodeVisual, TracksRenderedPairsAndSkipsBadInput) {
 
   ros::NodeHandle nh;
   Received rx;
-  ros::Subscriber kf_sub = nh.subscribe<active_mvs::Keyframe>(
-      "slam/keyframe", 50, [&](const active_mvs::KeyframeConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
-        rx.keyframes.push_back(m);
-        rx.changed.notify_all();
-      });
-  ros::Subscriber kfp_sub = nh.subscribe<active_mvs::KeyframePoses>(
-      "slam/keyframe_poses", 50, [&](const active_mvs::KeyframePosesConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
-        rx.keyframe_poses.push_back(m);
-        rx.changed.notify_all();
-      });
-  ros::Subscriber pose_sub = nh.subscribe<geometry_msgs::PoseStamped>(
-      "slam/pose", 100, [&](const geometry_msgs::PoseStampedConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
-        rx.poses[m->header.stamp] = m->pose;
-        rx.changed.notify_all();
-      });
-  ros::Subscriber state_sub = nh.subscribe<std_msgs::String>(
-      "slam/track_state", 100, [&](const std_msgs::StringConstPtr& m) {
-        std::lock_guard<std::mutex> lock(rx.mutex);
-        rx.states.push_back(m->data);
-        rx.changed.notify_all();
-      });
+  ros::Subscriber kf_sub = rx.subscribe<active_mvs::Keyframe>(
+      nh, "slam/keyframe", 50,
+      [&](const active_mvs::KeyframeConstPtr& m) { rx.keyframes.push_back(m); });
+  ros::Subscriber kfp_sub = rx.subscribe<active_mvs::KeyframePoses>(
+      nh, "slam/keyframe_poses", 50,
+      [&](const active_mvs::KeyframePosesConstPtr& m) { rx.keyframe_poses.push_back(m); });
+  ros::Subscriber pose_sub = rx.subscribe<geometry_msgs::PoseStamped>(
+      nh, "slam/pose", 100,
+      [&](const geometry_msgs::PoseStampedConstPtr& m) { rx.poses[m->header.stamp] = m->pose; });
+  ros::Subscriber state_sub = rx.subscribe<std_msgs::String>(
+      nh, "slam/track_state", 100,
+      [&](const std_msgs::StringConstPtr& m) { rx.states.push_back(m->data); });
   ros::Publisher left_pub = nh.advertise<sensor_msgs::Image>("stereo/left/image_raw", 50);
   ros::Publisher right_pub = nh.advertise<sensor_msgs::Image>("stereo/right/image_raw", 50);
   ros::Publisher left_info_pub =
@@ -122,8 +88,9 @@ TEST(SlamNodeVisual, TracksRenderedPairsAndSkipsBadInput) {
       nh.advertise<sensor_msgs::CameraInfo>("stereo/right/camera_info", 50);
   ros::Publisher odom_pub = nh.advertise<nav_msgs::Odometry>("ground_truth/odometry", 50);
   tf2_ros::StaticTransformBroadcaster static_tf;
-  static_tf.sendTransform({transformMsg(rig.T_B_CL, "base_link", "camera_left_optical"),
-                           transformMsg(rig.T_B_CR, "base_link", "camera_right_optical")});
+  static_tf.sendTransform(
+      {active_mvs_test::transformMsg(rig.T_B_CL, "base_link", "camera_left_optical"),
+       active_mvs_test::transformMsg(rig.T_B_CR, "base_link", "camera_right_optical")});
   const ros::WallTime connect_deadline = ros::WallTime::now() + ros::WallDuration(20.0);
   while (ros::ok() &&
          (left_pub.getNumSubscribers() == 0 || right_pub.getNumSubscribers() == 0 ||
