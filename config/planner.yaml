@@ -101,6 +101,10 @@ ours:
                            # depth filter's sources, and a hold gives them no baseline (sources
                            # nearer than 0.05 m are skipped); 2 m is the baselines' capture pass,
                            # 11 degrees of parallax at a 10 m working distance. 0: hold still
+  fly_on_while_waiting: true  # and then on toward the tour's next view, instead of hovering until
+                           # the map holds the view's depth (5-15 s a view with REMODE: 10 of
+                           # the 26 minutes of the church flight of 2026-12-22); the global
+                           # step still waits for the map, and plans from where the vehicle is
   initial_turn_steps: 4     # the look-around first: the 4 sides of a square (0: none), each
   initial_circle_radius_m: 2.0  # flown sideways looking out (corners 2 m from the start): MVS
                                 # needs a baseline across the view, of about a tenth of the

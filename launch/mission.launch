@@ -26,6 +26,9 @@
   <!-- ours: metres of the sideways pass at each reached view (empty: config/planner.yaml's
        ours/view_pass_m; 0: hold still at the view). -->
   <arg name="view_pass_m" default=""/>
+  <!-- ours: true/false, fly on toward the tour's next view while a reached view's depth is
+       awaited (empty: config/planner.yaml's ours/fly_on_while_waiting). -->
+  <arg name="fly_on" default=""/>
   <!-- slam_node's mode (docs/slam.md): ground_truth, visual (stereo visual SLAM on the
        simulator's stereo pair) or noisy_ground_truth (drift and noise models). -->
   <arg name="slam" default="ground_truth"/>
@@ -129,6 +132,8 @@
            value="$(arg subcov_budget_s)"/>
     <param if="$(eval view_pass_m != '')" name="ours/view_pass_m" type="double"
            value="$(arg view_pass_m)"/>
+    <param if="$(eval fly_on != '')" name="ours/fly_on_while_waiting" type="bool"
+           value="$(arg fly_on)"/>
     <param if="$(eval ablation == 'no_cmaes')" name="ours/trajectory/optimize" value="false"/>
     <param if="$(eval ablation == 'explore')" name="ours/inspection/enabled" value="false"/>
   </node>

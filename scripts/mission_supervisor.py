@@ -545,6 +545,10 @@ def parse_args(argv=None):
                     help="ours: the sideways pass flown at each reached view while its depth "
                          "is awaited, metres (default: config/planner.yaml ours/view_pass_m; "
                          "0 holds still at the view, as before 2026-12-22)")
+    ap.add_argument("--fly-on", default=None, choices=["true", "false"],
+                    help="ours: after the view's pass, fly on toward the tour's next view while "
+                         "the map is awaited (default: config/planner.yaml "
+                         "ours/fly_on_while_waiting; false hovers, as before session 15)")
     ap.add_argument("--snapshot-min", type=non_negative_minutes, default=0.0, metavar="M",
                     help="save the surfel model every M sim minutes of the flight into "
                          "<results>/snapshots/ and evaluate each after the flight into "
@@ -668,6 +672,8 @@ def launch_arguments(args, out="", box=None):
         launch_args.append("subcov_budget_s:=%g" % args.subcov_budget_s)
     if getattr(args, "view_pass_m", None) is not None:
         launch_args.append("view_pass_m:=%g" % args.view_pass_m)
+    if getattr(args, "fly_on", None) is not None:
+        launch_args.append("fly_on:=%s" % args.fly_on)
     if getattr(args, "slam", "ground_truth") != "ground_truth":
         launch_args.append("slam:=" + args.slam)
     if args.scene_file is not None:
@@ -772,6 +778,8 @@ def mission_header(args, stamp):
         header["subcov_budget_s"] = args.subcov_budget_s
     if getattr(args, "view_pass_m", None) is not None:
         header["view_pass_m"] = args.view_pass_m
+    if getattr(args, "fly_on", None) is not None:
+        header["fly_on"] = args.fly_on == "true"
     header["slam"] = getattr(args, "slam", "ground_truth")
     return header
 

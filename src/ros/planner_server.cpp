@@ -260,6 +260,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/map_period_s", &c.map_period_s);
     ros_params::read(p, "ours/max_map_wait_s", &c.max_map_wait_s);
     ros_params::read(p, "ours/view_pass_m", &c.view_pass_m);
+    ros_params::read(p, "ours/fly_on_while_waiting", &c.fly_on_while_waiting);
     ros_params::read(p, "ours/initial_turn_steps", &c.initial_turn_steps);
     ros_params::read(p, "ours/initial_circle_radius_m", &c.initial_circle_radius_m);
     ros_params::read(p, "ours/min_explored_fraction", &c.min_explored_fraction);
@@ -576,17 +577,38 @@ bool PlannerServer::awaitMap(const ros::Time& now, planning::ReplanReason reason
   return true;
 }
 
-void PlannerServer::flyViewPass(const planning::ViewPose& q, const Eigen::Vector3d& toward_W) {
-  if (!(config_.view_pass_m > 0.0)) return;
-  const std::vector<planning::ViewPose> pass =
-      explorer_->pathPlanner().sidePass(*map_, q, config_.view_pass_m, toward_W);
-  if (pass.size() < 2) {
-    ++view_passes_blocked_;
-    return;  // neither side free: hold the view
+void PlannerServer::flyViewPass(const planning::ViewPose& q, const planning::ViewPose* next) {
+  const planning::PathPlanner& paths = explorer_->pathPlanner();
+  std::vector<planning::ViewPose> waypoints{q};
+  if (config_.view_pass_m > 0.0) {
+    const std::vector<planning::ViewPose> pass =
+        paths.sidePass(*map_, q, config_.view_pass_m, next != nullptr ? next->p_W : q.p_W);
+    if (pass.size() < 2) {
+      ++view_passes_blocked_;  // neither side free: from the view itself
+    } else {
+      ++view_passes_;
+      waypoints = pass;
+    }
   }
-  ++view_passes_;
-  sendWaypoints(pass);
-  setState(PlannerState::kExploring, "flying the view's pass until the map holds its depth maps");
+  bool flying_on = false;
+  if (config_.fly_on_while_waiting && next != nullptr) {
+    std::vector<Eigen::Vector3d> path;
+    std::string why;
+    const planning::ViewPose& from = waypoints.back();
+    if (paths.plan(*map_, from.p_W, next->p_W, &path, &why)) {
+      const std::vector<planning::ViewPose> leg =
+          paths.toWaypoints(path, from.yaw_rad, next->yaw_rad);
+      waypoints.insert(waypoints.end(), leg.begin() + 1, leg.end());
+      ++flights_on_;
+      flying_on = true;
+    }
+  }
+  if (waypoints.size() < 2) return;  // hold the view
+  sendWaypoints(waypoints);
+  setState(PlannerState::kExploring, flying_on ? "flying on along the tour until the map holds "
+                                                 "the view's depth maps"
+                                               : "flying the view's pass until the map holds "
+                                                 "its depth maps");
 }
 
 planning::ViewPose PlannerServer::poseAt(const ros::Time& stamp) const {
@@ -629,7 +651,8 @@ void PlannerServer::finish(const std::string& why) {
     << " global steps, " << path_replans_ << " path re-plans, " << explorer_->exhaustedVoxels()
     << " frontier voxels exhausted, " << explorer_->regionsGivenUp() << " regions given up, "
     << map_waits_ << " waits at a view for its depth (" << map_wait_timeouts_ << " timed out), "
-    << view_passes_ << " view passes flown (" << view_passes_blocked_ << " blocked)";
+    << view_passes_ << " view passes flown (" << view_passes_blocked_ << " blocked), "
+    << flights_on_ << " flights on along the tour while waiting";
   if (local_) {
     m << "; " << local_plans_ << " inspection paths, " << refs_passed_
       << " reference views flown through, " << local_fallbacks_ << " local steps without one";
@@ -788,12 +811,11 @@ void PlannerServer::runLoop() {
   }
   if (reason == planning::ReplanReason::kReached) {
     // The next view of the tour (after q_curr and q_NBV), for the side of the view's pass.
-    const std::vector<planning::ViewPose>& tour = explorer_->currentPlan().tour;
-    const Eigen::Vector3d toward_W = tour.size() > 2 ? tour[2].p_W : q.p_W;
+    const std::vector<planning::ViewPose> tour = explorer_->currentPlan().tour;
     explorer_->noteReached();
-    // Stay at the view until its depth is in the map, flying its pass meanwhile.
+    // No global step until the view's depth is in the map; its pass and the tour meanwhile.
     if (awaitMap(now, reason)) {
-      flyViewPass(q, toward_W);
+      flyViewPass(q, tour.size() > 2 ? &tour[2] : nullptr);
       return;
     }
   }

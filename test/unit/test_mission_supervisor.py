@@ -553,6 +553,12 @@ class PiecesTest(unittest.TestCase):
                                                   "600"]), "now")
         self.assertEqual((header["camera_pitch_deg"], header["subcov_budget_s"]), (20.0, 600.0))
         self.assertEqual(ms.mission_header(ms.parse_args([]), "now")["camera_pitch_deg"], 5.0)
+        # ours' view's pass and flying on while a view's depth is awaited, recorded too.
+        args = ms.parse_args(["--planner", "ours", "--view-pass-m", "0", "--fly-on", "false"])
+        self.assertEqual(ms.launch_arguments(args)[5:], ["view_pass_m:=0", "fly_on:=false"])
+        header = ms.mission_header(args, "now")
+        self.assertEqual((header["view_pass_m"], header["fly_on"]), (0.0, False))
+        self.assertNotIn("fly_on", ms.mission_header(ms.parse_args(["--planner", "ours"]), "now"))
 
     def test_progress_period(self):
         self.assertEqual(ms.parse_args([]).progress_s, 30.0)

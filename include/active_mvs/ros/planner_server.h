@@ -96,6 +96,12 @@ class PlannerServer {
     /// keyframes after the view are its depth filter's sources, and a hold gives them no
     /// baseline. 0: hold still.
     double view_pass_m = 2.0;
+    /// At a reached view, while the map is awaited, fly on (after the view's pass) toward the
+    /// next view of the current tour, on a path free in the map of the moment, instead of
+    /// hovering; the global step still waits for the map and then plans from where the
+    /// vehicle is. With REMODE the wait is 5-15 s a view (10 s on average in the church
+    /// flight of 2026-12-22: 10 of its 26 minutes).
+    bool fly_on_while_waiting = true;
     /// Sides of the look-around polygon before exploring (planning::lookAroundPolygon; 0: none).
     int initial_turn_steps = 4;
     /// Radius of its corners' circle: MVS needs baselines across the view.
@@ -246,12 +252,13 @@ class PlannerServer {
   /// reason; false (no wait) when the map is that fresh already or waits are off.
   bool awaitMap(const ros::Time& now, planning::ReplanReason reason);
   /// At a reached view q, while the map is awaited: its sideways pass (config view_pass_m).
-  void flyViewPass(const planning::ViewPose& q, const Eigen::Vector3d& toward_W);
+  /// Then (fly_on_while_waiting) on to next, the tour's next view, when a path to it is free.
+  void flyViewPass(const planning::ViewPose& q, const planning::ViewPose* next);
   bool awaiting_map_ = false;  ///< at a reached view, waiting for map_stamp_ >= reached_stamp_
   planning::ReplanReason awaited_reason_ = planning::ReplanReason::kReached;
   ros::Time reached_stamp_;
   std::uint64_t map_waits_ = 0, map_wait_timeouts_ = 0;
-  std::uint64_t view_passes_ = 0, view_passes_blocked_ = 0;
+  std::uint64_t view_passes_ = 0, view_passes_blocked_ = 0, flights_on_ = 0;
   std::uint64_t rejected_maps_ = 0;
   Eigen::Vector3d start_p_W_ = Eigen::Vector3d::Zero();
   double start_yaw_rad_ = 0.0;
