@@ -140,6 +140,8 @@ int main(int argc, char** argv) {
       setup.planner.sampling.candidates_per_cluster = static_cast<int>(value);
     } else if (name == "max_shared_views" && value >= 0.0 && value <= 1000.0) {
       setup.planner.max_shared_views = static_cast<int>(value);
+    } else if (name == "look_down_min_deg" && value >= 0.0 && value < 90.0) {
+      setup.planner.sampling.look_down_min_rad = value * M_PI / 180.0;
     } else if (name == "visit_radius_m" && value >= 0.0 && value <= 100.0) {
       setup.planner.visit_radius_m = value;
     } else if (name == "max_visits" && value >= 1.0 && value <= 1000.0) {
@@ -153,7 +155,7 @@ int main(int argc, char** argv) {
           "ground_band_m=, surface_distance_m=, gtsp_time_s=, gtsp_iterations=, min_distance_m=, "
           "max_distance_m=, height_spread_m=, gain_points=, min_cluster_voxels=, "
           "seen_share=, max_views_per_cluster=, candidates_per_cluster=, "
-          "max_shared_views=, visit_radius_m=, max_visits=, seed=)\n",
+          "max_shared_views=, look_down_min_deg=, visit_radius_m=, max_visits=, seed=)\n",
           arg.c_str());
       return 2;
     }

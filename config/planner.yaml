@@ -33,6 +33,11 @@ ours:
     max_distance_m: 18.0   # the sensing range (20 m) less 2 m: each ray-cast frontier voxel is
                            # checked against the range itself (countSeen)
     height_spread_m: 3.0   # +- around the centroid's height
+    look_down_min_deg: 20.0  # a cluster with its unknown below it (a roof's frontier, known from
+                           # beside) gets views above it instead, seeing it 20 degrees or more
+                           # below the horizon (at most 70 degrees of incidence on the roof,
+                           # where MVS still matches; at its own height it sees the roof edge-on
+                           # and its frontier re-forms), up to the image's lowest rows. 0: off
     cone_half_angle_deg: 70.0  # most candidates on the side the frontier faces away from
     cone_share: 0.75
     candidates_per_cluster: 30

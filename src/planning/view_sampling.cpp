@@ -102,6 +102,8 @@ bool ViewSampler::Config::isValid(std::string* why) const {
     err << "near_distance_m must be > 0 (>= min_distance_m: no nearer views)";
   else if (!(height_spread_m >= 0.0 && std::isfinite(height_spread_m)))
     err << "height_spread_m must be >= 0";
+  else if (!(look_down_min_rad >= 0.0 && look_down_min_rad < M_PI / 2))
+    err << "look_down_min must be in [0, 90) degrees";
   else if (!(cone_half_angle_rad > 0.0 && cone_half_angle_rad <= M_PI))
     err << "cone_half_angle must be in (0, 180] degrees";
   else if (!(cone_share >= 0.0 && cone_share <= 1.0))
@@ -133,6 +135,14 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
   const Eigen::Vector2d n_xy = cluster.normal_W.head<2>();
   const bool has_side = n_xy.norm() > 0.2;
   const double back_yaw = has_side ? std::atan2(-n_xy.y(), -n_xy.x()) : 0.0;
+  // Seen from above (Config::look_down_min_rad): the elevation band of the view over it.
+  const ViewCamera& cam = config_.camera;
+  const double half_vfov = std::atan(0.5 * cam.camera.height() / cam.camera.fy());
+  const double look_down_max = cam.pitch_down_rad + 0.8 * half_vfov;
+  const bool from_above = config_.look_down_min_rad > 0.0 && cluster.normal_W.z() < -0.5 &&
+                          look_down_max > config_.look_down_min_rad;
+  const double tan_lo = std::tan(config_.look_down_min_rad);
+  const double tan_hi = std::tan(look_down_max);
   Rng rng(seed);
   const double r_min = nearer ? config_.near_distance_m : config_.min_distance_m;
   const double r_max = nearer ? config_.min_distance_m : config_.max_distance_m;
@@ -146,7 +156,8 @@ std::vector<ClusterView> ViewSampler::sample(const volumetric::VolumetricMap& ma
     const double r2_min = r_min * r_min;
     const double r2_max = r_max * r_max;
     const double r = std::sqrt(r2_min + rng.uniform() * (r2_max - r2_min));
-    const double dz = (2.0 * rng.uniform() - 1.0) * config_.height_spread_m;
+    const double dz = from_above ? r * (tan_lo + rng.uniform() * (tan_hi - tan_lo))
+                                 : (2.0 * rng.uniform() - 1.0) * config_.height_spread_m;
     ClusterView v;
     v.q.p_W =
         cluster.centroid_W + Eigen::Vector3d(r * std::cos(azimuth), r * std::sin(azimuth), dz);

@@ -215,6 +215,7 @@ PlannerServer::PlannerServer(const ros::NodeHandle& nh, const ros::NodeHandle& n
     ros_params::read(p, "ours/sampling/max_distance_m", &e.sampling.max_distance_m);
     ros_params::read(p, "ours/sampling/near_distance_m", &e.sampling.near_distance_m);
     ros_params::read(p, "ours/sampling/height_spread_m", &e.sampling.height_spread_m);
+    ros_params::readAngleDeg(p, "ours/sampling/look_down_min_deg", &e.sampling.look_down_min_rad);
     ros_params::readAngleDeg(p, "ours/sampling/cone_half_angle_deg",
                              &e.sampling.cone_half_angle_rad);
     ros_params::read(p, "ours/sampling/cone_share", &e.sampling.cone_share);

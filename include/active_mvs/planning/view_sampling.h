@@ -95,6 +95,14 @@ class ViewSampler {
     double max_distance_m = 18.0;
     double near_distance_m = 3.0;
     double height_spread_m = 3.0;
+    /// A cluster whose unknown lies below it (normal_W.z() < -0.5: the frontier over a roof
+    /// or a ledge, known from beside) is seen from above instead: the candidate's height over
+    /// the centroid is drawn so that the camera sees it from look_down_min_rad below the
+    /// horizon (MVS matches a surface seen at up to 90 degrees less this of incidence) to its
+    /// image's lowest rows (pitch_down + half the vertical field of view, less a tenth of it).
+    /// A view at the cluster's own height sees a roof edge-on, where MVS gives no depth and
+    /// its frontier re-forms. 0: the height spread for every cluster.
+    double look_down_min_rad = 20.0 * M_PI / 180.0;
     /// Half-angle of the cone around the direction opposite to the cluster normal from
     /// which most candidates come; the rest come from all around.
     double cone_half_angle_rad = 70.0 * M_PI / 180.0;

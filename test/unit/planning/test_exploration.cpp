@@ -103,6 +103,57 @@ TEST_F(BlockFixture, SampledViewsSeeTheirClusterFromFreeSpace) {
   EXPECT_GT(views_total, 0u);
 }
 
+TEST(ViewSampler, AClusterWithItsUnknownBelowIsSeenFromAbove) {
+  // The block's top (z = 3) known from rings at 1.5 m and 4.5 m; a frontier cluster on it
+  // whose unknown lies below (the roof seen from beside), and one on its east wall.
+  const BoxWorld world = test::blockWorld();
+  volumetric::VolumetricMap map(test::blockMapConfig());
+  const ViewCamera camera = test::smallViewCamera();
+  for (int k = 0; k < 12; ++k) {
+    const double a = 2.0 * M_PI * k / 12;
+    for (double z : {1.5, 4.5})
+      test::lookAround(world, camera, Eigen::Vector3d(6.0 * std::cos(a), 6.0 * std::sin(a), z),
+                       &map, 4);
+  }
+  ExplorationPlanner::Config config = smallConfig();
+  config.sampling.candidates_per_cluster = 200;
+  config.sampling.max_views_per_cluster = 200;
+  config.sampling.min_distance_m = 3.5;  // 3.5-5 m away: at +-3 m many would see it grazing
+  volumetric::FrontierCluster roof;
+  for (double x = -1.0; x <= 1.0; x += 0.2)
+    for (double y = -0.8; y <= 0.8; y += 0.2) roof.voxels_W.emplace_back(x, y, 3.1);
+  roof.centroid_W = Eigen::Vector3d(0, 0, 3.1);
+  roof.normal_W = Eigen::Vector3d(0, 0, -1);
+  const double half_vfov = std::atan(0.5 * camera.camera.height() / camera.camera.fy());
+  const double lowest = camera.pitch_down_rad + 0.8 * half_vfov;
+  auto depression = [](const ClusterView& v, const Eigen::Vector3d& c) {
+    return std::atan2(v.q.p_W.z() - c.z(), (v.q.p_W - c).head<2>().norm());
+  };
+  const auto views = ViewSampler(config.sampling).sample(map, roof, 3);
+  ASSERT_FALSE(views.empty());
+  for (const ClusterView& v : views) {
+    EXPECT_GE(depression(v, roof.centroid_W), config.sampling.look_down_min_rad - 1e-9);
+    EXPECT_LE(depression(v, roof.centroid_W), lowest + 1e-9);
+  }
+  // Off: the roof's views within the height spread, and fewer of the candidates see it.
+  ViewSampler::Config off = config.sampling;
+  off.look_down_min_rad = 0.0;
+  const auto off_views = ViewSampler(off).sample(map, roof, 3);
+  for (const ClusterView& v : off_views)
+    EXPECT_LE(std::abs(v.q.p_W.z() - roof.centroid_W.z()), off.height_spread_m + 1e-9);
+  EXPECT_GT(views.size(), 2 * off_views.size());
+  // A wall's cluster (its unknown beside it) keeps the height spread.
+  volumetric::FrontierCluster wall;
+  for (double y = -1.0; y <= 1.0; y += 0.2)
+    for (double z = 1.0; z <= 2.6; z += 0.2) wall.voxels_W.emplace_back(2.1, y, z);
+  wall.centroid_W = Eigen::Vector3d(2.1, 0, 1.8);
+  wall.normal_W = Eigen::Vector3d(-1, 0, 0);
+  const auto wall_views = ViewSampler(config.sampling).sample(map, wall, 3);
+  ASSERT_FALSE(wall_views.empty());
+  for (const ClusterView& v : wall_views)
+    EXPECT_LE(std::abs(v.q.p_W.z() - wall.centroid_W.z()), config.sampling.height_spread_m + 1e-9);
+}
+
 TEST_F(BlockFixture, NearerViewsOnlyWhenNoClusterHasOneAtTheWorkingDistance) {
   const auto clusters = map.frontierClusters();
   ASSERT_FALSE(clusters.empty());
