@@ -578,7 +578,7 @@ bool PlannerServer::awaitMap(const ros::Time& now, planning::ReplanReason reason
   return true;
 }
 
-void PlannerServer::flyViewPass(const planning::ViewPose& q, const planning::ViewPose* next) {
+void PlannerServer::flyWhileAwaiting(const planning::ViewPose& q, const planning::ViewPose* next) {
   const planning::PathPlanner& paths = explorer_->pathPlanner();
   std::vector<planning::ViewPose> waypoints{q};
   if (config_.view_pass_m > 0.0) {
@@ -596,7 +596,7 @@ void PlannerServer::flyViewPass(const planning::ViewPose& q, const planning::Vie
     std::vector<Eigen::Vector3d> path;
     std::string why;
     const planning::ViewPose& from = waypoints.back();
-    if (paths.plan(*map_, from.p_W, next->p_W, &path, &why)) {
+    if (explorer_->pathTo(*map_, from, *next, &path, &why)) {
       const std::vector<planning::ViewPose> leg =
           paths.toWaypoints(path, from.yaw_rad, next->yaw_rad);
       waypoints.insert(waypoints.end(), leg.begin() + 1, leg.end());
@@ -661,7 +661,8 @@ void PlannerServer::finish(const std::string& why) {
   if (config_.return_home) {
     std::vector<Eigen::Vector3d> path;
     std::string reason;
-    if (explorer_->pathPlanner().plan(*map_, last_p_W_, start_p_W_, &path, &reason)) {
+    if (explorer_->pathTo(*map_, {last_p_W_, last_yaw_rad_}, {start_p_W_, start_yaw_rad_}, &path,
+                          &reason)) {
       sendWaypoints(explorer_->pathPlanner().toWaypoints(path, last_yaw_rad_, start_yaw_rad_));
       m << "; returning to the start";
     } else {
@@ -811,12 +812,13 @@ void PlannerServer::runLoop() {
     ROS_INFO_STREAM("planner_node: path re-plan failed (" << why << "): global step");
   }
   if (reason == planning::ReplanReason::kReached) {
-    // The next view of the tour (after q_curr and q_NBV), for the side of the view's pass.
+    // The next view of the tour (after q_curr and q_NBV): the side of the view's pass and
+    // where the vehicle flies on while it waits.
     const std::vector<planning::ViewPose> tour = explorer_->currentPlan().tour;
     explorer_->noteReached();
     // No global step until the view's depth is in the map; its pass and the tour meanwhile.
     if (awaitMap(now, reason)) {
-      flyViewPass(q, tour.size() > 2 ? &tour[2] : nullptr);
+      flyWhileAwaiting(q, tour.size() > 2 ? &tour[2] : nullptr);
       return;
     }
   }

@@ -193,6 +193,10 @@ class ExplorationPlanner {
                               const std::vector<Eigen::Vector3d>& voxels_W);
   /// How many regions have been given up on.
   std::size_t regionsGivenUp() const;
+  /// The loop's collision-free path from q_curr to goal (PathPlanner::plan with Config::seed),
+  /// for the paths the node flies outside a plan (on along the tour, home).
+  bool pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr, const ViewPose& goal,
+              std::vector<Eigen::Vector3d>* path_W, std::string* why) const;
 
  private:
   /// The waypoints of plan's path from q_curr (Config::fixate_legs).
@@ -208,8 +212,6 @@ class ExplorationPlanner {
   /// (Config::max_shared_views); returns how many were added.
   std::size_t shareViews(const volumetric::VolumetricMap& map, GlobalPlan* plan) const;
   void visit(const Eigen::Vector3d& centroid_W);
-  bool pathTo(const volumetric::VolumetricMap& map, const ViewPose& q_curr, const ViewPose& goal,
-              std::vector<Eigen::Vector3d>* path_W, std::string* why) const;
 
   Config config_;
   ViewSampler sampler_;

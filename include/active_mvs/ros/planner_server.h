@@ -251,9 +251,9 @@ class PlannerServer {
   /// Starts a wait for map_stamp_ >= now, after which runLoop takes the global step for
   /// reason; false (no wait) when the map is that fresh already or waits are off.
   bool awaitMap(const ros::Time& now, planning::ReplanReason reason);
-  /// At a reached view q, while the map is awaited: its sideways pass (config view_pass_m).
-  /// Then (fly_on_while_waiting) on to next, the tour's next view, when a path to it is free.
-  void flyViewPass(const planning::ViewPose& q, const planning::ViewPose* next);
+  /// At a reached view q, while the map is awaited: its sideways pass (config view_pass_m),
+  /// then (fly_on_while_waiting) on to next, the tour's next view, when a path to it is free.
+  void flyWhileAwaiting(const planning::ViewPose& q, const planning::ViewPose* next);
   bool awaiting_map_ = false;  ///< at a reached view, waiting for map_stamp_ >= reached_stamp_
   planning::ReplanReason awaited_reason_ = planning::ReplanReason::kReached;
   ros::Time reached_stamp_;
